@@ -1,0 +1,1 @@
+"""Controllers: one law, many data; see :mod:`.law` and :mod:`.factory`."""

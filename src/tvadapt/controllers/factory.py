@@ -1,0 +1,260 @@
+"""Scenario -> Design: every named controller is law (10) with its own data (see :mod:`.law`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import ScenarioError
+from ..models import get_model
+from ..plant import Plant
+from ..projection import projection_function
+from ..scenarios.schema import CONTROLLER_NAMES, Gains, Scenario, from_dict, merge, to_dict
+from ..signals import SineBank
+from ..taylor import residue_bound, residue_rate_bound
+from .law import RESETS, Design
+
+WIDE = 1e12  # half-width of the "set" of an entry that never adapts (never active)
+
+
+def effective_gains(scenario: Scenario, name: str) -> Gains:
+    """``[control.gains]`` with ``[controllers.NAME]`` merged on top, validated."""
+    if name not in CONTROLLER_NAMES:
+        raise ScenarioError(f"controller: unknown name {name!r}; allowed: {', '.join(CONTROLLER_NAMES)}")
+    raw = merge(to_dict(scenario.control.gains), scenario.controllers.get(name, {}))
+    return from_dict(Gains, raw, f"controllers.{name}")
+
+
+def control_period(scenario: Scenario) -> float:
+    """The controller's period: Ts, or the RK4 substep in continuous mode."""
+    return scenario.loop.substep if scenario.loop.mode == "continuous" else scenario.loop.Ts
+
+
+def build_design(scenario: Scenario, name: str | None = None, plant: Plant | None = None) -> Design:
+    name = name or scenario.controller
+    g = effective_gains(scenario, name)
+    where = f"controllers.{name}"
+    plant = plant or Plant.from_spec(scenario.plant_spec)
+    c = scenario.control
+    model = get_model(c.design_model or scenario.plant_spec.model)
+    joints = np.asarray(c.joints or range(plant.n), dtype=np.int64)
+    if any(j < 0 or j >= plant.n for j in joints):
+        raise ScenarioError(f"control.joints: entries must be in 0..{plant.n - 1}")
+    n = joints.shape[0]
+    if model.n != n:
+        raise ScenarioError(f"control.design_model: {model.name!r} has {model.n} joint(s) but control.joints selects {n}")
+    same_model = model.name == plant.model.name and n == plant.n
+    open_loop = np.asarray(c.open_loop_torque or [0.0] * plant.n, float)
+    if open_loop.shape[0] != plant.n:
+        raise ScenarioError(f"control.open_loop_torque: needs {plant.n} entries (one per plant joint)")
+    if len(c.desired) != n:
+        raise ScenarioError(f"control.desired: needs {n} signal(s), one per controlled joint, got {len(c.desired)}")
+    for a, sig in enumerate(c.desired):
+        sig.check(f"control.desired[{a}]")
+    Kv = _per_joint(g.Kv, n, f"{where}.Kv")
+    lam = _per_joint(g.Lambda, n, f"{where}.Lambda")
+    Ts = control_period(scenario)
+
+    # --- what each controller estimates -----------------------------------------------
+    pnames = model.parameter_names
+    m = len(pnames)
+    adaptive = name in ("taylor-adaptive", "slotine-li", "slotine-li-bias")
+    if name == "taylor-adaptive":
+        for k in g.order:
+            if k not in pnames:
+                raise ScenarioError(f"{where}.order: unknown parameter {k!r}; allowed: {', '.join(pnames)}")
+        order = np.array([g.order.get(k, 1) for k in pnames], dtype=np.int64)
+        r = g.disturbance_order
+    else:
+        order = np.ones(m, dtype=np.int64)
+        r = 1 if name == "slotine-li-bias" else 0
+    if any(p < 1 for p in order):
+        raise ScenarioError(f"{where}.order: every order p must be an integer >= 1")
+    if r < 0:
+        raise ScenarioError(f"{where}.disturbance_order: must be an integer >= 0")
+    if g.friction not in ("estimate", "known", "none"):
+        raise ScenarioError(f"{where}.friction: must be 'estimate', 'known' or 'none', got {g.friction!r}")
+    if g.friction_sign not in ("dqr", "dq"):
+        raise ScenarioError(f"{where}.friction_sign: must be 'dqr' or 'dq', got {g.friction_sign!r}")
+    friction = g.friction if adaptive else ("known" if g.friction == "estimate" else g.friction)
+    fnames = model.friction_names
+    fric_col = np.arange(2 * n, dtype=np.int64) if friction != "none" else np.zeros(0, np.int64)
+    true_fric = np.concatenate([plant.friction[:plant.n][joints], plant.friction[plant.n:][joints]])
+
+    theta0, gamma, centre, hw, group, names = [], [], [], [], [], []
+    group_names: list[str] = []
+
+    def gid(label):
+        if label not in group_names:
+            group_names.append(label)
+        return group_names.index(label)
+
+    coef_param, coef_order = [], []
+    for i in range(int(order.max())):
+        for j, pn in enumerate(pnames):
+            if order[j] <= i:
+                continue
+            coef_param.append(j)
+            coef_order.append(i)
+            names.append(f"k{i}[{pn}]")
+            group.append(gid(f"k{i}"))
+            if adaptive:
+                gm, ce, h, x0 = _entry(g, pn, i, where)
+            else:
+                nom = g.nominal.get(pn)
+                if nom is None:
+                    raise ScenarioError(f"{where}.nominal.{pn}: needed (the {name} controller uses nominal parameters)")
+                gm, ce, h, x0 = 0.0, nom, WIDE, nom
+            gamma.append(gm); centre.append(ce); hw.append(h); theta0.append(x0)
+    for e in fric_col:
+        fn = fnames[e]
+        names.append(f"friction[{fn}]")
+        group.append(gid("friction"))
+        if friction == "estimate":
+            gm, ce, h, x0 = _entry(g, fn, 0, where)
+        else:
+            gm, ce, h, x0 = 0.0, float(true_fric[e]), WIDE, float(true_fric[e])
+        gamma.append(gm); centre.append(ce); hw.append(h); theta0.append(x0)
+    dist_joint, dist_order = [], []
+    for j in range(r):
+        for a in range(n):
+            dn = f"d{a + 1}"
+            dist_joint.append(a)
+            dist_order.append(j)
+            names.append(f"l{j}[{dn}]")
+            group.append(gid(f"l{j}"))
+            gm, ce, h, x0 = _entry(g, dn, j, where)
+            gamma.append(gm); centre.append(ce); hw.append(h); theta0.append(x0)
+
+    if not 0.0 < g.eps < 1.0:
+        raise ScenarioError(f"{where}.eps: must satisfy 0 < eps < 1, got {g.eps}")
+    if g.q_exponent < 2.0:
+        raise ScenarioError(f"{where}.q_exponent: must be >= 2, got {g.q_exponent}")
+    G = len(group_names)
+    eps = np.full(G, g.eps)
+    q_exp = np.full(G, g.q_exponent)
+    theta0 = np.asarray(theta0, float)
+    centre = np.asarray(centre, float)
+    hw = np.asarray(hw, float)
+    group = np.asarray(group, dtype=np.int64)
+    for k in range(G):
+        idx = group == k
+        P = projection_function(theta0[idx], centre[idx], hw[idx], eps[k], q_exp[k])
+        if P > 1.0:
+            raise ScenarioError(f"{where}.initial: the initial estimates of group {group_names[k]} lie outside their projection set (P = {P:.3g} > 1)")
+
+    # --- interval and residue bounds (5), (7), (9) --------------------------------------
+    if name == "taylor-adaptive":
+        if g.reset not in RESETS:
+            raise ScenarioError(f"{where}.reset: must be one of {', '.join(RESETS)}, got {g.reset!r}")
+        ratio = g.interval / Ts
+        k = round(ratio)
+        if k < 1 or abs(ratio - k) > 1e-6 * max(1.0, ratio):
+            raise ScenarioError(f"{where}.interval: T must be a whole number (>= 1) of control periods {Ts:g} s, got {g.interval:g} s")
+        interval_samples = int(k)
+        T = k * Ts
+    else:
+        interval_samples, T = 0, math.inf
+    c_phi = np.zeros(m)
+    c_d = np.zeros(n)
+    robust_mode = g.robust if name in ("taylor-adaptive", "robust") else "off"
+    if robust_mode not in ("bounds", "given", "off"):
+        raise ScenarioError(f"{where}.robust: must be 'bounds', 'given' or 'off', got {g.robust!r}")
+    if g.residue_window not in ("interval", "elapsed"):
+        raise ScenarioError(f"{where}.residue_window: must be 'interval' or 'elapsed', got {g.residue_window!r}")
+    if g.boundary_layer < 0:
+        raise ScenarioError(f"{where}.boundary_layer: must be >= 0 (0 = sgn), got {g.boundary_layer}")
+    dist_bank = SineBank([plant.dist.signals[j] for j in joints]) if same_model or n == plant.n else None
+    if robust_mode == "off":
+        dphi, ddphi, dd = np.zeros(m), np.zeros(m), np.zeros(n)
+    elif robust_mode == "given":
+        dphi = _vec(g.residue.get("phi"), m, f"{where}.residue.phi")
+        ddphi = _vec(g.residue.get("phi_rate"), m, f"{where}.residue.phi_rate")
+        dd = _vec(g.residue.get("d"), n, f"{where}.residue.d")
+    elif name == "robust":
+        dphi = np.array([_known(g.parameter_error, pn, lambda j=j: _sup_error(plant, j, g.nominal[pnames[j]]),
+                                same_model, f"{where}.parameter_error") for j, pn in enumerate(pnames)])
+        ddphi = np.array([_known(g.parameter_rate, pn, lambda j=j: plant.phi.derivative_bound(1)[j],
+                                 same_model, f"{where}.parameter_rate") for j, pn in enumerate(pnames)])
+        if g.disturbance_bound:
+            dd = _vec(g.disturbance_bound, n, f"{where}.disturbance_bound")
+        elif dist_bank is not None and same_model:
+            dd = dist_bank.derivative_bound(0)
+        else:
+            raise ScenarioError(f"{where}.disturbance_bound: needed (the true disturbance is not a known signal of the design model)")
+    else:
+        c_phi = np.array([_known(g.derivative_bound, pn, lambda j=j: plant.phi.derivative_bound(int(order[j]))[j],
+                                 same_model, f"{where}.derivative_bound") for j, pn in enumerate(pnames)])
+        if g.disturbance_derivative_bound:
+            c_d = _vec(g.disturbance_derivative_bound, n, f"{where}.disturbance_derivative_bound")
+        elif same_model and dist_bank is not None:
+            c_d = dist_bank.derivative_bound(r)
+        else:
+            raise ScenarioError(f"{where}.disturbance_derivative_bound: needed (c_r of the disturbance seen by the design model)")
+        dphi = np.array([residue_bound(c_phi[j], T, int(order[j])) for j in range(m)])  # (5)
+        ddphi = np.array([residue_rate_bound(c_phi[j], T, int(order[j])) for j in range(m)])  # (7)
+        dd = np.array([residue_bound(c_d[a], T, r) if r > 0 else c_d[a] for a in range(n)])  # (9)
+
+    return Design(
+        name=name, model=model, joints=joints, open_loop=open_loop, desired=SineBank(c.desired),
+        Kv=Kv, lam=lam, Ts=Ts, interval_samples=interval_samples, reset=g.reset,
+        coef_param=np.asarray(coef_param, np.int64), coef_order=np.asarray(coef_order, np.int64),
+        fric_col=fric_col, friction_sign=g.friction_sign,
+        dist_joint=np.asarray(dist_joint, np.int64), dist_order=np.asarray(dist_order, np.int64),
+        theta0=theta0, gamma=np.asarray(gamma, float), centre=centre, half_width=hw, group=group,
+        eps=eps, q_exp=q_exp, group_names=tuple(group_names),
+        dphi=np.asarray(dphi, float), ddphi=np.asarray(ddphi, float), dd=np.asarray(dd, float),
+        residue_scale=np.ones(1), residue_elapsed=(g.residue_window == "elapsed" and robust_mode == "bounds"),
+        order_phi=order, order_d=r, boundary_layer=g.boundary_layer,
+        feedforward_desired=(name == "pd-ff"), theta_names=tuple(names), c_phi=c_phi, c_d=c_d,
+    )
+
+
+def _per_joint(values, n, where):
+    v = np.asarray(values, float)
+    if v.shape != (n,):
+        raise ScenarioError(f"{where}: needs {n} value(s), one per controlled joint, got {len(values)}")
+    if np.any(v <= 0):
+        raise ScenarioError(f"{where}: every entry must be > 0 (a positive definite diagonal gain)")
+    return v
+
+
+def _vec(values, n, where):
+    if values is None:
+        raise ScenarioError(f"{where}: needed")
+    v = np.asarray(values, float)
+    if v.shape != (n,) or np.any(v < 0):
+        raise ScenarioError(f"{where}: needs {n} value(s) >= 0")
+    return v
+
+
+def _entry(g: Gains, key: str, i: int, where: str):
+    """(gamma, centre, half_width, initial) of coefficient i of ``key``."""
+    gm = g.gamma.get(key)
+    if gm is None or len(gm) <= i:
+        raise ScenarioError(f"{where}.gamma.{key}: needs a gain for coefficient {i} (a list indexed by order)")
+    if gm[i] <= 0:
+        raise ScenarioError(f"{where}.gamma.{key}[{i}]: must be > 0")
+    st = g.sets.get(key)
+    if st is None or len(st.centre) <= i:
+        raise ScenarioError(f"{where}.sets.{key}: needs centre and half_width for coefficient {i}")
+    st.check(f"{where}.sets.{key}")
+    x0 = g.initial.get(key)
+    x = st.centre[i] if x0 is None or len(x0) <= i else x0[i]
+    return gm[i], st.centre[i], st.half_width[i], x
+
+
+def _known(table, key, compute, same_model, where):
+    if key in table:
+        if table[key] < 0:
+            raise ScenarioError(f"{where}.{key}: must be >= 0")
+        return float(table[key])
+    if not same_model:
+        raise ScenarioError(f"{where}.{key}: needed (the design model differs from the plant, so it cannot be computed)")
+    return float(compute())
+
+
+def _sup_error(plant: Plant, j: int, nominal: float) -> float:
+    s = plant.phi.signals[j]
+    return abs(s.offset - nominal) + float(np.sum(np.abs(s.amplitude)))

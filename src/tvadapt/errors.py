@@ -1,0 +1,5 @@
+"""The one exception a user sees: a bad input, named by where it came from."""
+
+
+class ScenarioError(ValueError):
+    """Bad input: the message names the file or field and what is allowed (one line)."""

@@ -1,0 +1,69 @@
+"""The Lyapunov function (18) along a run, with the true Taylor coefficients of each interval.
+
+    V = 1/2 s^T M(q, phi) s + 1/2 sum_e (theta_hat_e - theta_e)^2 / gamma_e              (18)
+
+over the entries that adapt (gamma_e > 0), where theta_e is the true coefficient for the
+interval that the sample lies in: ``k_{i,j} = phi_j^(i)(t0) / i!``, ``l_{j,a} = d_a^(j)(t0) / j!``
+(4), (8), the true friction coefficients for friction entries. V may jump at interval boundaries
+(the true coefficients change there; NOTES 3). Where the plant's signals are known in closed form
+the derivatives are exact; for the reduced two-link model they are finite differences of the
+logged true I(t), d(t) (second-order central, at the control rate).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def true_coefficients(D, plant, times, t0s, log) -> np.ndarray:
+    """theta_true per sample (len(times), n_theta)."""
+    N = times.shape[0]
+    Tc = D.Ts
+    same = plant.model.name == D.model.name and D.joints.shape[0] == plant.n
+    theta = np.tile(D.theta0, (N, 1))  # non-adapting entries: irrelevant (gamma = 0)
+    idx0 = np.clip(np.rint(t0s / Tc).astype(int), 0, N - 1)
+
+    def series_derivative(x, order):
+        for _ in range(order):
+            x = np.gradient(x, Tc, edge_order=2) if x.shape[0] > 2 else np.zeros_like(x)
+        return x
+
+    for e in range(D.coef_param.shape[0]):
+        j, i = D.coef_param[e], D.coef_order[e]
+        if same:
+            vals = plant.phi.values(t0s, i)[:, j]
+        else:
+            vals = series_derivative(log["phi_true"][:, j], i)[idx0]
+        theta[:, e] = vals / math.factorial(i)
+    base = D.coef_param.shape[0]
+    fr = np.concatenate([plant.friction[: plant.n][D.joints], plant.friction[plant.n:][D.joints]])
+    for e, c in enumerate(D.fric_col):
+        theta[:, base + e] = fr[c]
+    base += D.fric_col.shape[0]
+    for e in range(D.dist_joint.shape[0]):
+        a, j = D.dist_joint[e], D.dist_order[e]
+        if same:
+            vals = plant.dist.values(t0s, j)[:, a]
+        else:
+            vals = series_derivative(log["d_true"][:, a], j)[idx0]
+        theta[:, base + e] = vals / math.factorial(j)
+    return theta
+
+
+def lyapunov_function(D, plant, times, t0s, log) -> np.ndarray:
+    q = log["q"][:, D.joints]
+    dq = log["dq"][:, D.joints]
+    e = q - log["qd"]
+    s = (dq - log["dqd"]) + D.lam * e  # the true e_v, from the true state
+    V = np.empty(times.shape[0])
+    for k in range(times.shape[0]):
+        M = D.model.mass_matrix(q[k], log["phi_true"][k])
+        V[k] = 0.5 * s[k] @ M @ s[k]
+    if D.adapts:
+        tt = true_coefficients(D, plant, times, t0s, log)
+        err = log["theta"] - tt
+        w = np.where(D.gamma > 0, 1.0 / D.gamma_safe, 0.0)
+        V += 0.5 * (err**2 * w).sum(axis=1)
+    return V

@@ -1,0 +1,82 @@
+"""Figures of merit of a run, each a pure function of the Result (formulas in the docstrings)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .projection import projection_function
+
+
+def _lists(x) -> list:
+    return [float(v) for v in np.atleast_1d(x)]
+
+
+def estimates_within_sets(result) -> bool:
+    """Every adapting estimate group has P(theta_hat) <= 1 (13) at every sample."""
+    D = result.design
+    if not D.adapts:
+        return True
+    return bool(np.all(group_P(result) <= 1.0 + 1e-12))
+
+
+def group_P(result) -> np.ndarray:
+    """P (13) of each projection group at each sample: shape (N, n_groups)."""
+    D = result.design
+    G = len(D.group_names)
+    out = np.zeros((result.t.shape[0], G))
+    for g in range(G):
+        idx = D.group == g
+        for k in range(result.t.shape[0]):
+            out[k, g] = projection_function(result.theta[k, idx], D.centre[idx], D.half_width[idx], D.eps[g], D.q_exp[g])
+    return out
+
+
+def lyapunov_jumps(result) -> np.ndarray:
+    """V(after) - V(before) at each interval boundary (where t0 changes)."""
+    if result.V is None or result.V.shape[0] < 2:
+        return np.zeros(0)
+    b = np.flatnonzero(np.diff(result.t0) > 0) + 1
+    return result.V[b] - result.V[b - 1]
+
+
+def compute_metrics(result) -> dict:
+    """The metrics.json of a run.
+
+    peak/rms error: max|e| and sqrt(mean e^2) per controlled joint, whole run and for
+    t >= settle_time; torque: max|tau| and rms per plant joint (applied torque);
+    torque_variation_per_s: sum_k |tau_{k+1} - tau_k| / duration at the control rate, the
+    chattering figure; peak_robust_term: max |rho sgn(s)|; estimates_within_sets: P <= 1 always.
+    """
+    sc = result.scenario
+    e = result.e
+    settle = sc.loop.settle_time
+    m = result.t >= settle
+    dur = max(result.t[-1] - result.t[0], result.design.Ts) if result.t.shape[0] > 1 else result.design.Ts
+    tv = np.abs(np.diff(result.tau, axis=0)).sum(axis=0) / dur
+    out = {
+        "scenario": sc.name,
+        "controller": result.controller,
+        "status": result.status,
+        "complete": bool(result.complete),
+        "peak_error": _lists(np.abs(e).max(axis=0)),
+        "rms_error": _lists(np.sqrt((e**2).mean(axis=0))),
+        "peak_error_settled": _lists(np.abs(e[m]).max(axis=0)) if m.any() else None,
+        "rms_error_settled": _lists(np.sqrt((e[m] ** 2).mean(axis=0))) if m.any() else None,
+        "settle_time": float(settle),
+        "peak_torque": _lists(np.abs(result.tau).max(axis=0)),
+        "rms_torque": _lists(np.sqrt((result.tau**2).mean(axis=0))),
+        "torque_variation_per_s": _lists(tv),
+        "peak_robust_term": _lists(np.abs(result.robust).max(axis=0)),
+        "estimates_within_sets": estimates_within_sets(result),
+    }
+    if result.V is not None:
+        jumps = lyapunov_jumps(result)
+        out["lyapunov"] = {
+            "V_initial": float(result.V[0]),
+            "V_final": float(result.V[-1]),
+            "V_max": float(result.V.max()),
+            "boundaries": int(jumps.shape[0]),
+            "largest_jump": float(jumps.max()) if jumps.size else 0.0,
+            "positive_jump_fraction": float((jumps > 0).mean()) if jumps.size else 0.0,
+        }
+    return out

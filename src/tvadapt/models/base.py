@@ -1,0 +1,91 @@
+"""The model contract: a rigid mechanical system (1) that is linear in its parameters.
+
+A model is the plant's structure without its numbers. For parameters ``phi`` (length m):
+
+    M(q, phi) ddq + C(q, dq, phi) dq + F dq + g(q, phi) = tau + d(t)        (1)
+
+with ``F = M(q, dphi/dt)`` (the part of dM/dt due to the parameters changing; it is what makes
+Property III, skew-symmetry of ``dM/dt - 2C - F``, hold) and
+
+    regressor(q, dq, dqr, ddqr) @ phi   == M(q, phi) ddqr + C(q, dq, phi) dqr + g(q, phi)   (Y1, eq. 2)
+    inertia_regressor(q, x) @ dphi       == M(q, dphi) x                                      (Y2, eq. 2)
+
+Friction is not part of phi: it has a term of its own (``friction_regressor``), with per-joint
+viscous and Coulomb coefficients ``[fv_1..fv_n, fc_1..fc_n]``. All numeric methods are plain
+functions of floats and arrays (no Python objects inside), so a later compilation step can use
+them unchanged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class MechanicalModel:
+    """Base class: subclasses set ``name``, ``n``, ``parameter_names`` and the five matrices."""
+
+    name: str = "abstract"
+    n: int = 0
+    parameter_names: tuple[str, ...] = ()
+
+    @property
+    def m(self) -> int:
+        return len(self.parameter_names)
+
+    @property
+    def friction_names(self) -> tuple[str, ...]:
+        return tuple(f"fv{j + 1}" for j in range(self.n)) + tuple(f"fc{j + 1}" for j in range(self.n))
+
+    # -- the structure --------------------------------------------------------------------
+    def mass_matrix(self, q, phi):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def coriolis_matrix(self, q, dq, phi):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def gravity(self, q, phi):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def regressor(self, q, dq, dqr, ddqr):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def inertia_regressor(self, q, x):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    # -- derived quantities ---------------------------------------------------------------
+    def F_matrix(self, q, dphi):
+        """F = M(q, dphi): the parameter-rate part of dM/dt (Property II/III)."""
+        return self.mass_matrix(q, dphi)
+
+    def friction_regressor(self, dq, dsign):
+        """Columns for [fv_1..fv_n, fc_1..fc_n]: ``diag(dq)`` and ``diag(sgn(dsign))``."""
+        return friction_regressor(np.asarray(dq, float), np.asarray(dsign, float))
+
+    def forward_dynamics(self, q, dq, tau, phi, dphi, friction):
+        """ddq from (1): M^-1 (tau - C dq - F dq - g - friction), ``tau`` already including d(t)."""
+        M = self.mass_matrix(q, phi)
+        rhs = (tau - self.coriolis_matrix(q, dq, phi) @ dq - self.F_matrix(q, dphi) @ dq
+               - self.gravity(q, phi) - friction_torque(dq, friction))
+        return np.linalg.solve(M, rhs)
+
+    def kinetic_energy(self, q, dq, phi):
+        return 0.5 * dq @ self.mass_matrix(q, phi) @ dq
+
+    def potential_energy(self, q, phi):
+        """Potential energy with g = dV/dq; zero for the built-in horizontal models."""
+        return 0.0
+
+
+def friction_regressor(dq, dsign):
+    n = dq.shape[0]
+    Yf = np.zeros((n, 2 * n))
+    for j in range(n):
+        Yf[j, j] = dq[j]
+        Yf[j, n + j] = np.sign(dsign[j])
+    return Yf
+
+
+def friction_torque(dq, friction):
+    """Viscous plus Coulomb friction, ``fv*dq + fc*sgn(dq)`` per joint; friction = [fv..., fc...]."""
+    n = dq.shape[0]
+    return friction[:n] * dq + friction[n:] * np.sign(dq)

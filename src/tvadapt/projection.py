@@ -1,0 +1,349 @@
+"""Smooth parameter projection (Pomet-Praly), eqs. (12)-(14), and its
+discrete-time safeguard.
+
+For one group of estimates ``theta`` (length m) with centre ``rho``,
+half-widths ``sigma > 0``, ``0 < eps < 1`` and ``q >= 2``, with
+``u = (theta - rho) / sigma``:
+
+    P(theta) = (2/eps) [ sum_j |u_j|^q - 1 + eps ]                       (13)
+
+``{P <= 0}`` is the inner set, ``{P <= 1} = {sum_j |u_j|^q <= 1 - eps/2}``
+the set the estimates never leave.  ``P`` is convex (a sum of convex
+``|u_j|^q``, q >= 2).  With ``y = Gamma * (raw gradient)``, Gamma diagonal
+positive (the vector ``gamma``), the Gamma-weighted projection (14) is
+
+    Proj(theta, y) = y                                  if P <= 0 or dP.y <= 0
+                   = y - P (dP.y) Gamma dP^T / (dP Gamma dP^T)    otherwise (14)
+
+(``dP`` = gradient of P as a row).  The factor ``P`` is capped at 1, which
+changes nothing on the domain ``P <= 1`` of (14) and keeps the law finite
+for any argument.
+
+Why (a) never increases the Lyapunov term ``V = tt^T Gamma^-1 tt``
+(``tt = theta - theta*``) relative to the unprojected step, when
+``P(theta*) <= 0`` and ``P(theta) <= 1``: where Proj differs from y,
+``Proj = y - a Gamma dP^T`` with ``a = P (dP.y) / (dP Gamma dP^T) >= 0``, so in
+the Gamma^-1 norm
+
+    |tt + Proj|^2 - |tt + y|^2 = -2 a dP.tt + a^2 dP Gamma dP^T - 2 a dP.y
+                               = -2 a dP.tt - a (dP.y) (2 - P).
+
+By convexity ``dP(theta).(theta - theta*) >= P(theta) - P(theta*) >= 0``
+(P(theta) > 0 >= P(theta*) on the active branch), and ``a (dP.y) >= 0``,
+``2 - P >= 1``: both terms are <= 0.  Dropping the quadratic terms gives the
+continuous-time statement ``tt^T Gamma^-1 Proj <= tt^T Gamma^-1 y``.
+
+The discrete (Euler) step ``theta + Proj(theta, step)`` may still leave
+``{P <= 1}``.  Step (b) then replaces it by its metric projection in the
+Gamma^-1 norm onto that closed convex set.  The projection onto a closed
+convex set is non-expansive: for any point ``theta*`` of the set,
+``|Pi(z) - theta*| <= |z - theta*|`` (from the variational inequality
+``(z - Pi(z))^T Gamma^-1 (theta* - Pi(z)) <= 0``).  So (b) does not increase
+V either, and (a)+(b) together give ``V(theta+) <= V(theta + step)``.
+
+Metric projection: in u-coordinates the problem is
+``min sum_j a_j (u_j - w_j)^2  s.t.  sum_j |u_j|^q <= r``, with
+``a_j = sigma_j^2 / gamma_j``, ``w = (z - rho)/sigma``, ``r = 1 - eps/2``.
+KKT: ``u_j = sign(w_j) v_j`` where ``v_j`` solves the monotone scalar
+equation ``v + lam_j v^(q-1) = |w_j|``, ``lam_j = mu q / (2 a_j)``; the
+multiplier ``mu >= 0`` makes ``sum_j v_j^q = r``.  The scalar equations are
+solved by safeguarded Newton (convex, started from the right end of a
+bracket tight to a factor 2), ``mu`` by bisection on ``[0, mu_hi]`` with an
+explicit feasible ``mu_hi``; the feasible end of the bracket is returned and
+then checked with :func:`projection_function` itself, so the result has
+``P <= 1`` exactly as computed.
+
+All functions are plain loops over float64 arrays (int64 group ids) so that
+``numba.njit`` can compile them unchanged.  Working with ``u`` (and ratios
+``|u_j| / max|u|``) avoids overflow for large q.
+"""
+
+import math
+
+import numpy as np
+
+__all__ = [
+    "projection_function",
+    "projection_gradient",
+    "smooth_projection",
+    "metric_projection",
+    "project_step",
+    "clip_to_set",
+    "validate_projection_parameters",
+]
+
+_NEWTON_ITERS = 60
+_MU_ITERS = 200
+_SHRINK_ITERS = 64
+
+
+def projection_function(theta, centre, half_width, eps, q):
+    """P(theta) of eq. (13) for one group.
+
+    Evaluated as ``umax^q sum (|u_j|/umax)^q``; returns ``inf`` (without an
+    overflow) when ``umax^q`` exceeds the float64 range.
+    """
+    m = theta.shape[0]
+    umax = 0.0
+    for j in range(m):
+        umax = max(umax, abs((theta[j] - centre[j]) / half_width[j]))
+    if umax == 0.0:
+        return (2.0 / eps) * (eps - 1.0)
+    if q * math.log(umax) > 700.0:
+        return math.inf
+    s = 0.0
+    for j in range(m):
+        s += (abs((theta[j] - centre[j]) / half_width[j]) / umax) ** q
+    return (2.0 / eps) * (umax**q * s - 1.0 + eps)
+
+
+def projection_gradient(theta, centre, half_width, eps, q, out=None):
+    """Gradient of (13): ``dP/dtheta_j = (2/eps) q |u_j|^(q-1) sign(u_j) / sigma_j``."""
+    m = theta.shape[0]
+    if out is None:
+        out = np.empty(m)
+    for j in range(m):
+        u = (theta[j] - centre[j]) / half_width[j]
+        out[j] = (2.0 / eps) * q * math.copysign(abs(u) ** (q - 1.0), u) / half_width[j]
+    return out
+
+
+def smooth_projection(theta, y, gamma, centre, half_width, eps, q):
+    """Gamma-weighted smooth projection Proj(theta, y), eq. (14) (corrected).
+
+    ``y`` is the unprojected update (Gamma times the raw gradient).  Returns
+    ``y`` if ``P(theta) <= 0`` or ``dP.y <= 0``, else
+    ``y - min(P, 1) (dP.y) Gamma dP^T / (dP Gamma dP^T)``.  The direction is
+    computed from ``|u_j|^(q-1)`` scaled by ``max|u|`` (the formula is
+    invariant to scaling of dP), so no overflow occurs.
+    """
+    m = theta.shape[0]
+    out = y.copy()
+    P = projection_function(theta, centre, half_width, eps, q)
+    if not P > 0.0:
+        return out
+    umax = 0.0
+    for j in range(m):
+        umax = max(umax, abs((theta[j] - centre[j]) / half_width[j]))
+    g = np.empty(m)  # dP up to a positive factor
+    for j in range(m):
+        u = (theta[j] - centre[j]) / half_width[j]
+        g[j] = math.copysign((abs(u) / umax) ** (q - 1.0), u) / half_width[j]
+    gy = 0.0
+    gGg = 0.0
+    for j in range(m):
+        gy += g[j] * y[j]
+        gGg += g[j] * gamma[j] * g[j]
+    if not (gy > 0.0 and gGg > 0.0):
+        return out
+    a = min(P, 1.0) * gy / gGg
+    for j in range(m):
+        out[j] = y[j] - a * gamma[j] * g[j]
+    return out
+
+
+def _solve_scalar(b, lam, q):
+    """Root ``v`` in ``[0, b]`` of ``v + lam v^(q-1) = b`` (``b >= 0``, q >= 2).
+
+    Bracket ``[lo, hi]``: ``hi = min(b, (b/lam)^(1/(q-1)))`` has g(hi) >= 0 and
+    ``lo = min(b/2, (b/(2 lam))^(1/(q-1)))`` has g(lo) <= 0.  g is increasing
+    and convex, so Newton from ``hi`` decreases monotonically; iterates
+    leaving the bracket are replaced by bisection.
+    """
+    if b <= 0.0:
+        return 0.0
+    if lam <= 0.0:
+        return b
+    lb = math.log(b)
+    ll = math.log(lam)
+    hi = min(b, math.exp((lb - ll) / (q - 1.0)))
+    lo = min(0.5 * b, math.exp((lb - ll - math.log(2.0)) / (q - 1.0)))
+    v = hi
+    for _ in range(_NEWTON_ITERS):
+        g = v + lam * v ** (q - 1.0) - b
+        if g == 0.0:
+            return v
+        if g > 0.0:
+            hi = v
+        else:
+            lo = v
+        dg = 1.0 + lam * (q - 1.0) * v ** (q - 2.0)
+        vn = v - g / dg
+        if not (lo < vn < hi):
+            vn = 0.5 * (lo + hi)
+        if abs(vn - v) <= 1e-16 * v or hi - lo <= 1e-16 * hi:
+            v = vn
+            break
+        v = vn
+    return v
+
+
+def _sum_at(mu, w, a, q, v):
+    """Fill ``v`` with the KKT radii for multiplier ``mu``; return ``sum v^q``."""
+    s = 0.0
+    for j in range(w.shape[0]):
+        v[j] = _solve_scalar(abs(w[j]), mu * q / (2.0 * a[j]), q)
+        s += v[j] ** q
+    return s
+
+
+def metric_projection(z, gamma, centre, half_width, eps, q):
+    """Gamma^-1-weighted projection of ``z`` onto ``{P <= 1}`` for one group.
+
+    ``argmin_x sum_j (x_j - z_j)^2 / gamma_j  s.t.  P(x) <= 1``.  Returns a
+    copy of ``z`` if it already satisfies ``P(z) <= 1``; otherwise a point
+    with ``P <= 1`` exactly (as evaluated by :func:`projection_function`).
+    See the module docstring for the algorithm.
+    """
+    m = z.shape[0]
+    if projection_function(z, centre, half_width, eps, q) <= 1.0:
+        return z.copy()
+    r = 1.0 - 0.5 * eps
+    w = np.empty(m)
+    a = np.empty(m)
+    for j in range(m):
+        w[j] = (z[j] - centre[j]) / half_width[j]
+        a[j] = half_width[j] * half_width[j] / gamma[j]
+    # Feasible upper multiplier: with v_j <= (2 a_j |w_j| / (mu q))^(1/(q-1)),
+    # sum v_j^q <= r once mu >= (2/q) (sum (a_j |w_j|)^p' / r)^(1/p'), p' = q/(q-1).
+    pc = q / (q - 1.0)
+    big = 0.0
+    for j in range(m):
+        big = max(big, a[j] * abs(w[j]))
+    acc = 0.0
+    for j in range(m):
+        acc += (a[j] * abs(w[j]) / big) ** pc
+    mu_hi = (2.0 / q) * big * (acc / r) ** (1.0 / pc) * (1.0 + 1e-12)
+    mu_lo = 0.0
+    v = np.empty(m)
+    v_hi = np.empty(m)
+    s = _sum_at(mu_hi, w, a, q, v_hi)
+    while s > r:  # guard against round-off in the bound (rarely, if ever, runs)
+        mu_lo = mu_hi
+        mu_hi *= 2.0
+        s = _sum_at(mu_hi, w, a, q, v_hi)
+    for _ in range(_MU_ITERS):
+        mu = 0.5 * (mu_lo + mu_hi)
+        if not (mu_lo < mu < mu_hi):
+            break
+        s = _sum_at(mu, w, a, q, v)
+        if s > r:
+            mu_lo = mu
+        else:
+            mu_hi = mu
+            for j in range(m):
+                v_hi[j] = v[j]
+        if mu_hi - mu_lo <= 1e-15 * mu_hi:
+            break
+    # Feasible end of the bracket; shrink toward the centre until P <= 1 holds
+    # as evaluated (round-off in rho + sigma u).  The centre itself has P < 0.
+    x = np.empty(m)
+    scale = 1.0
+    for k in range(_SHRINK_ITERS):
+        for j in range(m):
+            x[j] = centre[j] + half_width[j] * math.copysign(scale * v_hi[j], w[j])
+        if projection_function(x, centre, half_width, eps, q) <= 1.0:
+            return x
+        scale *= 1.0 - 2.0 ** (k - 52)
+    for j in range(m):
+        x[j] = centre[j]
+    return x
+
+
+def _group_indices(group, g):
+    """Indices ``j`` with ``group[j] == g`` (int64 array)."""
+    n = 0
+    for j in range(group.shape[0]):
+        if group[j] == g:
+            n += 1
+    idx = np.empty(n, dtype=np.int64)
+    k = 0
+    for j in range(group.shape[0]):
+        if group[j] == g:
+            idx[k] = j
+            k += 1
+    return idx
+
+
+def project_step(theta, step, gamma, centre, half_width, eps, q, group, n_groups):
+    """One projected estimator step, group by group.
+
+    ``theta, step, gamma, centre, half_width``: length-N float64 vectors
+    (``step`` = Gamma times the raw gradient integrated over the sample);
+    ``group``: int64 group id per component in ``0..n_groups-1``; ``eps``,
+    ``q``: float64 arrays of length ``n_groups``.  For each group:
+    (a) ``theta+ = theta + Proj(theta, step)`` (14); (b) if ``P(theta+) > 1``,
+    ``theta+`` is replaced by its Gamma^-1 metric projection onto
+    ``{P <= 1}``.  Requires ``P(theta) <= 1`` per group for the Lyapunov
+    property; the result always has ``P <= 1`` per group.
+    """
+    out = theta.copy()
+    for g in range(n_groups):
+        idx = _group_indices(group, g)
+        if idx.shape[0] == 0:
+            continue
+        th = theta[idx]
+        ga = gamma[idx]
+        ce = centre[idx]
+        hw = half_width[idx]
+        d = smooth_projection(th, step[idx], ga, ce, hw, eps[g], q[g])
+        new = metric_projection(th + d, ga, ce, hw, eps[g], q[g])
+        for k in range(idx.shape[0]):
+            out[idx[k]] = new[k]
+    return out
+
+
+def clip_to_set(theta, gamma, centre, half_width, eps, q, group, n_groups):
+    """Step (b) of :func:`project_step` alone: per group, the Gamma^-1 metric
+    projection onto ``{P <= 1}`` (identity for groups already inside).  Used
+    after re-centring the estimates at an interval boundary."""
+    out = theta.copy()
+    for g in range(n_groups):
+        idx = _group_indices(group, g)
+        if idx.shape[0] == 0:
+            continue
+        new = metric_projection(theta[idx], gamma[idx], centre[idx], half_width[idx], eps[g], q[g])
+        for k in range(idx.shape[0]):
+            out[idx[k]] = new[k]
+    return out
+
+
+def validate_projection_parameters(gamma, centre, half_width, eps, q, group, n_groups):
+    """Check the set-up arguments of :func:`project_step` once (not hot).
+
+    Raises ``ValueError`` naming the offending argument.  Returns the
+    arguments converted to contiguous float64 / int64 arrays (and int
+    ``n_groups``) in the same order.
+    """
+    if isinstance(n_groups, bool) or not isinstance(n_groups, (int, np.integer)) or n_groups < 1:
+        raise ValueError(f"n_groups must be an integer >= 1, got {n_groups!r}")
+    n_groups = int(n_groups)
+    vecs = []
+    for name, v in (("gamma", gamma), ("centre", centre), ("half_width", half_width)):
+        arr = np.ascontiguousarray(v, dtype=np.float64)
+        if arr.ndim != 1 or not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be a 1-D array of finite numbers")
+        vecs.append(arr)
+    gamma, centre, half_width = vecs
+    if not (gamma.shape == centre.shape == half_width.shape):
+        raise ValueError(
+            f"gamma, centre and half_width must have equal lengths, got "
+            f"{gamma.size}, {centre.size}, {half_width.size}"
+        )
+    if np.any(gamma <= 0):
+        raise ValueError("gamma must be > 0 componentwise")
+    if np.any(half_width <= 0):
+        raise ValueError("half_width must be > 0 componentwise")
+    group_arr = np.asarray(group)
+    if group_arr.shape != gamma.shape or group_arr.dtype.kind not in "iu":
+        raise ValueError(f"group must be an integer array of length {gamma.size}")
+    if np.any(group_arr < 0) or np.any(group_arr >= n_groups):
+        raise ValueError(f"group ids must be in 0..{n_groups - 1}")
+    group_arr = np.ascontiguousarray(group_arr, dtype=np.int64)
+    eps = np.ascontiguousarray(eps, dtype=np.float64).reshape(-1)
+    q = np.ascontiguousarray(q, dtype=np.float64).reshape(-1)
+    if eps.shape != (n_groups,) or not np.all((eps > 0) & (eps < 1)):
+        raise ValueError(f"eps must be {n_groups} value(s) with 0 < eps < 1")
+    if q.shape != (n_groups,) or not np.all(np.isfinite(q) & (q >= 2)):
+        raise ValueError(f"q must be {n_groups} finite value(s) >= 2")
+    return gamma, centre, half_width, eps, q, group_arr, n_groups

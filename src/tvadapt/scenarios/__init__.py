@@ -1,0 +1,39 @@
+"""Scenarios: the schema, TOML input and output, validation, and the built-in ones."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from ..errors import ScenarioError
+from .io import dumps, load, loads
+from .schema import CONTROLLER_NAMES, Scenario
+
+
+def builtin_names() -> list[str]:
+    files = resources.files(__package__).joinpath("builtin")
+    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
+
+
+def builtin_text(name: str) -> str:
+    if name not in builtin_names():
+        import difflib
+        near = difflib.get_close_matches(name, builtin_names(), n=1)
+        hint = f" (did you mean {near[0]!r}?)" if near else ""
+        raise ScenarioError(f"scenario: no built-in scenario {name!r}{hint}; built-in: {', '.join(builtin_names())}")
+    return resources.files(__package__).joinpath("builtin", f"{name}.toml").read_text(encoding="utf-8")
+
+
+def scenario(name_or_path) -> Scenario:
+    """A built-in scenario by name, or a scenario TOML file by path."""
+    if isinstance(name_or_path, Scenario):
+        return name_or_path
+    s = str(name_or_path)
+    if s in builtin_names():
+        return loads(builtin_text(s), s)
+    if s.endswith(".toml") or Path(s).exists():
+        return load(s)
+    return loads(builtin_text(s), s)  # raises with the list of names
+
+
+__all__ = ["Scenario", "CONTROLLER_NAMES", "scenario", "builtin_names", "builtin_text", "load", "loads", "dumps"]

@@ -1,0 +1,243 @@
+"""The scenario as data: frozen dataclasses, read from and written to plain dicts (TOML).
+
+Every field is checked at the boundary; an unknown key is an error that names the nearest valid
+one; nothing read is ever evaluated as code. Units: SI, angles in rad, frequencies in Hz.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import functools
+import math
+import typing
+from dataclasses import dataclass, field
+
+from ..errors import ScenarioError
+
+CONTROLLER_NAMES = ("taylor-adaptive", "robust", "slotine-li", "slotine-li-bias", "pd-ff")
+
+
+@dataclass(frozen=True)
+class Signal:
+    """``offset + sum_k amplitude_k sin(2 pi frequency_k t + phase_k)``; a bare number is a constant."""
+
+    offset: float = 0.0
+    amplitude: tuple[float, ...] = ()
+    frequency: tuple[float, ...] = ()
+    phase: tuple[float, ...] = ()
+
+    def check(self, where: str) -> None:
+        k = len(self.amplitude)
+        if len(self.frequency) != k or len(self.phase) not in (0, k):
+            raise ScenarioError(f"{where}: amplitude, frequency (and phase, if given) must have the same length")
+        if any(f < 0 for f in self.frequency):
+            raise ScenarioError(f"{where}.frequency: must be >= 0 Hz")
+
+
+@dataclass(frozen=True)
+class ProjectionSet:
+    """Per-coefficient centre rho and half-width sigma of the projection set (12); index = order i."""
+
+    centre: tuple[float, ...] = ()
+    half_width: tuple[float, ...] = ()
+
+    def check(self, where: str) -> None:
+        if len(self.centre) != len(self.half_width):
+            raise ScenarioError(f"{where}: centre and half_width must have the same length")
+        if any(not (h > 0) for h in self.half_width):
+            raise ScenarioError(f"{where}.half_width: every entry must be > 0")
+
+
+@dataclass(frozen=True)
+class Plant:
+    model: str = "single-link"
+    parameters: dict[str, Signal] = field(default_factory=dict)
+    disturbance: tuple[Signal, ...] = ()
+    viscous: tuple[float, ...] = ()
+    coulomb: tuple[float, ...] = ()
+    q0: tuple[float, ...] = ()
+    dq0: tuple[float, ...] = ()
+
+
+@dataclass(frozen=True)
+class Loop:
+    """The sampled-data loop (NOTES 3, 5): ``Ts`` control period, RK4 ``substep``."""
+
+    duration: float = 10.0
+    Ts: float = 0.002
+    substep: float = 0.0001
+    mode: str = "sampled"  # or "continuous": controller at every substep, ideal sensing
+    delay: int = 0  # samples of computation delay (0 or more)
+    torque_limit: tuple[float, ...] = ()  # per plant joint, empty = none
+    counts_per_rev: int = 0  # position quantisation, 0 = ideal
+    velocity: str = "measured"  # or "difference": backward difference of the measured position
+    velocity_cutoff: float = 0.0  # Hz, first-order low-pass on the differenced velocity, 0 = none
+    settle_time: float = 1.0  # metrics "after settling" start here
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Controller settings; ``[control]`` holds the shared ones, ``[controllers.NAME]`` overrides.
+
+    Keys of ``order``, ``derivative_bound``, ``gamma``, ``sets``, ``initial``, ``nominal``,
+    ``parameter_error`` and ``parameter_rate`` are the design model's parameter names, plus
+    (for ``gamma``, ``sets``, ``initial``) the friction names ``fv1.., fc1..`` and the
+    disturbance names ``d1..`` (one per controlled joint).
+    """
+
+    Kv: tuple[float, ...] = ()
+    Lambda: tuple[float, ...] = ()
+    interval: float = 0.002  # T, a whole number of samples
+    order: dict[str, int] = field(default_factory=dict)  # p per parameter (1 = constant)
+    disturbance_order: int = 2  # r
+    reset: str = "recentre"  # or "hold", "restart"
+    robust: str = "bounds"  # or "given", "off"
+    residue_window: str = "interval"  # or "elapsed": bound with (t - t0) instead of T
+    derivative_bound: dict[str, float] = field(default_factory=dict)  # c_p per parameter
+    disturbance_derivative_bound: tuple[float, ...] = ()  # c_r per controlled joint
+    residue: dict[str, tuple[float, ...]] = field(default_factory=dict)  # robust = "given"
+    boundary_layer: float = 0.0  # 0 = sgn
+    friction: str = "estimate"  # or "known", "none"
+    friction_sign: str = "dqr"  # controller's Coulomb column sgn(dqr) (paper) or sgn(dq)
+    gamma: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    sets: dict[str, ProjectionSet] = field(default_factory=dict)
+    initial: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    eps: float = 0.1
+    q_exponent: float = 8.0
+    nominal: dict[str, float] = field(default_factory=dict)  # robust, pd-ff
+    parameter_error: dict[str, float] = field(default_factory=dict)  # robust: sup|phi_hat - phi|
+    parameter_rate: dict[str, float] = field(default_factory=dict)  # robust: sup|dphi/dt|
+    disturbance_bound: tuple[float, ...] = ()  # robust: sup|d| per controlled joint
+
+
+@dataclass(frozen=True)
+class Control:
+    """Which joints the controller closes, on which design model, and with what trajectory."""
+
+    design_model: str = ""  # default: the plant's model
+    joints: tuple[int, ...] = ()  # controlled plant joints (0-based), default all
+    open_loop_torque: tuple[float, ...] = ()  # torque on the joints not controlled
+    desired: tuple[Signal, ...] = ()  # q_d per controlled joint
+    gains: Gains = field(default_factory=Gains)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str = "custom"
+    description: str = ""
+    seed: int = 0
+    controller: str = "taylor-adaptive"
+    plant_spec: Plant = field(default_factory=Plant, metadata={"key": "plant"})
+    loop: Loop = field(default_factory=Loop)
+    control: Control = field(default_factory=Control)
+    controllers: dict[str, dict] = field(default_factory=dict)  # per-controller overrides of [control.gains]
+
+    @functools.cached_property
+    def plant(self):
+        """The simulated plant (a model with its true phi(t), d(t)); ``[plant]`` in the file."""
+        from ..plant import Plant as SimulatedPlant
+        return SimulatedPlant.from_spec(self.plant_spec)
+
+
+# ---------------------------------------------------------------------------------------
+# dict <-> dataclass, strict
+# ---------------------------------------------------------------------------------------
+
+def _suggest(key: str, allowed) -> str:
+    near = difflib.get_close_matches(key, list(allowed), n=1)
+    return f" (did you mean {near[0]!r}?)" if near else ""
+
+
+def _convert(value, tp, where: str):
+    origin = typing.get_origin(tp)
+    if tp is dict:  # a raw table, validated where it is used (per-controller overrides)
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where}: must be a table, got {type(value).__name__}")
+        return _plain(value)
+    if dataclasses.is_dataclass(tp):
+        if tp is Signal and isinstance(value, (int, float)) and not isinstance(value, bool):
+            return Signal(offset=_number(value, where))
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where}: must be a table, got {type(value).__name__}")
+        return from_dict(tp, value, where)
+    if origin is dict:
+        ktp, vtp = typing.get_args(tp)
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where}: must be a table, got {type(value).__name__}")
+        return {str(k): _convert(v, vtp, f"{where}.{k}") for k, v in value.items()}
+    if origin is tuple:
+        (etp, _) = typing.get_args(tp)
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and etp in (float, int):
+            value = [value]
+        if not isinstance(value, (list, tuple)):
+            raise ScenarioError(f"{where}: must be a list, got {type(value).__name__}")
+        return tuple(_convert(v, etp, f"{where}[{i}]") for i, v in enumerate(value))
+    if tp is float:
+        return _number(value, where)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, float) and value.is_integer():
+                return int(value)
+            raise ScenarioError(f"{where}: must be an integer, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{where}: must be a string, got {value!r}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{where}: must be true or false, got {value!r}")
+        return value
+    raise TypeError(f"unsupported field type {tp!r}")  # pragma: no cover - schema bug
+
+
+def _number(value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{where}: must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ScenarioError(f"{where}: must be finite, got {value!r}")
+    return v
+
+
+def from_dict(cls, data: dict, where: str = "scenario"):
+    """Build dataclass ``cls`` from ``data``; unknown keys and wrong types are ScenarioErrors."""
+    hints = typing.get_type_hints(cls)
+    keys = {f.metadata.get("key", f.name): f.name for f in dataclasses.fields(cls)}
+    kwargs = {}
+    for key, value in data.items():
+        if key not in keys:
+            raise ScenarioError(f"{where}: unknown key {key!r}{_suggest(key, keys)}; allowed: {', '.join(sorted(keys))}")
+        kwargs[keys[key]] = _convert(value, hints[keys[key]], f"{where}.{key}")
+    return cls(**kwargs)
+
+
+def to_dict(obj) -> dict:
+    """Plain dict of a dataclass (tuples as lists), for TOML and for storing inside result files."""
+    out = {}
+    for f in dataclasses.fields(obj):
+        out[f.metadata.get("key", f.name)] = _plain(getattr(obj, f.name))
+    return out
+
+
+def _plain(v):
+    if dataclasses.is_dataclass(v):
+        return to_dict(v)
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, tuple):
+        return [_plain(x) for x in v]
+    return v
+
+
+def merge(base: dict, override: dict) -> dict:
+    """Recursive merge of plain dicts (override wins)."""
+    out = dict(base)
+    for k, v in override.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+

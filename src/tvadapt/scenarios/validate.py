@@ -1,0 +1,93 @@
+"""Scenario-level checks: relations between fields, beyond each field's own type and range."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from ..errors import ScenarioError
+from ..models import MODELS, get_model
+from .schema import CONTROLLER_NAMES, Scenario
+
+
+def validate(sc: Scenario, where: str = "scenario") -> None:
+    """Raise ScenarioError (one line, naming the key) on the first problem found."""
+    from ..controllers.factory import build_design
+    from ..plant import Plant
+    from ..simulate import check_loop
+
+    if sc.controller not in CONTROLLER_NAMES:
+        raise ScenarioError(f"{where}: controller: unknown name {sc.controller!r}; allowed: {', '.join(CONTROLLER_NAMES)}")
+    for name in sc.controllers:
+        if name not in CONTROLLER_NAMES:
+            raise ScenarioError(f"{where}: controllers.{name}: unknown controller; allowed: {', '.join(CONTROLLER_NAMES)}")
+    p = sc.plant_spec
+    if p.model not in MODELS:
+        raise ScenarioError(f"{where}: plant.model: must be one of {', '.join(sorted(MODELS))}, got {p.model!r}")
+    model = get_model(p.model)
+    names = set(model.parameter_names)
+    for k in p.parameters:
+        if k not in names:
+            raise ScenarioError(f"{where}: plant.parameters.{k}: not a parameter of {p.model}; allowed: {', '.join(model.parameter_names)}")
+    for k in model.parameter_names:
+        if k not in p.parameters:
+            raise ScenarioError(f"{where}: plant.parameters.{k}: missing (the {p.model} model needs {', '.join(model.parameter_names)})")
+        p.parameters[k].check(f"{where}: plant.parameters.{k}")
+    for key in ("disturbance", "viscous", "coulomb", "q0", "dq0"):
+        v = getattr(p, key)
+        if v and len(v) != model.n:
+            raise ScenarioError(f"{where}: plant.{key}: needs {model.n} entries (one per joint), got {len(v)}")
+    if any(f < 0 for f in p.viscous + p.coulomb):
+        raise ScenarioError(f"{where}: plant.viscous/coulomb: friction coefficients must be >= 0")
+    try:
+        check_loop(sc)
+        plant = Plant.from_spec(p)
+        _check_inertia(plant, where)
+        for name in CONTROLLER_NAMES:
+            D = build_design(sc, name, plant)
+            _warn_outside_sets(D, plant, sc)
+    except ScenarioError as exc:
+        msg = str(exc)
+        raise ScenarioError(msg if msg.startswith(where) else f"{where}: {msg}") from None
+
+
+def _check_inertia(plant, where: str) -> None:
+    """The mass matrix must be positive definite along the parameters' range (Property I)."""
+    rng = np.random.default_rng(0)
+    ts = np.linspace(0.0, 10.0, 2001)
+    phis = plant.phi.values(ts)
+    for k in range(0, ts.shape[0], 7):
+        q = rng.uniform(-np.pi, np.pi, plant.n)
+        M = plant.model.mass_matrix(q, phis[k])
+        if np.linalg.eigvalsh(0.5 * (M + M.T)).min() <= 0:
+            raise ScenarioError(f"{where}: plant.parameters: the mass matrix is not positive definite at t = {ts[k]:.3g} s (inertias must be positive)")
+
+
+def _warn_outside_sets(D, plant, sc) -> None:
+    """Warn when the true coefficients leave the projection sets' inner part P <= 0 (the proof then fails)."""
+    if not D.adapts or plant.model.name != D.model.name:
+        return
+    from ..projection import projection_function
+    ts = np.linspace(0.0, sc.loop.duration, 501)
+    from math import factorial
+    for e in range(D.coef_param.shape[0]):
+        j, i = D.coef_param[e], D.coef_order[e]
+        vals = plant.phi.values(ts, i)[:, j] / factorial(i)
+        _check_1d(D, e, vals, projection_function)
+    base = D.coef_param.shape[0] + D.fric_col.shape[0]
+    for e in range(D.dist_joint.shape[0]):
+        a, j = D.dist_joint[e], D.dist_order[e]
+        vals = plant.dist.values(ts, j)[:, a] / factorial(j)
+        _check_1d(D, base + e, vals, projection_function)
+
+
+def _check_1d(D, e, vals, P):
+    g = D.group[e]
+    lo, hi = vals.min(), vals.max()
+    for v in (lo, hi):
+        x = np.array([v])
+        if P(x, D.centre[e:e + 1], D.half_width[e:e + 1], D.eps[g], D.q_exp[g]) > 0:
+            warnings.warn(f"controllers.{D.name}: the true {D.theta_names[e]} reaches {v:.4g}, outside the inner "
+                          f"projection set (P > 0); the stability proof needs it inside", stacklevel=3)
+            return
