@@ -264,12 +264,13 @@ def test_metric_projection_optimality(seed, scale):
     # KKT: Gamma^-1 (z - x) = mu dP(x) with mu >= 0, i.e. the ratios
     # d_j / dP_j agree.  d_j = (z_j - x_j)/gamma_j carries rounding of order
     # 1e-16 (|x_j| + |z_j| + sigma_j)/gamma_j (cancellation when z is close to
-    # the set); the ratio is checked (to 1e-5 relative) only on components
-    # whose d_j exceeds that rounding by 1e6.
+    # the set), and dP_j, recomputed from x_j - rho_j, relative rounding
+    # (q-1) 1e-16 (|x_j| + |rho_j|)/|x_j - rho_j|.  The ratio is checked (to
+    # 1e-5 relative) only on components where both are below ~1e-6 relative.
     d = (z - x) / gamma
     grad = projection_gradient(x, centre, half_width, eps, q)
     noise = 1e-13 * (np.abs(x) + np.abs(z) + half_width) / gamma
-    ok = (np.abs(d) > 1e6 * noise) & (grad != 0)
+    ok = (np.abs(d) > 1e6 * noise) & (np.abs(x - centre) > 1e-9 * (np.abs(x) + np.abs(centre)))
     if np.any(ok):
         ratio = d[ok] / grad[ok]
         assert np.all(ratio > 0)

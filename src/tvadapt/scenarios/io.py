@@ -49,3 +49,40 @@ def _drop_empty(d: dict) -> dict:
             v = [_drop_empty(x) if isinstance(x, dict) else x for x in v]
         out[k] = v
     return out
+
+
+def parse_set(item: str) -> tuple[list[str], object]:
+    """``KEY=VALUE`` from the command line: KEY a dotted path, VALUE a TOML value (a bare word is a string)."""
+    if "=" not in item:
+        raise ScenarioError(f"--set {item!r}: expected KEY=VALUE, e.g. loop.delay=1")
+    key, raw = item.split("=", 1)
+    path = [p for p in key.strip().split(".") if p]
+    if not path:
+        raise ScenarioError(f"--set {item!r}: empty key")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return path, value
+
+
+def with_settings(scenario: Scenario, settings: list[str] | dict) -> Scenario:
+    """A copy of ``scenario`` with dotted-key settings applied, validated like a file."""
+    data = to_dict(scenario)
+    items = settings.items() if isinstance(settings, dict) else [parse_set(s) for s in settings]
+    for path, value in items:
+        if isinstance(path, str):
+            path = path.split(".")
+        node = data
+        for p in path[:-1]:
+            nxt = node.get(p)
+            if nxt is None:
+                nxt = node[p] = {}
+            if not isinstance(nxt, dict):
+                raise ScenarioError(f"--set {'.'.join(path)}: {p!r} is not a table")
+            node = nxt
+        node[path[-1]] = value
+    from .validate import validate
+    sc = from_dict(Scenario, data, "scenario")
+    validate(sc, "--set" if not isinstance(settings, dict) else "scenario")
+    return sc

@@ -1,0 +1,114 @@
+"""The ``tvadapt`` command: thin; parse, load, run, write."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import traceback
+from pathlib import Path
+
+from .errors import ScenarioError
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="tvadapt", description="Adaptive control of mechanical systems with time-varying parameters.")
+    p.add_argument("--debug", action="store_true", help="show a traceback on errors")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("reproduce", help="reproduce the paper's results into a folder")
+    r.add_argument("--out", default="out", help="output folder (default: out)")
+    r.add_argument("--workers", type=int, default=None, help="parallel runs (default: 2 or the cores)")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a key in every scenario (e.g. loop.duration=2)")
+    r = sub.add_parser("run", help="run one scenario (a built-in name or a TOML file)")
+    r.add_argument("scenario")
+    r.add_argument("--controller", default=None, help="taylor-adaptive, robust, slotine-li, slotine-li-bias, pd-ff")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key, e.g. loop.delay=1")
+    r.add_argument("--out", default=None, help="write metrics.json, result.nc and a figure under this folder")
+    sub.add_parser("list", help="list built-in scenarios and controllers")
+    s = sub.add_parser("scenario", help="scenario files")
+    ss = s.add_subparsers(dest="action", required=True)
+    sh = ss.add_parser("show", help="print a built-in scenario as TOML")
+    sh.add_argument("name")
+    b = sub.add_parser("bounds", help="residue bounds (5)/(9) and (7) for c_p, T and p")
+    b.add_argument("--c", type=float, required=True, help="c_p = sup|f^(p)|")
+    b.add_argument("--T", type=float, required=True, help="interval length T in s")
+    b.add_argument("--p", type=int, required=True, help="order p (number of Taylor coefficients)")
+    return p
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return _dispatch(args)
+    except ScenarioError as exc:
+        if args.debug:
+            traceback.print_exc()
+        print(f"tvadapt: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # e.g. piped into head
+        return 0
+    except KeyboardInterrupt:
+        print("tvadapt: interrupted", file=sys.stderr)
+        return 130
+
+
+def _dispatch(args) -> int:
+    if args.command == "reproduce":
+        from .reproduce import reproduce
+        reproduce(args.out, args.workers, settings=args.set)
+        return 0
+    if args.command == "list":
+        from .scenarios import CONTROLLER_NAMES, builtin_names, scenario
+        print("scenarios:")
+        for n in builtin_names():
+            print(f"  {n:<24} {scenario(n).description}")
+        print("controllers:")
+        for c in CONTROLLER_NAMES:
+            print(f"  {c}")
+        return 0
+    if args.command == "scenario":
+        from .scenarios import builtin_text
+        sys.stdout.write(builtin_text(args.name))
+        return 0
+    if args.command == "bounds":
+        from .taylor import residue_bound, residue_rate_bound
+        try:
+            d, dd = residue_bound(args.c, args.T, args.p), residue_rate_bound(args.c, args.T, args.p)
+        except ValueError as exc:
+            raise ScenarioError(f"bounds: {exc}") from None
+        print(f"|delta|  <= c T^p / p!         = {d:.6g}   (5), (9)")
+        print(f"|delta'| <= c T^(p-1) / (p-1)! = {dd:.6g}   (7)")
+        return 0
+    if args.command == "run":
+        return _run(args)
+    raise AssertionError(args.command)  # pragma: no cover
+
+
+def _run(args) -> int:
+    from .scenarios import scenario
+    from .scenarios.io import with_settings
+    from .simulate import simulate
+
+    sc = scenario(args.scenario)
+    if args.set:
+        sc = with_settings(sc, args.set)
+    controller = args.controller or sc.controller
+    if args.out:
+        from .reproduce import run_and_save, run_dir
+        result, metrics, seconds = run_and_save(sc, controller, Path(args.out))
+        try:
+            result.plot(run_dir(Path(args.out), sc.name, controller) / "summary.png")
+        except ImportError:
+            pass
+    else:
+        result = simulate(sc, controller)
+        metrics = result.metrics()
+    print(json.dumps(metrics, indent=2))
+    if result.status != "ok":
+        print(f"tvadapt: run {result.status}: {result.message}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,782 @@
+"""Figures of a run (matplotlib, object API only: nothing touches pyplot's global state).
+
+Every function returns a :class:`matplotlib.figure.Figure` and, when ``path`` is given, also
+writes it there as a PNG (atomically, at :data:`DPI`). The ``figure_*`` functions redraw the
+paper's figures from a :class:`~tvadapt.result.Result`:
+
+=================================  ==========================================================
+``figure_states``                  Fig. 1 (robust), Fig. 4 (adaptive): q, dq and e, one link
+``figure_parameters``              Fig. 2: the time-varying I(t) and d(t) (and the estimates)
+``figure_torque``                  Fig. 3 (robust), Fig. 5 (adaptive): control effort + zoom
+``figure_two_link``                Fig. 7: e (link 1), dq (both links), tau (both links)
+``figure_computed_I_d``            Fig. 8: I(t) and d(t) seen by link 1 of the two-link arm
+``figure_estimates``               Fig. 9: theta by group, d_hat vs d, I_hat vs I
+``figure_comparison``              controllers side by side on one scenario
+``figure_controller_bars``         peak settled error and torque variation per controller
+=================================  ==========================================================
+
+Colours: one per controller (:data:`CONTROLLER_COLOURS`); true and desired signals are black.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+try:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import LogLocator
+except ImportError as exc:  # pragma: no cover - matplotlib is the optional "plot" extra
+    raise ImportError("tvadapt.plotting needs matplotlib: pip install 'tvadapt[plot]'") from exc
+
+__all__ = ["plot_result", "figure_states", "figure_parameters", "figure_torque", "figure_two_link",
+           "figure_computed_I_d", "figure_estimates", "figure_comparison", "figure_controller_bars",
+           "controller_colour", "CONTROLLER_COLOURS", "DPI"]
+
+DPI = 130
+
+CONTROLLER_COLOURS = {
+    "taylor-adaptive": "#1f77b4",  # blue
+    "robust": "#d62728",  # red
+    "slotine-li": "#2ca02c",  # green
+    "slotine-li-bias": "#9467bd",  # purple
+    "pd-ff": "#ff7f0e",  # orange
+}
+_EXTRA_COLOURS = ("#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f")
+TRUE_COLOUR = "black"
+ZOOM_COLOUR = "#f2c14e"
+SETTLE_COLOUR = "0.85"
+
+# Which paper figure each function redraws, by controller (for default titles).
+_STATES_FIG = {"robust": "Fig. 1", "taylor-adaptive": "Fig. 4"}
+_TORQUE_FIG = {"robust": "Fig. 3", "taylor-adaptive": "Fig. 5"}
+
+_RC = {
+    "font.size": 9.0,
+    "axes.titlesize": 9.5,
+    "axes.labelsize": 9.0,
+    "legend.fontsize": 8.0,
+    "xtick.labelsize": 8.0,
+    "ytick.labelsize": 8.0,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "grid.linewidth": 0.6,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "legend.framealpha": 0.85,
+    "legend.borderaxespad": 0.3,
+    "axes.formatter.limits": (-3, 4),
+    "axes.formatter.use_mathtext": True,
+}
+
+
+# ---------------------------------------------------------------------------------------
+# helpers
+# ---------------------------------------------------------------------------------------
+
+def controller_colour(name: str) -> str:
+    """The colour of controller ``name`` (a fixed one for the built-in controllers)."""
+    if name in CONTROLLER_COLOURS:
+        return CONTROLLER_COLOURS[name]
+    return _EXTRA_COLOURS[sum(map(ord, str(name))) % len(_EXTRA_COLOURS)]
+
+
+def _figure(figsize) -> Figure:
+    """A Figure with its own Agg canvas and constrained layout, not registered with pyplot."""
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    fig.get_layout_engine().set(h_pad=0.04, w_pad=0.04, hspace=0.03, wspace=0.03)
+    return fig
+
+
+class _Style:
+    """``with _Style():`` applies the module's rc settings while axes and artists are created."""
+
+    def __enter__(self):
+        import matplotlib
+
+        self._ctx = matplotlib.rc_context(_RC)
+        self._ctx.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        return self._ctx.__exit__(*exc)
+
+
+def _save(fig: Figure, path) -> Figure:
+    if path is not None:
+        from .result import write_atomic
+
+        write_atomic(Path(path), lambda tmp: fig.savefig(tmp, dpi=DPI, format="png"))
+    return fig
+
+
+def _link(j: int) -> str:
+    return f"link {j + 1}"
+
+
+def _error_scale(*arrays) -> tuple[float, str]:
+    """(factor, unit) so that factor * e reads in rad, mrad or µrad without an exponent."""
+    peak = max((float(np.nanmax(np.abs(a))) for a in arrays if a is not None and np.size(a)), default=0.0)
+    if not np.isfinite(peak) or peak == 0.0 or peak >= 0.1:
+        return 1.0, "rad"
+    if peak >= 1e-4:
+        return 1e3, "mrad"
+    return 1e6, "µrad"
+
+
+def _fmt_error(x: float) -> str:
+    f, u = _error_scale(np.array([x]))
+    return f"{x * f:.3g} {u}"
+
+
+def _window(result, width: float, start: float | None = None) -> tuple[float, float]:
+    """A zoom window of ``width`` s: from ``start``, default settle_time, kept inside the run."""
+    t = result.t
+    t_end = float(t[-1]) if t.size else width
+    t_beg = float(t[0]) if t.size else 0.0
+    a = float(result.scenario.loop.settle_time) if start is None else float(start)
+    if a + width > t_end:
+        a = t_end - width
+    a = max(a, t_beg)
+    return a, min(a + width, max(t_end, a + 1e-9))
+
+
+def _mask(t, window):
+    a, b = window
+    m = (t >= a - 1e-12) & (t <= b + 1e-12)
+    return m if m.any() else np.ones_like(t, dtype=bool)
+
+
+def _shade_zoom(ax, window, label=True):
+    ax.axvspan(*window, color=ZOOM_COLOUR, alpha=0.35, lw=0, zorder=0,
+               label="zoom window" if label else None)
+
+
+def _shade_settle(ax, result, label=False):
+    s = float(result.scenario.loop.settle_time)
+    if result.t.size and s > result.t[0]:
+        ax.axvspan(result.t[0], min(s, result.t[-1]), color=SETTLE_COLOUR, alpha=0.5, lw=0, zorder=0,
+                   label="before settle time" if label else None)
+
+
+def _time_axis(ax, result, label=True):
+    if result.t.size:
+        ax.set_xlim(result.t[0], result.t[-1])
+    if label:
+        ax.set_xlabel("time t (s)")
+
+
+def _estimates_something(result, prefix: str) -> bool:
+    """Whether any estimate whose name starts with ``prefix`` ("k", "l", "friction") adapts."""
+    D = result.design
+    return any(n.startswith(prefix) and g > 0 for n, g in zip(D.theta_names, D.gamma))
+
+
+def _param_unit(name: str, order: int = 0) -> str:
+    """Units of a design-model parameter (all built-in ones are inertias) and its i-th Taylor coefficient."""
+    base = "kg m²"
+    return base if order == 0 else f"{base}/s" if order == 1 else f"{base}/s^{order}"
+
+
+def _dist_unit(order: int) -> str:
+    return "N m" if order == 0 else "N m/s" if order == 1 else f"N m/s^{order}"
+
+
+def _pretty_param(name: str) -> str:
+    return {"I": "I"}.get(name, name)
+
+
+def _legend(ax, **kw):
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        kw.setdefault("loc", "upper right")
+        ax.legend(**kw)
+
+
+def _short_metrics(result) -> dict:
+    """Peak |e| for t >= settle_time and torque variation per second of the controlled joints."""
+    D = result.design
+    settle = float(result.scenario.loop.settle_time)
+    m = result.t >= settle
+    e = result.e
+    peak = np.abs(e[m]).max(axis=0) if m.any() else np.full(e.shape[1], np.nan)
+    if result.t.shape[0] > 1:
+        dur = max(float(result.t[-1] - result.t[0]), D.Ts)
+        tv = np.abs(np.diff(result.tau[:, D.joints], axis=0)).sum(axis=0) / dur
+    else:
+        tv = np.zeros(len(D.joints))
+    return {"peak_error_settled": peak, "torque_variation_per_s": tv}
+
+
+def _fmt_list(values, fmt) -> str:
+    return ", ".join(fmt(float(v)) for v in values)
+
+
+def _fmt_tv(x: float) -> str:
+    return f"{x:,.0f} N m/s" if x >= 100 else f"{x:.3g} N m/s"
+
+
+# ---------------------------------------------------------------------------------------
+# summary
+# ---------------------------------------------------------------------------------------
+
+def plot_result(result, path=None) -> Figure:
+    """Summary of a run: tracking error, torque, I_hat vs I, d_hat vs d, estimates, V.
+
+    Panels (in a two-column grid, shared time axis): tracking error per controlled link;
+    applied torque per plant link; the estimated parameter function phi_hat against phi_true;
+    the estimated disturbance d_hat against d_true; the adapted estimates theta normalised to
+    their projection sets, (theta - centre) / half_width (only if the controller adapts); the
+    Lyapunov function V (18) (if present).
+    """
+    D = result.design
+    c = controller_colour(result.controller)
+    panels = ["e", "tau", "phi", "d"]
+    if D.adapts:
+        panels.append("theta")
+    if result.V is not None:
+        panels.append("V")
+    rows = (len(panels) + 1) // 2
+    with _Style():
+        fig = _figure((11.0, 2.5 * rows + 0.7))
+        axs = fig.subplots(rows, 2, sharex=True, squeeze=False)
+        flat = [axs[i % rows, i // rows] for i in range(2 * rows)]  # fill column by column
+        for ax in flat[len(panels):]:
+            ax.remove()
+        met = _short_metrics(result)
+        for name, ax in zip(panels, flat):
+            if name == "e":
+                f, u = _error_scale(result.e)
+                _shade_settle(ax, result, label=True)
+                for a, j in enumerate(D.joints):
+                    ax.plot(result.t, f * result.e[:, a], color=c, lw=0.8, ls=("-", "--", ":")[a % 3],
+                            label=f"{_link(j)}: peak after settle {_fmt_error(met['peak_error_settled'][a])}")
+                ax.set_ylabel(f"e = q − q_d ({u})")
+                ax.set_title("Tracking error")
+            elif name == "tau":
+                for j in range(result.tau.shape[1]):
+                    controlled = j in set(int(x) for x in D.joints)
+                    ax.plot(result.t, result.tau[:, j], lw=0.7, color=c if controlled else "0.45",
+                            label=f"{_link(j)}" + ("" if controlled else " (open loop)"))
+                ax.set_ylabel("τ (N m)")
+                ax.set_title("Applied torque")
+            elif name == "phi":
+                for k, pn in enumerate(D.model.parameter_names):
+                    if result.phi_true is not None:
+                        ax.plot(result.t, result.phi_true[:, k], color=TRUE_COLOUR, lw=1.0, label=f"true {pn}")
+                    ax.plot(result.t, result.phi_hat[:, k], color=c, lw=0.8, alpha=0.9,
+                            label=f"estimated {pn}" if _estimates_something(result, "k") else f"nominal {pn}")
+                ax.set_ylabel(f"parameter ({_param_unit('')})")
+                ax.set_title("Design-model parameters")
+            elif name == "d":
+                for a, j in enumerate(D.joints):
+                    if result.d_true is not None:
+                        ax.plot(result.t, result.d_true[:, a], color=TRUE_COLOUR, lw=1.0, label=f"true d, {_link(j)}")
+                    if _estimates_something(result, "l"):
+                        ax.plot(result.t, result.d_hat[:, a], color=c, lw=0.8, alpha=0.9,
+                                label=f"estimated d, {_link(j)}")
+                ax.set_ylabel("d (N m)")
+                ax.set_title("Disturbance" + ("" if _estimates_something(result, "l") else " (not estimated)"))
+            elif name == "theta":
+                adapt = np.flatnonzero(D.gamma > 0)
+                for k in adapt:
+                    z = (result.theta[:, k] - D.centre[k]) / D.half_width[k]
+                    ax.plot(result.t, z, lw=0.7, label=D.theta_names[k])
+                ax.axhline(1.0, color="0.4", lw=0.8, ls="--")
+                ax.axhline(-1.0, color="0.4", lw=0.8, ls="--")
+                ax.set_ylim(-1.25, 1.25)
+                ax.set_ylabel("(θ̂ − centre) / half-width")
+                ax.set_title("Adapted estimates within their projection sets (±1 dashed)")
+                ax.legend(loc="upper right", ncol=min(4, len(adapt)), fontsize=7)
+            elif name == "V":
+                ax.plot(result.t, result.V, color=c, lw=0.8)
+                ax.set_ylabel("V")
+                ax.set_title("Lyapunov function V (18)")
+            if name != "theta":
+                _legend(ax)
+        for ax in flat[:len(panels)]:
+            _time_axis(ax, result, label=False)
+        for col in range(2):
+            col_axes = [ax for i, ax in enumerate(flat[:len(panels)]) if i // rows == col]
+            if col_axes:
+                col_axes[-1].set_xlabel("time t (s)")
+                col_axes[-1].xaxis.set_tick_params(labelbottom=True)
+        status = "" if result.status == "ok" else f" — {result.status.upper()}: {result.message}"
+        fig.suptitle(f"{result.scenario.name}: {result.controller}{status}", fontweight="bold")
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------------------
+# the paper's figures
+# ---------------------------------------------------------------------------------------
+
+def figure_states(result, path=None, title=None) -> Figure:
+    """Angular position, velocity and tracking error (cf. paper Fig. 1 robust, Fig. 4 adaptive).
+
+    Three stacked panels for the controlled links: q against q_d, dq against dq_d, e = q - q_d.
+    """
+    D = result.design
+    c = controller_colour(result.controller)
+    if title is None:
+        ref = _STATES_FIG.get(result.controller)
+        title = (f"Angular position, velocity and tracking error — {result.controller}"
+                 + (f" (cf. paper {ref})" if ref else ""))
+    with _Style():
+        fig = _figure((8.0, 7.2))
+        axs = fig.subplots(3, 1, sharex=True)
+        many = len(D.joints) > 1
+        for a, j in enumerate(D.joints):
+            ls = ("-", "--", ":")[a % 3]
+            sfx = f", {_link(j)}" if many else ""
+            axs[0].plot(result.t, result.qd[:, a], color=TRUE_COLOUR, lw=1.0, ls=(0, (4, 3)), label=f"desired q_d{sfx}")
+            axs[0].plot(result.t, result.q[:, j], color=c, lw=1.0, ls=ls, alpha=0.85, label=f"actual q{sfx}")
+            axs[1].plot(result.t, result.dqd[:, a], color=TRUE_COLOUR, lw=1.0, ls=(0, (4, 3)),
+                        label=f"desired q̇_d{sfx}")
+            axs[1].plot(result.t, result.dq[:, j], color=c, lw=1.0, ls=ls, alpha=0.85, label=f"actual q̇{sfx}")
+        f, u = _error_scale(result.e)
+        met = _short_metrics(result)
+        _shade_settle(axs[2], result, label=True)
+        for a, j in enumerate(D.joints):
+            axs[2].plot(result.t, f * result.e[:, a], color=c, lw=0.8, ls=("-", "--", ":")[a % 3],
+                        label=(f"{_link(j)}: " if many else "") + "peak |e| after settle "
+                        + _fmt_error(met["peak_error_settled"][a]))
+        axs[0].set_ylabel("position q (rad)")
+        axs[1].set_ylabel("velocity q̇ (rad/s)")
+        axs[2].set_ylabel(f"tracking error e ({u})")
+        axs[0].set_title("Angular position")
+        axs[1].set_title("Angular velocity")
+        axs[2].set_title("Tracking error e = q − q_d")
+        for ax in axs:
+            _time_axis(ax, result, label=False)
+            _legend(ax, ncol=2 if ax is not axs[2] else 1)
+        axs[2].set_xlabel("time t (s)")
+        fig.suptitle(title, fontweight="bold")
+    return _save(fig, path)
+
+
+def figure_parameters(result, path=None, title=None) -> Figure:
+    """Time-varying moment of inertia and disturbance (cf. paper Fig. 2).
+
+    Two panels: phi_true (I(t)) and d_true (d(t)); the adaptive estimates phi_hat and d_hat are
+    overlaid when the controller adapts them (the nominal I_hat of a fixed controller is shown dotted).
+    """
+    D = result.design
+    c = controller_colour(result.controller)
+    adapt_phi = _estimates_something(result, "k")
+    adapt_d = _estimates_something(result, "l")
+    if title is None:
+        title = "Time-varying moment of inertia and disturbance (cf. paper Fig. 2)"
+    with _Style():
+        fig = _figure((8.0, 5.6))
+        axs = fig.subplots(2, 1, sharex=True)
+        names = D.model.parameter_names
+        for k, pn in enumerate(names):
+            p = _pretty_param(pn)
+            if result.phi_true is not None:
+                axs[0].plot(result.t, result.phi_true[:, k], color=TRUE_COLOUR, lw=1.2, label=f"true {p}(t)")
+            if adapt_phi:
+                axs[0].plot(result.t, result.phi_hat[:, k], color=c, lw=0.9, alpha=0.85,
+                            label=f"estimated {p}̂(t), {result.controller}")
+            else:
+                axs[0].plot(result.t, result.phi_hat[:, k], color=c, lw=1.0, ls=":",
+                            label=f"nominal {p}̂ = {result.phi_hat[0, k]:.3g}, {result.controller}")
+        for a, j in enumerate(D.joints):
+            sfx = f", {_link(j)}" if len(D.joints) > 1 else ""
+            if result.d_true is not None:
+                axs[1].plot(result.t, result.d_true[:, a], color=TRUE_COLOUR, lw=1.2, label=f"true d(t){sfx}")
+            if adapt_d:
+                axs[1].plot(result.t, result.d_hat[:, a], color=c, lw=0.9, alpha=0.85,
+                            label=f"estimated d̂(t){sfx}, {result.controller}")
+        lab = "moment of inertia I" if tuple(names) == ("I",) else "parameters"
+        axs[0].set_ylabel(f"{lab} ({_param_unit('')})")
+        axs[1].set_ylabel("disturbance d (N m)")
+        axs[0].set_title("Moment of inertia" if tuple(names) == ("I",) else "Design-model parameters")
+        axs[1].set_title("Disturbance")
+        for ax in axs:
+            _time_axis(ax, result, label=False)
+            _legend(ax, ncol=2)
+            _headroom(ax)
+        axs[1].set_xlabel("time t (s)")
+        fig.suptitle(title, fontweight="bold")
+    return _save(fig, path)
+
+
+def _headroom(ax, frac=0.28):
+    """Extend the y-range upward so a top legend does not sit on the curves."""
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi + frac * (hi - lo))
+
+
+def figure_torque(result, path=None, title=None, zoom=None, zoom_width=0.2) -> Figure:
+    """Control effort (cf. paper Fig. 3 robust, Fig. 5 adaptive), with a zoom on ``zoom_width`` s.
+
+    Top: applied torque of the controlled links over the run (the zoom window shaded, the
+    torque limits dashed if any); bottom: the same on the window starting at ``zoom`` (default
+    the settle time), where the chattering of a switching controller, or its absence, shows.
+    """
+    D = result.design
+    c = controller_colour(result.controller)
+    win = _window(result, zoom_width, zoom)
+    if title is None:
+        ref = _TORQUE_FIG.get(result.controller)
+        title = f"Control effort — {result.controller}" + (f" (cf. paper {ref})" if ref else "")
+    limits = result.scenario.loop.torque_limit
+    met = _short_metrics(result)
+    with _Style():
+        fig = _figure((8.0, 5.8))
+        axs = fig.subplots(2, 1, height_ratios=[1.0, 1.0])
+        m = _mask(result.t, win)
+        for a, j in enumerate(D.joints):
+            lab = f"{_link(j)}, {result.controller}" if len(D.joints) > 1 else result.controller
+            axs[0].plot(result.t, result.tau[:, j], color=c, lw=0.6, label=lab)
+            axs[1].plot(result.t[m], result.tau[m, j], color=c, lw=1.0, marker=".", ms=2.5,
+                        label=f"{lab}: variation {_fmt_tv(met['torque_variation_per_s'][a])}")
+        _shade_zoom(axs[0], win)
+        if limits:
+            for ax in axs:
+                for a, j in enumerate(D.joints):
+                    lim = limits[j]
+                    for s in (1, -1):
+                        ax.axhline(s * lim, color="0.35", lw=0.8, ls="--",
+                                   label="torque limit" if (s == 1 and a == 0 and ax is axs[0]) else None)
+        _time_axis(axs[0], result)
+        axs[1].set_xlim(*win)
+        axs[1].set_xlabel("time t (s)")
+        for ax in axs:
+            ax.set_ylabel("torque τ (N m)")
+        axs[0].set_title("Applied torque, whole run")
+        axs[1].set_title(f"Zoom: {win[0]:.3g}–{win[1]:.3g} s (one dot per {D.Ts * 1e3:.3g} ms sample)")
+        _legend(axs[0], ncol=3)
+        _legend(axs[1])
+        _headroom(axs[0], 0.22)
+        _headroom(axs[1], 0.22)
+        fig.suptitle(title, fontweight="bold")
+    return _save(fig, path)
+
+
+def figure_two_link(result, path=None, title=None) -> Figure:
+    """Tracking error (link 1), angular velocity (both links) and control effort (both links), cf. paper Fig. 7.
+
+    Top row, full width: the tracking error of the controlled link(s); then one column per
+    plant link: its velocity (with dq_d for a controlled link) and its applied torque.
+    """
+    D = result.design
+    c = controller_colour(result.controller)
+    n = result.q.shape[1]
+    controlled = {int(j): a for a, j in enumerate(D.joints)}
+    if title is None:
+        title = f"Two-link arm: tracking error, velocities and control effort — {result.controller} (cf. paper Fig. 7)"
+    met = _short_metrics(result)
+    with _Style():
+        fig = _figure((4.6 * n + 1.0, 7.6))
+        mosaic = [["e"] * n, [f"v{j}" for j in range(n)], [f"u{j}" for j in range(n)]]
+        axd = fig.subplot_mosaic(mosaic, sharex=True)
+        ax = axd["e"]
+        f, u = _error_scale(result.e)
+        _shade_settle(ax, result, label=True)
+        for a, j in enumerate(D.joints):
+            ax.plot(result.t, f * result.e[:, a], color=c, lw=0.7,
+                    label=f"{_link(j)}: peak |e| after settle {_fmt_error(met['peak_error_settled'][a])}")
+        ax.set_ylabel(f"e = q − q_d ({u})")
+        ctl = ", ".join(_link(j) for j in D.joints)
+        ax.set_title(f"Tracking error ({ctl})")
+        _legend(ax)
+        limits = result.scenario.loop.torque_limit
+        for j in range(n):
+            av, au = axd[f"v{j}"], axd[f"u{j}"]
+            col = c if j in controlled else "0.3"
+            if j in controlled:
+                av.plot(result.t, result.dqd[:, controlled[j]], color=TRUE_COLOUR, lw=1.0, ls=(0, (4, 3)),
+                        label="desired q̇_d")
+            av.plot(result.t, result.dq[:, j], color=col, lw=0.8, label="actual q̇")
+            au.plot(result.t, result.tau[:, j], color=col, lw=0.6, label="τ")
+            kind = "controlled" if j in controlled else "open loop"
+            av.set_title(f"Angular velocity, {_link(j)} ({kind})")
+            au.set_title(f"Control effort, {_link(j)} ({kind})")
+            av.set_ylabel(f"q̇{j + 1} (rad/s)")
+            au.set_ylabel(f"τ{j + 1} (N m)")
+            if limits and np.abs(result.tau[:, j]).max() >= 0.5 * limits[j]:
+                for s in (1, -1):
+                    au.axhline(s * limits[j], color="0.35", lw=0.8, ls="--", label="torque limit" if s == 1 else None)
+            if j not in controlled:
+                span = np.ptp(result.tau[:, j]) if result.tau.shape[0] else 0.0
+                if span < 1e-9:  # a constant torque: give it a readable range
+                    v = float(result.tau[0, j])
+                    au.set_ylim(v - max(1.0, 0.5 * abs(v)), v + max(1.0, 0.5 * abs(v)))
+            if j in controlled:
+                _legend(av, ncol=2)
+                _headroom(av, 0.25)
+            _time_axis(av, result, label=False)
+            _time_axis(au, result)
+        fig.suptitle(title, fontweight="bold")
+    return _save(fig, path)
+
+
+def figure_computed_I_d(result, path=None, title=None, zoom=None, zoom_width=1.0) -> Figure:
+    """Computed I(t) and d(t) of the two-link run (cf. paper Fig. 8), with a zoom on ``zoom_width`` s.
+
+    A 2 x 2 grid: left the whole run, right the window starting at ``zoom`` (default the
+    settle time, once link 2 is up to speed); top I(t) = phi_true, bottom d(t) = d_true.
+    """
+    D = result.design
+    if title is None:
+        title = "Computed moment of inertia I(t) and disturbance d(t) seen by link 1 (cf. paper Fig. 8)"
+    win = _window(result, zoom_width, zoom)
+    m = _mask(result.t, win)
+    names = D.model.parameter_names
+    with _Style():
+        fig = _figure((10.5, 5.8))
+        axs = fig.subplots(2, 2, sharex="col", width_ratios=[1.6, 1.0])
+        for col, mm in enumerate((slice(None), m)):
+            t = result.t[mm]
+            ax = axs[0, col]
+            if result.phi_true is not None:
+                for k, pn in enumerate(names):
+                    ax.plot(t, result.phi_true[mm, k], color=TRUE_COLOUR, lw=0.8 if col == 0 else 1.1,
+                            label=f"{_pretty_param(pn)}(t)")
+            else:
+                ax.text(0.5, 0.5, "true parameters not available", transform=ax.transAxes, ha="center")
+            ax = axs[1, col]
+            if result.d_true is not None:
+                for a, j in enumerate(D.joints):
+                    ax.plot(t, result.d_true[mm, a], color="#444444" if a else TRUE_COLOUR,
+                            lw=0.6 if col == 0 else 1.1, label=f"d(t), {_link(j)}")
+            else:
+                ax.text(0.5, 0.5, "true disturbance not available", transform=ax.transAxes, ha="center")
+        for ax in axs[:, 0]:
+            _shade_zoom(ax, win, label=ax is axs[0, 0])
+            _time_axis(ax, result, label=False)
+        for ax in axs[:, 1]:
+            ax.set_xlim(*win)
+        lab = "I" if tuple(names) == ("I",) else "parameters"
+        axs[0, 0].set_ylabel(f"{lab} ({_param_unit('')})")
+        axs[1, 0].set_ylabel("d (N m)")
+        axs[0, 0].set_title("Moment of inertia, whole run" if lab == "I" else "Parameters, whole run")
+        axs[1, 0].set_title("Disturbance, whole run")
+        axs[0, 1].set_title(f"Zoom: {win[0]:.3g}–{win[1]:.3g} s")
+        axs[1, 1].set_title(f"Zoom: {win[0]:.3g}–{win[1]:.3g} s")
+        axs[1, 0].set_xlabel("time t (s)")
+        axs[1, 1].set_xlabel("time t (s)")
+        _legend(axs[0, 0], loc="lower right")
+        fig.suptitle(title, fontweight="bold")
+    return _save(fig, path)
+
+
+def _theta_label(name: str) -> tuple[str, str]:
+    """(legend label, unit) of estimate ``name`` ("k1[I]", "friction[fc1]", "l2[d1]")."""
+    head, _, inner = name.partition("[")
+    inner = inner.rstrip("]")
+    if head == "friction":
+        kind = inner[:2]
+        unit = "N m s" if kind == "fv" else "N m"
+        return f"{'f_v' if kind == 'fv' else 'f_c'}{inner[2:]} ({unit})", unit
+    order = int(head[1:]) if head[1:].isdigit() else 0
+    if head.startswith("k"):
+        return f"{name}", _param_unit(inner, order)
+    if head.startswith("l"):
+        return f"{name}", _dist_unit(order)
+    return name, ""
+
+
+def _group_title(group: str) -> str:
+    if group == "friction":
+        return "friction estimates"
+    if group[:1] == "k" and group[1:].isdigit():
+        i = int(group[1:])
+        return f"parameter coefficients k{i}" + (" (value)" if i == 0 else f" (order-{i} Taylor term)")
+    if group[:1] == "l" and group[1:].isdigit():
+        i = int(group[1:])
+        return f"disturbance coefficients l{i}" + (" (value)" if i == 0 else f" (order-{i} Taylor term)")
+    return group
+
+
+def figure_estimates(result, path=None, title=None) -> Figure:
+    """Estimated parameters, estimated disturbance, estimated moment of inertia (cf. paper Fig. 9).
+
+    Left column: the components of theta, one panel per projection group (k0, k1, friction, l0,
+    ...); right column: d_hat against d_true and phi_hat (I_hat) against phi_true.
+    """
+    D = result.design
+    c = controller_colour(result.controller)
+    groups = list(D.group_names)
+    G = max(len(groups), 1)
+    if title is None:
+        title = f"Estimated parameters, disturbance and moment of inertia — {result.controller} (cf. paper Fig. 9)"
+    with _Style():
+        fig = _figure((11.0, max(6.0, 1.55 * G + 1.2)))
+        gs = fig.add_gridspec(2 * G, 2, width_ratios=[1.0, 1.15])
+        left = []
+        for g in range(G):
+            left.append(fig.add_subplot(gs[2 * g:2 * g + 2, 0], sharex=left[0] if left else None))
+        ax_d = fig.add_subplot(gs[:G, 1], sharex=left[0])
+        ax_i = fig.add_subplot(gs[G:, 1], sharex=left[0])
+        palette = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#17becf"]
+        for g, ax in enumerate(left):
+            if not groups:
+                ax.text(0.5, 0.5, "no estimates", transform=ax.transAxes, ha="center")
+                continue
+            idx = np.flatnonzero(D.group == g)
+            units = set()
+            for i, k in enumerate(idx):
+                lab, unit = _theta_label(D.theta_names[k])
+                units.add(unit)
+                fixed = D.gamma[k] <= 0
+                col = c if len(idx) == 1 else palette[i % len(palette)]
+                ax.plot(result.t, result.theta[:, k], color=col, lw=0.7,
+                        label=lab + (" (fixed)" if fixed else ""))
+            ax.set_title(_group_title(groups[g]), loc="left")
+            ax.set_ylabel(units.pop() if len(units) == 1 else "value")
+            if len(idx) > 1 or D.gamma[idx].max() <= 0:
+                _legend(ax, ncol=len(idx), fontsize=7)
+            else:
+                ax.text(0.99, 0.95, D.theta_names[idx[0]], transform=ax.transAxes, ha="right", va="top",
+                        fontsize=8, color=c, bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.8))
+            _time_axis(ax, result, label=False)
+        for ax in left[:-1]:
+            ax.xaxis.set_tick_params(labelbottom=False)
+        left[-1].set_xlabel("time t (s)")
+        adapt_d = _estimates_something(result, "l")
+        for a, j in enumerate(D.joints):
+            sfx = f", {_link(j)}" if len(D.joints) > 1 else ""
+            if result.d_true is not None:
+                ax_d.plot(result.t, result.d_true[:, a], color=TRUE_COLOUR, lw=1.1, label=f"true d{sfx}")
+            ax_d.plot(result.t, result.d_hat[:, a], color=c, lw=0.8, alpha=0.85,
+                      label=f"estimated d̂{sfx}" + ("" if adapt_d else " (not estimated)"))
+        ax_d.set_ylabel("disturbance d (N m)")
+        ax_d.set_title("Estimated disturbance d̂ vs true d")
+        for k, pn in enumerate(D.model.parameter_names):
+            p = _pretty_param(pn)
+            if result.phi_true is not None:
+                ax_i.plot(result.t, result.phi_true[:, k], color=TRUE_COLOUR, lw=1.1, label=f"true {p}")
+            ax_i.plot(result.t, result.phi_hat[:, k], color=c, lw=0.8, alpha=0.85, label=f"estimated {p}̂")
+        names = tuple(D.model.parameter_names)
+        ax_i.set_ylabel(("moment of inertia I" if names == ("I",) else "parameters") + f" ({_param_unit('')})")
+        ax_i.set_title("Estimated moment of inertia Î vs true I" if names == ("I",) else "Estimated parameters")
+        ax_i.set_xlabel("time t (s)")
+        ax_d.xaxis.set_tick_params(labelbottom=False)
+        for ax in (ax_d, ax_i):
+            _time_axis(ax, result, label=False)
+            _legend(ax, ncol=2)
+            _headroom(ax, 0.2)
+        ax_i.set_xlabel("time t (s)")
+        fig.suptitle(title, fontweight="bold")
+    return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------------------
+# comparisons
+# ---------------------------------------------------------------------------------------
+
+def figure_comparison(results: dict, path=None, title=None, zoom=None, zoom_width=0.2) -> Figure:
+    """Controllers side by side on one scenario: one column per entry of ``results``.
+
+    Rows: tracking error (whole run), applied torque (whole run, the zoom window shaded) and the
+    torque on a shared ``zoom_width`` s window starting at ``zoom`` (default the settle time).
+    Each row has the same y-limits in every column. Each column is annotated with its peak |e|
+    for t >= settle_time and its torque variation per second, sum |diff(tau)| / duration, of
+    the controlled links.
+    """
+    if not results:
+        raise ValueError("figure_comparison: needs at least one result")
+    items = list(results.items())
+    first = items[0][1]
+    win = _window(first, zoom_width, zoom)
+    f, u = _error_scale(*[r.e for _, r in items])
+    n = len(items)
+    scen = sorted({r.scenario.name for _, r in items})
+    if title is None:
+        title = f"{' / '.join(scen)}: " + " vs ".join(k for k, _ in items)
+    with _Style():
+        fig = _figure((max(3.3 * n + 0.8, 6.5), 7.4))
+        axs = fig.subplots(3, n, sharey="row", squeeze=False)
+        for col, (label, r) in enumerate(items):
+            c = controller_colour(r.controller)
+            D = r.design
+            met = _short_metrics(r)
+            ax_e, ax_u, ax_z = axs[:, col]
+            _shade_settle(ax_e, r, label=False)
+            for a, j in enumerate(D.joints):
+                ax_e.plot(r.t, f * r.e[:, a], color=c, lw=0.6)
+                ax_u.plot(r.t, r.tau[:, j], color=c, lw=0.5)
+                m = _mask(r.t, win)
+                ax_z.plot(r.t[m], r.tau[m, j], color=c, lw=0.9, marker=".", ms=2.0)
+            _shade_zoom(ax_u, win, label=False)
+            for ax in (ax_e, ax_u):
+                _time_axis(ax, r, label=False)
+            ax_z.set_xlim(*win)
+            ax_z.set_xlabel("time t (s)")
+            ax_u.set_xlabel("time t (s)")
+            settle = float(r.scenario.loop.settle_time)
+            ax_e.set_title(f"{label}\npeak |e|, t ≥ {settle:g} s: "
+                           f"{_fmt_list(met['peak_error_settled'], lambda x: f'{x * f:.3g}')} {u}",
+                           color=c, fontweight="bold")
+            ax_u.set_title(f"torque variation: {_fmt_list(met['torque_variation_per_s'], _fmt_tv)}", color=c)
+            ax_z.set_title(f"zoom {win[0]:.3g}–{win[1]:.3g} s", color="0.25")
+        axs[0, 0].set_ylabel(f"tracking error e ({u})")
+        axs[1, 0].set_ylabel("torque τ (N m)")
+        axs[2, 0].set_ylabel("torque τ, zoom (N m)")
+        for row in range(3):
+            for ax in axs[row, 1:]:
+                ax.yaxis.set_tick_params(labelleft=False)
+        fig.suptitle(title, fontweight="bold")
+    return _save(fig, path)
+
+
+def figure_controller_bars(metrics: dict, path=None, title=None) -> Figure:
+    """Bar charts (log scale) of peak_error_settled and torque_variation_per_s, joint 0, per controller.
+
+    ``metrics`` maps a label to a dict as returned by ``Result.metrics()`` (values per joint;
+    the first entry is used). The bar colour is the controller's (``metrics[...]["controller"]``).
+    """
+    if not metrics:
+        raise ValueError("figure_controller_bars: needs at least one metrics dict")
+    labels = list(metrics)
+
+    def first(m, key):
+        v = m.get(key)
+        if v is None:
+            return np.nan
+        v = np.atleast_1d(v)
+        return float(v[0]) if v.size else np.nan
+
+    pe = np.array([first(metrics[k], "peak_error_settled") for k in labels])
+    tv = np.array([first(metrics[k], "torque_variation_per_s") for k in labels])
+    colours = [controller_colour(metrics[k].get("controller", k)) for k in labels]
+    if title is None:
+        scen = sorted({str(m.get("scenario", "")) for m in metrics.values()} - {""})
+        title = "Controller comparison" + (f": {', '.join(scen)}" if scen else "")
+    f, u = _error_scale(pe[np.isfinite(pe)])
+    settle = {m.get("settle_time") for m in metrics.values()} - {None}
+    s_txt = f", t ≥ {settle.pop():g} s" if len(settle) == 1 else ", after settle time"
+    with _Style():
+        fig = _figure((max(7.5, 1.5 * len(labels) + 3.5), 4.4))
+        axs = fig.subplots(1, 2)
+        x = np.arange(len(labels))
+        for ax, vals, scale, ylabel, ttl, fmt in (
+            (axs[0], pe, f, f"peak |e| ({u})", f"Peak tracking error, joint 1{s_txt}", "{:.3g}"),
+            (axs[1], tv, 1.0, "Σ|Δτ| / duration (N m/s)", "Torque variation per second, joint 1", "{:,.0f}"),
+        ):
+            v = vals * scale
+            ok = np.isfinite(v) & (v > 0)
+            ax.bar(x[ok], v[ok], color=[colours[i] for i in np.flatnonzero(ok)], width=0.65,
+                   edgecolor="black", linewidth=0.5, zorder=2)
+            ax.set_yscale("log")
+            if ok.any():
+                lo, hi = v[ok].min(), v[ok].max()
+                ax.set_ylim(10 ** np.floor(np.log10(lo) - 0.3), 10 ** (np.log10(hi) + 0.45))
+            ax.yaxis.set_major_locator(LogLocator(base=10.0))
+            for i in range(len(labels)):
+                txt = (fmt.format(v[i]) if v[i] >= 1 or fmt == "{:.3g}" else f"{v[i]:.3g}") if ok[i] else "n/a"
+                y = v[i] if ok[i] else ax.get_ylim()[0]
+                ax.annotate(txt, (x[i], y), xytext=(0, 3), textcoords="offset points", ha="center",
+                            va="bottom", fontsize=8)
+            ax.set_xticks(x, labels, rotation=20 if len(labels) > 3 else 0, ha="right" if len(labels) > 3 else "center")
+            ax.set_ylabel(ylabel)
+            ax.set_title(ttl)
+            ax.grid(axis="x", visible=False)
+            ax.grid(axis="y", which="major", alpha=0.4)
+        fig.suptitle(title, fontweight="bold")
+    return _save(fig, path)

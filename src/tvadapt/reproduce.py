@@ -1,0 +1,137 @@
+"""``tvadapt reproduce``: the paper's results from one command, into one folder.
+
+Layout: ``DIR/claims.json``, ``DIR/claims.md``, ``DIR/summary.md``, ``DIR/figures/*.png``,
+``DIR/runs/<scenario>__<controller>/{metrics.json, result.nc}``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from . import claims as claims_mod
+from .result import write_text_atomic
+from .scenarios import CONTROLLER_NAMES, scenario as load_scenario
+from .scenarios.io import with_settings
+from .simulate import simulate
+
+PAPER_SCENARIOS = ("paper-single-link", "paper-two-link", "paper-two-link-ideal")
+# (label, base scenario, settings): variants reported beside the paper's runs
+VARIANTS = (("paper-two-link-delay1", "paper-two-link", {"loop.delay": 1, "name": "paper-two-link-delay1"}),)
+
+
+def run_dir(out: Path, scenario_name: str, controller: str) -> Path:
+    return Path(out) / "runs" / f"{scenario_name}__{controller}"
+
+
+def run_and_save(sc, controller: str, out: Path):
+    """Simulate, write ``result.nc`` and ``metrics.json`` (atomically), return (result, metrics, seconds)."""
+    t = time.monotonic()
+    result = simulate(sc, controller, progress=False)
+    seconds = time.monotonic() - t
+    metrics = result.metrics()
+    d = run_dir(out, sc.name, controller)
+    result.to_netcdf(d / "result.nc")
+    write_text_atomic(d / "metrics.json", json.dumps(metrics, indent=2) + "\n")
+    return result, metrics, seconds
+
+
+def _job(args):
+    name, settings, controller, out, common = args
+    sc = load_scenario(name)
+    if common:
+        sc = with_settings(sc, common)
+    if settings:
+        sc = with_settings(sc, {tuple(k.split(".")): v for k, v in settings.items()})
+    return (sc.name, controller), run_and_save(sc, controller, Path(out))
+
+
+def jobs(out: Path, common=()):
+    for name in PAPER_SCENARIOS:
+        for c in CONTROLLER_NAMES:
+            yield (name, None, c, str(out), list(common))
+    for _label, base, settings in VARIANTS:
+        yield (base, settings, "taylor-adaptive", str(out), list(common))
+
+
+def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()) -> dict:
+    """Run every paper scenario with every controller, check the claims, draw the figures.
+
+    ``settings`` (``KEY=VALUE`` strings) apply to every scenario, e.g. a shorter duration.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    workers = workers or min(2, os.cpu_count() or 1)
+    todo = list(jobs(out, settings))
+    runs, seconds = {}, {}
+    t_start = time.monotonic()
+    log.write(f"tvadapt reproduce: {len(todo)} runs on {workers} worker(s) into {out}/\n")
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for i, (key, (result, metrics, sec)) in enumerate(pool.map(_job, todo), 1):
+            runs[key] = (result, metrics)
+            seconds[key] = sec
+            pe = metrics["peak_error_settled"] or metrics["peak_error"]
+            log.write(f"  [{i:2d}/{len(todo)}] {key[0]:<24} {key[1]:<16} peak|e| settled {pe[0]:.2e} rad, "
+                      f"{metrics['status']}, {sec:.1f} s\n")
+    table = claims_mod.evaluate(runs)
+    write_text_atomic(out / "claims.json", json.dumps(table, indent=2) + "\n")
+    write_text_atomic(out / "claims.md", claims_mod.to_markdown(table))
+    figures = make_figures(runs, out / "figures", log)
+    write_text_atomic(out / "summary.md", summary(runs, seconds, table, figures, time.monotonic() - t_start))
+    for c in table:
+        log.write(f"  claim: {c['verdict']:<15} {c['claim']}\n")
+    log.write(f"done in {time.monotonic() - t_start:.0f} s: {out}/claims.md, {out}/summary.md, {out}/figures/\n")
+    return runs
+
+
+def make_figures(runs, fig_dir: Path, log) -> list[str]:
+    try:
+        from . import plotting as P
+    except ImportError as exc:  # matplotlib is the 'plot' extra
+        log.write(f"  figures skipped: {exc} (pip install 'tvadapt[plot]')\n")
+        return []
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    sl = {c: runs[("paper-single-link", c)][0] for c in CONTROLLER_NAMES}
+    tl = runs[("paper-two-link", "taylor-adaptive")][0]
+    made = []
+
+    def save(name, fn, *a, **k):
+        path = fig_dir / name
+        fn(*a, path=path, **k)
+        made.append(name)
+
+    save("fig1_robust_states.png", P.figure_states, sl["robust"], title="Robust control (22): position, velocity, tracking error (cf. paper Fig. 1)")
+    save("fig2_inertia_disturbance.png", P.figure_parameters, sl["taylor-adaptive"])
+    save("fig3_robust_torque.png", P.figure_torque, sl["robust"], title="Robust control (22): control effort (cf. paper Fig. 3)")
+    save("fig4_adaptive_states.png", P.figure_states, sl["taylor-adaptive"], title="Adaptive control (25): position, velocity, tracking error (cf. paper Fig. 4)")
+    save("fig5_adaptive_torque.png", P.figure_torque, sl["taylor-adaptive"], title="Adaptive control (25): control effort (cf. paper Fig. 5)")
+    save("fig7_two_link.png", P.figure_two_link, tl)
+    save("fig8_computed_I_d.png", P.figure_computed_I_d, tl)
+    save("fig9_estimates.png", P.figure_estimates, tl)
+    save("compare_robust_adaptive.png", P.figure_comparison, {"robust": sl["robust"], "taylor-adaptive": sl["taylor-adaptive"]},
+         title="paper-single-link: robust (22) vs adaptive (25)")
+    for name in PAPER_SCENARIOS:
+        save(f"controllers_{name}.png", P.figure_controller_bars, {c: runs[(name, c)][1] for c in CONTROLLER_NAMES},
+             title=f"{name}: all controllers")
+        save(f"compare_{name}.png", P.figure_comparison, {c: runs[(name, c)][0] for c in CONTROLLER_NAMES},
+             title=f"{name}: all controllers")
+    return made
+
+
+def summary(runs, seconds, table, figures, total) -> str:
+    lines = ["# tvadapt reproduce", "", f"{len(runs)} runs, {total:.0f} s wall time.", "",
+             "| scenario | controller | peak e (rad) | peak e settled (rad) | rms e settled (rad) | peak torque (N m) | torque variation (N m/s) | peak robust term (N m) | in sets | status | run time (s) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for (s, c), (_r, m) in runs.items():
+        pes = m["peak_error_settled"] or [float("nan")]
+        res = m["rms_error_settled"] or [float("nan")]
+        lines.append(f"| {s} | {c} | {m['peak_error'][0]:.2e} | {pes[0]:.2e} | {res[0]:.2e} | "
+                     f"{', '.join(f'{x:.1f}' for x in m['peak_torque'])} | {m['torque_variation_per_s'][0]:.3g} | "
+                     f"{m['peak_robust_term'][0]:.3g} | {m['estimates_within_sets']} | {m['status']} | {seconds[(s, c)]:.1f} |")
+    lines += ["", "## Claims", "", f"{sum(c['verdict'] == 'holds' for c in table)} of {len(table)} hold; see claims.md.", "",
+              "## Figures", ""] + [f"- figures/{f}" for f in figures]
+    return "\n".join(lines) + "\n"
