@@ -43,15 +43,32 @@ def test_rk4_is_fourth_order_on_smooth_dynamics():
 
 
 def test_order_drops_to_one_at_a_coulomb_reversal():
-    """A torque that reverses link 1: the frozen sign costs O(h) at the reversal; expect ~1 (0.7..1.5)."""
-    plant = arm((3.0, 0.0))
-    tau = np.array([-8.0, 0.0])
-    t_end = 0.5
-    # reference: integrate through the reversal with events would need the sticking logic; instead
-    # use a 16x finer tvadapt run as the reference for the first-order regime
-    q, dq = integrate_held(plant, 0.0, plant.q0, plant.dq0, tau, t_end, 64000)
-    ref = np.concatenate([q, dq])
-    errs = [end_error(plant, tau, t_end, n, ref) for n in (500, 1000, 2000)]
-    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
-    assert np.all((orders > 0.7) & (orders < 1.5)), (errs, orders)
-    assert errs[0] < 1e-3  # still small in absolute terms at the scenario's substep scale
+    """Single link, constant I, Coulomb friction, a constant torque that reverses the motion.
+
+    Closed form: the acceleration is (tau - fc)/I until dq = 0 at t* = I v0 / (fc - tau), then
+    (tau + fc)/I. RK4 is exact for each constant-acceleration piece, so the whole error is the
+    frozen sign over the one substep containing t*: O(h). The worst case over 40 random initial
+    velocities (random position of t* inside its substep) halves with h: expect order 1 (0.8..1.2).
+    """
+    I, fc, tau = 3.0, 3.0, -8.0
+    plant = Plant.from_spec(PlantSpec(model="single-link", parameters={"I": Signal(I)}, viscous=(0.0,),
+                                      coulomb=(fc,), q0=(0.0,), dq0=(1.0,)))
+
+    def exact(v0, t):
+        ts = I * v0 / (fc - tau)
+        if t < ts:
+            return v0 * t + 0.5 * (tau - fc) / I * t * t, v0 + (tau - fc) / I * t
+        q1 = v0 * ts + 0.5 * (tau - fc) / I * ts * ts
+        return q1 + 0.5 * (tau + fc) / I * (t - ts) ** 2, (tau + fc) / I * (t - ts)
+
+    v0s = np.random.default_rng(0).uniform(0.5, 1.5, 40)
+    worst = []
+    for n in (100, 200, 400, 800):
+        errs = []
+        for v0 in v0s:
+            q, dq = integrate_held(plant, 0.0, np.zeros(1), np.array([v0]), np.array([tau]), 1.0, n)
+            qe, dqe = exact(v0, 1.0)
+            errs.append(max(abs(q[0] - qe), abs(dq[0] - dqe)))
+        worst.append(max(errs))
+    orders = np.log2(np.array(worst[:-1]) / np.array(worst[1:]))
+    assert np.all((orders > 0.8) & (orders < 1.2)), (worst, orders)

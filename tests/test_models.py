@@ -53,8 +53,8 @@ def test_skew_symmetry_of_Mdot_minus_2C_minus_F(rng):
         Mdot = (model.mass_matrix(q + h * dq, phi + h * dphi) - model.mass_matrix(q - h * dq, phi - h * dphi)) / (2 * h)
         S = Mdot - 2 * model.coriolis_matrix(q, dq, phi) - model.F_matrix(q, dphi)
         np.testing.assert_allclose(S + S.T, 0.0, atol=1e-6)
-    # and a wrong C (the transpose) is caught by the same check
-    S = Mdot - 2 * model.coriolis_matrix(q, dq, phi).T - model.F_matrix(q, dphi)
+    # without F (the time-invariant form of Property III) the check fails when dphi != 0
+    S = Mdot - 2 * model.coriolis_matrix(q, dq, phi)
     assert np.abs(S + S.T).max() > 1e-3
 
 

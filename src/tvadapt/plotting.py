@@ -47,7 +47,9 @@ CONTROLLER_COLOURS = {
 _EXTRA_COLOURS = ("#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f")
 TRUE_COLOUR = "black"
 ZOOM_COLOUR = "#f2c14e"
+ZOOM_EDGE = "#b07d00"
 SETTLE_COLOUR = "0.85"
+_TIME = "time $t$ (s)"
 
 # Which paper figure each function redraws, by controller (for default titles).
 _STATES_FIG = {"robust": "Fig. 1", "taylor-adaptive": "Fig. 4"}
@@ -151,7 +153,8 @@ def _mask(t, window):
 
 
 def _shade_zoom(ax, window, label=True):
-    ax.axvspan(*window, color=ZOOM_COLOUR, alpha=0.35, lw=0, zorder=0,
+    """Mark the zoom window: translucent, edged and above the data so it shows through dense traces."""
+    ax.axvspan(*window, facecolor=ZOOM_COLOUR, alpha=0.35, edgecolor=ZOOM_EDGE, lw=1.0, zorder=3,
                label="zoom window" if label else None)
 
 
@@ -163,10 +166,25 @@ def _shade_settle(ax, result, label=False):
 
 
 def _time_axis(ax, result, label=True):
-    if result.t.size:
+    if result.t.size > 1:
         ax.set_xlim(result.t[0], result.t[-1])
     if label:
-        ax.set_xlabel("time t (s)")
+        ax.set_xlabel(_TIME)
+
+
+def _headroom(ax, frac=0.25):
+    """Extend the y-range upward so a legend in the upper corner does not sit on the curves."""
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi + frac * (hi - lo))
+
+
+def _legend(ax, headroom=0.0, **kw):
+    handles, _ = ax.get_legend_handles_labels()
+    if handles:
+        kw.setdefault("loc", "upper right")
+        ax.legend(**kw)
+        if headroom:
+            _headroom(ax, headroom)
 
 
 def _estimates_something(result, prefix: str) -> bool:
@@ -175,25 +193,29 @@ def _estimates_something(result, prefix: str) -> bool:
     return any(n.startswith(prefix) and g > 0 for n, g in zip(D.theta_names, D.gamma))
 
 
-def _param_unit(name: str, order: int = 0) -> str:
-    """Units of a design-model parameter (all built-in ones are inertias) and its i-th Taylor coefficient."""
-    base = "kg m²"
-    return base if order == 0 else f"{base}/s" if order == 1 else f"{base}/s^{order}"
+def _per_s(order: int) -> str:
+    return "" if order == 0 else "/s" if order == 1 else f"/s$^{order}$"
+
+
+def _param_unit(order: int = 0) -> str:
+    """Units of a design-model parameter (the built-in ones are all inertias) and of its order-i coefficient."""
+    return "kg m$^2$" + _per_s(order)
 
 
 def _dist_unit(order: int) -> str:
-    return "N m" if order == 0 else "N m/s" if order == 1 else f"N m/s^{order}"
+    return "N m" + _per_s(order)
 
 
-def _pretty_param(name: str) -> str:
-    return {"I": "I"}.get(name, name)
+def _sym(name: str, hat: bool = False) -> str:
+    """Mathtext symbol of a parameter name: "I" -> $I$, "p1" -> $p_1$ (with a hat if asked)."""
+    head = name.rstrip("0123456789")
+    sub = name[len(head):]
+    body = rf"\hat{{{head}}}" if hat else head
+    return f"${body}_{{{sub}}}$" if sub else f"${body}$"
 
 
-def _legend(ax, **kw):
-    handles, labels = ax.get_legend_handles_labels()
-    if handles:
-        kw.setdefault("loc", "upper right")
-        ax.legend(**kw)
+def _is_inertia(result) -> bool:
+    return tuple(result.design.model.parameter_names) == ("I",)
 
 
 def _short_metrics(result) -> dict:

@@ -1,0 +1,258 @@
+"""The law (10), (15)-(17) against independent transcriptions, and the Lyapunov inequality (20).
+
+Tolerances: torques and increments that are the same algebra evaluated in a different order
+agree to 1e-12 relative; the Lyapunov inequality is checked with 1e-9 of the terms' scale (the
+inequality is tight, V' = -s^T Kv s - sum rho|s| + ..., so round-off is the only slack).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import tvadapt
+from tvadapt.controllers.core import design_regressor
+from tvadapt.controllers.factory import build_design
+from tvadapt.controllers.law import ControllerState, estimated_functions, interval_reset, step
+from tvadapt.projection import smooth_projection
+from tvadapt.scenarios.io import with_settings
+from tvadapt.taylor import basis
+
+
+def single_link(**settings):
+    sc = tvadapt.scenario("paper-single-link")
+    return with_settings(sc, settings) if settings else sc
+
+
+TWO_LINK_SAME_MODEL = {
+    "plant.model": "two-link",
+    "plant.parameters": {"p1": {"offset": 3.4, "amplitude": [0.2], "frequency": [1.0]},
+                         "p2": {"offset": 0.4, "amplitude": [0.05], "frequency": [2.0]}, "p3": 0.3},
+    "plant.disturbance": [{"amplitude": [20.0], "frequency": [1.5]}, {"amplitude": [5.0], "frequency": [2.5]}],
+    "plant.viscous": [0.3, 0.2], "plant.coulomb": [1.0, 0.5], "plant.q0": [0.0, 0.0], "plant.dq0": [1.0, 1.0],
+    "control.desired": [{"amplitude": [0.5], "frequency": [0.5]}, {"amplitude": [0.8], "frequency": [0.3]}],
+    "control.gains": {
+        "Kv": [100.0, 20.0], "Lambda": [10.0, 10.0], "interval": 0.02, "order": {"p1": 2, "p2": 2, "p3": 1},
+        "disturbance_order": 2, "friction_sign": "dq", "nominal": {"p1": 3.4, "p2": 0.4, "p3": 0.3},
+        "gamma": {"p1": [1.0, 10.0], "p2": [1.0, 10.0], "p3": [1.0], "fv1": [1.0], "fc1": [1.0], "fv2": [1.0],
+                  "fc2": [1.0], "d1": [100.0, 1000.0], "d2": [100.0, 1000.0]},
+        "sets": {"p1": {"centre": [3.4, 0.0], "half_width": [1.0, 5.0]}, "p2": {"centre": [0.4, 0.0], "half_width": [0.3, 2.0]},
+                 "p3": {"centre": [0.3], "half_width": [0.2]}, "fv1": {"centre": [0.5], "half_width": [1.0]},
+                 "fc1": {"centre": [1.0], "half_width": [2.0]}, "fv2": {"centre": [0.5], "half_width": [1.0]},
+                 "fc2": {"centre": [1.0], "half_width": [2.0]}, "d1": {"centre": [0.0, 0.0], "half_width": [60.0, 500.0]},
+                 "d2": {"centre": [0.0, 0.0], "half_width": [60.0, 500.0]}},
+        "q_exponent": 4.0,
+        "initial": {}},
+    "controllers": {},
+}
+
+
+def two_link_same_model():
+    return with_settings(single_link(), {k: v for k, v in TWO_LINK_SAME_MODEL.items()})
+
+
+def true_theta(D, plant, t0):
+    th = np.zeros(D.n_theta)
+    for e in range(D.coef_param.shape[0]):
+        j, i = D.coef_param[e], D.coef_order[e]
+        th[e] = plant.phi.derivative(t0, i)[j] / math.factorial(i)
+    b = D.coef_param.shape[0]
+    fr = np.concatenate([plant.friction[:plant.n][D.joints], plant.friction[plant.n:][D.joints]])
+    th[b:b + D.fric_col.shape[0]] = fr[D.fric_col]
+    b += D.fric_col.shape[0]
+    for e in range(D.dist_joint.shape[0]):
+        a, j = D.dist_joint[e], D.dist_order[e]
+        th[b + e] = plant.dist.derivative(t0, j)[a] / math.factorial(j)
+    return th
+
+
+def random_theta_in_set(D, rng):
+    """Estimates anywhere in the set P <= 1, including the projection's active band."""
+    u = rng.uniform(-1, 1, D.n_theta)
+    G = len(D.group_names)
+    for g in range(G):
+        idx = D.group == g
+        k = idx.sum()
+        # scale so that sum |u|^q = (1 - eps/2) * r, r uniform in [0, 1]: covers P in [-2/eps+2, 1]
+        s = (np.abs(u[idx]) ** D.q_exp[g]).sum()
+        r = rng.uniform(0.0, 1.0) * (1 - D.eps[g] / 2)
+        u[idx] *= (r / s) ** (1.0 / D.q_exp[g]) if s > 0 else 0.0
+        assert k > 0
+    return D.centre + u * D.half_width
+
+
+@pytest.mark.parametrize("make", [lambda: single_link(**{"control.gains.friction_sign": "dq", "control.gains.interval": 0.02}),
+                                  two_link_same_model], ids=["single-link", "two-link"])
+def test_lyapunov_derivative_bounded_by_minus_s_Kv_s(make, rng):
+    """Within an interval, on a plant meeting the assumptions (friction sign as the plant's,
+    true coefficients in P <= 0), V' <= -s^T Kv s at any state and any estimates in the set (20)."""
+    sc = make()
+    plant = sc.plant
+    D = build_design(sc, "taylor-adaptive", plant)
+    n = D.joints.shape[0]
+    G = len(D.group_names)
+    worst = -np.inf
+    for _ in range(400):
+        count = int(rng.integers(0, D.interval_samples))
+        tau_ = count * D.Ts
+        t = rng.uniform(0.5, 5.0)
+        t0 = t - tau_
+        q, dq = rng.uniform(-2, 2, n), rng.uniform(-3, 3, n)
+        theta = random_theta_in_set(D, rng)
+        u, _, info = step(D, ControllerState(theta, count, t0, np.zeros(n)), t, q, dq)
+        s = info.s
+        qd, dqd, ddqd = D.desired.value(t), D.desired.derivative(t, 1), D.desired.derivative(t, 2)
+        ddqr = ddqd - D.lam * (dq - dqd)
+        ddq = plant.acceleration(t, q, dq, u, dq)
+        phi, dphi = plant.parameters(t), plant.parameter_rates(t)
+        M = plant.model.mass_matrix(q, phi)
+        h = 1e-6
+        Mdot = (plant.model.mass_matrix(q + h * dq, plant.parameters(t + h))
+                - plant.model.mass_matrix(q - h * dq, plant.parameters(t - h))) / (2 * h)
+        # continuous-time estimator rate at this instant: Proj(-Gamma Phi^T s) per group (14)-(17)
+        dqr = dqd - D.lam * (q - qd)
+        Y1 = D.model.regressor(q, dq, dqr, ddqr)
+        Y2 = D.model.inertia_regressor(q, dq + dqr)
+        from tvadapt.models import friction_regressor
+        Phi = design_regressor(Y1, Y2, friction_regressor(dq, dq), basis(tau_, D.pmax), D.coef_param,
+                               D.coef_order, D.fric_col, D.dist_joint, D.dist_order, np.empty((n, D.n_theta)))
+        y = -D.gamma * (Phi.T @ s)
+        rate = np.empty_like(theta)
+        for g in range(G):
+            idx = D.group == g
+            rate[idx] = smooth_projection(theta[idx], y[idx], D.gamma[idx], D.centre[idx], D.half_width[idx], D.eps[g], D.q_exp[g])
+        err = theta - true_theta(D, plant, t0)
+        Vdot = s @ M @ (ddq - ddqr) + 0.5 * s @ Mdot @ s + np.sum(err * rate / D.gamma)
+        bound = -s @ (D.Kv * s)
+        scale = 1.0 + abs(s @ M @ (ddq - ddqr)) + abs(np.sum(err * rate / D.gamma))
+        worst = max(worst, (Vdot - bound) / scale)
+    assert worst <= 1e-6, worst  # 1e-6: the finite-difference dM/dt (step 1e-6) is the largest error
+
+
+def test_single_link_law_25_28_is_the_general_law_on_model_21(rng):
+    """An independent transcription of (25)-(27) (with the corrections of NOTES 2) equals the
+    general controller on the single-link model: torque and the exact-ZOH update."""
+    sc = single_link(**{"control.gains.interval": 0.01})
+    D = build_design(sc, "taylor-adaptive")
+    Ts, T = D.Ts, D.interval
+    names = D.theta_names
+    ix = {k: names.index(k) for k in ("k0[I]", "k1[I]", "friction[fv1]", "friction[fc1]", "l0[d1]", "l1[d1]")}
+    g = {k: D.gamma[i] for k, i in ix.items()}
+    cI, cd = 1.5 * (4 * np.pi) ** 2, 120 * (3 * np.pi) ** 2
+    K1, K2, K3 = cI * T**2 / 2, cI * T, cd * T**2 / 2  # (26)
+    for _ in range(300):
+        count = int(rng.integers(0, D.interval_samples - 1))  # not the last sample: no reset inside
+        tau_ = count * Ts
+        t = rng.uniform(0, 10)
+        # near the trajectory, estimates well inside their sets: the projection stays inactive
+        q = D.desired.value(t) + rng.uniform(-1e-3, 1e-3, 1)
+        dq = D.desired.derivative(t, 1) + rng.uniform(-1e-2, 1e-2, 1)
+        theta = D.centre + rng.uniform(-0.3, 0.3, D.n_theta) * D.half_width
+        k0, k1, fv, fc, l0, l1 = (theta[ix[k]] for k in ix)
+        qd, dqd, ddqd = (D.desired.derivative(t, i)[0] for i in range(3))
+        lam, Kv = D.lam[0], D.Kv[0]
+        e, de = q[0] - qd, dq[0] - dqd
+        s = de + lam * e
+        dqr, ddqr = dqd - lam * e, ddqd - lam * de
+        U = K1 * abs(ddqr) + 0.5 * K2 * abs(dq[0] + dqr) + K3
+        tau25 = ((k0 + k1 * tau_) * ddqr + k1 * 0.5 * (dq[0] + dqr) + fv * dq[0] + fc * np.sign(dqr)
+                 - Kv * s - l0 - l1 * tau_ - U * np.sign(s))
+        tau, new, _ = step(D, ControllerState(theta, count, 0.0, np.zeros(1)), t, q, dq)
+        assert tau[0] == pytest.approx(tau25, rel=1e-12, abs=1e-9)
+        # (27) integrated over [tau_, tau_ + Ts] with s, ddqr, dq, dqr held
+        i0, i1 = Ts, ((tau_ + Ts) ** 2 - tau_**2) / 2
+        d = {"k0[I]": -g["k0[I]"] * ddqr * s * i0,
+             "k1[I]": -g["k1[I]"] * (i1 * ddqr + 0.5 * (dq[0] + dqr) * i0) * s,
+             "friction[fv1]": -g["friction[fv1]"] * dq[0] * s * i0,
+             "friction[fc1]": -g["friction[fc1]"] * np.sign(dqr) * s * i0,
+             "l0[d1]": g["l0[d1]"] * s * i0, "l1[d1]": g["l1[d1]"] * s * i1}
+        for k, i in ix.items():
+            assert new.theta[i] - theta[i] == pytest.approx(d[k], rel=1e-9, abs=1e-12)
+
+
+def test_slotine_li_and_bias_are_the_textbook_laws(rng):
+    sc = single_link()
+    for name, has_bias in (("slotine-li", False), ("slotine-li-bias", True)):
+        D = build_design(sc, name)
+        assert D.interval_samples == 0 and not np.any(D.dphi) and not np.any(D.dd)
+        for _ in range(100):
+            t = rng.uniform(0, 10)
+            q = D.desired.value(t) + rng.uniform(-1e-3, 1e-3, 1)
+            dq = D.desired.derivative(t, 1) + rng.uniform(-1e-2, 1e-2, 1)
+            theta = D.centre + rng.uniform(-0.3, 0.3, D.n_theta) * D.half_width
+            tau, new, info = step(D, ControllerState(theta, 0, 0.0, np.zeros(1)), t, q, dq)
+            qd, dqd, ddqd = (D.desired.derivative(t, i)[0] for i in range(3))
+            e, de = q[0] - qd, dq[0] - dqd
+            s = de + D.lam[0] * e
+            Y = np.array([ddqd - D.lam[0] * de, dq[0], np.sign(dqd - D.lam[0] * e)] + ([-1.0] if has_bias else []))
+            assert tau[0] == pytest.approx(Y @ theta - D.Kv[0] * s, rel=1e-12)
+            np.testing.assert_allclose(new.theta - theta, -D.gamma * Y * s * D.Ts, rtol=1e-10, atol=1e-14)
+
+
+def test_robust_law_22_and_pd_ff(rng):
+    sc = single_link()
+    R = build_design(sc, "robust")
+    P = build_design(sc, "pd-ff")
+    cI_err, dI, dmax = 1.5, 1.5 * 4 * np.pi, 120.0  # (23): |I_hat - I| <= 1.5, |dI/dt| <= 18.85, |d| <= 120
+    for _ in range(100):
+        t = rng.uniform(0, 10)
+        q, dq = rng.uniform(-1, 1, 1), rng.uniform(-3, 3, 1)
+        qd, dqd, ddqd = (R.desired.derivative(t, i)[0] for i in range(3))
+        e, de = q[0] - qd, dq[0] - dqd
+        s, dqr, ddqr = de + R.lam[0] * e, dqd - R.lam[0] * e, ddqd - R.lam[0] * de
+        U = cI_err * abs(ddqr) + 0.5 * dI * abs(dq[0] + dqr) + dmax
+        ref = 3.0 * ddqr + 0.01 * dq[0] + 3.0 * np.sign(dq[0]) - R.Kv[0] * s - U * np.sign(s)
+        tau, new, _ = step(R, ControllerState(R.theta0, 0, 0.0, np.zeros(1)), t, q, dq)
+        assert tau[0] == pytest.approx(ref, rel=1e-12)
+        np.testing.assert_array_equal(new.theta, R.theta0)  # nothing adapts
+        tau, _, _ = step(P, ControllerState(P.theta0, 0, 0.0, np.zeros(1)), t, q, dq)
+        ref = 3.0 * ddqd + 0.01 * dqd + 3.0 * np.sign(dqd) - P.Kv[0] * (de + P.lam[0] * e)
+        assert tau[0] == pytest.approx(ref, rel=1e-12)
+
+
+def test_interval_resets(rng):
+    sc = single_link(**{"control.gains.interval": 0.01})
+    D = build_design(sc, "taylor-adaptive")
+    theta = D.centre + rng.uniform(-0.2, 0.2, D.n_theta) * D.half_width
+    T = D.interval
+    phi_end, d_end = estimated_functions(D, theta, T)
+    shifted = interval_reset(D, theta)
+    phi0, d0 = estimated_functions(D, shifted, 0.0)
+    np.testing.assert_allclose(phi0, phi_end, rtol=1e-13)  # recentre: the estimate is continuous
+    np.testing.assert_allclose(d0, d_end, rtol=1e-13)
+    k1 = D.theta_names.index("k1[I]")
+    assert shifted[k1] == theta[k1]  # p = 2: the slope is kept
+    import dataclasses
+    H = dataclasses.replace(D, reset="hold")
+    np.testing.assert_array_equal(interval_reset(H, theta), theta)
+    R = dataclasses.replace(D, reset="restart")
+    out = interval_reset(R, theta)
+    fr = [D.theta_names.index("friction[fv1]"), D.theta_names.index("friction[fc1]")]
+    poly = [i for i in range(D.n_theta) if i not in fr]
+    np.testing.assert_array_equal(out[poly], D.centre[poly])
+    np.testing.assert_array_equal(out[fr], theta[fr])  # constant parameters are not restarted
+
+
+def test_zoh_integral_lets_l1_adapt_when_T_equals_Ts(rng):
+    """NOTES 3: with T = Ts every sample is at t = t0, so an Euler step would never move l_1."""
+    D = build_design(single_link(), "taylor-adaptive")
+    assert D.interval_samples == 1
+    l1 = D.theta_names.index("l1[d1]")
+    theta = D.theta0.copy()
+    t = 0.3
+    q, dq = D.desired.value(t) + 1e-4, D.desired.derivative(t, 1)
+    _, new, info = step(D, ControllerState(theta, 0, 0.0, np.zeros(1)), t, q, dq)
+    assert new.theta[l1] - theta[l1] == pytest.approx(D.gamma[l1] * D.Ts**2 / 2 * info.s[0], rel=1e-12)
+    assert new.theta[l1] != theta[l1]
+
+
+def test_make_controller_step_two_link():
+    ctrl = tvadapt.make_controller("paper-two-link")
+    tau = ctrl.step(0.0, np.zeros(2), np.array([1.5707963267948966, 0.0]))
+    assert tau.shape == (2,) and tau[1] == 4.0 and np.isfinite(tau[0])
+    before = ctrl.state.theta.copy()
+    ctrl.step(0.002, np.array([0.01, 0.0]), np.array([1.5, 0.1]))
+    assert not np.array_equal(ctrl.state.theta, before)
+    ctrl.reset()
+    np.testing.assert_array_equal(ctrl.state.theta, ctrl.design.theta0)
+    assert "k0[I]" in ctrl.estimates
