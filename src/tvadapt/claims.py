@@ -17,11 +17,18 @@ HOLDS, FAILS, NA = "holds", "does-not-hold", "not-comparable"
 
 
 def _dominant(t, x):
-    """Amplitude (half peak-to-peak) and dominant frequency (Hz, FFT peak) of a signal."""
+    """Amplitude and frequency (Hz) of a signal's dominant spectral line.
+
+    Hann-windowed FFT; the amplitude is ``2 |X_k| / sum(window)`` at the peak bin (exact for a
+    sinusoid on a bin, within 15% between bins), so broadband noise such as quantisation
+    chatter does not count as amplitude.
+    """
     x = x - x.mean()
+    w = np.hanning(x.shape[0])
     f = np.fft.rfftfreq(x.shape[0], t[1] - t[0])
-    X = np.abs(np.fft.rfft(x * np.hanning(x.shape[0])))
-    return 0.5 * (x.max() - x.min()), float(f[1:][np.argmax(X[1:])])
+    X = np.abs(np.fft.rfft(x * w))
+    k = 1 + int(np.argmax(X[1:]))
+    return float(2.0 * X[k] / w.sum()), float(f[k])
 
 
 def _within(measured, paper, rel):
@@ -92,9 +99,10 @@ def evaluate(runs: dict) -> list[dict]:
         claim="disturbance ~120 N m at ~3.1 Hz",
         where="6.2, Fig. 8",
         paper="amplitude about 120 N m, frequency about 3.1 Hz",
-        measured=f"amplitude {amp_d:.1f} N m, dominant frequency {f_d:.2f} Hz (after {tl_a.scenario.loop.settle_time:g} s)",
-        verdict=HOLDS if _within(amp_d, 120, 0.1) and _within(f_d, 3.1, 0.1) else FAILS,
-        reason="tolerance 10%",
+        measured=(f"dominant line {amp_d:.1f} N m at {f_d:.2f} Hz; peak |d| {np.abs(d).max():.1f} N m "
+                  f"(after {tl_a.scenario.loop.settle_time:g} s)"),
+        verdict=HOLDS if _within(float(np.abs(d).max()), 120, 0.1) and _within(f_d, 3.1, 0.1) else FAILS,
+        reason="amplitude read as peak |d| (the signal is periodic, not a pure sinusoid); tolerance 10%",
     ))
     out.append(dict(
         claim="peak derivative of the disturbance ~6000 N m/s",
@@ -105,7 +113,8 @@ def evaluate(runs: dict) -> list[dict]:
         reason=("not reproducible from the paper's own numbers: its amplitude and frequency imply about 2300 N m/s; "
                 "6000 likely comes from differentiating measured (noisy) hardware signals, which the twin does not have"),
     ))
-    amp_I, f_I = _dominant(t, inertia)
+    _, f_I = _dominant(t, inertia)
+    amp_I = 0.5 * (inertia.max() - inertia.min())
     dI = np.abs(np.gradient(tl_a.phi_true[:, 0], tl_a.t))[m].max()
     ok = _within(2 * amp_I, 0.23, 0.1) and _within(f_I, 6.2, 0.1) and _within(dI, 4.8, 0.1)
     out.append(dict(
@@ -130,9 +139,10 @@ def evaluate(runs: dict) -> list[dict]:
         claim="link-1 torque has the disturbance's amplitude and frequency",
         where="6.2, Fig. 7",
         paper="almost the same amplitude and frequency as the disturbance; some chattering",
-        measured=f"torque amplitude {amp_t:.1f} N m at {f_t:.2f} Hz vs disturbance {amp_d:.1f} N m at {f_d:.2f} Hz; torque variation {tl_am['torque_variation_per_s'][0]:.3g} N m/s",
+        measured=(f"torque's dominant line {amp_t:.1f} N m at {f_t:.2f} Hz vs the disturbance's {amp_d:.1f} N m at "
+                  f"{f_d:.2f} Hz; torque variation {tl_am['torque_variation_per_s'][0]:.3g} N m/s (quantisation chatter)"),
         verdict=HOLDS if _within(amp_t, amp_d, 0.15) and _within(f_t, f_d, 0.05) else FAILS,
-        reason="tolerance 15% on amplitude, 5% on frequency",
+        reason="dominant spectral lines compared, tolerance 15% on amplitude, 5% on frequency",
     ))
     within = all(runs[(s, "taylor-adaptive")][1]["estimates_within_sets"] for s in ("paper-two-link", "paper-two-link-ideal", "paper-single-link"))
     out.append(dict(

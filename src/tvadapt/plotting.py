@@ -69,7 +69,7 @@ _RC = {
     "axes.spines.right": False,
     "legend.framealpha": 0.85,
     "legend.borderaxespad": 0.3,
-    "axes.formatter.limits": (-3, 4),
+    "axes.formatter.limits": (-3, 5),
     "axes.formatter.use_mathtext": True,
 }
 
@@ -248,11 +248,11 @@ def _fmt_tv(x: float) -> str:
 def plot_result(result, path=None) -> Figure:
     """Summary of a run: tracking error, torque, I_hat vs I, d_hat vs d, estimates, V.
 
-    Panels (in a two-column grid, shared time axis): tracking error per controlled link;
-    applied torque per plant link; the estimated parameter function phi_hat against phi_true;
-    the estimated disturbance d_hat against d_true; the adapted estimates theta normalised to
-    their projection sets, (theta - centre) / half_width (only if the controller adapts); the
-    Lyapunov function V (18) (if present).
+    Panels (two columns, shared time axis): tracking error per controlled link; applied torque
+    per plant link; the estimated parameter function phi_hat against phi_true; the estimated
+    disturbance d_hat against d_true; the adapted estimates normalised to their projection
+    sets, (theta - centre) / half_width (only if the controller adapts); the Lyapunov
+    function V (18) (if present).
     """
     D = result.design
     c = controller_colour(result.controller)
@@ -262,69 +262,73 @@ def plot_result(result, path=None) -> Figure:
     if result.V is not None:
         panels.append("V")
     rows = (len(panels) + 1) // 2
+    controlled = {int(j) for j in D.joints}
+    met = _short_metrics(result)
     with _Style():
         fig = _figure((11.0, 2.5 * rows + 0.7))
         axs = fig.subplots(rows, 2, sharex=True, squeeze=False)
         flat = [axs[i % rows, i // rows] for i in range(2 * rows)]  # fill column by column
         for ax in flat[len(panels):]:
             ax.remove()
-        met = _short_metrics(result)
         for name, ax in zip(panels, flat):
             if name == "e":
                 f, u = _error_scale(result.e)
                 _shade_settle(ax, result, label=True)
                 for a, j in enumerate(D.joints):
                     ax.plot(result.t, f * result.e[:, a], color=c, lw=0.8, ls=("-", "--", ":")[a % 3],
-                            label=f"{_link(j)}: peak after settle {_fmt_error(met['peak_error_settled'][a])}")
-                ax.set_ylabel(f"e = q − q_d ({u})")
+                            label=f"{_link(j)}: peak $|e|$ after settle {_fmt_error(met['peak_error_settled'][a])}")
+                ax.set_ylabel(f"$e = q - q_d$ ({u})")
                 ax.set_title("Tracking error")
+                _legend(ax, headroom=0.3, ncol=2)
             elif name == "tau":
                 for j in range(result.tau.shape[1]):
-                    controlled = j in set(int(x) for x in D.joints)
-                    ax.plot(result.t, result.tau[:, j], lw=0.7, color=c if controlled else "0.45",
-                            label=f"{_link(j)}" + ("" if controlled else " (open loop)"))
-                ax.set_ylabel("τ (N m)")
+                    ax.plot(result.t, result.tau[:, j], lw=0.7, color=c if j in controlled else "0.45",
+                            label=_link(j) + ("" if j in controlled else " (open loop)"))
+                ax.set_ylabel(r"$\tau$ (N m)")
                 ax.set_title("Applied torque")
+                _legend(ax, headroom=0.2, ncol=2)
             elif name == "phi":
+                est = _estimates_something(result, "k")
                 for k, pn in enumerate(D.model.parameter_names):
+                    ax.plot(result.t, result.phi_hat[:, k], color=c, lw=1.3, alpha=0.75,
+                            label=("estimated " if est else "nominal ") + _sym(pn, hat=True))
                     if result.phi_true is not None:
-                        ax.plot(result.t, result.phi_true[:, k], color=TRUE_COLOUR, lw=1.0, label=f"true {pn}")
-                    ax.plot(result.t, result.phi_hat[:, k], color=c, lw=0.8, alpha=0.9,
-                            label=f"estimated {pn}" if _estimates_something(result, "k") else f"nominal {pn}")
-                ax.set_ylabel(f"parameter ({_param_unit('')})")
+                        ax.plot(result.t, result.phi_true[:, k], color=TRUE_COLOUR, lw=0.7, label=f"true {_sym(pn)}")
+                ax.set_ylabel(("moment of inertia" if _is_inertia(result) else "parameters") + f" ({_param_unit()})")
                 ax.set_title("Design-model parameters")
+                _legend(ax, headroom=0.3, ncol=2)
             elif name == "d":
+                est = _estimates_something(result, "l")
                 for a, j in enumerate(D.joints):
+                    if est:
+                        ax.plot(result.t, result.d_hat[:, a], color=c, lw=1.3, alpha=0.75,
+                                label=rf"estimated $\hat{{d}}$, {_link(j)}")
                     if result.d_true is not None:
-                        ax.plot(result.t, result.d_true[:, a], color=TRUE_COLOUR, lw=1.0, label=f"true d, {_link(j)}")
-                    if _estimates_something(result, "l"):
-                        ax.plot(result.t, result.d_hat[:, a], color=c, lw=0.8, alpha=0.9,
-                                label=f"estimated d, {_link(j)}")
-                ax.set_ylabel("d (N m)")
-                ax.set_title("Disturbance" + ("" if _estimates_something(result, "l") else " (not estimated)"))
+                        ax.plot(result.t, result.d_true[:, a], color=TRUE_COLOUR, lw=0.7, label=f"true $d$, {_link(j)}")
+                ax.set_ylabel("$d$ (N m)")
+                ax.set_title("Disturbance" + ("" if est else " (not estimated)"))
+                _legend(ax, headroom=0.3, ncol=2)
             elif name == "theta":
                 adapt = np.flatnonzero(D.gamma > 0)
                 for k in adapt:
                     z = (result.theta[:, k] - D.centre[k]) / D.half_width[k]
                     ax.plot(result.t, z, lw=0.7, label=D.theta_names[k])
-                ax.axhline(1.0, color="0.4", lw=0.8, ls="--")
-                ax.axhline(-1.0, color="0.4", lw=0.8, ls="--")
-                ax.set_ylim(-1.25, 1.25)
-                ax.set_ylabel("(θ̂ − centre) / half-width")
-                ax.set_title("Adapted estimates within their projection sets (±1 dashed)")
-                ax.legend(loc="upper right", ncol=min(4, len(adapt)), fontsize=7)
+                for s in (1.0, -1.0):
+                    ax.axhline(s, color="0.4", lw=0.8, ls="--")
+                ax.set_ylim(-1.2, 1.95)
+                ax.set_yticks([-1, -0.5, 0, 0.5, 1])
+                ax.set_ylabel(r"$(\hat{\theta} - $centre$)\,/\,$half-width")
+                ax.set_title("Adapted estimates in their projection sets (edges dashed)")
+                ax.legend(loc="upper center", ncol=min(4, len(adapt)), fontsize=7)
             elif name == "V":
                 ax.plot(result.t, result.V, color=c, lw=0.8)
-                ax.set_ylabel("V")
-                ax.set_title("Lyapunov function V (18)")
-            if name != "theta":
-                _legend(ax)
-        for ax in flat[:len(panels)]:
+                ax.set_ylabel("$V$")
+                ax.set_title("Lyapunov function $V$ (18)")
             _time_axis(ax, result, label=False)
         for col in range(2):
             col_axes = [ax for i, ax in enumerate(flat[:len(panels)]) if i // rows == col]
             if col_axes:
-                col_axes[-1].set_xlabel("time t (s)")
+                col_axes[-1].set_xlabel(_TIME)
                 col_axes[-1].xaxis.set_tick_params(labelbottom=True)
         status = "" if result.status == "ok" else f" — {result.status.upper()}: {result.message}"
         fig.suptitle(f"{result.scenario.name}: {result.controller}{status}", fontweight="bold")
@@ -346,35 +350,35 @@ def figure_states(result, path=None, title=None) -> Figure:
         ref = _STATES_FIG.get(result.controller)
         title = (f"Angular position, velocity and tracking error — {result.controller}"
                  + (f" (cf. paper {ref})" if ref else ""))
+    many = len(D.joints) > 1
+    met = _short_metrics(result)
+    f, u = _error_scale(result.e)
     with _Style():
         fig = _figure((8.0, 7.2))
         axs = fig.subplots(3, 1, sharex=True)
-        many = len(D.joints) > 1
         for a, j in enumerate(D.joints):
             ls = ("-", "--", ":")[a % 3]
             sfx = f", {_link(j)}" if many else ""
-            axs[0].plot(result.t, result.qd[:, a], color=TRUE_COLOUR, lw=1.0, ls=(0, (4, 3)), label=f"desired q_d{sfx}")
-            axs[0].plot(result.t, result.q[:, j], color=c, lw=1.0, ls=ls, alpha=0.85, label=f"actual q{sfx}")
-            axs[1].plot(result.t, result.dqd[:, a], color=TRUE_COLOUR, lw=1.0, ls=(0, (4, 3)),
-                        label=f"desired q̇_d{sfx}")
-            axs[1].plot(result.t, result.dq[:, j], color=c, lw=1.0, ls=ls, alpha=0.85, label=f"actual q̇{sfx}")
-        f, u = _error_scale(result.e)
-        met = _short_metrics(result)
+            axs[0].plot(result.t, result.q[:, j], color=c, lw=1.4, ls=ls, alpha=0.8, label=f"actual $q${sfx}")
+            axs[0].plot(result.t, result.qd[:, a], color=TRUE_COLOUR, lw=0.9, ls=(0, (4, 3)), label=f"desired $q_d${sfx}")
+            axs[1].plot(result.t, result.dq[:, j], color=c, lw=1.4, ls=ls, alpha=0.8, label=rf"actual $\dot{{q}}${sfx}")
+            axs[1].plot(result.t, result.dqd[:, a], color=TRUE_COLOUR, lw=0.9, ls=(0, (4, 3)),
+                        label=rf"desired $\dot{{q}}_d${sfx}")
         _shade_settle(axs[2], result, label=True)
         for a, j in enumerate(D.joints):
             axs[2].plot(result.t, f * result.e[:, a], color=c, lw=0.8, ls=("-", "--", ":")[a % 3],
-                        label=(f"{_link(j)}: " if many else "") + "peak |e| after settle "
+                        label=(f"{_link(j)}: " if many else "") + "peak $|e|$ after settle "
                         + _fmt_error(met["peak_error_settled"][a]))
-        axs[0].set_ylabel("position q (rad)")
-        axs[1].set_ylabel("velocity q̇ (rad/s)")
-        axs[2].set_ylabel(f"tracking error e ({u})")
+        axs[0].set_ylabel("position $q$ (rad)")
+        axs[1].set_ylabel(r"velocity $\dot{q}$ (rad/s)")
+        axs[2].set_ylabel(f"tracking error $e$ ({u})")
         axs[0].set_title("Angular position")
         axs[1].set_title("Angular velocity")
-        axs[2].set_title("Tracking error e = q − q_d")
+        axs[2].set_title("Tracking error $e = q - q_d$")
         for ax in axs:
             _time_axis(ax, result, label=False)
-            _legend(ax, ncol=2 if ax is not axs[2] else 1)
-        axs[2].set_xlabel("time t (s)")
+            _legend(ax, headroom=0.25, ncol=2)
+        axs[2].set_xlabel(_TIME)
         fig.suptitle(title, fontweight="bold")
     return _save(fig, path)
 
@@ -383,7 +387,7 @@ def figure_parameters(result, path=None, title=None) -> Figure:
     """Time-varying moment of inertia and disturbance (cf. paper Fig. 2).
 
     Two panels: phi_true (I(t)) and d_true (d(t)); the adaptive estimates phi_hat and d_hat are
-    overlaid when the controller adapts them (the nominal I_hat of a fixed controller is shown dotted).
+    overlaid when the controller adapts them (the nominal I_hat of a fixed controller is dotted).
     """
     D = result.design
     c = controller_colour(result.controller)
@@ -394,42 +398,33 @@ def figure_parameters(result, path=None, title=None) -> Figure:
     with _Style():
         fig = _figure((8.0, 5.6))
         axs = fig.subplots(2, 1, sharex=True)
-        names = D.model.parameter_names
-        for k, pn in enumerate(names):
-            p = _pretty_param(pn)
-            if result.phi_true is not None:
-                axs[0].plot(result.t, result.phi_true[:, k], color=TRUE_COLOUR, lw=1.2, label=f"true {p}(t)")
+        for k, pn in enumerate(D.model.parameter_names):
             if adapt_phi:
-                axs[0].plot(result.t, result.phi_hat[:, k], color=c, lw=0.9, alpha=0.85,
-                            label=f"estimated {p}̂(t), {result.controller}")
+                axs[0].plot(result.t, result.phi_hat[:, k], color=c, lw=1.4, alpha=0.75,
+                            label=f"estimated {_sym(pn, hat=True)}$(t)$, {result.controller}")
             else:
-                axs[0].plot(result.t, result.phi_hat[:, k], color=c, lw=1.0, ls=":",
-                            label=f"nominal {p}̂ = {result.phi_hat[0, k]:.3g}, {result.controller}")
+                axs[0].plot(result.t, result.phi_hat[:, k], color=c, lw=1.2, ls=":",
+                            label=f"nominal {_sym(pn, hat=True)} = {result.phi_hat[0, k]:.3g}, {result.controller}")
+            if result.phi_true is not None:
+                axs[0].plot(result.t, result.phi_true[:, k], color=TRUE_COLOUR, lw=0.9, label=f"true {_sym(pn)}$(t)$")
         for a, j in enumerate(D.joints):
             sfx = f", {_link(j)}" if len(D.joints) > 1 else ""
-            if result.d_true is not None:
-                axs[1].plot(result.t, result.d_true[:, a], color=TRUE_COLOUR, lw=1.2, label=f"true d(t){sfx}")
             if adapt_d:
-                axs[1].plot(result.t, result.d_hat[:, a], color=c, lw=0.9, alpha=0.85,
-                            label=f"estimated d̂(t){sfx}, {result.controller}")
-        lab = "moment of inertia I" if tuple(names) == ("I",) else "parameters"
-        axs[0].set_ylabel(f"{lab} ({_param_unit('')})")
-        axs[1].set_ylabel("disturbance d (N m)")
-        axs[0].set_title("Moment of inertia" if tuple(names) == ("I",) else "Design-model parameters")
+                axs[1].plot(result.t, result.d_hat[:, a], color=c, lw=1.4, alpha=0.75,
+                            label=rf"estimated $\hat{{d}}(t)${sfx}, {result.controller}")
+            if result.d_true is not None:
+                axs[1].plot(result.t, result.d_true[:, a], color=TRUE_COLOUR, lw=0.9, label=f"true $d(t)${sfx}")
+        inertia = _is_inertia(result)
+        axs[0].set_ylabel(("moment of inertia $I$" if inertia else "parameters") + f" ({_param_unit()})")
+        axs[1].set_ylabel("disturbance $d$ (N m)")
+        axs[0].set_title("Moment of inertia" if inertia else "Design-model parameters")
         axs[1].set_title("Disturbance")
         for ax in axs:
             _time_axis(ax, result, label=False)
-            _legend(ax, ncol=2)
-            _headroom(ax)
-        axs[1].set_xlabel("time t (s)")
+            _legend(ax, headroom=0.28, ncol=2)
+        axs[1].set_xlabel(_TIME)
         fig.suptitle(title, fontweight="bold")
     return _save(fig, path)
-
-
-def _headroom(ax, frac=0.28):
-    """Extend the y-range upward so a top legend does not sit on the curves."""
-    lo, hi = ax.get_ylim()
-    ax.set_ylim(lo, hi + frac * (hi - lo))
 
 
 def figure_torque(result, path=None, title=None, zoom=None, zoom_width=0.2) -> Figure:
@@ -437,7 +432,8 @@ def figure_torque(result, path=None, title=None, zoom=None, zoom_width=0.2) -> F
 
     Top: applied torque of the controlled links over the run (the zoom window shaded, the
     torque limits dashed if any); bottom: the same on the window starting at ``zoom`` (default
-    the settle time), where the chattering of a switching controller, or its absence, shows.
+    the settle time), one dot per sample, where the chattering of a switching controller, or
+    its absence, shows.
     """
     D = result.design
     c = controller_colour(result.controller)
@@ -447,34 +443,31 @@ def figure_torque(result, path=None, title=None, zoom=None, zoom_width=0.2) -> F
         title = f"Control effort — {result.controller}" + (f" (cf. paper {ref})" if ref else "")
     limits = result.scenario.loop.torque_limit
     met = _short_metrics(result)
+    m = _mask(result.t, win)
     with _Style():
         fig = _figure((8.0, 5.8))
-        axs = fig.subplots(2, 1, height_ratios=[1.0, 1.0])
-        m = _mask(result.t, win)
+        axs = fig.subplots(2, 1)
         for a, j in enumerate(D.joints):
             lab = f"{_link(j)}, {result.controller}" if len(D.joints) > 1 else result.controller
             axs[0].plot(result.t, result.tau[:, j], color=c, lw=0.6, label=lab)
             axs[1].plot(result.t[m], result.tau[m, j], color=c, lw=1.0, marker=".", ms=2.5,
-                        label=f"{lab}: variation {_fmt_tv(met['torque_variation_per_s'][a])}")
+                        label=f"{lab}: torque variation {_fmt_tv(met['torque_variation_per_s'][a])}")
         _shade_zoom(axs[0], win)
         if limits:
             for ax in axs:
                 for a, j in enumerate(D.joints):
-                    lim = limits[j]
                     for s in (1, -1):
-                        ax.axhline(s * lim, color="0.35", lw=0.8, ls="--",
-                                   label="torque limit" if (s == 1 and a == 0 and ax is axs[0]) else None)
+                        ax.axhline(s * limits[j], color="0.35", lw=0.8, ls="--",
+                                   label=f"torque limit ±{limits[j]:g} N m" if (s == 1 and a == 0) else None)
         _time_axis(axs[0], result)
         axs[1].set_xlim(*win)
-        axs[1].set_xlabel("time t (s)")
+        axs[1].set_xlabel(_TIME)
         for ax in axs:
-            ax.set_ylabel("torque τ (N m)")
+            ax.set_ylabel(r"torque $\tau$ (N m)")
         axs[0].set_title("Applied torque, whole run")
-        axs[1].set_title(f"Zoom: {win[0]:.3g}–{win[1]:.3g} s (one dot per {D.Ts * 1e3:.3g} ms sample)")
-        _legend(axs[0], ncol=3)
-        _legend(axs[1])
-        _headroom(axs[0], 0.22)
-        _headroom(axs[1], 0.22)
+        axs[1].set_title(f"Zoom {win[0]:.3g}–{win[1]:.3g} s (one dot per {D.Ts * 1e3:.3g} ms sample)")
+        _legend(axs[0], headroom=0.22, ncol=3)
+        _legend(axs[1], headroom=0.22, ncol=2)
         fig.suptitle(title, fontweight="bold")
     return _save(fig, path)
 
@@ -484,6 +477,7 @@ def figure_two_link(result, path=None, title=None) -> Figure:
 
     Top row, full width: the tracking error of the controlled link(s); then one column per
     plant link: its velocity (with dq_d for a controlled link) and its applied torque.
+    Axes: 1 + 2 n for n plant links.
     """
     D = result.design
     c = controller_colour(result.controller)
@@ -492,45 +486,48 @@ def figure_two_link(result, path=None, title=None) -> Figure:
     if title is None:
         title = f"Two-link arm: tracking error, velocities and control effort — {result.controller} (cf. paper Fig. 7)"
     met = _short_metrics(result)
+    limits = result.scenario.loop.torque_limit
+    f, u = _error_scale(result.e)
     with _Style():
         fig = _figure((4.6 * n + 1.0, 7.6))
         mosaic = [["e"] * n, [f"v{j}" for j in range(n)], [f"u{j}" for j in range(n)]]
         axd = fig.subplot_mosaic(mosaic, sharex=True)
         ax = axd["e"]
-        f, u = _error_scale(result.e)
         _shade_settle(ax, result, label=True)
         for a, j in enumerate(D.joints):
             ax.plot(result.t, f * result.e[:, a], color=c, lw=0.7,
-                    label=f"{_link(j)}: peak |e| after settle {_fmt_error(met['peak_error_settled'][a])}")
-        ax.set_ylabel(f"e = q − q_d ({u})")
-        ctl = ", ".join(_link(j) for j in D.joints)
-        ax.set_title(f"Tracking error ({ctl})")
-        _legend(ax)
-        limits = result.scenario.loop.torque_limit
+                    label=f"{_link(j)}: peak $|e|$ after settle {_fmt_error(met['peak_error_settled'][a])}")
+        ax.set_ylabel(f"$e = q - q_d$ ({u})")
+        ax.set_title(f"Tracking error ({', '.join(_link(j) for j in D.joints)})")
+        _legend(ax, headroom=0.25, ncol=2)
+        _time_axis(ax, result, label=False)
         for j in range(n):
             av, au = axd[f"v{j}"], axd[f"u{j}"]
-            col = c if j in controlled else "0.3"
-            if j in controlled:
-                av.plot(result.t, result.dqd[:, controlled[j]], color=TRUE_COLOUR, lw=1.0, ls=(0, (4, 3)),
-                        label="desired q̇_d")
-            av.plot(result.t, result.dq[:, j], color=col, lw=0.8, label="actual q̇")
-            au.plot(result.t, result.tau[:, j], color=col, lw=0.6, label="τ")
-            kind = "controlled" if j in controlled else "open loop"
+            on = j in controlled
+            col = c if on else "0.3"
+            av.plot(result.t, result.dq[:, j], color=col, lw=1.2 if on else 0.9, alpha=0.85 if on else 1.0,
+                    label=rf"actual $\dot{{q}}_{j + 1}$")
+            if on:
+                av.plot(result.t, result.dqd[:, controlled[j]], color=TRUE_COLOUR, lw=0.8, ls=(0, (4, 3)),
+                        label=rf"desired $\dot{{q}}_{{d{j + 1}}}$")
+            tau = result.tau[:, j]
+            constant = tau.size > 0 and np.ptp(tau) < 1e-9
+            au.plot(result.t, tau, color=col, lw=0.6 if not constant else 1.2,
+                    label=rf"$\tau_{j + 1}$ = {tau[0]:g} N m (constant)" if constant else rf"$\tau_{j + 1}$")
+            kind = "controlled" if on else "open loop"
             av.set_title(f"Angular velocity, {_link(j)} ({kind})")
             au.set_title(f"Control effort, {_link(j)} ({kind})")
-            av.set_ylabel(f"q̇{j + 1} (rad/s)")
-            au.set_ylabel(f"τ{j + 1} (N m)")
-            if limits and np.abs(result.tau[:, j]).max() >= 0.5 * limits[j]:
+            av.set_ylabel(rf"$\dot{{q}}_{j + 1}$ (rad/s)")
+            au.set_ylabel(rf"$\tau_{j + 1}$ (N m)")
+            if limits and tau.size and np.abs(tau).max() >= 0.5 * limits[j]:
                 for s in (1, -1):
-                    au.axhline(s * limits[j], color="0.35", lw=0.8, ls="--", label="torque limit" if s == 1 else None)
-            if j not in controlled:
-                span = np.ptp(result.tau[:, j]) if result.tau.shape[0] else 0.0
-                if span < 1e-9:  # a constant torque: give it a readable range
-                    v = float(result.tau[0, j])
-                    au.set_ylim(v - max(1.0, 0.5 * abs(v)), v + max(1.0, 0.5 * abs(v)))
-            if j in controlled:
-                _legend(av, ncol=2)
-                _headroom(av, 0.25)
+                    au.axhline(s * limits[j], color="0.35", lw=0.8, ls="--",
+                               label=f"torque limit ±{limits[j]:g} N m" if s == 1 else None)
+            if constant:  # give a constant torque a readable range
+                v, h = float(tau[0]), max(1.0, 0.5 * abs(float(tau[0])))
+                au.set_ylim(v - h, v + h)
+            _legend(av, headroom=0.25 if on else 0.0, ncol=2, loc="upper right" if on else "lower right")
+            _legend(au, headroom=0.15 if not constant else 0.0, ncol=2)
             _time_axis(av, result, label=False)
             _time_axis(au, result)
         fig.suptitle(title, fontweight="bold")
@@ -545,46 +542,54 @@ def figure_computed_I_d(result, path=None, title=None, zoom=None, zoom_width=1.0
     """
     D = result.design
     if title is None:
-        title = "Computed moment of inertia I(t) and disturbance d(t) seen by link 1 (cf. paper Fig. 8)"
+        title = "Computed moment of inertia $I(t)$ and disturbance $d(t)$ seen by link 1 (cf. paper Fig. 8)"
     win = _window(result, zoom_width, zoom)
     m = _mask(result.t, win)
     names = D.model.parameter_names
+    inertia = _is_inertia(result)
     with _Style():
         fig = _figure((10.5, 5.8))
         axs = fig.subplots(2, 2, sharex="col", width_ratios=[1.6, 1.0])
         for col, mm in enumerate((slice(None), m)):
             t = result.t[mm]
+            lw = 0.7 if col == 0 else 1.2
             ax = axs[0, col]
             if result.phi_true is not None:
                 for k, pn in enumerate(names):
-                    ax.plot(t, result.phi_true[mm, k], color=TRUE_COLOUR, lw=0.8 if col == 0 else 1.1,
-                            label=f"{_pretty_param(pn)}(t)")
+                    ax.plot(t, result.phi_true[mm, k], color=("black", "0.4", "0.6")[k % 3], lw=lw,
+                            label=f"{_sym(pn)}$(t)$")
             else:
                 ax.text(0.5, 0.5, "true parameters not available", transform=ax.transAxes, ha="center")
             ax = axs[1, col]
             if result.d_true is not None:
                 for a, j in enumerate(D.joints):
-                    ax.plot(t, result.d_true[mm, a], color="#444444" if a else TRUE_COLOUR,
-                            lw=0.6 if col == 0 else 1.1, label=f"d(t), {_link(j)}")
+                    ax.plot(t, result.d_true[mm, a], color=("black", "0.4", "0.6")[a % 3], lw=lw,
+                            label=f"$d(t)$, {_link(j)}")
             else:
                 ax.text(0.5, 0.5, "true disturbance not available", transform=ax.transAxes, ha="center")
         for ax in axs[:, 0]:
-            _shade_zoom(ax, win, label=ax is axs[0, 0])
+            _shade_zoom(ax, win, label=False)
             _time_axis(ax, result, label=False)
         for ax in axs[:, 1]:
             ax.set_xlim(*win)
-        lab = "I" if tuple(names) == ("I",) else "parameters"
-        axs[0, 0].set_ylabel(f"{lab} ({_param_unit('')})")
-        axs[1, 0].set_ylabel("d (N m)")
-        axs[0, 0].set_title("Moment of inertia, whole run" if lab == "I" else "Parameters, whole run")
-        axs[1, 0].set_title("Disturbance, whole run")
-        axs[0, 1].set_title(f"Zoom: {win[0]:.3g}–{win[1]:.3g} s")
-        axs[1, 1].set_title(f"Zoom: {win[0]:.3g}–{win[1]:.3g} s")
-        axs[1, 0].set_xlabel("time t (s)")
-        axs[1, 1].set_xlabel("time t (s)")
-        _legend(axs[0, 0], loc="lower right")
+        axs[0, 0].set_ylabel(("$I$" if inertia else "parameters") + f" ({_param_unit()})")
+        axs[1, 0].set_ylabel("$d$ (N m)")
+        what = "Moment of inertia" if inertia else "Parameters"
+        axs[0, 0].set_title(f"{what}, whole run (zoom window shaded)")
+        axs[1, 0].set_title("Disturbance, whole run (zoom window shaded)")
+        axs[0, 1].set_title(f"{what}, zoom {win[0]:.3g}–{win[1]:.3g} s")
+        axs[1, 1].set_title(f"Disturbance, zoom {win[0]:.3g}–{win[1]:.3g} s")
+        axs[1, 0].set_xlabel(_TIME)
+        axs[1, 1].set_xlabel(_TIME)
+        if len(names) > 1:
+            _legend(axs[0, 0], loc="lower right", ncol=len(names))
+        if len(D.joints) > 1:
+            _legend(axs[1, 0], loc="lower right", ncol=len(D.joints))
         fig.suptitle(title, fontweight="bold")
     return _save(fig, path)
+
+
+_ORDINAL = {1: "1st", 2: "2nd", 3: "3rd"}
 
 
 def _theta_label(name: str) -> tuple[str, str]:
@@ -592,98 +597,101 @@ def _theta_label(name: str) -> tuple[str, str]:
     head, _, inner = name.partition("[")
     inner = inner.rstrip("]")
     if head == "friction":
-        kind = inner[:2]
-        unit = "N m s" if kind == "fv" else "N m"
-        return f"{'f_v' if kind == 'fv' else 'f_c'}{inner[2:]} ({unit})", unit
+        kind, idx = inner[:2], inner[2:]
+        return (f"$f_{{v{idx}}}$ (N m s)", "N m s") if kind == "fv" else (f"$f_{{c{idx}}}$ (N m)", "N m")
     order = int(head[1:]) if head[1:].isdigit() else 0
     if head.startswith("k"):
-        return f"{name}", _param_unit(inner, order)
+        return name, _param_unit(order)
     if head.startswith("l"):
-        return f"{name}", _dist_unit(order)
+        return name, _dist_unit(order)
     return name, ""
 
 
-def _group_title(group: str) -> str:
+def _group_title(group: str, entries) -> str:
+    names = ", ".join(entries)
     if group == "friction":
-        return "friction estimates"
-    if group[:1] == "k" and group[1:].isdigit():
+        return f"{names}: friction"
+    if group[:1] in "kl" and group[1:].isdigit():
         i = int(group[1:])
-        return f"parameter coefficients k{i}" + (" (value)" if i == 0 else f" (order-{i} Taylor term)")
-    if group[:1] == "l" and group[1:].isdigit():
-        i = int(group[1:])
-        return f"disturbance coefficients l{i}" + (" (value)" if i == 0 else f" (order-{i} Taylor term)")
-    return group
+        what = "parameter" if group[0] == "k" else "disturbance"
+        return f"{names}: {what} " + ("value" if i == 0 else f"{_ORDINAL.get(i, f'{i}th')}-order Taylor coefficient")
+    return f"{names}: {group}"
 
 
-def figure_estimates(result, path=None, title=None) -> Figure:
+def figure_estimates(result, path=None, title=None, zoom=None, zoom_width=1.0) -> Figure:
     """Estimated parameters, estimated disturbance, estimated moment of inertia (cf. paper Fig. 9).
 
-    Left column: the components of theta, one panel per projection group (k0, k1, friction, l0,
-    ...); right column: d_hat against d_true and phi_hat (I_hat) against phi_true.
+    Left column: the components of theta, one panel per projection group (k0, k1, friction,
+    l0, ...). Right column: d_hat against d_true over the run and on a ``zoom_width`` s window
+    from ``zoom`` (default the settle time), and phi_hat (I_hat) against phi_true.
+    Axes: number of groups + 3.
     """
     D = result.design
     c = controller_colour(result.controller)
     groups = list(D.group_names)
     G = max(len(groups), 1)
+    win = _window(result, zoom_width, zoom)
+    m = _mask(result.t, win)
     if title is None:
         title = f"Estimated parameters, disturbance and moment of inertia — {result.controller} (cf. paper Fig. 9)"
+    palette = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#17becf"]
     with _Style():
-        fig = _figure((11.0, max(6.0, 1.55 * G + 1.2)))
-        gs = fig.add_gridspec(2 * G, 2, width_ratios=[1.0, 1.15])
-        left = []
-        for g in range(G):
-            left.append(fig.add_subplot(gs[2 * g:2 * g + 2, 0], sharex=left[0] if left else None))
-        ax_d = fig.add_subplot(gs[:G, 1], sharex=left[0])
-        ax_i = fig.add_subplot(gs[G:, 1], sharex=left[0])
-        palette = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#17becf"]
+        fig = _figure((11.5, max(6.5, 1.6 * G + 1.3)))
+        sub_l, sub_r = fig.subfigures(1, 2, width_ratios=[1.0, 1.1], wspace=0.0)
+        left = list(np.atleast_1d(sub_l.subplots(G, 1, sharex=True)))
+        ax_d, ax_z, ax_i = sub_r.subplots(3, 1)
+        ax_d.sharex(left[0])
+        ax_i.sharex(left[0])
         for g, ax in enumerate(left):
+            _time_axis(ax, result, label=False)
             if not groups:
                 ax.text(0.5, 0.5, "no estimates", transform=ax.transAxes, ha="center")
                 continue
             idx = np.flatnonzero(D.group == g)
-            units = set()
+            units = []
             for i, k in enumerate(idx):
                 lab, unit = _theta_label(D.theta_names[k])
-                units.add(unit)
-                fixed = D.gamma[k] <= 0
-                col = c if len(idx) == 1 else palette[i % len(palette)]
-                ax.plot(result.t, result.theta[:, k], color=col, lw=0.7,
-                        label=lab + (" (fixed)" if fixed else ""))
-            ax.set_title(_group_title(groups[g]), loc="left")
-            ax.set_ylabel(units.pop() if len(units) == 1 else "value")
-            if len(idx) > 1 or D.gamma[idx].max() <= 0:
-                _legend(ax, ncol=len(idx), fontsize=7)
-            else:
-                ax.text(0.99, 0.95, D.theta_names[idx[0]], transform=ax.transAxes, ha="right", va="top",
-                        fontsize=8, color=c, bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.8))
-            _time_axis(ax, result, label=False)
+                units.append(unit)
+                ax.plot(result.t, result.theta[:, k], color=c if len(idx) == 1 else palette[i % len(palette)],
+                        lw=0.7, label=lab + (" (fixed)" if D.gamma[k] <= 0 else ""))
+            fixed = all(D.gamma[k] <= 0 for k in idx)
+            ax.set_title(_group_title(groups[g], [D.theta_names[k] for k in idx]) + (" (fixed)" if fixed else ""),
+                         loc="left")
+            ax.set_ylabel(units[0] if len(set(units)) == 1 else " / ".join(dict.fromkeys(units)))
+            if len(idx) > 1:
+                _legend(ax, headroom=0.35, ncol=len(idx), fontsize=7)
         for ax in left[:-1]:
             ax.xaxis.set_tick_params(labelbottom=False)
-        left[-1].set_xlabel("time t (s)")
+        left[-1].set_xlabel(_TIME)
         adapt_d = _estimates_something(result, "l")
         for a, j in enumerate(D.joints):
             sfx = f", {_link(j)}" if len(D.joints) > 1 else ""
-            if result.d_true is not None:
-                ax_d.plot(result.t, result.d_true[:, a], color=TRUE_COLOUR, lw=1.1, label=f"true d{sfx}")
-            ax_d.plot(result.t, result.d_hat[:, a], color=c, lw=0.8, alpha=0.85,
-                      label=f"estimated d̂{sfx}" + ("" if adapt_d else " (not estimated)"))
-        ax_d.set_ylabel("disturbance d (N m)")
-        ax_d.set_title("Estimated disturbance d̂ vs true d")
+            for ax, mm, lw in ((ax_d, slice(None), 0.7), (ax_z, m, 1.1)):
+                ax.plot(result.t[mm], result.d_hat[mm, a], color=c, lw=1.5 * lw, alpha=0.75,
+                        label=rf"estimated $\hat{{d}}${sfx}" + ("" if adapt_d else " (not estimated)"))
+                if result.d_true is not None:
+                    ax.plot(result.t[mm], result.d_true[mm, a], color=TRUE_COLOUR, lw=lw, label=f"true $d${sfx}")
+        _shade_zoom(ax_d, win, label=False)
+        ax_d.set_ylabel("$d$ (N m)")
+        ax_z.set_ylabel("$d$ (N m)")
+        ax_d.set_title(r"Estimated disturbance $\hat{d}$ vs true $d$ (zoom window shaded)")
+        ax_z.set_title(f"Disturbance, zoom {win[0]:.3g}–{win[1]:.3g} s")
+        ax_z.set_xlim(*win)
+        ax_z.set_xlabel(_TIME)
         for k, pn in enumerate(D.model.parameter_names):
-            p = _pretty_param(pn)
+            ax_i.plot(result.t, result.phi_hat[:, k], color=c, lw=1.3, alpha=0.75, label=f"estimated {_sym(pn, True)}")
             if result.phi_true is not None:
-                ax_i.plot(result.t, result.phi_true[:, k], color=TRUE_COLOUR, lw=1.1, label=f"true {p}")
-            ax_i.plot(result.t, result.phi_hat[:, k], color=c, lw=0.8, alpha=0.85, label=f"estimated {p}̂")
-        names = tuple(D.model.parameter_names)
-        ax_i.set_ylabel(("moment of inertia I" if names == ("I",) else "parameters") + f" ({_param_unit('')})")
-        ax_i.set_title("Estimated moment of inertia Î vs true I" if names == ("I",) else "Estimated parameters")
-        ax_i.set_xlabel("time t (s)")
+                ax_i.plot(result.t, result.phi_true[:, k], color=TRUE_COLOUR, lw=0.8, label=f"true {_sym(pn)}")
+        inertia = _is_inertia(result)
+        ax_i.set_ylabel(("$I$" if inertia else "parameters") + f" ({_param_unit()})")
+        ax_i.set_title(r"Estimated moment of inertia $\hat{I}$ vs true $I$" if inertia else "Estimated parameters")
         ax_d.xaxis.set_tick_params(labelbottom=False)
         for ax in (ax_d, ax_i):
             _time_axis(ax, result, label=False)
-            _legend(ax, ncol=2)
-            _headroom(ax, 0.2)
-        ax_i.set_xlabel("time t (s)")
+        _legend(ax_d, headroom=0.25, ncol=2)
+        _legend(ax_z, headroom=0.25, ncol=2)
+        _legend(ax_i, headroom=0.25, ncol=2)
+        ax_i.set_xlabel(_TIME)
         fig.suptitle(title, fontweight="bold")
     return _save(fig, path)
 
@@ -693,13 +701,13 @@ def figure_estimates(result, path=None, title=None) -> Figure:
 # ---------------------------------------------------------------------------------------
 
 def figure_comparison(results: dict, path=None, title=None, zoom=None, zoom_width=0.2) -> Figure:
-    """Controllers side by side on one scenario: one column per entry of ``results``.
+    """Controllers side by side on one scenario: one column per entry of ``results`` (label -> Result).
 
     Rows: tracking error (whole run), applied torque (whole run, the zoom window shaded) and the
-    torque on a shared ``zoom_width`` s window starting at ``zoom`` (default the settle time).
-    Each row has the same y-limits in every column. Each column is annotated with its peak |e|
-    for t >= settle_time and its torque variation per second, sum |diff(tau)| / duration, of
-    the controlled links.
+    torque on a shared ``zoom_width`` s window starting at ``zoom`` (default the settle time of
+    the first result). Each row has the same y-limits in every column. Each column is annotated
+    with its peak |e| for t >= settle_time and its torque variation per second,
+    sum |diff(tau)| / duration, of the controlled links. Axes: 3 x len(results).
     """
     if not results:
         raise ValueError("figure_comparison: needs at least one result")
@@ -708,43 +716,56 @@ def figure_comparison(results: dict, path=None, title=None, zoom=None, zoom_widt
     win = _window(first, zoom_width, zoom)
     f, u = _error_scale(*[r.e for _, r in items])
     n = len(items)
-    scen = sorted({r.scenario.name for _, r in items})
     if title is None:
+        scen = sorted({r.scenario.name for _, r in items})
         title = f"{' / '.join(scen)}: " + " vs ".join(k for k, _ in items)
     with _Style():
-        fig = _figure((max(3.3 * n + 0.8, 6.5), 7.4))
+        fig = _figure((max(3.3 * n + 0.8, 6.5), 7.8))
         axs = fig.subplots(3, n, sharey="row", squeeze=False)
         for col, (label, r) in enumerate(items):
             c = controller_colour(r.controller)
             D = r.design
             met = _short_metrics(r)
             ax_e, ax_u, ax_z = axs[:, col]
-            _shade_settle(ax_e, r, label=False)
+            _shade_settle(ax_e, r)
+            m = _mask(r.t, win)
             for a, j in enumerate(D.joints):
                 ax_e.plot(r.t, f * r.e[:, a], color=c, lw=0.6)
                 ax_u.plot(r.t, r.tau[:, j], color=c, lw=0.5)
-                m = _mask(r.t, win)
                 ax_z.plot(r.t[m], r.tau[m, j], color=c, lw=0.9, marker=".", ms=2.0)
             _shade_zoom(ax_u, win, label=False)
             for ax in (ax_e, ax_u):
                 _time_axis(ax, r, label=False)
             ax_z.set_xlim(*win)
-            ax_z.set_xlabel("time t (s)")
-            ax_u.set_xlabel("time t (s)")
+            ax_z.set_xlabel(_TIME)
             settle = float(r.scenario.loop.settle_time)
-            ax_e.set_title(f"{label}\npeak |e|, t ≥ {settle:g} s: "
+            ax_e.set_title(f"{label}\npeak $|e|$, $t \\geq {settle:g}$ s: "
                            f"{_fmt_list(met['peak_error_settled'], lambda x: f'{x * f:.3g}')} {u}",
                            color=c, fontweight="bold")
-            ax_u.set_title(f"torque variation: {_fmt_list(met['torque_variation_per_s'], _fmt_tv)}", color=c)
+            ax_u.set_title(f"torque variation {_fmt_list(met['torque_variation_per_s'], _fmt_tv)}", color=c)
             ax_z.set_title(f"zoom {win[0]:.3g}–{win[1]:.3g} s", color="0.25")
-        axs[0, 0].set_ylabel(f"tracking error e ({u})")
-        axs[1, 0].set_ylabel("torque τ (N m)")
-        axs[2, 0].set_ylabel("torque τ, zoom (N m)")
+        axs[0, 0].set_ylabel(f"tracking error $e$ ({u})")
+        axs[1, 0].set_ylabel(r"torque $\tau$ (N m)")
+        axs[2, 0].set_ylabel(r"torque $\tau$, zoom (N m)")
         for row in range(3):
             for ax in axs[row, 1:]:
                 ax.yaxis.set_tick_params(labelleft=False)
+        from matplotlib.patches import Patch
+
+        fig.legend(handles=[Patch(color=SETTLE_COLOUR, alpha=0.5, label="before settle time (not in peak |e|)"),
+                            Patch(facecolor=ZOOM_COLOUR, alpha=0.35, edgecolor=ZOOM_EDGE,
+                                  label="zoom window (bottom row)")],
+                   loc="outside lower center", ncol=2, frameon=False)
         fig.suptitle(title, fontweight="bold")
     return _save(fig, path)
+
+
+def _log_label(x, _pos=None) -> str:
+    if x <= 0:
+        return ""
+    if 1e-3 <= x < 1e4:
+        return f"{x:g}"
+    return f"$10^{{{int(round(np.log10(x)))}}}$"
 
 
 def figure_controller_bars(metrics: dict, path=None, title=None) -> Figure:
@@ -753,6 +774,8 @@ def figure_controller_bars(metrics: dict, path=None, title=None) -> Figure:
     ``metrics`` maps a label to a dict as returned by ``Result.metrics()`` (values per joint;
     the first entry is used). The bar colour is the controller's (``metrics[...]["controller"]``).
     """
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
     if not metrics:
         raise ValueError("figure_controller_bars: needs at least one metrics dict")
     labels = list(metrics)
@@ -761,7 +784,7 @@ def figure_controller_bars(metrics: dict, path=None, title=None) -> Figure:
         v = m.get(key)
         if v is None:
             return np.nan
-        v = np.atleast_1d(v)
+        v = np.atleast_1d(np.asarray(v, float))
         return float(v[0]) if v.size else np.nan
 
     pe = np.array([first(metrics[k], "peak_error_settled") for k in labels])
@@ -772,14 +795,16 @@ def figure_controller_bars(metrics: dict, path=None, title=None) -> Figure:
         title = "Controller comparison" + (f": {', '.join(scen)}" if scen else "")
     f, u = _error_scale(pe[np.isfinite(pe)])
     settle = {m.get("settle_time") for m in metrics.values()} - {None}
-    s_txt = f", t ≥ {settle.pop():g} s" if len(settle) == 1 else ", after settle time"
+    s_txt = f", $t \\geq {settle.pop():g}$ s" if len(settle) == 1 else ", after settle time"
+    rot = len(labels) > 3
     with _Style():
         fig = _figure((max(7.5, 1.5 * len(labels) + 3.5), 4.4))
         axs = fig.subplots(1, 2)
         x = np.arange(len(labels))
         for ax, vals, scale, ylabel, ttl, fmt in (
-            (axs[0], pe, f, f"peak |e| ({u})", f"Peak tracking error, joint 1{s_txt}", "{:.3g}"),
-            (axs[1], tv, 1.0, "Σ|Δτ| / duration (N m/s)", "Torque variation per second, joint 1", "{:,.0f}"),
+            (axs[0], pe, f, f"peak $|e|$ ({u})", f"Peak tracking error, link 1{s_txt}", "{:.3g}"),
+            (axs[1], tv, 1.0, r"$\Sigma|\Delta\tau|$ / duration (N m/s)", "Torque variation per second, link 1",
+             "{:,.0f}"),
         ):
             v = vals * scale
             ok = np.isfinite(v) & (v > 0)
@@ -790,12 +815,18 @@ def figure_controller_bars(metrics: dict, path=None, title=None) -> Figure:
                 lo, hi = v[ok].min(), v[ok].max()
                 ax.set_ylim(10 ** np.floor(np.log10(lo) - 0.3), 10 ** (np.log10(hi) + 0.45))
             ax.yaxis.set_major_locator(LogLocator(base=10.0))
+            ax.yaxis.set_major_formatter(FuncFormatter(_log_label))
+            ax.yaxis.set_minor_formatter(NullFormatter())
             for i in range(len(labels)):
-                txt = (fmt.format(v[i]) if v[i] >= 1 or fmt == "{:.3g}" else f"{v[i]:.3g}") if ok[i] else "n/a"
-                y = v[i] if ok[i] else ax.get_ylim()[0]
+                if ok[i]:
+                    txt = fmt.format(v[i]) if v[i] >= 100 or fmt == "{:.3g}" else f"{v[i]:.3g}"
+                    y = v[i]
+                else:
+                    txt, y = "n/a", ax.get_ylim()[0]
                 ax.annotate(txt, (x[i], y), xytext=(0, 3), textcoords="offset points", ha="center",
                             va="bottom", fontsize=8)
-            ax.set_xticks(x, labels, rotation=20 if len(labels) > 3 else 0, ha="right" if len(labels) > 3 else "center")
+            ax.set_xticks(x, labels, rotation=20 if rot else 0, ha="right" if rot else "center")
+            ax.set_xlim(-0.6, len(labels) - 0.4)
             ax.set_ylabel(ylabel)
             ax.set_title(ttl)
             ax.grid(axis="x", visible=False)

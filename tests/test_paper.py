@@ -1,0 +1,50 @@
+"""The paper's results, as the issue states them, on the full-length built-in scenarios.
+
+These are acceptance checks of the shipped scenarios (gains fixed in the scenario files, chosen
+by the pole-placement rule written there, not tuned to these numbers).
+"""
+
+import numpy as np
+import pytest
+
+import tvadapt
+from tvadapt.scenarios.io import with_settings
+
+
+@pytest.fixture(scope="module")
+def single_link():
+    sc = tvadapt.scenario("paper-single-link")
+    return {c: tvadapt.simulate(sc, c).metrics() for c in ("taylor-adaptive", "robust")}
+
+
+def test_single_link_adaptive_torque_is_50x_smoother_than_robust(single_link):
+    a, r = single_link["taylor-adaptive"], single_link["robust"]
+    assert a["settle_time"] == 1.0
+    assert a["torque_variation_per_s"][0] <= r["torque_variation_per_s"][0] / 50
+
+
+def test_single_link_adaptive_peak_error_after_1s(single_link):
+    assert single_link["taylor-adaptive"]["peak_error_settled"][0] <= 1.5e-3
+    assert single_link["taylor-adaptive"]["estimates_within_sets"]
+
+
+def test_two_link_ideal_peak_error_after_10s():
+    m = tvadapt.simulate(tvadapt.scenario("paper-two-link-ideal")).metrics()
+    assert m["settle_time"] == 10.0 and m["status"] == "ok"
+    assert m["peak_error_settled"][0] <= 1e-4
+    assert m["peak_torque"][0] <= 240.0
+
+
+def test_two_link_resolver_differenced_velocity_peak_error_after_10s():
+    sc = tvadapt.scenario("paper-two-link")
+    assert sc.loop.counts_per_rev == 156400 and sc.loop.velocity == "difference" and sc.loop.delay == 0
+    m = tvadapt.simulate(sc).metrics()
+    assert m["peak_error_settled"][0] <= 3e-4
+    assert m["peak_torque"][0] <= 240.0 and m["estimates_within_sets"]
+
+
+def test_bounds_at_T_4ms_are_the_papers_28():
+    """(28)'s 0.002, 0.95, 0.085 are c_I T^2/2, c_I T, c_d T^2/2 at T = 4 ms (NOTES 2)."""
+    sc = with_settings(tvadapt.scenario("paper-single-link"), {"control.gains.interval": 0.004})
+    D = tvadapt.make_controller(sc).design
+    np.testing.assert_allclose([D.dphi[0], D.ddphi[0], D.dd[0]], [0.0019, 0.947, 0.0853], rtol=0.01)

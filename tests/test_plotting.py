@@ -1,0 +1,121 @@
+"""Plotting: every figure function writes a non-empty PNG and returns a Figure with the expected axes."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import pytest  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+import tvadapt  # noqa: E402
+from tvadapt import plotting  # noqa: E402
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def short(name: str):
+    sc = tvadapt.scenario(name)
+    return dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=0.5, settle_time=0.1))
+
+
+@pytest.fixture(scope="module")
+def single():
+    sc = short("paper-single-link")
+    return {c: tvadapt.simulate(sc, c, progress=False) for c in ("taylor-adaptive", "robust")}
+
+
+@pytest.fixture(scope="module")
+def two_link():
+    return tvadapt.simulate(short("paper-two-link"), "taylor-adaptive", progress=False)
+
+
+def check(fig, path, n_axes):
+    try:
+        assert isinstance(fig, Figure)
+        assert len(fig.axes) == n_axes
+        data = path.read_bytes()
+        assert data[:8] == PNG_MAGIC and len(data) > 10_000
+    finally:
+        fig.clear()
+    # nothing registered with pyplot: the figures are not kept alive by its global state
+    import matplotlib.pyplot as plt
+    assert plt.get_fignums() == []
+
+
+def test_plot_result(single, two_link, tmp_path):
+    ad, rb = single["taylor-adaptive"], single["robust"]
+    # e, tau, phi, d, + normalised estimates (adaptive only), + V
+    check(plotting.plot_result(ad, tmp_path / "a.png"), tmp_path / "a.png", 6)
+    check(plotting.plot_result(rb, tmp_path / "r.png"), tmp_path / "r.png", 5)
+    check(plotting.plot_result(two_link, tmp_path / "t.png"), tmp_path / "t.png", 6)
+    check(ad.plot(tmp_path / "m.png"), tmp_path / "m.png", 6)
+
+
+def test_plot_result_without_path_returns_figure(single):
+    fig = plotting.plot_result(single["robust"])
+    assert isinstance(fig, Figure)
+    fig.clear()
+
+
+def test_figure_states(single, tmp_path):
+    for c, r in single.items():
+        p = tmp_path / f"states-{c}.png"
+        check(plotting.figure_states(r, p, f"{c} (cf. paper Fig. 4)"), p, 3)
+
+
+def test_figure_parameters(single, tmp_path):
+    for c, r in single.items():
+        p = tmp_path / f"params-{c}.png"
+        check(plotting.figure_parameters(r, p), p, 2)
+
+
+def test_figure_torque(single, two_link, tmp_path):
+    for c, r in single.items():
+        p = tmp_path / f"torque-{c}.png"
+        check(plotting.figure_torque(r, p, f"{c} (cf. paper Fig. 3)"), p, 2)
+    p = tmp_path / "torque-two.png"
+    check(plotting.figure_torque(two_link, p, zoom=0.2, zoom_width=0.1), p, 2)
+
+
+def test_figure_two_link(two_link, tmp_path):
+    p = tmp_path / "fig7.png"
+    check(plotting.figure_two_link(two_link, p), p, 5)  # e + (velocity, torque) per link
+
+
+def test_figure_computed_I_d(two_link, tmp_path):
+    p = tmp_path / "fig8.png"
+    check(plotting.figure_computed_I_d(two_link, p), p, 4)  # the window is clipped to the short run
+
+
+def test_figure_estimates(single, two_link, tmp_path):
+    for r in (single["taylor-adaptive"], single["robust"], two_link):
+        p = tmp_path / f"est-{r.scenario.name}-{r.controller}.png"
+        check(plotting.figure_estimates(r, p), p, len(r.design.group_names) + 3)
+
+
+def test_figure_comparison(single, tmp_path):
+    p = tmp_path / "cmp.png"
+    check(plotting.figure_comparison(single, p, "robust vs adaptive"), p, 3 * len(single))
+
+
+def test_figure_controller_bars(single, tmp_path):
+    metrics = {c: r.metrics() for c, r in single.items()}
+    p = tmp_path / "bars.png"
+    check(plotting.figure_controller_bars(metrics, p, "short run"), p, 2)
+
+
+def test_controller_colours_are_distinct():
+    cols = [plotting.controller_colour(c) for c in tvadapt.CONTROLLER_NAMES]
+    assert len(set(cols)) == len(cols)
+    assert plotting.controller_colour("something-else").startswith("#")
+
+
+def test_empty_inputs_are_errors():
+    with pytest.raises(ValueError):
+        plotting.figure_comparison({})
+    with pytest.raises(ValueError):
+        plotting.figure_controller_bars({})

@@ -1,0 +1,62 @@
+"""Result files: netCDF that other tools read, with what is needed to repeat the run exactly."""
+
+import json
+
+import numpy as np
+import xarray as xr
+
+import tvadapt
+from tvadapt.result import open_result
+from tvadapt.scenarios import loads
+
+from conftest import shortened
+
+
+def test_netcdf_round_trip_and_exact_repeat(tmp_path):
+    sc = shortened("paper-two-link", duration=0.3)
+    r = tvadapt.simulate(sc)
+    path = r.to_netcdf(tmp_path / "run.nc")
+    ds = open_result(path)
+    np.testing.assert_array_equal(ds["q"].values, r.q)
+    np.testing.assert_array_equal(ds["theta"].values, r.theta)
+    assert list(ds["estimate"].values) == list(r.design.theta_names)
+    assert ds.attrs["controller"] == "taylor-adaptive" and ds.attrs["status"] == "ok"
+    assert ds.attrs["tvadapt_version"] == tvadapt.__version__ and ds.attrs["seed"] == 0
+    assert ds["tau"].attrs["units"] == "N m"
+    # the stored scenario repeats the run bit for bit
+    again = tvadapt.simulate(loads(ds.attrs["scenario_toml"]), ds.attrs["controller"])
+    np.testing.assert_array_equal(again.q, r.q)
+    np.testing.assert_array_equal(again.tau, r.tau)
+    # and another netCDF reader (xarray's generic open, netCDF-4/HDF5) sees the same
+    with xr.open_dataset(path, engine="h5netcdf") as ds2:
+        assert ds2.sizes["time"] == r.t.shape[0]
+
+
+def test_atomic_write_leaves_no_partial_file(tmp_path, monkeypatch):
+    sc = shortened("paper-single-link", duration=0.1)
+    r = tvadapt.simulate(sc)
+    good = r.to_netcdf(tmp_path / "run.nc")
+    before = good.read_bytes()
+
+    def boom(*a, **k):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", boom)
+    try:
+        r.to_netcdf(tmp_path / "run.nc")
+    except RuntimeError:
+        pass
+    assert good.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["run.nc"]
+
+
+def test_metrics_keys_and_json(tmp_path):
+    r = tvadapt.simulate(shortened("paper-single-link", duration=0.5))
+    m = r.metrics()
+    for k in ("peak_error", "rms_error", "peak_error_settled", "rms_error_settled", "settle_time", "peak_torque",
+              "rms_torque", "torque_variation_per_s", "peak_robust_term", "estimates_within_sets"):
+        assert k in m
+    json.dumps(m)
+    e = r.e[:, 0]
+    assert m["peak_error"][0] == np.abs(e).max()
+    assert m["torque_variation_per_s"][0] == np.abs(np.diff(r.tau[:, 0])).sum() / (r.t[-1] - r.t[0])

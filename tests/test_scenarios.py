@@ -1,0 +1,106 @@
+"""Scenarios are data: TOML round trip, strict keys, one-line errors, nothing evaluated."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import tvadapt
+from tvadapt.errors import ScenarioError
+from tvadapt.scenarios import builtin_names, builtin_text, dumps, loads
+from tvadapt.scenarios.io import with_settings
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_builtin_round_trip(name):
+    sc = tvadapt.scenario(name)
+    again = loads(dumps(sc))
+    assert again == sc
+    assert loads(builtin_text(name)) == sc
+
+
+def test_builtins_exist():
+    assert {"paper-single-link", "paper-two-link", "paper-two-link-ideal"} <= set(builtin_names())
+
+
+def test_scenario_plant_is_the_simulated_plant():
+    sc = tvadapt.scenario("paper-single-link")
+    assert sc.plant.parameters(0.125)[0] == pytest.approx(3 + 1.5 * np.sin(4 * np.pi * 0.125))
+    assert sc.plant.mass_matrix(np.zeros(1), np.array([2.0]))[0, 0] == 2.0
+    tl = tvadapt.scenario("paper-two-link")
+    assert set(("p1", "p2", "p3")) <= set(tl.plant.parameter_names)
+    np.testing.assert_allclose(tl.plant.parameters(3.0), [3.4, 0.4, 0.3])
+
+
+@pytest.mark.parametrize("settings, match", [
+    ({"loop.durationx": 1.0}, r"unknown key 'durationx' \(did you mean 'duration'\?\)"),
+    ({"control.gains.eps": 1.5}, r"eps: must satisfy 0 < eps < 1"),
+    ({"control.gains.q_exponent": 1.0}, r"q_exponent: must be >= 2"),
+    ({"control.gains.Kv": [-1.0]}, r"Kv: every entry must be > 0"),
+    ({"control.gains.interval": 0.003}, r"interval: T must be a whole number"),
+    ({"loop.substep": 0.0003}, r"loop.substep: Ts/substep must be a whole number"),
+    ({"control.gains.reset": "sometimes"}, r"reset: must be one of recentre, hold, restart"),
+    ({"controller": "mpc"}, r"controller: unknown name 'mpc'"),
+    ({"loop.Ts": "fast"}, r"loop.Ts: must be a number"),
+    ({"plant.parameters.I": {"offset": -1.0}}, r"not positive definite"),
+    ({"control.gains.initial": {"I": [9.0]}}, r"initial: the initial estimates of group k0 lie outside"),
+    ({"control.gains.sets.I": {"centre": [3.0, 0.0], "half_width": [2.5, -1.0]}}, r"half_width: every entry must be > 0"),
+])
+def test_bad_values_name_the_key(settings, match):
+    with pytest.raises(ScenarioError, match=match):
+        with_settings(tvadapt.scenario("paper-single-link"), settings)
+
+
+def test_true_coefficient_outside_projection_set_warns():
+    with pytest.warns(UserWarning, match=r"true k0\[I\] reaches .* outside the inner projection set"):
+        with_settings(tvadapt.scenario("paper-single-link"),
+                      {"control.gains.sets.I": {"centre": [3.0, 0.0], "half_width": [1.5, 40.0]}})
+
+
+def test_nothing_in_a_file_is_evaluated(tmp_path):
+    marker = tmp_path / "pwned"
+    text = builtin_text("paper-single-link").replace("duration = 10.0", f"duration = \"__import__('os').system('touch {marker}')\"")
+    with pytest.raises(ScenarioError, match="loop.duration: must be a number"):
+        loads(text)
+    assert not marker.exists()
+
+
+def run_cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "tvadapt.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_cli_user_error_is_one_line_exit_2(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(builtin_text("paper-single-link").replace("[loop]", "[loop]\nspeed = 3"))
+    p = run_cli("run", str(bad))
+    assert p.returncode == 2
+    assert p.stderr.count("\n") == 1 and "Traceback" not in p.stderr
+    assert str(bad) in p.stderr and "unknown key 'speed'" in p.stderr
+    p = run_cli("--debug", "run", str(bad))
+    assert p.returncode == 2 and "Traceback" in p.stderr
+
+
+def test_cli_show_then_run_edited_file(tmp_path):
+    p = run_cli("scenario", "show", "paper-single-link")
+    assert p.returncode == 0
+    f = tmp_path / "my.toml"
+    f.write_text(p.stdout.replace("duration = 10.0", "duration = 0.2").replace("settle_time = 1.0", "settle_time = 0.1"))
+    p = run_cli("run", str(f), "--controller", "robust", "--out", str(tmp_path / "o"))
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / "o" / "runs" / "paper-single-link__robust" / "metrics.json").exists()
+    assert (tmp_path / "o" / "runs" / "paper-single-link__robust" / "result.nc").exists()
+
+
+def test_cli_bounds_prints_the_T_4ms_numbers():
+    p = run_cli("bounds", "--c", str(1.5 * (4 * np.pi) ** 2), "--T", "0.004", "--p", "2")
+    assert p.returncode == 0 and "0.00189" in p.stdout and "0.947" in p.stdout
+    p = run_cli("bounds", "--c", "1", "--T", "0.004", "--p", "0")
+    assert p.returncode == 2 and "p must be an integer >= 1" in p.stderr
+
+
+def test_cli_list_and_unknown_scenario():
+    p = run_cli("list")
+    assert p.returncode == 0 and "paper-two-link-ideal" in p.stdout and "slotine-li-bias" in p.stdout
+    p = run_cli("run", "paper-singel-link")
+    assert p.returncode == 2 and "did you mean 'paper-single-link'" in p.stderr
