@@ -639,9 +639,8 @@ def figure_estimates(result, path=None, title=None, zoom=None, zoom_width=1.0) -
         fig = _figure((11.5, max(6.5, 1.6 * G + 1.3)))
         sub_l, sub_r = fig.subfigures(1, 2, width_ratios=[1.0, 1.1], wspace=0.0)
         left = list(np.atleast_1d(sub_l.subplots(G, 1, sharex=True)))
+        # no sharex across subfigures: matplotlib redraws the whole figure on every set_xlim then
         ax_d, ax_z, ax_i = sub_r.subplots(3, 1)
-        ax_d.sharex(left[0])
-        ax_i.sharex(left[0])
         for g, ax in enumerate(left):
             _time_axis(ax, result, label=False)
             if not groups:
