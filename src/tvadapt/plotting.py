@@ -153,7 +153,13 @@ def _mask(t, window):
 
 
 def _shade_zoom(ax, window, label=True):
-    """Mark the zoom window: translucent, edged and above the data so it shows through dense traces."""
+    """Mark the zoom window: translucent, edged and above the data so it shows through dense traces.
+
+    Not drawn when the window covers (nearly) all of the plotted data: a short run.
+    """
+    x0, x1 = ax.dataLim.intervalx
+    if np.isfinite(x1 - x0) and window[1] - window[0] >= 0.9 * (x1 - x0):
+        return
     ax.axvspan(*window, facecolor=ZOOM_COLOUR, alpha=0.35, edgecolor=ZOOM_EDGE, lw=1.0, zorder=3,
                label="zoom window" if label else None)
 
