@@ -2,24 +2,23 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import matplotlib
 
 matplotlib.use("Agg")
 
-import pytest  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+import pytest
+from matplotlib.figure import Figure
 
-import tvadapt  # noqa: E402
-from tvadapt import plotting  # noqa: E402
+import tvadapt
+from conftest import shortened
+from tvadapt import plotting
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 def short(name: str):
-    sc = tvadapt.scenario(name)
-    return dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=0.5, settle_time=0.1))
+    """The scenario cut to 0.5 s with settle_time 0.1 s (dataclasses.replace on its loop)."""
+    return shortened(name, duration=0.5, settle=0.1)
 
 
 @pytest.fixture(scope="module")
@@ -34,16 +33,17 @@ def two_link():
 
 
 def check(fig, path, n_axes):
+    from matplotlib._pylab_helpers import Gcf
+
     try:
         assert isinstance(fig, Figure)
         assert len(fig.axes) == n_axes
         data = path.read_bytes()
         assert data[:8] == PNG_MAGIC and len(data) > 10_000
+        # not registered with pyplot: nothing keeps the figure alive in its global state
+        assert all(m.canvas.figure is not fig for m in Gcf.get_all_fig_managers())
     finally:
         fig.clear()
-    # nothing registered with pyplot: the figures are not kept alive by its global state
-    import matplotlib.pyplot as plt
-    assert plt.get_fignums() == []
 
 
 def test_plot_result(single, two_link, tmp_path):

@@ -31,9 +31,9 @@ try:
 except ImportError as exc:  # pragma: no cover - matplotlib is the optional "plot" extra
     raise ImportError("tvadapt.plotting needs matplotlib: pip install 'tvadapt[plot]'") from exc
 
-__all__ = ["plot_result", "figure_states", "figure_parameters", "figure_torque", "figure_two_link",
-           "figure_computed_I_d", "figure_estimates", "figure_comparison", "figure_controller_bars",
-           "controller_colour", "CONTROLLER_COLOURS", "DPI"]
+__all__ = ["CONTROLLER_COLOURS", "DPI", "controller_colour", "figure_comparison", "figure_computed_I_d",
+           "figure_controller_bars", "figure_estimates", "figure_parameters", "figure_states", "figure_torque",
+           "figure_two_link", "plot_result"]
 
 DPI = 130
 
@@ -366,7 +366,8 @@ def figure_states(result, path=None, title=None) -> Figure:
             ls = ("-", "--", ":")[a % 3]
             sfx = f", {_link(j)}" if many else ""
             axs[0].plot(result.t, result.q[:, j], color=c, lw=1.4, ls=ls, alpha=0.8, label=f"actual $q${sfx}")
-            axs[0].plot(result.t, result.qd[:, a], color=TRUE_COLOUR, lw=0.9, ls=(0, (4, 3)), label=f"desired $q_d${sfx}")
+            axs[0].plot(result.t, result.qd[:, a], color=TRUE_COLOUR, lw=0.9, ls=(0, (4, 3)),
+                        label=f"desired $q_d${sfx}")
             axs[1].plot(result.t, result.dq[:, j], color=c, lw=1.4, ls=ls, alpha=0.8, label=rf"actual $\dot{{q}}${sfx}")
             axs[1].plot(result.t, result.dqd[:, a], color=TRUE_COLOUR, lw=0.9, ls=(0, (4, 3)),
                         label=rf"desired $\dot{{q}}_d${sfx}")
@@ -490,7 +491,8 @@ def figure_two_link(result, path=None, title=None) -> Figure:
     n = result.q.shape[1]
     controlled = {int(j): a for a, j in enumerate(D.joints)}
     if title is None:
-        title = f"Two-link arm: tracking error, velocities and control effort — {result.controller} (cf. paper Fig. 7)"
+        title = (f"Two-link arm: tracking error, velocities and control effort — {result.controller}"
+                 " (cf. paper Fig. 7)")
     met = _short_metrics(result)
     limits = result.scenario.loop.torque_limit
     f, u = _error_scale(result.e)
@@ -770,7 +772,7 @@ def _log_label(x, _pos=None) -> str:
         return ""
     if 1e-3 <= x < 1e4:
         return f"{x:g}"
-    return f"$10^{{{int(round(np.log10(x)))}}}$"
+    return f"$10^{{{round(np.log10(x))}}}$"
 
 
 def figure_controller_bars(metrics: dict, path=None, title=None) -> Figure:

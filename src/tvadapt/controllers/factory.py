@@ -165,7 +165,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         raise ScenarioError(f"{where}.residue_window: must be 'interval' or 'elapsed', got {g.residue_window!r}")
     if g.boundary_layer < 0:
         raise ScenarioError(f"{where}.boundary_layer: must be >= 0 (0 = sgn), got {g.boundary_layer}")
-    dist_bank = SineBank([plant.dist.signals[j] for j in joints]) if same_model or n == plant.n else None
+    dist_bank = SineBank([plant.dist.signals[j] for j in joints]) if same_model else None
     if robust_mode == "off":
         dphi, ddphi, dd = np.zeros(m), np.zeros(m), np.zeros(n)
     elif robust_mode == "given":
@@ -179,7 +179,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
                                  same_model, f"{where}.parameter_rate") for j, pn in enumerate(pnames)])
         if g.disturbance_bound:
             dd = _vec(g.disturbance_bound, n, f"{where}.disturbance_bound")
-        elif dist_bank is not None and same_model:
+        elif dist_bank is not None:
             dd = dist_bank.derivative_bound(0)
         else:
             raise ScenarioError(f"{where}.disturbance_bound: needed (the true disturbance is not a known signal of the design model)")
@@ -188,7 +188,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
                                  same_model, f"{where}.derivative_bound") for j, pn in enumerate(pnames)])
         if g.disturbance_derivative_bound:
             c_d = _vec(g.disturbance_derivative_bound, n, f"{where}.disturbance_derivative_bound")
-        elif same_model and dist_bank is not None:
+        elif dist_bank is not None:
             c_d = dist_bank.derivative_bound(r)
         else:
             raise ScenarioError(f"{where}.disturbance_derivative_bound: needed (c_r of the disturbance seen by the design model)")
@@ -205,7 +205,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         theta0=theta0, gamma=np.asarray(gamma, float), centre=centre, half_width=hw, group=group,
         eps=eps, q_exp=q_exp, group_names=tuple(group_names),
         dphi=np.asarray(dphi, float), ddphi=np.asarray(ddphi, float), dd=np.asarray(dd, float),
-        residue_scale=np.ones(1), residue_elapsed=(g.residue_window == "elapsed" and robust_mode == "bounds"),
+        residue_elapsed=(g.residue_window == "elapsed" and robust_mode == "bounds"),
         order_phi=order, order_d=r, boundary_layer=g.boundary_layer,
         feedforward_desired=(name == "pd-ff"), theta_names=tuple(names), c_phi=c_phi, c_d=c_d,
     )

@@ -15,6 +15,7 @@ and :func:`step` are the whole controller. Every named controller is a ``Design`
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import factorial
 from typing import NamedTuple
 
 import numpy as np
@@ -57,7 +58,6 @@ class Design:
     dphi: np.ndarray  # residue bounds per parameter: |delta_phi| (5)
     ddphi: np.ndarray  # |d delta_phi/dt| (7)
     dd: np.ndarray  # |delta_d| (9), per controlled joint
-    residue_scale: np.ndarray  # (pmax+1,) powers: bounds scale with (tau/T)^... if "elapsed"
     residue_elapsed: bool
     order_phi: np.ndarray  # int, p_j
     order_d: int  # r
@@ -111,7 +111,6 @@ def _residues(D: Design, tau_):
     """Residue bounds (5), (7), (9): over the whole interval, or at the elapsed tau_."""
     if not D.residue_elapsed:
         return D.dphi, D.ddphi, D.dd
-    from math import factorial
     p = D.order_phi
     dphi = np.array([D.c_phi[j] * tau_**p[j] / factorial(p[j]) for j in range(p.shape[0])])
     ddphi = np.array([D.c_phi[j] * tau_**(p[j] - 1) / factorial(p[j] - 1) for j in range(p.shape[0])])

@@ -1,0 +1,49 @@
+"""`tvadapt reproduce` writes the documented layout (a shortened run: layout, not numbers)."""
+
+import io
+import json
+
+import pytest
+
+from tvadapt.reproduce import reproduce
+from tvadapt.scenarios import CONTROLLER_NAMES
+
+
+@pytest.fixture(scope="module")
+def out(tmp_path_factory):
+    d = tmp_path_factory.mktemp("repro")
+    reproduce(d, workers=2, log=io.StringIO(), settings=["loop.duration=1.0", "loop.settle_time=0.5"])
+    return d
+
+
+def test_layout(out):
+    for s in ("paper-single-link", "paper-two-link", "paper-two-link-ideal"):
+        for c in CONTROLLER_NAMES:
+            d = out / "runs" / f"{s}__{c}"
+            m = json.loads((d / "metrics.json").read_text())
+            assert {"peak_error", "rms_error", "peak_error_settled", "rms_error_settled", "settle_time", "peak_torque",
+                    "rms_torque", "torque_variation_per_s", "peak_robust_term", "estimates_within_sets"} <= set(m)
+            assert (d / "result.nc").stat().st_size > 0
+    assert (out / "runs" / "paper-two-link-delay1__taylor-adaptive" / "metrics.json").exists()
+    assert (out / "summary.md").exists()
+    assert not list(out.rglob("*.tmp"))
+
+
+def test_claims_table(out):
+    claims = json.loads((out / "claims.json").read_text())
+    assert len(claims) >= 8
+    for c in claims:
+        assert {"claim", "paper", "measured", "verdict"} <= set(c)
+        assert c["verdict"] in {"holds", "does-not-hold", "not-comparable"}
+        if c["verdict"] == "not-comparable":
+            assert c["reason"]
+    assert "6000" in " ".join(c["claim"] for c in claims if c["verdict"] == "not-comparable")
+    assert (out / "claims.md").read_text().count("\n|") >= len(claims) + 1
+
+
+def test_figures(out):
+    pytest.importorskip("matplotlib")
+    names = {p.name for p in (out / "figures").glob("*.png")}
+    for f in ("fig1", "fig2", "fig3", "fig4", "fig5", "fig7", "fig8", "fig9"):
+        assert any(n.startswith(f) for n in names), f
+    assert "compare_robust_adaptive.png" in names
