@@ -94,3 +94,39 @@ def switching(s, boundary_layer, out):
         else:
             out[a] = 1.0 if s[a] > 0.0 else (-1.0 if s[a] < 0.0 else 0.0)
     return out
+
+
+def law_torque(s, Y1, Y2, Yf, theta, w, Kv, coef_param, coef_order, fric_col, dist_joint, dist_order,
+               dphi, ddphi, dd, boundary_layer, Phi):
+    """Law (10): ``u = -Kv s + Phi(w) theta - rho * sgn(s)``; returns (u, robust term).
+
+    ``w = basis(t - t0)``; ``Phi`` (n x N) is work space and holds Phi(w) on return.
+    """
+    n = s.shape[0]
+    design_regressor(Y1, Y2, Yf, w, coef_param, coef_order, fric_col, dist_joint, dist_order, Phi)
+    robust = robust_gain(Y1, Y2, dphi, ddphi, dd, np.empty(n))
+    sw = switching(s, boundary_layer, np.empty(n))
+    u = np.empty(n)
+    for a in range(n):
+        robust[a] *= sw[a]
+        v = -Kv[a] * s[a] - robust[a]
+        for c in range(theta.shape[0]):
+            v += Phi[a, c] * theta[c]
+        u[a] = v
+    return u, robust
+
+
+def law_increment(s, Y1, Y2, Yf, w_int, gamma, coef_param, coef_order, fric_col, dist_joint, dist_order, Phi):
+    """(15)-(17) over one zero-order-hold sample: ``delta = -Gamma (int Phi dt)^T s``.
+
+    ``w_int = basis_integral(t - t0, t - t0 + Ts)``; the projection is applied by the caller.
+    """
+    design_regressor(Y1, Y2, Yf, w_int, coef_param, coef_order, fric_col, dist_joint, dist_order, Phi)
+    N = gamma.shape[0]
+    delta = np.empty(N)
+    for c in range(N):
+        v = 0.0
+        for a in range(s.shape[0]):
+            v += Phi[a, c] * s[a]
+        delta[c] = -gamma[c] * v
+    return delta

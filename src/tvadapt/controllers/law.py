@@ -24,7 +24,7 @@ from ..models import MechanicalModel, friction_regressor
 from ..projection import clip_to_set, project_step
 from ..signals import SineBank
 from ..taylor import basis, basis_integral, taylor_shift
-from .core import design_regressor, robust_gain, switching, tracking_errors
+from .core import law_increment, law_torque, tracking_errors
 
 RESETS = ("recentre", "hold", "restart")
 
@@ -143,19 +143,13 @@ def step(D: Design, state: ControllerState, t: float, q_full, dq_full):
         Yf = friction_regressor(dq, dqr if D.friction_sign == "dqr" else dq)
     n = q.shape[0]
     Phi = np.empty((n, D.n_theta))
-    design_regressor(Y1, Y2, Yf, basis(tau_, pmax), D.coef_param, D.coef_order, D.fric_col,
-                     D.dist_joint, D.dist_order, Phi)
-    u = -D.Kv * s + Phi @ state.theta  # (10), without the robust term
     dphi, ddphi, dd = _residues(D, tau_)
-    rho = robust_gain(Y1, Y2, dphi, ddphi, dd, np.empty(n))
-    robust = rho * switching(s, D.boundary_layer, np.empty(n))
-    u = u - robust
+    u, robust = law_torque(s, Y1, Y2, Yf, state.theta, basis(tau_, pmax), D.Kv, D.coef_param, D.coef_order,
+                           D.fric_col, D.dist_joint, D.dist_order, dphi, ddphi, dd, D.boundary_layer, Phi)
     theta = state.theta
     if D.adapts:
-        # (15)-(17) integrated over the sample under zero-order hold (NOTES 3)
-        design_regressor(Y1, Y2, Yf, basis_integral(tau_, tau_ + D.Ts, pmax), D.coef_param,
-                         D.coef_order, D.fric_col, D.dist_joint, D.dist_order, Phi)
-        delta = -D.gamma * (Phi.T @ s)
+        delta = law_increment(s, Y1, Y2, Yf, basis_integral(tau_, tau_ + D.Ts, pmax), D.gamma, D.coef_param,
+                              D.coef_order, D.fric_col, D.dist_joint, D.dist_order, Phi)
         theta = project_step(theta, delta, D.gamma_safe, D.centre, D.half_width, D.eps, D.q_exp,
                              D.group, len(D.group_names))
     count = state.count + 1

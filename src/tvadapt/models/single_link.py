@@ -2,6 +2,8 @@
 
 phi = [I]; M = [[I]], C = 0, g = 0, so F = M(dphi) = dI/dt, Y1 = [ddqr], Y2(x) = [x].
 It is also the reduced model (33) that the two-link experiment designs link 1's law on.
+The structure is module-level plain functions (compilable by numba as they are); the class
+exposes them under the model contract's names.
 """
 
 from __future__ import annotations
@@ -11,22 +13,40 @@ import numpy as np
 from .base import MechanicalModel
 
 
+def mass_matrix(q, phi):
+    M = np.empty((1, 1))
+    M[0, 0] = phi[0]
+    return M
+
+
+def coriolis_matrix(q, dq, phi):
+    return np.zeros((1, 1))
+
+
+def gravity(q, phi):
+    return np.zeros(1)
+
+
+def regressor(q, dq, dqr, ddqr):
+    """Y1 with Y1 phi = I ddqr (eq. 2)."""
+    Y = np.empty((1, 1))
+    Y[0, 0] = ddqr[0]
+    return Y
+
+
+def inertia_regressor(q, x):
+    """Y2 with Y2 dphi = dI/dt x (eq. 2)."""
+    Y = np.empty((1, 1))
+    Y[0, 0] = x[0]
+    return Y
+
+
 class SingleLink(MechanicalModel):
     name = "single-link"
     n = 1
     parameter_names = ("I",)
-
-    def mass_matrix(self, q, phi):
-        return np.array([[phi[0]]], dtype=float)
-
-    def coriolis_matrix(self, q, dq, phi):
-        return np.zeros((1, 1))
-
-    def gravity(self, q, phi):
-        return np.zeros(1)
-
-    def regressor(self, q, dq, dqr, ddqr):
-        return np.array([[ddqr[0]]], dtype=float)
-
-    def inertia_regressor(self, q, x):
-        return np.array([[x[0]]], dtype=float)
+    mass_matrix = staticmethod(mass_matrix)
+    coriolis_matrix = staticmethod(coriolis_matrix)
+    gravity = staticmethod(gravity)
+    regressor = staticmethod(regressor)
+    inertia_regressor = staticmethod(inertia_regressor)
