@@ -25,6 +25,7 @@ def test_layout(out):
                     "rms_torque", "torque_variation_per_s", "peak_robust_term", "estimates_within_sets"} <= set(m)
             assert (d / "result.nc").stat().st_size > 0
     assert (out / "runs" / "paper-two-link-delay1__taylor-adaptive" / "metrics.json").exists()
+    assert (out / "runs" / "paper-single-link-continuous__taylor-adaptive" / "metrics.json").exists()
     assert (out / "summary.md").exists()
     assert not list(out.rglob("*.tmp"))
 

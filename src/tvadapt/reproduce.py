@@ -21,7 +21,12 @@ from .simulate import simulate
 
 PAPER_SCENARIOS = ("paper-single-link", "paper-two-link", "paper-two-link-ideal")
 # (label, base scenario, settings): variants reported beside the paper's runs
-VARIANTS = (("paper-two-link-delay1", "paper-two-link", {"loop.delay": 1, "name": "paper-two-link-delay1"}),)
+VARIANTS = (
+    # the hardware's one-sample computation delay, same gains (reported, not tuned for)
+    ("paper-two-link-delay1", "paper-two-link", {"loop.delay": 1, "name": "paper-two-link-delay1"}),
+    # the controller at every RK4 substep, as the paper's continuous-time analysis assumes
+    ("paper-single-link-continuous", "paper-single-link", {"loop.mode": "continuous", "name": "paper-single-link-continuous"}),
+)
 
 
 def run_dir(out: Path, scenario_name: str, controller: str) -> Path:
