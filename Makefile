@@ -17,6 +17,7 @@ reproduce: $(STAMP)
 	$(BIN)/tvadapt reproduce --out out
 
 test: $(STAMP)
+	$(BIN)/ruff check src tests
 	$(BIN)/python -m pytest -q
 
 clean:

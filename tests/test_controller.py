@@ -104,7 +104,7 @@ def test_lyapunov_derivative_bounded_by_minus_s_Kv_s(make, rng):
         qd, dqd, ddqd = D.desired.value(t), D.desired.derivative(t, 1), D.desired.derivative(t, 2)
         ddqr = ddqd - D.lam * (dq - dqd)
         ddq = plant.acceleration(t, q, dq, u, dq)
-        phi, dphi = plant.parameters(t), plant.parameter_rates(t)
+        phi = plant.parameters(t)
         M = plant.model.mass_matrix(q, phi)
         h = 1e-6
         Mdot = (plant.model.mass_matrix(q + h * dq, plant.parameters(t + h))

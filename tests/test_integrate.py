@@ -5,7 +5,6 @@ horizon for h and h/2 gives the observed order log2(err(h)/err(h/2)).
 """
 
 import numpy as np
-import pytest
 from scipy.integrate import solve_ivp
 
 from tvadapt.integrate import integrate_held

@@ -32,7 +32,7 @@ def compile_core(monkeypatch):
 
 def close(a, b):
     if isinstance(a, tuple):
-        for x, y in zip(a, b):
+        for x, y in zip(a, b, strict=True):
             close(x, y)
         return
     np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-13, atol=1e-13)
@@ -42,7 +42,7 @@ def run_both(compile_core, calls):
     """``calls``: list of (module, function name, args); Python first, then compiled."""
     ref = [getattr(m, n)(*a) for m, n, a in calls]
     compile_core()
-    for (m, n, a), r in zip(calls, ref):
+    for (m, n, a), r in zip(calls, ref, strict=True):
         f = getattr(m, n)
         assert hasattr(f, "py_func"), f"{n} was not compiled"
         close(f(*a), r)

@@ -6,10 +6,9 @@ import numpy as np
 import xarray as xr
 
 import tvadapt
+from conftest import shortened
 from tvadapt.result import open_result
 from tvadapt.scenarios import loads
-
-from conftest import shortened
 
 
 def test_netcdf_round_trip_and_exact_repeat(tmp_path):

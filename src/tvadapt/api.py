@@ -39,7 +39,7 @@ class Controller:
 
     @property
     def estimates(self) -> dict[str, float]:
-        return dict(zip(self.design.theta_names, self.state.theta.tolist()))
+        return dict(zip(self.design.theta_names, self.state.theta.tolist(), strict=True))
 
 
 def make_controller(scenario, controller: str | None = None) -> Controller:

@@ -87,7 +87,8 @@ def evaluate(runs: dict) -> list[dict]:
         claim="experiment: link-1 peak tracking error below 0.04 rad",
         where="6.2, Fig. 7",
         paper="peak |e1| < 0.04 rad on the hardware",
-        measured=f"digital twin (resolver, differenced velocity): peak |e1| {pe_all:.2e} rad over the run, {pe:.2e} rad after {tl_am['settle_time']:g} s",
+        measured=(f"digital twin (resolver, differenced velocity): peak |e1| {pe_all:.2e} rad over the run, "
+                  f"{pe:.2e} rad after {tl_am['settle_time']:g} s"),
         verdict=HOLDS if pe_all < 0.04 else FAILS,
         reason="a twin, not the hardware: unmodelled effects (resolver noise beyond quantisation, motor dynamics) are absent, so it is far below",
     ))
@@ -130,7 +131,8 @@ def evaluate(runs: dict) -> list[dict]:
         claim="link 2 settles near 20 rad/s under 4 N m",
         where="6.2, Fig. 7",
         paper="about 20 rad/s (3.1 cycles/s)",
-        measured=f"mean {w2:.2f} rad/s after {tl_a.scenario.loop.settle_time:g} s (ripple {tl_a.dq[m, 1].min():.1f} to {tl_a.dq[m, 1].max():.1f} rad/s)",
+        measured=(f"mean {w2:.2f} rad/s after {tl_a.scenario.loop.settle_time:g} s "
+                  f"(ripple {tl_a.dq[m, 1].min():.1f} to {tl_a.dq[m, 1].max():.1f} rad/s)"),
         verdict=HOLDS if _within(w2, 20, 0.05) else FAILS,
         reason="tolerance 5%; the paper gives no friction: the twin's link-2 friction (0.18 N m s, 0.4 N m) is chosen for this",
     ))

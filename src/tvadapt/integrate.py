@@ -8,8 +8,6 @@ is O(h fc / I), i.e. first order locally. ``tests/test_integrate.py`` measures b
 
 from __future__ import annotations
 
-import numpy as np
-
 
 def rk4_substep(plant, t: float, q, dq, tau, h: float):
     """Advance (q, dq) by h under constant motor torque ``tau``; returns (q, dq)."""

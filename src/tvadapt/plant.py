@@ -24,7 +24,7 @@ class Plant:
         self.dq0 = np.asarray(dq0, float)
 
     @classmethod
-    def from_spec(cls, spec: PlantSpec) -> "Plant":
+    def from_spec(cls, spec: PlantSpec) -> Plant:
         model = get_model(spec.model)
         n = model.n
         phi = SineBank([spec.parameters[name] for name in model.parameter_names])

@@ -196,7 +196,7 @@ def _legend(ax, headroom=0.0, **kw):
 def _estimates_something(result, prefix: str) -> bool:
     """Whether any estimate whose name starts with ``prefix`` ("k", "l", "friction") adapts."""
     D = result.design
-    return any(n.startswith(prefix) and g > 0 for n, g in zip(D.theta_names, D.gamma))
+    return any(n.startswith(prefix) and g > 0 for n, g in zip(D.theta_names, D.gamma, strict=True))
 
 
 def _per_s(order: int) -> str:
@@ -276,7 +276,7 @@ def plot_result(result, path=None) -> Figure:
         flat = [axs[i % rows, i // rows] for i in range(2 * rows)]  # fill column by column
         for ax in flat[len(panels):]:
             ax.remove()
-        for name, ax in zip(panels, flat):
+        for name, ax in zip(panels, flat, strict=False):
             if name == "e":
                 f, u = _error_scale(result.e)
                 _shade_settle(ax, result, label=True)

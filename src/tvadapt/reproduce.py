@@ -15,7 +15,8 @@ from pathlib import Path
 
 from . import claims as claims_mod
 from .result import write_text_atomic
-from .scenarios import CONTROLLER_NAMES, scenario as load_scenario
+from .scenarios import CONTROLLER_NAMES
+from .scenarios import scenario as load_scenario
 from .scenarios.io import with_settings
 from .simulate import simulate
 
@@ -112,7 +113,8 @@ def make_figures(runs, fig_dir: Path, log) -> list[str]:
     save("fig1_robust_states.png", P.figure_states, sl["robust"], title="Robust control (22): position, velocity, tracking error (cf. paper Fig. 1)")
     save("fig2_inertia_disturbance.png", P.figure_parameters, sl["taylor-adaptive"])
     save("fig3_robust_torque.png", P.figure_torque, sl["robust"], title="Robust control (22): control effort (cf. paper Fig. 3)")
-    save("fig4_adaptive_states.png", P.figure_states, sl["taylor-adaptive"], title="Adaptive control (25): position, velocity, tracking error (cf. paper Fig. 4)")
+    save("fig4_adaptive_states.png", P.figure_states, sl["taylor-adaptive"],
+         title="Adaptive control (25): position, velocity, tracking error (cf. paper Fig. 4)")
     save("fig5_adaptive_torque.png", P.figure_torque, sl["taylor-adaptive"], title="Adaptive control (25): control effort (cf. paper Fig. 5)")
     save("fig7_two_link.png", P.figure_two_link, tl)
     save("fig8_computed_I_d.png", P.figure_computed_I_d, tl)
@@ -129,7 +131,8 @@ def make_figures(runs, fig_dir: Path, log) -> list[str]:
 
 def summary(runs, seconds, table, figures, total) -> str:
     lines = ["# tvadapt reproduce", "", f"{len(runs)} runs, {total:.0f} s wall time.", "",
-             "| scenario | controller | peak e (rad) | peak e settled (rad) | rms e settled (rad) | peak torque (N m) | torque variation (N m/s) | peak robust term (N m) | in sets | status | run time (s) |",
+             "| scenario | controller | peak e (rad) | peak e settled (rad) | rms e settled (rad) | peak torque (N m) "
+             "| torque variation (N m/s) | peak robust term (N m) | in sets | status | run time (s) |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for (s, c), (_r, m) in runs.items():
         pes = m["peak_error_settled"] or [float("nan")]

@@ -24,9 +24,9 @@ describe parameters whose derivative bounds ``c_p`` are known analytically;
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from numbers import Integral, Real
-from typing import Callable
 
 import numpy as np
 from numpy.polynomial import polynomial as _npoly
@@ -229,7 +229,7 @@ class Sines:
         n = _check_int(order, "order", 0)
         t = np.asarray(t, dtype=float)
         out = np.full(t.shape, self.offset if n == 0 else 0.0)
-        for a, f, ph in zip(self.amplitude, self.frequency, self.phase):
+        for a, f, ph in zip(self.amplitude, self.frequency, self.phase, strict=True):
             w = 2.0 * math.pi * f
             out = out + a * w**n * np.sin(w * t + ph + n * math.pi / 2.0)
         return _scalar_or_array(out)
@@ -245,7 +245,7 @@ class Sines:
         ignored (the bound holds on any horizon).
         """
         n = _check_int(order, "order", 0)
-        b = sum(abs(a) * (2.0 * math.pi * f) ** n for a, f in zip(self.amplitude, self.frequency))
+        b = sum(abs(a) * (2.0 * math.pi * f) ** n for a, f in zip(self.amplitude, self.frequency, strict=True))
         return float(b + (abs(self.offset) if n == 0 else 0.0))
 
 

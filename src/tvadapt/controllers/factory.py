@@ -85,6 +85,12 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
     theta0, gamma, centre, hw, group, names = [], [], [], [], [], []
     group_names: list[str] = []
 
+    def add(gm, ce, h, x0):
+        gamma.append(gm)
+        centre.append(ce)
+        hw.append(h)
+        theta0.append(x0)
+
     def gid(label):
         if label not in group_names:
             group_names.append(label)
@@ -106,7 +112,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
                 if nom is None:
                     raise ScenarioError(f"{where}.nominal.{pn}: needed (the {name} controller uses nominal parameters)")
                 gm, ce, h, x0 = 0.0, nom, WIDE, nom
-            gamma.append(gm); centre.append(ce); hw.append(h); theta0.append(x0)
+            add(gm, ce, h, x0)
     for e in fric_col:
         fn = fnames[e]
         names.append(f"friction[{fn}]")
@@ -115,7 +121,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
             gm, ce, h, x0 = _entry(g, fn, 0, where)
         else:
             gm, ce, h, x0 = 0.0, float(true_fric[e]), WIDE, float(true_fric[e])
-        gamma.append(gm); centre.append(ce); hw.append(h); theta0.append(x0)
+        add(gm, ce, h, x0)
     dist_joint, dist_order = [], []
     for j in range(r):
         for a in range(n):
@@ -125,7 +131,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
             names.append(f"l{j}[{dn}]")
             group.append(gid(f"l{j}"))
             gm, ce, h, x0 = _entry(g, dn, j, where)
-            gamma.append(gm); centre.append(ce); hw.append(h); theta0.append(x0)
+            add(gm, ce, h, x0)
 
     if not 0.0 < g.eps < 1.0:
         raise ScenarioError(f"{where}.eps: must satisfy 0 < eps < 1, got {g.eps}")
@@ -142,7 +148,8 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         idx = group == k
         P = projection_function(theta0[idx], centre[idx], hw[idx], eps[k], q_exp[k])
         if P > 1.0:
-            raise ScenarioError(f"{where}.initial: the initial estimates of group {group_names[k]} lie outside their projection set (P = {P:.3g} > 1)")
+            raise ScenarioError(f"{where}.initial: the initial estimates of group {group_names[k]} lie outside "
+                                f"their projection set (P = {P:.3g} > 1)")
 
     # --- interval and residue bounds (5), (7), (9) --------------------------------------
     if name == "taylor-adaptive":

@@ -43,7 +43,7 @@ def validate(sc: Scenario, where: str = "scenario") -> None:
     try:
         check_loop(sc)
         plant = Plant.from_spec(p)
-        _check_inertia(plant, where)
+        _check_inertia(plant, sc.loop.duration, where)
         for name in CONTROLLER_NAMES:
             D = build_design(sc, name, plant)
             _warn_outside_sets(D, plant, sc)
@@ -52,16 +52,17 @@ def validate(sc: Scenario, where: str = "scenario") -> None:
         raise ScenarioError(msg if msg.startswith(where) else f"{where}: {msg}") from None
 
 
-def _check_inertia(plant, where: str) -> None:
-    """The mass matrix must be positive definite along the parameters' range (Property I)."""
+def _check_inertia(plant, duration: float, where: str) -> None:
+    """The mass matrix must be positive definite along the run (Property I), at sampled times and states."""
     rng = np.random.default_rng(0)
-    ts = np.linspace(0.0, 10.0, 2001)
+    ts = np.linspace(0.0, duration, 2001)
     phis = plant.phi.values(ts)
     for k in range(0, ts.shape[0], 7):
         q = rng.uniform(-np.pi, np.pi, plant.n)
         M = plant.model.mass_matrix(q, phis[k])
         if np.linalg.eigvalsh(0.5 * (M + M.T)).min() <= 0:
-            raise ScenarioError(f"{where}: plant.parameters: the mass matrix is not positive definite at t = {ts[k]:.3g} s (inertias must be positive)")
+            raise ScenarioError(f"{where}: plant.parameters: the mass matrix is not positive definite at "
+                                f"t = {ts[k]:.3g} s (inertias must be positive)")
 
 
 def _warn_outside_sets(D, plant, sc) -> None:
