@@ -81,8 +81,11 @@ def random_theta_in_set(D, rng):
     return D.centre + u * D.half_width
 
 
-@pytest.mark.parametrize("make", [lambda: single_link(**{"control.gains.friction_sign": "dq", "control.gains.interval": 0.02}),
-                                  two_link_same_model], ids=["single-link", "two-link"])
+@pytest.mark.parametrize("make", [
+    lambda: single_link(**{"control.gains.friction_sign": "dq", "control.gains.interval": 0.02}),
+    lambda: single_link(**{"control.gains.friction_sign": "dq", "control.gains.interval": 0.02,
+                           "control.gains.residue_window": "elapsed"}),
+    two_link_same_model], ids=["single-link", "single-link-elapsed-window", "two-link"])
 def test_lyapunov_derivative_bounded_by_minus_s_Kv_s(make, rng):
     """Within an interval, on a plant meeting the assumptions (friction sign as the plant's,
     true coefficients in P <= 0), V' <= -s^T Kv s at any state and any estimates in the set (20)."""
@@ -256,3 +259,7 @@ def test_make_controller_step_two_link():
     ctrl.reset()
     np.testing.assert_array_equal(ctrl.state.theta, ctrl.design.theta0)
     assert "k0[I]" in ctrl.estimates
+    with pytest.raises(ValueError, match="q and dq must each have 2 entries"):
+        ctrl.step(0.0, [0.0], [0.0])
+    with pytest.raises(ValueError, match="must be finite"):
+        ctrl.step(0.0, [np.nan, 0.0], [0.0, 0.0])

@@ -34,7 +34,15 @@ class Controller:
         self.state = init_state(self.design, t0)
 
     def step(self, t: float, q, dq) -> np.ndarray:
-        tau, self.state, _ = step(self.design, self.state, float(t), np.asarray(q, float), np.asarray(dq, float))
+        """Torques for all plant joints at time ``t`` from measured ``q``, ``dq`` (law (10))."""
+        n = self.design.open_loop.shape[0]
+        q = np.asarray(q, dtype=float)
+        dq = np.asarray(dq, dtype=float)
+        if q.shape != (n,) or dq.shape != (n,):
+            raise ValueError(f"q and dq must each have {n} entries (one per plant joint), got shapes {q.shape} and {dq.shape}")
+        if not (np.isfinite(t) and np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+            raise ValueError(f"t, q and dq must be finite, got t = {t}, q = {q}, dq = {dq}")
+        tau, self.state, _ = step(self.design, self.state, float(t), q, dq)
         return tau
 
     @property
