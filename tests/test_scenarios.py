@@ -104,3 +104,16 @@ def test_cli_list_and_unknown_scenario():
     assert p.returncode == 0 and "paper-two-link-ideal" in p.stdout and "slotine-li-bias" in p.stdout
     p = run_cli("run", "paper-singel-link")
     assert p.returncode == 2 and "did you mean 'paper-single-link'" in p.stderr
+
+
+def test_diverging_run_stops_with_status_and_nonzero_exit(tmp_path):
+    """Kv Ts / I = 700: the sampled loop is unstable; the run stops at the first non-finite value."""
+    sc = with_settings(tvadapt.scenario("paper-single-link"), {"control.gains.Kv": [1.0e6], "loop.duration": 2.0})
+    r = tvadapt.simulate(sc, "pd-ff")
+    assert r.status == "diverged" and not r.complete and "non-finite" in r.message
+    assert r.t.shape[0] < 1000
+    p = run_cli("run", "paper-single-link", "--controller", "pd-ff", "--set", "control.gains.Kv=[1e6]",
+                "--set", "loop.duration=2.0", "--out", str(tmp_path))
+    assert p.returncode == 1 and "diverged" in p.stderr
+    m = (tmp_path / "runs" / "paper-single-link__pd-ff" / "metrics.json").read_text()
+    assert '"status": "diverged"' in m and '"complete": false' in m

@@ -103,7 +103,7 @@ def _run(args) -> int:
     else:
         result = simulate(sc, controller)
         metrics = result.metrics()
-    print(json.dumps(metrics, indent=2))
+    print(json.dumps(metrics, indent=2, allow_nan=False))
     if result.status != "ok":
         print(f"tvadapt: run {result.status}: {result.message}", file=sys.stderr)
         return 1

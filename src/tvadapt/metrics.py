@@ -8,7 +8,8 @@ from .projection import projection_function
 
 
 def _lists(x) -> list:
-    return [float(v) for v in np.atleast_1d(x)]
+    """Per-joint floats; a non-finite value (only in a diverged run) becomes None (JSON null)."""
+    return [float(v) if np.isfinite(v) else None for v in np.atleast_1d(x)]
 
 
 def estimates_within_sets(result) -> bool:
@@ -69,7 +70,7 @@ def compute_metrics(result) -> dict:
         "peak_robust_term": _lists(np.abs(result.robust).max(axis=0)),
         "estimates_within_sets": estimates_within_sets(result),
     }
-    if result.V is not None:
+    if result.V is not None and np.all(np.isfinite(result.V)):
         jumps = lyapunov_jumps(result)
         out["lyapunov"] = {
             "V_initial": float(result.V[0]),

@@ -42,7 +42,7 @@ def run_and_save(sc, controller: str, out: Path):
     metrics = result.metrics()
     d = run_dir(out, sc.name, controller)
     result.to_netcdf(d / "result.nc")
-    write_text_atomic(d / "metrics.json", json.dumps(metrics, indent=2) + "\n")
+    write_text_atomic(d / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False) + "\n")
     return result, metrics, seconds
 
 
@@ -84,7 +84,7 @@ def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()
             log.write(f"  [{i:2d}/{len(todo)}] {key[0]:<24} {key[1]:<16} peak|e| settled {pe[0]:.2e} rad, "
                       f"{metrics['status']}, {sec:.1f} s\n")
     table = claims_mod.evaluate(runs)
-    write_text_atomic(out / "claims.json", json.dumps(table, indent=2) + "\n")
+    write_text_atomic(out / "claims.json", json.dumps(table, indent=2, allow_nan=False) + "\n")
     write_text_atomic(out / "claims.md", claims_mod.to_markdown(table))
     figures = make_figures(runs, out / "figures", log)
     write_text_atomic(out / "summary.md", summary(runs, seconds, table, figures, time.monotonic() - t_start))

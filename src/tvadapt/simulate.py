@@ -43,7 +43,17 @@ def check_loop(scenario: Scenario) -> int:
 
 
 def simulate(scenario: Scenario, controller: str | None = None, progress: bool | None = None) -> Result:
-    """Run ``scenario`` with ``controller`` (default: the scenario's) and return the Result."""
+    """Run ``scenario`` with ``controller`` (default: the scenario's) and return the Result.
+
+    A run whose torque, estimates or state turn non-finite stops there with ``status =
+    "diverged"``, the time and values in ``message``, and the partial record kept.
+    """
+    # overflow on the way to a divergence is expected and reported through the status
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _simulate(scenario, controller, progress)
+
+
+def _simulate(scenario: Scenario, controller: str | None, progress: bool | None) -> Result:
     nsub = check_loop(scenario)
     L = scenario.loop
     plant = Plant.from_spec(scenario.plant_spec)
