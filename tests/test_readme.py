@@ -1,18 +1,20 @@
-"""The README's Python example runs as written."""
+"""The README's and docs/usage.md's Python examples run as written."""
 
 import re
 from pathlib import Path
 
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_readme_python_example_runs(tmp_path, monkeypatch):
+@pytest.mark.parametrize("doc", ["README.md", "docs/usage.md"])
+def test_python_examples_run(doc, tmp_path, monkeypatch):
     pytest.importorskip("matplotlib")
-    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
-    assert blocks, "README has no python example"
+    blocks = re.findall(r"```python\n(.*?)```", (ROOT / doc).read_text(), flags=re.S)
+    assert blocks, f"{doc} has no python example"
     monkeypatch.chdir(tmp_path)
     for code in blocks:
-        exec(compile(code, "README.md", "exec"), {})
-    assert (tmp_path / "summary.png").stat().st_size > 0
+        exec(compile(code, doc, "exec"), {})
+    if doc == "README.md":
+        assert (tmp_path / "summary.png").stat().st_size > 0
