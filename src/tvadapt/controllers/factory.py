@@ -34,7 +34,12 @@ def control_period(scenario: Scenario) -> float:
 def build_design(scenario: Scenario, name: str | None = None, plant: Plant | None = None) -> Design:
     name = name or scenario.controller
     g = effective_gains(scenario, name)
-    where = f"controllers.{name}"
+    overrides = scenario.controllers.get(name, {})
+
+    def wk(key: str) -> str:
+        """Where a gains key came from: the controller's override table or the shared one."""
+        return f"controllers.{name}.{key}" if key in overrides else f"control.gains.{key}"
+
     plant = plant or Plant.from_spec(scenario.plant_spec)
     c = scenario.control
     model = get_model(c.design_model or scenario.plant_spec.model)
@@ -52,8 +57,8 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         raise ScenarioError(f"control.desired: needs {n} signal(s), one per controlled joint, got {len(c.desired)}")
     for a, sig in enumerate(c.desired):
         sig.check(f"control.desired[{a}]")
-    Kv = _per_joint(g.Kv, n, f"{where}.Kv")
-    lam = _per_joint(g.Lambda, n, f"{where}.Lambda")
+    Kv = _per_joint(g.Kv, n, wk('Kv'))
+    lam = _per_joint(g.Lambda, n, wk('Lambda'))
     Ts = control_period(scenario)
 
     # --- what each controller estimates -----------------------------------------------
@@ -63,20 +68,20 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
     if name == "taylor-adaptive":
         for k in g.order:
             if k not in pnames:
-                raise ScenarioError(f"{where}.order: unknown parameter {k!r}; allowed: {', '.join(pnames)}")
+                raise ScenarioError(f"{wk('order')}: unknown parameter {k!r}; allowed: {', '.join(pnames)}")
         order = np.array([g.order.get(k, 1) for k in pnames], dtype=np.int64)
         r = g.disturbance_order
     else:
         order = np.ones(m, dtype=np.int64)
         r = 1 if name == "slotine-li-bias" else 0
     if any(p < 1 for p in order):
-        raise ScenarioError(f"{where}.order: every order p must be an integer >= 1")
+        raise ScenarioError(f"{wk('order')}: every order p must be an integer >= 1")
     if r < 0:
-        raise ScenarioError(f"{where}.disturbance_order: must be an integer >= 0")
+        raise ScenarioError(f"{wk('disturbance_order')}: must be an integer >= 0")
     if g.friction not in ("estimate", "known", "none"):
-        raise ScenarioError(f"{where}.friction: must be 'estimate', 'known' or 'none', got {g.friction!r}")
+        raise ScenarioError(f"{wk('friction')}: must be 'estimate', 'known' or 'none', got {g.friction!r}")
     if g.friction_sign not in ("dqr", "dq"):
-        raise ScenarioError(f"{where}.friction_sign: must be 'dqr' or 'dq', got {g.friction_sign!r}")
+        raise ScenarioError(f"{wk('friction_sign')}: must be 'dqr' or 'dq', got {g.friction_sign!r}")
     friction = g.friction if adaptive else ("known" if g.friction == "estimate" else g.friction)
     fnames = model.friction_names
     fric_col = np.arange(2 * n, dtype=np.int64) if friction != "none" else np.zeros(0, np.int64)
@@ -106,11 +111,11 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
             names.append(f"k{i}[{pn}]")
             group.append(gid(f"k{i}"))
             if adaptive:
-                gm, ce, h, x0 = _entry(g, pn, i, where)
+                gm, ce, h, x0 = _entry(g, pn, i, wk)
             else:
                 nom = g.nominal.get(pn)
                 if nom is None:
-                    raise ScenarioError(f"{where}.nominal.{pn}: needed (the {name} controller uses nominal parameters)")
+                    raise ScenarioError(f"{wk('nominal')}.{pn}: needed (the {name} controller uses nominal parameters)")
                 gm, ce, h, x0 = 0.0, nom, WIDE, nom
             add(gm, ce, h, x0)
     for e in fric_col:
@@ -118,7 +123,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         names.append(f"friction[{fn}]")
         group.append(gid("friction"))
         if friction == "estimate":
-            gm, ce, h, x0 = _entry(g, fn, 0, where)
+            gm, ce, h, x0 = _entry(g, fn, 0, wk)
         else:
             gm, ce, h, x0 = 0.0, float(true_fric[e]), WIDE, float(true_fric[e])
         add(gm, ce, h, x0)
@@ -130,13 +135,13 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
             dist_order.append(j)
             names.append(f"l{j}[{dn}]")
             group.append(gid(f"l{j}"))
-            gm, ce, h, x0 = _entry(g, dn, j, where)
+            gm, ce, h, x0 = _entry(g, dn, j, wk)
             add(gm, ce, h, x0)
 
     if not 0.0 < g.eps < 1.0:
-        raise ScenarioError(f"{where}.eps: must satisfy 0 < eps < 1, got {g.eps}")
+        raise ScenarioError(f"{wk('eps')}: must satisfy 0 < eps < 1, got {g.eps}")
     if g.q_exponent < 2.0:
-        raise ScenarioError(f"{where}.q_exponent: must be >= 2, got {g.q_exponent}")
+        raise ScenarioError(f"{wk('q_exponent')}: must be >= 2, got {g.q_exponent}")
     G = len(group_names)
     eps = np.full(G, g.eps)
     q_exp = np.full(G, g.q_exponent)
@@ -148,17 +153,17 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         idx = group == k
         P = projection_function(theta0[idx], centre[idx], hw[idx], eps[k], q_exp[k])
         if P > 1.0:
-            raise ScenarioError(f"{where}.initial: the initial estimates of group {group_names[k]} lie outside "
+            raise ScenarioError(f"{wk('initial')}: the initial estimates of group {group_names[k]} lie outside "
                                 f"their projection set (P = {P:.3g} > 1)")
 
     # --- interval and residue bounds (5), (7), (9) --------------------------------------
     if name == "taylor-adaptive":
         if g.reset not in RESETS:
-            raise ScenarioError(f"{where}.reset: must be one of {', '.join(RESETS)}, got {g.reset!r}")
+            raise ScenarioError(f"{wk('reset')}: must be one of {', '.join(RESETS)}, got {g.reset!r}")
         ratio = g.interval / Ts
         k = round(ratio)
         if k < 1 or abs(ratio - k) > 1e-6 * max(1.0, ratio):
-            raise ScenarioError(f"{where}.interval: T must be a whole number (>= 1) of control periods {Ts:g} s, got {g.interval:g} s")
+            raise ScenarioError(f"{wk('interval')}: T must be a whole number (>= 1) of control periods {Ts:g} s, got {g.interval:g} s")
         interval_samples = int(k)
         T = k * Ts
     else:
@@ -167,38 +172,38 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
     c_d = np.zeros(n)
     robust_mode = g.robust if name in ("taylor-adaptive", "robust") else "off"
     if robust_mode not in ("bounds", "given", "off"):
-        raise ScenarioError(f"{where}.robust: must be 'bounds', 'given' or 'off', got {g.robust!r}")
+        raise ScenarioError(f"{wk('robust')}: must be 'bounds', 'given' or 'off', got {g.robust!r}")
     if g.residue_window not in ("interval", "elapsed"):
-        raise ScenarioError(f"{where}.residue_window: must be 'interval' or 'elapsed', got {g.residue_window!r}")
+        raise ScenarioError(f"{wk('residue_window')}: must be 'interval' or 'elapsed', got {g.residue_window!r}")
     if g.boundary_layer < 0:
-        raise ScenarioError(f"{where}.boundary_layer: must be >= 0 (0 = sgn), got {g.boundary_layer}")
+        raise ScenarioError(f"{wk('boundary_layer')}: must be >= 0 (0 = sgn), got {g.boundary_layer}")
     dist_bank = SineBank([plant.dist.signals[j] for j in joints]) if same_model else None
     if robust_mode == "off":
         dphi, ddphi, dd = np.zeros(m), np.zeros(m), np.zeros(n)
     elif robust_mode == "given":
-        dphi = _vec(g.residue.get("phi"), m, f"{where}.residue.phi")
-        ddphi = _vec(g.residue.get("phi_rate"), m, f"{where}.residue.phi_rate")
-        dd = _vec(g.residue.get("d"), n, f"{where}.residue.d")
+        dphi = _vec(g.residue.get("phi"), m, f"{wk('residue')}.phi")
+        ddphi = _vec(g.residue.get("phi_rate"), m, f"{wk('residue')}.phi_rate")
+        dd = _vec(g.residue.get("d"), n, f"{wk('residue')}.d")
     elif name == "robust":
         dphi = np.array([_known(g.parameter_error, pn, lambda j=j: _sup_error(plant, j, g.nominal[pnames[j]]),
-                                same_model, f"{where}.parameter_error") for j, pn in enumerate(pnames)])
+                                same_model, f"{wk('parameter_error')}") for j, pn in enumerate(pnames)])
         ddphi = np.array([_known(g.parameter_rate, pn, lambda j=j: plant.phi.derivative_bound(1)[j],
-                                 same_model, f"{where}.parameter_rate") for j, pn in enumerate(pnames)])
+                                 same_model, f"{wk('parameter_rate')}") for j, pn in enumerate(pnames)])
         if g.disturbance_bound:
-            dd = _vec(g.disturbance_bound, n, f"{where}.disturbance_bound")
+            dd = _vec(g.disturbance_bound, n, f"{wk('disturbance_bound')}")
         elif dist_bank is not None:
             dd = dist_bank.derivative_bound(0)
         else:
-            raise ScenarioError(f"{where}.disturbance_bound: needed (the true disturbance is not a known signal of the design model)")
+            raise ScenarioError(f"{wk('disturbance_bound')}: needed (the true disturbance is not a known signal of the design model)")
     else:
         c_phi = np.array([_known(g.derivative_bound, pn, lambda j=j: plant.phi.derivative_bound(int(order[j]))[j],
-                                 same_model, f"{where}.derivative_bound") for j, pn in enumerate(pnames)])
+                                 same_model, f"{wk('derivative_bound')}") for j, pn in enumerate(pnames)])
         if g.disturbance_derivative_bound:
-            c_d = _vec(g.disturbance_derivative_bound, n, f"{where}.disturbance_derivative_bound")
+            c_d = _vec(g.disturbance_derivative_bound, n, f"{wk('disturbance_derivative_bound')}")
         elif dist_bank is not None:
             c_d = dist_bank.derivative_bound(r)
         else:
-            raise ScenarioError(f"{where}.disturbance_derivative_bound: needed (c_r of the disturbance seen by the design model)")
+            raise ScenarioError(f"{wk('disturbance_derivative_bound')}: needed (c_r of the disturbance seen by the design model)")
         dphi = np.array([residue_bound(c_phi[j], T, int(order[j])) for j in range(m)])  # (5)
         ddphi = np.array([residue_rate_bound(c_phi[j], T, int(order[j])) for j in range(m)])  # (7)
         dd = np.array([residue_bound(c_d[a], T, r) if r > 0 else c_d[a] for a in range(n)])  # (9)
@@ -236,17 +241,17 @@ def _vec(values, n, where):
     return v
 
 
-def _entry(g: Gains, key: str, i: int, where: str):
+def _entry(g: Gains, key: str, i: int, wk):
     """(gamma, centre, half_width, initial) of coefficient i of ``key``."""
     gm = g.gamma.get(key)
     if gm is None or len(gm) <= i:
-        raise ScenarioError(f"{where}.gamma.{key}: needs a gain for coefficient {i} (a list indexed by order)")
+        raise ScenarioError(f"{wk('gamma')}.{key}: needs a gain for coefficient {i} (a list indexed by order)")
     if gm[i] <= 0:
-        raise ScenarioError(f"{where}.gamma.{key}[{i}]: must be > 0")
+        raise ScenarioError(f"{wk('gamma')}.{key}[{i}]: must be > 0")
     st = g.sets.get(key)
     if st is None or len(st.centre) <= i:
-        raise ScenarioError(f"{where}.sets.{key}: needs centre and half_width for coefficient {i}")
-    st.check(f"{where}.sets.{key}")
+        raise ScenarioError(f"{wk('sets')}.{key}: needs centre and half_width for coefficient {i}")
+    st.check(f"{wk('sets')}.{key}")
     x0 = g.initial.get(key)
     x = st.centre[i] if x0 is None or len(x0) <= i else x0[i]
     return gm[i], st.centre[i], st.half_width[i], x
