@@ -133,7 +133,7 @@ def test_lyapunov_derivative_bounded_by_minus_s_Kv_s(make, rng):
 
 
 def test_single_link_law_25_28_is_the_general_law_on_model_21(rng):
-    """An independent transcription of (25)-(27) (with the corrections of NOTES 2) equals the
+    """An independent transcription of (25)-(27) (with the corrections of docs/corrections.md) equals the
     general controller on the single-link model: torque and the exact-ZOH update."""
     sc = single_link(**{"control.gains.interval": 0.01})
     D = build_design(sc, "taylor-adaptive")
@@ -237,7 +237,7 @@ def test_interval_resets(rng):
 
 
 def test_zoh_integral_lets_l1_adapt_when_T_equals_Ts(rng):
-    """NOTES 3: with T = Ts every sample is at t = t0, so an Euler step would never move l_1."""
+    """docs/method.md: with T = Ts every sample is at t = t0, so an Euler step would never move l_1."""
     D = build_design(single_link(), "taylor-adaptive")
     assert D.interval_samples == 1
     l1 = D.theta_names.index("l1[d1]")

@@ -44,7 +44,7 @@ def test_two_link_resolver_differenced_velocity_peak_error_after_10s():
 
 
 def test_bounds_at_T_4ms_are_the_papers_28():
-    """(28)'s 0.002, 0.95, 0.085 are c_I T^2/2, c_I T, c_d T^2/2 at T = 4 ms (NOTES 2)."""
+    """(28)'s 0.002, 0.95, 0.085 are c_I T^2/2, c_I T, c_d T^2/2 at T = 4 ms (docs/corrections.md)."""
     sc = with_settings(tvadapt.scenario("paper-single-link"), {"control.gains.interval": 0.004})
     D = tvadapt.make_controller(sc).design
     np.testing.assert_allclose([D.dphi[0], D.ddphi[0], D.dd[0]], [0.0019, 0.947, 0.0853], rtol=0.01)

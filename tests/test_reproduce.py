@@ -39,6 +39,7 @@ def test_claims_table(out):
         if c["verdict"] == "not-comparable":
             assert c["reason"]
     assert "6000" in " ".join(c["claim"] for c in claims if c["verdict"] == "not-comparable")
+    assert {c["notes_row"] for c in claims} - {None} == set(range(1, 9))  # every claim of the list is checked
     assert (out / "claims.md").read_text().count("\n|") >= len(claims) + 1
 
 

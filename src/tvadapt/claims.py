@@ -1,7 +1,10 @@
 """The paper's claims, each checked against what tvadapt measured.
 
-One entry per claim: ``claim``, ``paper`` (what it says, with the section), ``measured``,
-``verdict`` in {holds, does-not-hold, not-comparable} and ``reason``. Verdicts compare with a
+One entry per claim: ``claim``, ``where`` (section, figure), ``paper`` (what it says),
+``measured``, ``verdict`` in {holds, does-not-hold, not-comparable}, ``reason``, and
+``notes_row``: the row of the paper's claims list (docs/corrections.md) that the entry
+checks (row 4, the disturbance, is checked in two entries: its amplitude and frequency, and its
+derivative), or null for the two further claims checked here ((28)'s numbers, Theorem 4.1). Verdicts compare with a
 stated tolerance; where the twin cannot measure what the paper measured it says why.
 """
 
@@ -46,6 +49,7 @@ def evaluate(runs: dict) -> list[dict]:
     tv_r, tv_a = sl_rm["torque_variation_per_s"][0], sl_am["torque_variation_per_s"][0]
     out.append(dict(
         claim="robust control (22) chatters; its bound is 1.5|ddq_r| + 18.8|dq| + 120",
+        notes_row=1,
         where="5.1, Fig. 3",
         paper="U_delta >= 1.5|ddq_r| + 18.8|dq| + 120 (23); significant chattering",
         measured=(f"bounds computed from the signals: sup|I_hat - I| = {coeffs[0]:.3f}, sup|dI/dt| = {coeffs[1]:.2f}, "
@@ -59,6 +63,7 @@ def evaluate(runs: dict) -> list[dict]:
     rob_ratio = sl_rm["peak_robust_term"][0] / sl_am["peak_robust_term"][0]
     out.append(dict(
         claim="adaptive control (25) needs a far smaller robust term and its torque is much smoother",
+        notes_row=2,
         where="5.2, Fig. 5",
         paper="U of (28) much smaller than U_delta; almost no chattering",
         measured=(f"peak robust term {sl_am['peak_robust_term'][0]:.3g} N m vs {sl_rm['peak_robust_term'][0]:.3g} N m "
@@ -73,6 +78,7 @@ def evaluate(runs: dict) -> list[dict]:
     b2 = (residue_bound(cI, 0.002, 2), 0.5 * residue_rate_bound(cI, 0.002, 2), residue_bound(cd, 0.002, 2))
     out.append(dict(
         claim="the robust term (28): U >= 0.002|ddq_r| + 0.95|dq + dq_r| + 0.085 for (t - t0) <= 2 ms",
+        notes_row=None,
         where="5.2, (28)",
         paper="0.002, 0.95, 0.085 at T = 2 ms",
         measured=(f"c_I T^2/2, c_I T, c_d T^2/2 = {b4[0]:.4f}, {b4[1]:.3f}, {b4[2]:.4f} at T = 4 ms; at T = 2 ms "
@@ -85,6 +91,7 @@ def evaluate(runs: dict) -> list[dict]:
     pe_all = tl_am["peak_error"][0]
     out.append(dict(
         claim="experiment: link-1 peak tracking error below 0.04 rad",
+        notes_row=3,
         where="6.2, Fig. 7",
         paper="peak |e1| < 0.04 rad on the hardware",
         measured=(f"digital twin (resolver, differenced velocity): peak |e1| {pe_all:.2e} rad over the run, "
@@ -97,7 +104,8 @@ def evaluate(runs: dict) -> list[dict]:
     amp_d, f_d = _dominant(t, d)
     dd = np.abs(np.gradient(tl_a.d_true[:, 0], tl_a.t))[m].max()
     out.append(dict(
-        claim="disturbance ~120 N m at ~3.1 Hz",
+        claim="disturbance ~120 N m at ~3.1 Hz (amplitude and frequency)",
+        notes_row=4,
         where="6.2, Fig. 8",
         paper="amplitude about 120 N m, frequency about 3.1 Hz",
         measured=(f"dominant line {amp_d:.1f} N m at {f_d:.2f} Hz; peak |d| {np.abs(d).max():.1f} N m "
@@ -106,7 +114,8 @@ def evaluate(runs: dict) -> list[dict]:
         reason="amplitude read as peak |d| (the signal is periodic, not a pure sinusoid); tolerance 10%",
     ))
     out.append(dict(
-        claim="peak derivative of the disturbance ~6000 N m/s",
+        claim="disturbance ~120 N m at ~3.1 Hz, peak derivative ~6000 N m/s (the derivative)",
+        notes_row=4,
         where="6.2, Fig. 8",
         paper="about 6000 N m/s",
         measured=f"{dd:.0f} N m/s (a 120 N m sinusoid at 3.1 Hz has 2 pi f A = {2 * math.pi * 3.1 * 120:.0f} N m/s)",
@@ -120,6 +129,7 @@ def evaluate(runs: dict) -> list[dict]:
     ok = _within(2 * amp_I, 0.23, 0.1) and _within(f_I, 6.2, 0.1) and _within(dI, 4.8, 0.1)
     out.append(dict(
         claim="inertia varies 0.23 kg m^2 peak-to-peak at 6.2 Hz, peak derivative ~4.8 kg m^2/s",
+        notes_row=5,
         where="6.2, Fig. 8",
         paper="0.23 kg m^2 peak-to-peak, 6.2 Hz, 4.8 kg m^2/s",
         measured=f"{2 * amp_I:.3f} kg m^2 peak-to-peak, {f_I:.2f} Hz, peak derivative {dI:.2f} kg m^2/s",
@@ -129,6 +139,7 @@ def evaluate(runs: dict) -> list[dict]:
     w2 = float(tl_a.dq[m, 1].mean())
     out.append(dict(
         claim="link 2 settles near 20 rad/s under 4 N m",
+        notes_row=6,
         where="6.2, Fig. 7",
         paper="about 20 rad/s (3.1 cycles/s)",
         measured=(f"mean {w2:.2f} rad/s after {tl_a.scenario.loop.settle_time:g} s "
@@ -139,6 +150,7 @@ def evaluate(runs: dict) -> list[dict]:
     amp_t, f_t = _dominant(t, tl_a.tau[m, 0])
     out.append(dict(
         claim="link-1 torque has the disturbance's amplitude and frequency",
+        notes_row=7,
         where="6.2, Fig. 7",
         paper="almost the same amplitude and frequency as the disturbance; some chattering",
         measured=(f"torque's dominant line {amp_t:.1f} N m at {f_t:.2f} Hz vs the disturbance's {amp_d:.1f} N m at "
@@ -149,6 +161,7 @@ def evaluate(runs: dict) -> list[dict]:
     within = all(runs[(s, "taylor-adaptive")][1]["estimates_within_sets"] for s in ("paper-two-link", "paper-two-link-ideal", "paper-single-link"))
     out.append(dict(
         claim="all estimates stay within the projection sets",
+        notes_row=8,
         where="6.2, Fig. 9",
         paper="all estimated parameters within the range of the projection algorithm",
         measured=f"P <= 1 at every sample for every group: {within} (single-link, two-link, two-link ideal)",
@@ -158,6 +171,7 @@ def evaluate(runs: dict) -> list[dict]:
     lj = sl_am.get("lyapunov", {})
     out.append(dict(
         claim="Theorem 4.1: dV/dt <= -s^T Kv s, so e -> 0 asymptotically",
+        notes_row=None,
         where="4, (20)",
         paper="asymptotic convergence of e and de",
         measured=(f"single link: {lj.get('boundaries', 0)} interval boundaries, V jumps up at "
@@ -165,15 +179,18 @@ def evaluate(runs: dict) -> list[dict]:
                   f"peak error after settling {sl_am['peak_error_settled'][0]:.2e} rad, not zero"),
         verdict=NA,
         reason=("the proof covers one interval with the true coefficients fixed; at every boundary the coefficients "
-                "change and V can jump (NOTES 3), and the loop is sampled, so e stays small but does not converge to zero"),
+                "change and V can jump (docs/method.md), and the loop is sampled, so e stays small but does not converge to zero"),
     ))
     return out
 
 
 def to_markdown(claims: list[dict]) -> str:
     lines = ["# The paper's claims, checked", "",
-             "| # | claim | where | paper | measured | verdict | reason |", "|---|---|---|---|---|---|---|"]
+             "Measured by `tvadapt reproduce`. *row*: the claim's row in the paper's list of claims "
+             "(tvadapt's docs/corrections.md); '-' for the further claims checked here.", "",
+             "| # | row | claim | where | paper | measured | verdict | reason |", "|---|---|---|---|---|---|---|---|"]
     for i, c in enumerate(claims, 1):
-        cells = [str(i), c["claim"], c["where"], c["paper"], c["measured"], f"**{c['verdict']}**", c.get("reason", "")]
+        row = "-" if c.get("notes_row") is None else str(c["notes_row"])
+        cells = [str(i), row, c["claim"], c["where"], c["paper"], c["measured"], f"**{c['verdict']}**", c.get("reason", "")]
         lines.append("| " + " | ".join(x.replace("|", "\\|") for x in cells) + " |")
     return "\n".join(lines) + "\n"

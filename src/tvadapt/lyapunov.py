@@ -5,7 +5,7 @@
 over the entries that adapt (gamma_e > 0), where theta_e is the true coefficient for the
 interval that the sample lies in: ``k_{i,j} = phi_j^(i)(t0) / i!``, ``l_{j,a} = d_a^(j)(t0) / j!``
 (4), (8), the true friction coefficients for friction entries. V may jump at interval boundaries
-(the true coefficients change there; NOTES 3). Where the plant's signals are known in closed form
+(the true coefficients change there; docs/method.md). Where the plant's signals are known in closed form
 the derivatives are exact; for the reduced two-link model they are finite differences of the
 logged true I(t), d(t) (second-order central, at the control rate).
 """

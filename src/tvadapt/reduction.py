@@ -3,7 +3,7 @@
 When the controller's design model is the plant's model, these are the plant's phi(t) and d(t).
 The paper's experiment designs link 1 of the two-link arm on the single-link model (33): there
 ``I(t)`` is (34) and the disturbance in the form (33), ``I ddq1 + dI/dt dq1 = u1 + d``, is
-(35) plus ``dI/dt dq1`` (NOTES 5), with ``u2 = tau2 - friction2 + d2`` and the external ``d1`` added.
+(35) plus ``dI/dt dq1`` (docs/corrections.md), with ``u2 = tau2 - friction2 + d2`` and the external ``d1`` added.
 """
 
 from __future__ import annotations

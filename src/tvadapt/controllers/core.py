@@ -9,9 +9,9 @@ with ``s = de + Lambda e``, ``dqr = dqd - Lambda e``, ``ddqr = ddqd - Lambda de`
 and the *design regressor* ``Phi`` gathering, column by column, one estimated coefficient each:
 
 * a Taylor coefficient ``k_{i,j}`` of parameter ``phi_j`` (order ``i < p_j``): column
-  ``W_i = tau_^i Y1[:, j] + (i/2) tau_^(i-1) Y2[:, j]`` (NOTES 1; ``W_0 = Y1``),
+  ``W_i = tau_^i Y1[:, j] + (i/2) tau_^(i-1) Y2[:, j]`` (docs/corrections.md; ``W_0 = Y1``),
   with ``Y1 = Y1(q, dq, dqr, ddqr)`` and ``Y2 = Y2(q, dq + dqr)`` (the paper's garbled
-  ``Y1(q, dq, ddqr, ddqr)`` and ``Y2(q, dq + ddqr)`` read this way, NOTES 1);
+  ``Y1(q, dq, ddqr, ddqr)`` and ``Y2(q, dq + ddqr)`` read this way, docs/corrections.md);
 * a friction coefficient: column of ``Yf(dq, sgn(dqr or dq))``;
 * a disturbance coefficient ``l_{j}`` of joint a: column ``-tau_^j e_a`` so that
   ``-Gamma Phi^T s`` is the ``+Gamma tau_^j s`` of (17).
@@ -24,7 +24,7 @@ the proof of Theorem 4.1 needs.
 
 Under zero-order hold ``s``, ``Y1``, ``Y2`` are constant over a sample, so the update is
 integrated exactly: the powers ``tau_^i`` in Phi are replaced by ``int tau_^i dt`` over the
-sample (NOTES 3: with T = Ts every sample falls at tau_ = 0 and an Euler step would never
+sample (docs/method.md: with T = Ts every sample falls at tau_ = 0 and an Euler step would never
 adapt ``l_1``). The same function builds Phi for both, from a vector of weights.
 
 Everything here is a plain function of floats and arrays.

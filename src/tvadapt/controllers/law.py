@@ -164,7 +164,7 @@ def step(D: Design, state: ControllerState, t: float, q_full, dq_full):
 
 
 def interval_reset(D: Design, theta: np.ndarray) -> np.ndarray:
-    """The estimates at an interval boundary (NOTES 3; the paper leaves this open)."""
+    """The estimates at an interval boundary (docs/method.md; the paper leaves this open)."""
     if D.reset == "hold":
         return theta
     theta = theta.copy()

@@ -3,7 +3,7 @@
     M(q) = [[p1 + 2 p3 c2, p2 + p3 c2], [p2 + p3 c2, p2]]                              (30)
     C(q, dq) = [[-p3 dq2 s2, -p3 (dq1 + dq2) s2], [p3 dq1 s2, 0]]                          (31)
 
-(31) as printed lost its layout; the form above is the Christoffel one (NOTES 5), checked by the
+(31) as printed lost its layout; the form above is the Christoffel one (docs/corrections.md), checked by the
 skew-symmetry test. phi = [p1, p2, p3]. Module-level plain functions, exposed by the class.
 """
 

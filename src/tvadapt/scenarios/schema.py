@@ -62,7 +62,7 @@ class Plant:
 
 @dataclass(frozen=True)
 class Loop:
-    """The sampled-data loop (NOTES 3, 5): ``Ts`` control period, RK4 ``substep``."""
+    """The sampled-data loop (docs/method.md): ``Ts`` control period, RK4 ``substep``."""
 
     duration: float = 10.0
     Ts: float = 0.002
