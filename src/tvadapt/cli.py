@@ -99,7 +99,7 @@ def _run(args) -> int:
         try:
             result.plot(run_dir(Path(args.out), sc.name, controller) / "summary.png")
         except ImportError:
-            pass
+            print("tvadapt: summary.png not drawn: matplotlib is not installed (pip install 'tvadapt[plot]')", file=sys.stderr)
     else:
         result = simulate(sc, controller)
         metrics = result.metrics()
