@@ -102,7 +102,7 @@ def test_lyapunov_derivative_bounded_by_minus_s_Kv_s(make, rng):
         t0 = t - tau_
         q, dq = rng.uniform(-2, 2, n), rng.uniform(-3, 3, n)
         theta = random_theta_in_set(D, rng)
-        u, _, info = step(D, ControllerState(theta, count, t0, np.zeros(n)), t, q, dq)
+        u, _, info = step(D, ControllerState(theta, count, t0), t, q, dq)
         s = info.s
         qd, dqd, ddqd = D.desired.value(t), D.desired.derivative(t, 1), D.desired.derivative(t, 2)
         ddqr = ddqd - D.lam * (dq - dqd)
@@ -160,7 +160,7 @@ def test_single_link_law_25_28_is_the_general_law_on_model_21(rng):
         U = K1 * abs(ddqr) + 0.5 * K2 * abs(dq[0] + dqr) + K3
         tau25 = ((k0 + k1 * tau_) * ddqr + k1 * 0.5 * (dq[0] + dqr) + fv * dq[0] + fc * np.sign(dqr)
                  - Kv * s - l0 - l1 * tau_ - U * np.sign(s))
-        tau, new, _ = step(D, ControllerState(theta, count, 0.0, np.zeros(1)), t, q, dq)
+        tau, new, _ = step(D, ControllerState(theta, count, 0.0), t, q, dq)
         assert tau[0] == pytest.approx(tau25, rel=1e-12, abs=1e-9)
         # (27) integrated over [tau_, tau_ + Ts] with s, ddqr, dq, dqr held
         i0, i1 = Ts, ((tau_ + Ts) ** 2 - tau_**2) / 2
@@ -183,7 +183,7 @@ def test_slotine_li_and_bias_are_the_textbook_laws(rng):
             q = D.desired.value(t) + rng.uniform(-1e-3, 1e-3, 1)
             dq = D.desired.derivative(t, 1) + rng.uniform(-1e-2, 1e-2, 1)
             theta = D.centre + rng.uniform(-0.3, 0.3, D.n_theta) * D.half_width
-            tau, new, info = step(D, ControllerState(theta, 0, 0.0, np.zeros(1)), t, q, dq)
+            tau, new, info = step(D, ControllerState(theta, 0, 0.0), t, q, dq)
             qd, dqd, ddqd = (D.desired.derivative(t, i)[0] for i in range(3))
             e, de = q[0] - qd, dq[0] - dqd
             s = de + D.lam[0] * e
@@ -205,10 +205,10 @@ def test_robust_law_22_and_pd_ff(rng):
         s, dqr, ddqr = de + R.lam[0] * e, dqd - R.lam[0] * e, ddqd - R.lam[0] * de
         U = cI_err * abs(ddqr) + 0.5 * dI * abs(dq[0] + dqr) + dmax
         ref = 3.0 * ddqr + 0.01 * dq[0] + 3.0 * np.sign(dq[0]) - R.Kv[0] * s - U * np.sign(s)
-        tau, new, _ = step(R, ControllerState(R.theta0, 0, 0.0, np.zeros(1)), t, q, dq)
+        tau, new, _ = step(R, ControllerState(R.theta0, 0, 0.0), t, q, dq)
         assert tau[0] == pytest.approx(ref, rel=1e-12)
         np.testing.assert_array_equal(new.theta, R.theta0)  # nothing adapts
-        tau, _, _ = step(P, ControllerState(P.theta0, 0, 0.0, np.zeros(1)), t, q, dq)
+        tau, _, _ = step(P, ControllerState(P.theta0, 0, 0.0), t, q, dq)
         ref = 3.0 * ddqd + 0.01 * dqd + 3.0 * np.sign(dqd) - P.Kv[0] * (de + P.lam[0] * e)
         assert tau[0] == pytest.approx(ref, rel=1e-12)
 
@@ -244,7 +244,7 @@ def test_zoh_integral_lets_l1_adapt_when_T_equals_Ts(rng):
     theta = D.theta0.copy()
     t = 0.3
     q, dq = D.desired.value(t) + 1e-4, D.desired.derivative(t, 1)
-    _, new, info = step(D, ControllerState(theta, 0, 0.0, np.zeros(1)), t, q, dq)
+    _, new, info = step(D, ControllerState(theta, 0, 0.0), t, q, dq)
     assert new.theta[l1] - theta[l1] == pytest.approx(D.gamma[l1] * D.Ts**2 / 2 * info.s[0], rel=1e-12)
     assert new.theta[l1] != theta[l1]
 

@@ -17,9 +17,13 @@ import math
 import numpy as np
 
 
-def true_coefficients(D, plant, times, t0s, log) -> np.ndarray:
-    """theta_true per sample (len(times), n_theta)."""
-    N = times.shape[0]
+def true_coefficients(D, plant, times, t0s, log=None) -> np.ndarray:
+    """theta_true for intervals starting at ``t0s`` (len(t0s), n_theta).
+
+    Exact derivatives when the design model is the plant's; otherwise finite differences of the
+    logged ``phi_true``/``d_true`` series (``times`` at the control rate, ``log`` required).
+    """
+    N = t0s.shape[0]
     Tc = D.Ts
     same = plant.model.name == D.model.name and D.joints.shape[0] == plant.n
     theta = np.tile(D.theta0, (N, 1))  # non-adapting entries: irrelevant (gamma = 0)

@@ -93,7 +93,6 @@ class ControllerState(NamedTuple):
     theta: np.ndarray  # the estimates
     count: int  # samples since the start of the current interval
     t0: float  # start of the current interval
-    prev: np.ndarray  # last torque (for the log; not used by the law)
 
 
 class StepInfo(NamedTuple):
@@ -104,7 +103,7 @@ class StepInfo(NamedTuple):
 
 
 def init_state(D: Design, t0: float = 0.0) -> ControllerState:
-    return ControllerState(D.theta0.copy(), 0, t0, np.zeros(D.open_loop.shape[0]))
+    return ControllerState(D.theta0.copy(), 0, t0)
 
 
 def _residues(D: Design, tau_):
@@ -160,7 +159,7 @@ def step(D: Design, state: ControllerState, t: float, q_full, dq_full):
         t0 = t0 + D.interval
     tau = D.open_loop.copy()
     tau[D.joints] = u
-    return tau, ControllerState(theta, count, t0, tau), StepInfo(s, e, robust, tau_)
+    return tau, ControllerState(theta, count, t0), StepInfo(s, e, robust, tau_)
 
 
 def interval_reset(D: Design, theta: np.ndarray) -> np.ndarray:

@@ -69,18 +69,14 @@ def _warn_outside_sets(D, plant, sc) -> None:
     """Warn when the true coefficients leave the projection sets' inner part P <= 0 (the proof then fails)."""
     if not D.adapts or plant.model.name != D.model.name:
         return
+    from ..lyapunov import true_coefficients
     from ..projection import projection_function
     ts = np.linspace(0.0, sc.loop.duration, 501)
-    from math import factorial
-    for e in range(D.coef_param.shape[0]):
-        j, i = D.coef_param[e], D.coef_order[e]
-        vals = plant.phi.values(ts, i)[:, j] / factorial(i)
-        _check_1d(D, e, vals, projection_function)
-    base = D.coef_param.shape[0] + D.fric_col.shape[0]
-    for e in range(D.dist_joint.shape[0]):
-        a, j = D.dist_joint[e], D.dist_order[e]
-        vals = plant.dist.values(ts, j)[:, a] / factorial(j)
-        _check_1d(D, base + e, vals, projection_function)
+    theta = true_coefficients(D, plant, ts, ts)
+    polynomial = list(range(D.coef_param.shape[0]))
+    polynomial += list(range(D.coef_param.shape[0] + D.fric_col.shape[0], D.n_theta))
+    for e in polynomial:
+        _check_1d(D, e, theta[:, e], projection_function)
 
 
 def _check_1d(D, e, vals, P):
