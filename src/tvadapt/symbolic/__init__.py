@@ -1,0 +1,89 @@
+"""Models from a Lagrangian: derive M, C, g, F, phi, Y1, Y2 symbolically, generate, cache, register.
+
+    import sympy as sp
+    from tvadapt.symbolic import lagrangian_model
+    q, dq, m, I = sp.symbols("q dq m I")
+    model = lagrangian_model("pendulum", q=[q], dq=[dq], T=I * dq**2 / 2, V=-m * 9.81 * 0.3 * sp.cos(q),
+                             parameters=[I, m])
+
+The result is a :class:`tvadapt.models.MechanicalModel` whose functions live in a generated
+Python module in the on-disk cache (:mod:`.codegen`), registered so that
+``tvadapt.models.get_model(name)`` and scenarios (``[plant] model = "pendulum"``) find it. A
+second build with the same input imports the cached module and does no derivation (and, for a
+:func:`planar_chain`, does not even import SymPy). SymPy is the ``symbolic`` extra.
+"""
+
+from __future__ import annotations
+
+import json
+
+from ..errors import ScenarioError
+from . import codegen
+from .error import SymbolicError
+
+DERIVATIONS = 0  # how many derivations this process ran (a cached build does none; tested)
+
+
+def _sympy():
+    try:
+        import sympy
+    except ImportError:
+        raise ScenarioError("tvadapt.symbolic needs SymPy: pip install 'tvadapt[symbolic]'") from None
+    return sympy
+
+
+def lagrangian_model(name: str, q, T, V=0, parameters=(), time_varying=(), known=None, dq=None,
+                     physical=None, base: bool = True, register: bool = True, key_text: str | None = None):
+    """A model from kinetic energy ``T`` and potential energy ``V`` (SymPy), linear in ``parameters``.
+
+    ``q``: the generalised coordinates, SymPy functions ``q_i(t)`` (velocities are their time
+    derivatives) or plain symbols (then ``dq`` lists the velocity symbols). ``parameters``: the
+    unknown parameter symbols; T and V must be linear in them. ``known``: ``{symbol: number}``,
+    substituted (their terms form the column of the extra parameter ``known``, true value 1).
+    ``time_varying``: the parameters that vary in time (never folded into base parameters).
+    ``physical``: ``{parameter: expression}`` affine in named physical quantities, so that a
+    scenario can give ``[plant] physical = { m_p = ... }``. ``base``: reduce to identifiable
+    base parameters (``model.base_parameters`` says what each one is). The model is registered
+    under ``name`` unless ``register=False``.
+    """
+    sp = _sympy()
+    from ..models import register_model
+    if key_text is None:
+        key_text = json.dumps({
+            "name": name, "q": [sp.srepr(x) for x in q], "dq": None if dq is None else [sp.srepr(x) for x in dq],
+            "T": sp.srepr(sp.sympify(T)), "V": sp.srepr(sp.sympify(V)), "parameters": [sp.srepr(p) for p in parameters],
+            "time_varying": [str(p) for p in time_varying], "known": sorted((str(k), float(v)) for k, v in (known or {}).items()),
+            "physical": None if physical is None else sorted((str(k), sp.srepr(sp.sympify(v))) for k, v in physical.items()),
+            "base": bool(base)}, sort_keys=True)
+    key = codegen.cache_key(key_text)
+    path = codegen.module_path(name, key)
+    if not path.exists():
+        source = _derive_source(name, key, q, T, V, parameters, time_varying, known, dq, physical, base)
+        codegen.write_module(path, source)
+    model = codegen.load_module(path).Model()
+    if register:
+        register_model(name, model)
+    return model
+
+
+def _derive_source(name, key, q, T, V, parameters, time_varying, known, dq, physical, base) -> str:
+    global DERIVATIONS
+    DERIVATIONS += 1
+    from .base import reduce_to_base
+    from .derive import derive, physical_map
+    d = derive(q, T, V, parameters, known=known, dq=dq, time_varying=time_varying)
+    physical_map(d, physical)
+    if base:
+        d = reduce_to_base(d)
+    return codegen.generate_source(d, name, key)
+
+
+def cached_model(name: str, key_text: str):
+    """The model of a cached build with this key text, or None (no SymPy needed)."""
+    path = codegen.module_path(name, codegen.cache_key(key_text))
+    return codegen.load_module(path).Model() if path.exists() else None
+
+
+from .chain import Link, Payload, planar_chain  # noqa: E402  (chain calls back into this module)
+
+__all__ = ["lagrangian_model", "planar_chain", "Link", "Payload", "SymbolicError", "DERIVATIONS", "cached_model"]
