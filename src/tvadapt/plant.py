@@ -7,7 +7,7 @@ import numpy as np
 from .models import MechanicalModel, friction_torque, get_model
 from .scenarios.schema import Plant as PlantSpec
 from .scenarios.schema import Signal
-from .signals import SineBank
+from .signals import AffineBank, SineBank
 
 
 class Plant:
@@ -27,7 +27,10 @@ class Plant:
     def from_spec(cls, spec: PlantSpec) -> Plant:
         model = get_model(spec.model)
         n = model.n
-        phi = SineBank([spec.parameters[name] for name in model.parameter_names])
+        if spec.physical:  # a derived model's phi(t) = phi0 + B p(t) from its physical quantities p
+            phi = AffineBank(model.phi0, model.phi_B, SineBank([spec.physical[k] for k in model.physical_names]))
+        else:
+            phi = SineBank([spec.parameters[name] for name in model.parameter_names])
         dist = SineBank(spec.disturbance) if spec.disturbance else SineBank([Signal()] * n)
         fv = np.asarray(spec.viscous or [0.0] * n, float)
         fc = np.asarray(spec.coulomb or [0.0] * n, float)
@@ -81,11 +84,24 @@ class Plant:
 
 
 def solve_small(M, b):
-    """M^-1 b, closed form for n <= 2 (the built-in models; a 2x2 LAPACK call costs more than the rest)."""
+    """M^-1 b, closed form for n <= 3 (a small LAPACK call costs more than the rest)."""
     n = b.shape[0]
     if n == 1:
         return b / M[0, 0]
     if n == 2:
         det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
         return np.array([(M[1, 1] * b[0] - M[0, 1] * b[1]) / det, (M[0, 0] * b[1] - M[1, 0] * b[0]) / det])
+    if n == 3:  # Cramer's rule with the cofactors; M is symmetric positive definite here
+        c00 = M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1]
+        c01 = M[1, 2] * M[2, 0] - M[1, 0] * M[2, 2]
+        c02 = M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0]
+        det = M[0, 0] * c00 + M[0, 1] * c01 + M[0, 2] * c02
+        c10 = M[0, 2] * M[2, 1] - M[0, 1] * M[2, 2]
+        c11 = M[0, 0] * M[2, 2] - M[0, 2] * M[2, 0]
+        c12 = M[0, 1] * M[2, 0] - M[0, 0] * M[2, 1]
+        c20 = M[0, 1] * M[1, 2] - M[0, 2] * M[1, 1]
+        c21 = M[0, 2] * M[1, 0] - M[0, 0] * M[1, 2]
+        c22 = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+        return np.array([c00 * b[0] + c10 * b[1] + c20 * b[2], c01 * b[0] + c11 * b[1] + c21 * b[2],
+                         c02 * b[0] + c12 * b[1] + c22 * b[2]]) / det
     return np.linalg.solve(M, b)

@@ -1,7 +1,21 @@
-"""A vector of sum-of-sines signals, evaluated fast: ``f_a(t) = offset_a + sum_k A_ak sin(w_ak t + ph_ak)``.
+"""A vector of signals, evaluated fast: ``f_a(t) = offset_a + sum_k A_ak sin(w_ak t + ph_ak) + ramps_a(t)``.
 
 Used for the plant's true parameters phi(t), its disturbance d(t) and the desired trajectory
-q_d(t). Each component's exact derivative bound comes from :class:`tvadapt.taylor.Sines`.
+q_d(t). The sines' derivative bound comes from :class:`tvadapt.taylor.Sines`.
+
+Ramps: ``change * S((t - start)/duration)`` with the quintic smootherstep
+``S(x) = 10x^3 - 15x^4 + 6x^5`` on [0, 1], whose first and second derivatives vanish at both
+ends, so a ramped signal is C^2 (its third derivative jumps at the ends, by 60 change/D^3; its
+fourth does not exist there). Per ramp: sup|S'| = 15/8 at x = 1/2; sup|S''| = 10/sqrt(3) at
+x = 1/2 -+ sqrt(3)/6; sup|S'''| = 60 at the ends. A ramp of duration 0 is a jump: the value
+changes at ``start`` (for ``t >= start``) and the derivatives exclude the impulse (the shared
+signal interface: the payload leaves with the link's velocity, no impulse).
+
+``derivative_bound(order)`` is the exact ``sup_t |f^(order)|`` of the ramps and offset (the
+function is a polynomial between the ramps' ends, so the sup is at a piece's end or at a root
+of the next derivative), plus the sines' bound: exact when a component has only ramps or only
+sines, an upper bound when it has both. For order >= 4 with a ramp of positive duration the
+derivative does not exist at the ramp's ends: the bound is inf.
 """
 
 from __future__ import annotations
@@ -9,9 +23,29 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.polynomial import Polynomial
 
 from .scenarios.schema import Signal
 from .taylor import Sines
+
+# S(x) = 10x^3 - 15x^4 + 6x^5 and its derivatives, increasing powers of x
+_S = Polynomial([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
+_S_DER = [_S.deriv(k) if k else _S for k in range(6)]
+
+
+def _ramp_part(t, start, dur, change, order):
+    """Sum over ramps of ``change * d^order/dt^order S((t - start)/dur)``; ramps have shape (n, kr)."""
+    jump = dur == 0.0
+    D = np.where(jump, 1.0, dur)
+    x = (t - start) / D
+    if order == 0:
+        v = np.where(jump, (x >= 0.0).astype(float), _S(np.clip(x, 0.0, 1.0)))
+        return (change * v).sum(axis=-1)
+    if order >= len(_S_DER):
+        return (change * 0.0 * x).sum(axis=-1)
+    inside = (x > 0.0) & (x < 1.0) & ~jump
+    v = np.where(inside, _S_DER[order](np.where(inside, x, 0.0)) / D**order, 0.0)
+    return (change * v).sum(axis=-1)
 
 
 class SineBank:
@@ -29,7 +63,15 @@ class SineBank:
                 self.A[a, j] = amp
                 self.w[a, j] = 2.0 * math.pi * s.frequency[j]
                 self.ph[a, j] = s.phase[j] if s.phase else 0.0
-        self.constant = not np.any(self.A * self.w)
+        kr = max([len(s.ramps) for s in self.signals] + [0])
+        self.r_start = np.zeros((n, kr))
+        self.r_dur = np.zeros((n, kr))
+        self.r_change = np.zeros((n, kr))
+        for a, s in enumerate(self.signals):
+            for j, r in enumerate(s.ramps):
+                self.r_start[a, j], self.r_dur[a, j], self.r_change[a, j] = r.start, r.duration, r.change
+        self.has_ramps = bool(np.any(self.r_change))
+        self.constant = not np.any(self.A * self.w) and not self.has_ramps
 
     def __len__(self) -> int:
         return len(self.signals)
@@ -37,19 +79,27 @@ class SineBank:
     def value(self, t: float) -> np.ndarray:
         if self.constant:
             return self.offset.copy()
-        return self.offset + (self.A * np.sin(self.w * t + self.ph)).sum(axis=1)
+        v = self.offset + (self.A * np.sin(self.w * t + self.ph)).sum(axis=1)
+        if self.has_ramps:
+            v = v + _ramp_part(float(t), self.r_start, self.r_dur, self.r_change, 0)
+        return v
 
     def derivative(self, t: float, order: int) -> np.ndarray:
         if order == 0:
             return self.value(t)
         if self.constant:
             return np.zeros_like(self.offset)
-        return (self.A * self.w**order * np.sin(self.w * t + self.ph + order * math.pi / 2)).sum(axis=1)
+        v = (self.A * self.w**order * np.sin(self.w * t + self.ph + order * math.pi / 2)).sum(axis=1)
+        if self.has_ramps:
+            v = v + _ramp_part(float(t), self.r_start, self.r_dur, self.r_change, order)
+        return v
 
     def values(self, t: np.ndarray, order: int = 0) -> np.ndarray:
         """All components at many times: shape (len(t), n)."""
         t = np.asarray(t, float)[:, None, None]
         v = (self.A * self.w**order * np.sin(self.w * t + self.ph + order * math.pi / 2)).sum(axis=2)
+        if self.has_ramps:
+            v = v + _ramp_part(t, self.r_start, self.r_dur, self.r_change, order)
         return v + (self.offset if order == 0 else 0.0)
 
     def sines(self, a: int) -> Sines:
@@ -58,5 +108,89 @@ class SineBank:
                      phase=tuple(s.phase) if s.phase else tuple(0.0 for _ in s.amplitude))
 
     def derivative_bound(self, order: int) -> np.ndarray:
-        """sup_t |f_a^(order)| per component (exact for one sinusoid; see taylor.Sines)."""
-        return np.array([self.sines(a).derivative_bound(order) for a in range(len(self))])
+        """sup_t |f_a^(order)| per component (exact for one sinusoid, or for ramps alone; see the module docstring)."""
+        out = np.zeros(len(self))
+        for a in range(len(self)):
+            s = self.signals[a]
+            sines = Sines(offset=0.0, amplitude=tuple(s.amplitude), frequency=tuple(s.frequency))
+            out[a] = sines.derivative_bound(order) + ramp_sup(self.offset[a], self.r_start[a], self.r_dur[a],
+                                                              self.r_change[a], order)
+        return out
+
+
+def ramp_sup(offset: float, start, dur, change, order: int) -> float:
+    """Exact ``sup_t |d^order/dt^order (offset + sum of ramps)|`` (jumps count in the value only)."""
+    start, dur, change = (np.asarray(v, float) for v in (start, dur, change))
+    keep = change != 0.0
+    start, dur, change = start[keep], dur[keep], change[keep]
+    if start.size == 0 or (order >= 1 and not np.any(dur > 0)):
+        return abs(offset) if order == 0 else 0.0
+    if order >= 4:
+        return math.inf
+    cuts = np.unique(np.concatenate([start, start + dur]))
+    lows = np.concatenate([[cuts[0] - 1.0], cuts])
+    highs = np.concatenate([cuts, [cuts[-1] + 1.0]])
+    best = 0.0
+    for a, b in zip(lows, highs, strict=True):
+        mid = 0.5 * (a + b)
+        P = Polynomial([offset if order == 0 else 0.0])
+        for s0, D, c in zip(start, dur, change, strict=True):
+            if D == 0.0 or mid >= s0 + D:
+                if order == 0 and mid >= s0:
+                    P = P + c
+            elif mid > s0:  # d^order/dt^order of c S((t - s0)/D), a polynomial in t on this piece
+                P = P + c * _S_DER[order](Polynomial([-s0 / D, 1.0 / D])) / D**order
+        cand = [a, b]
+        if P.degree() >= 2:
+            cand += [r.real for r in P.deriv().roots() if abs(r.imag) < 1e-9 * (1 + abs(r)) and a <= r.real <= b]
+        best = max(best, float(np.max(np.abs(P(np.asarray(cand))))))
+    return best
+
+
+class AffineBank:
+    """``phi(t) = phi0 + B p(t)``: a model's parameters from named physical signals ``p`` (a SineBank).
+
+    The SineBank interface (value, derivative, values, derivative_bound), so the loop tabulates it
+    the same way. ``derivative_bound`` is ``|B| @ bound(p)`` for order >= 1 and
+    ``|phi0| + |B| @ bound(p)`` for order 0: exact when each parameter depends on at most one
+    physical quantity (the filling arm's do), an upper bound otherwise.
+    """
+
+    signals = None  # no per-parameter Signal; callers that need one are given the numbers instead
+
+    def __init__(self, phi0, B, physical: SineBank):
+        self.phi0 = np.asarray(phi0, float)
+        self.B = np.asarray(B, float).reshape(self.phi0.shape[0], len(physical))
+        self.physical = physical
+        self.constant = physical.constant
+
+    def __len__(self) -> int:
+        return self.phi0.shape[0]
+
+    def value(self, t: float) -> np.ndarray:
+        return self.phi0 + self.B @ self.physical.value(t)
+
+    def derivative(self, t: float, order: int) -> np.ndarray:
+        if order == 0:
+            return self.value(t)
+        return self.B @ self.physical.derivative(t, order)
+
+    def values(self, t: np.ndarray, order: int = 0) -> np.ndarray:
+        v = self.physical.values(t, order) @ self.B.T
+        return v + (self.phi0 if order == 0 else 0.0)
+
+    def derivative_bound(self, order: int) -> np.ndarray:
+        if order == 0:
+            return self.bound_of_values()
+        return np.abs(self.B) @ self.physical.derivative_bound(order)
+
+    def bound_of_values(self) -> np.ndarray:
+        """sup |phi0 + B p|: exact for one ramped physical quantity per parameter (phi_j is then offset plus ramps)."""
+        out = np.abs(self.phi0) + np.abs(self.B) @ self.physical.derivative_bound(0)
+        P = self.physical
+        for j in range(len(self)):
+            nz = np.flatnonzero(self.B[j])
+            if nz.size == 1 and not P.signals[nz[0]].amplitude:
+                k, b = nz[0], self.B[j, nz[0]]
+                out[j] = ramp_sup(self.phi0[j] + b * P.offset[k], P.r_start[k], P.r_dur[k], b * P.r_change[k], 0)
+        return out

@@ -268,5 +268,7 @@ def _known(table, key, compute, same_model, where):
 
 
 def _sup_error(plant: Plant, j: int, nominal: float) -> float:
+    if plant.phi.signals is None:  # phi from physical quantities (AffineBank): no per-parameter signal
+        raise ScenarioError(f"parameter_error.{plant.parameter_names[j]}: needed (phi follows from plant.physical)")
     s = plant.phi.signals[j]
     return abs(s.offset - nominal) + float(np.sum(np.abs(s.amplitude)))

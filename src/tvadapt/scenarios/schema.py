@@ -19,13 +19,28 @@ CONTROLLER_NAMES = ("taylor-adaptive", "robust", "slotine-li", "slotine-li-bias"
 
 
 @dataclass(frozen=True)
+class Ramp:
+    """A smooth step of ``change`` from ``start`` over ``duration`` s (quintic smootherstep); duration 0 is a jump."""
+
+    start: float = 0.0
+    duration: float = 0.0
+    change: float = 0.0
+
+
+@dataclass(frozen=True)
 class Signal:
-    """``offset + sum_k amplitude_k sin(2 pi frequency_k t + phase_k)``; a bare number is a constant."""
+    """``offset + sum_k amplitude_k sin(2 pi frequency_k t + phase_k) + sum_r ramps_r``; a bare number is a constant.
+
+    Each ramp adds ``change * S((t - start) / duration)`` with ``S(x) = 10x^3 - 15x^4 + 6x^5`` on
+    [0, 1] (0 before, 1 after): twice continuously differentiable, so a ramped parameter or
+    trajectory keeps the derivatives law (10) uses. ``duration = 0`` is a jump (see signals.py).
+    """
 
     offset: float = 0.0
     amplitude: tuple[float, ...] = ()
     frequency: tuple[float, ...] = ()
     phase: tuple[float, ...] = ()
+    ramps: tuple[Ramp, ...] = ()
 
     def check(self, where: str) -> None:
         k = len(self.amplitude)
@@ -33,6 +48,9 @@ class Signal:
             raise ScenarioError(f"{where}: amplitude, frequency (and phase, if given) must have the same length")
         if any(f < 0 for f in self.frequency):
             raise ScenarioError(f"{where}.frequency: must be >= 0 Hz")
+        for i, r in enumerate(self.ramps):
+            if r.duration < 0:
+                raise ScenarioError(f"{where}.ramps[{i}].duration: must be >= 0 s (0 is a jump), got {r.duration}")
 
 
 @dataclass(frozen=True)
@@ -58,6 +76,10 @@ class Plant:
     coulomb: tuple[float, ...] = ()
     q0: tuple[float, ...] = ()
     dq0: tuple[float, ...] = ()
+    # physical time-varying quantities by name (e.g. a payload mass m_p), for a derived model that
+    # declares them: its phi(t) = phi0 + B p(t) is affine in them (tvadapt.symbolic); then
+    # ``parameters`` stays empty
+    physical: dict[str, Signal] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

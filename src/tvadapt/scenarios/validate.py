@@ -25,12 +25,30 @@ def validate(sc: Scenario, where: str = "scenario") -> None:
     p = sc.plant_spec
     if p.model not in MODELS:
         raise ScenarioError(f"{where}: plant.model: must be one of {', '.join(sorted(MODELS))}, got {p.model!r}")
-    model = get_model(p.model)
+    try:
+        model = get_model(p.model)
+    except ScenarioError as exc:  # a derived model that cannot be built (e.g. SymPy missing)
+        raise ScenarioError(f"{where}: plant.model: {exc}") from None
     names = set(model.parameter_names)
-    for k in p.parameters:
+    physical = tuple(getattr(model, "physical_names", ()))
+    if p.physical:
+        if not physical:
+            raise ScenarioError(f"{where}: plant.physical: the {p.model} model declares no physical quantities; "
+                                f"give plant.parameters ({', '.join(model.parameter_names)})")
+        if p.parameters:
+            raise ScenarioError(f"{where}: plant.parameters: leave it out when plant.physical is given "
+                                f"(phi follows from {', '.join(physical)})")
+        for k in p.physical:
+            if k not in physical:
+                raise ScenarioError(f"{where}: plant.physical.{k}: not a physical quantity of {p.model}; allowed: {', '.join(physical)}")
+        for k in physical:
+            if k not in p.physical:
+                raise ScenarioError(f"{where}: plant.physical.{k}: missing (the {p.model} model needs {', '.join(physical)})")
+            p.physical[k].check(f"{where}: plant.physical.{k}")
+    for k in ([] if p.physical else p.parameters):
         if k not in names:
             raise ScenarioError(f"{where}: plant.parameters.{k}: not a parameter of {p.model}; allowed: {', '.join(model.parameter_names)}")
-    for k in model.parameter_names:
+    for k in ([] if p.physical else model.parameter_names):
         if k not in p.parameters:
             raise ScenarioError(f"{where}: plant.parameters.{k}: missing (the {p.model} model needs {', '.join(model.parameter_names)})")
         p.parameters[k].check(f"{where}: plant.parameters.{k}")
