@@ -48,6 +48,9 @@ def simulate(scenario: Scenario, controller: str | None = None, progress: bool |
     A run whose torque, estimates or state turn non-finite stops there with ``status =
     "diverged"``, the time and values in ``message``, and the partial record kept.
     """
+    if scenario.plant_spec.simulator == "mujoco":  # the plant integrated by MuJoCo, same loop (tvadapt.mujoco_plant)
+        from .mujoco_plant import simulate_mujoco
+        return simulate_mujoco(scenario, controller, progress)
     # overflow on the way to a divergence is expected and reported through the status
     with np.errstate(over="ignore", invalid="ignore"):
         return _simulate(scenario, controller, progress)

@@ -70,6 +70,9 @@ class ProjectionSet:
 @dataclass(frozen=True)
 class Plant:
     model: str = "single-link"
+    simulator: str = "builtin"  # or "mujoco": the plant integrated by MuJoCo (tvadapt.mujoco_plant)
+    mjcf: str = ""  # simulator = "mujoco": shipped asset name or MJCF path
+    mujoco_bodies: dict[str, str] = field(default_factory=dict)  # MJCF body -> physical parameter (plant.physical) that is its mass
     parameters: dict[str, Signal] = field(default_factory=dict)
     disturbance: tuple[Signal, ...] = ()
     viscous: tuple[float, ...] = ()

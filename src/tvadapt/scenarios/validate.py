@@ -56,6 +56,13 @@ def validate(sc: Scenario, where: str = "scenario") -> None:
         v = getattr(p, key)
         if v and len(v) != model.n:
             raise ScenarioError(f"{where}: plant.{key}: needs {model.n} entries (one per joint), got {len(v)}")
+    if p.simulator not in ("builtin", "mujoco"):
+        raise ScenarioError(f"{where}: plant.simulator: must be 'builtin' or 'mujoco', got {p.simulator!r}")
+    if p.simulator == "mujoco" and not p.mjcf:
+        raise ScenarioError(f"{where}: plant.mjcf: needed with simulator = 'mujoco' (a shipped asset name or an MJCF path)")
+    for body, pname in p.mujoco_bodies.items():
+        if pname not in p.physical:
+            raise ScenarioError(f"{where}: plant.mujoco_bodies.{body}: {pname!r} is not a key of plant.physical")
     if any(f < 0 for f in p.viscous + p.coulomb):
         raise ScenarioError(f"{where}: plant.viscous/coulomb: friction coefficients must be >= 0")
     try:
