@@ -1,5 +1,6 @@
 """`tvadapt reproduce` writes the documented layout (a shortened run: layout, not numbers)."""
 
+import importlib.util
 import io
 import json
 
@@ -27,6 +28,10 @@ def test_layout(out):
     assert (out / "runs" / "paper-two-link-delay1__taylor-adaptive" / "metrics.json").exists()
     assert (out / "runs" / "paper-single-link-continuous__taylor-adaptive" / "metrics.json").exists()
     assert (out / "summary.md").exists()
+    if importlib.util.find_spec("mujoco"):  # beyond the paper: the MuJoCo plant
+        for name in ("paper-two-link-mujoco", "paper-two-link-ideal-mujoco"):
+            assert (out / "runs" / f"{name}__taylor-adaptive" / "metrics.json").exists()
+        assert "## Beyond the paper: the MuJoCo plant" in (out / "summary.md").read_text()
     assert not list(out.rglob("*.tmp"))
 
 

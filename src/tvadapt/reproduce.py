@@ -29,6 +29,20 @@ VARIANTS = (
     ("paper-single-link-continuous", "paper-single-link", {"loop.mode": "continuous", "name": "paper-single-link-continuous"}),
 )
 
+# beyond the paper: the same closed loops with MuJoCo integrating the plant (extra 'mujoco'; skipped
+# without it). (label, base scenario, settings, built-in run it is compared with)
+MUJOCO_VARIANTS = (
+    ("paper-two-link-mujoco", "paper-two-link",
+     {"plant.simulator": "mujoco", "plant.mjcf": "two-link", "name": "paper-two-link-mujoco"}, "paper-two-link"),
+    ("paper-two-link-ideal-mujoco", "paper-two-link-ideal",
+     {"plant.simulator": "mujoco", "plant.mjcf": "two-link", "name": "paper-two-link-ideal-mujoco"}, "paper-two-link-ideal"),
+)
+
+
+def have_mujoco() -> bool:
+    import importlib.util
+    return importlib.util.find_spec("mujoco") is not None
+
 
 def run_dir(out: Path, scenario_name: str, controller: str) -> Path:
     return Path(out) / "runs" / f"{scenario_name}__{controller}"
@@ -62,6 +76,9 @@ def jobs(out: Path, common=()):
             yield (name, None, c, str(out), list(common))
     for _label, base, settings in VARIANTS:
         yield (base, settings, "taylor-adaptive", str(out), list(common))
+    if have_mujoco():
+        for _label, base, settings, _cmp in MUJOCO_VARIANTS:
+            yield (base, settings, "taylor-adaptive", str(out), list(common))
 
 
 def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()) -> dict:
@@ -140,6 +157,23 @@ def summary(runs, seconds, table, figures, total) -> str:
         lines.append(f"| {s} | {c} | {m['peak_error'][0]:.2e} | {pes[0]:.2e} | {res[0]:.2e} | "
                      f"{', '.join(f'{x:.1f}' for x in m['peak_torque'])} | {m['torque_variation_per_s'][0]:.3g} | "
                      f"{m['peak_robust_term'][0]:.3g} | {m['estimates_within_sets']} | {m['status']} | {seconds[(s, c)]:.1f} |")
+    lines += mujoco_section(runs)
     lines += ["", "## Claims", "", f"{sum(c['verdict'] == 'holds' for c in table)} of {len(table)} hold; see claims.md.", "",
               "## Figures", ""] + [f"- figures/{f}" for f in figures]
     return "\n".join(lines) + "\n"
+
+
+def mujoco_section(runs) -> list[str]:
+    """Beyond the paper: link-1 peak error on the built-in plant against the MuJoCo plant, same loop and law."""
+    rows = [(label, cmp) for label, _b, _s, cmp in MUJOCO_VARIANTS if (label, "taylor-adaptive") in runs]
+    if not rows:
+        return []
+    out = ["", "## Beyond the paper: the MuJoCo plant", "",
+           "The same closed loop (taylor-adaptive) with MuJoCo (RK4, step = loop.substep) integrating the MJCF "
+           "`two-link` instead of tvadapt's RK4 on (29)-(31). Link-1 peak error after settling:", "",
+           "| scenario | built-in (rad) | MuJoCo (rad) | MuJoCo / built-in |", "|---|---|---|---|"]
+    for label, cmp in rows:
+        pm = (runs[(label, "taylor-adaptive")][1]["peak_error_settled"] or [float("nan")])[0]
+        pb = (runs[(cmp, "taylor-adaptive")][1]["peak_error_settled"] or [float("nan")])[0] if (cmp, "taylor-adaptive") in runs else float("nan")
+        out.append(f"| {label} | {pb:.3e} | {pm:.3e} | {pm / pb:.3f} |")
+    return out

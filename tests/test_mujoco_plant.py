@@ -1,0 +1,136 @@
+"""tvadapt.mujoco_plant: the same closed loop with MuJoCo integrating the plant."""
+
+import json
+
+import numpy as np
+import pytest
+
+import tvadapt
+from tvadapt.errors import ScenarioError
+from tvadapt.result import open_result
+from tvadapt.scenarios.io import with_settings
+from tvadapt.scenarios.schema import Plant, Signal
+
+mujoco = pytest.importorskip("mujoco")
+from tvadapt.assets import asset_path  # noqa: E402
+from tvadapt.mujoco_plant import MujocoPlant, load_mjcf  # noqa: E402
+
+MJ = {"plant.simulator": "mujoco", "plant.mjcf": "two-link"}
+
+
+def test_paper_two_link_closed_loop_peaks_agree_on_both_plants():
+    """Issue 3: link-1 error peaks within 10% (built-in RK4 at 0.5 ms substeps vs MuJoCo RK4 at 0.5 ms).
+
+    6 s with the peak taken after 2 s keeps the test short; the full 20 s run is in docs/mujoco.md.
+    """
+    sc = with_settings(tvadapt.scenario("paper-two-link-ideal"), {"loop.duration": 6.0, "loop.settle_time": 2.0})
+    rb = tvadapt.simulate(sc)
+    rm = tvadapt.simulate(with_settings(sc, MJ))
+    assert rm.extra["simulator"] == "mujoco" and rm.extra["mujoco_integrator"] == "RK4"
+    assert rm.extra["mujoco_timestep"] == pytest.approx(sc.loop.substep)
+    pb, pm = rb.metrics()["peak_error_settled"][0], rm.metrics()["peak_error_settled"][0]
+    assert abs(pm - pb) <= 0.1 * pb
+    assert pb < 1e-3  # the loop really tracks (7.5e-5 rad on the full run)
+    # link 2 spins up the same way under 4 N m (friction: MuJoCo's frictionloss against sgn)
+    assert np.abs(rb.dq[:, 1] - rm.dq[:, 1]).max() < 0.01 * np.abs(rb.dq[:, 1]).max()
+
+
+def test_disturbance_is_applied_with_the_sign_of_1():
+    sc = with_settings(tvadapt.scenario("paper-two-link-ideal"), {"loop.duration": 1.0, "loop.settle_time": 0.0})
+    dist = {"plant.disturbance": [{"offset": 30.0, "amplitude": [20.0], "frequency": [2.0]}, {"offset": -3.0}]}
+    base_b, base_m = tvadapt.simulate(sc, "pd-ff"), tvadapt.simulate(with_settings(sc, MJ), "pd-ff")
+    dis_b = tvadapt.simulate(with_settings(sc, dist), "pd-ff")
+    dis_m = tvadapt.simulate(with_settings(sc, {**MJ, **dist}), "pd-ff")
+    effect = np.abs(dis_b.q - base_b.q).max()
+    assert effect > 1e-3
+    assert np.abs(dis_m.q - dis_b.q).max() < 0.02 * effect
+    assert np.abs(base_m.q - base_b.q).max() < 0.02 * effect
+
+
+def test_mj_setConst_is_needed_after_writing_body_mass():
+    """Holding the arm upright under torques below the Coulomb friction for 1 s: a model whose
+    payload mass was written at run time plus mj_setConst moves exactly as one compiled with that
+    mass; without mj_setConst the frictionloss regularisation (dof_invweight0) is the old mass's
+    and the wrist creeps twice as far (0.030 rad against 0.014 rad, measured)."""
+    xml = asset_path("filling-arm", "mjcf").read_text()
+    heavy = xml.replace('mass="1.0" diaginertia="0.001 0.001 0.001"', 'mass="3.0" diaginertia="0.003 0.003 0.003"')
+    assert heavy != xml
+
+    def hold(model, write, setconst):
+        if write:
+            b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "payload")
+            model.body_mass[b] = 3.0
+            model.body_inertia[b] = 0.003
+            if setconst:
+                mujoco.mj_setConst(model, mujoco.MjData(model))
+        d = mujoco.MjData(model)
+        d.qpos[:] = [np.pi / 2, 0.0, 0.0]  # links up: no gravity torque
+        d.qfrc_applied[:] = [0.5, 0.3, 0.05]  # below frictionloss 0.8, 0.5, 0.1
+        for _ in range(2000):
+            mujoco.mj_step(model, d)
+        return d.qpos.copy()
+
+    compiled = hold(mujoco.MjModel.from_xml_string(heavy), False, False)
+    updated = hold(mujoco.MjModel.from_xml_string(xml), True, True)
+    stale = hold(mujoco.MjModel.from_xml_string(xml), True, False)
+    assert np.abs(updated - compiled).max() < 1e-12
+    assert np.abs(stale - compiled).max() > 1e-3
+
+
+def test_F_term_is_M_of_the_mass_rate_times_dq():
+    """The F dq of (1) applied by the MuJoCo plant (body Jacobians) against Pinocchio's M(q, dphi) dq."""
+    pytest.importorskip("pinocchio")
+    from tvadapt.urdf import load
+
+    urdf = load("filling-arm", {"payload": "m_p"})
+    sig = Signal(offset=1.5, amplitude=(1.0,), frequency=(0.4,))
+    spec = Plant(mjcf="filling-arm", physical={"m_p": sig}, mujoco_bodies={"payload": "m_p"})
+    mj = MujocoPlant(spec, 3, 0.0005)
+    rng = np.random.default_rng(0)
+    from tvadapt.signals import SineBank
+    bank = SineBank([sig])
+    for t in rng.uniform(0, 3, 20):
+        q, dq = rng.uniform(-np.pi, np.pi, 3), rng.normal(0, 2, 3)
+        mj.reset(q, dq)
+        mj.set_masses(t)
+        rate = bank.derivative(t, 1)
+        expect = urdf.mass_matrix(q, urdf.parameter_rates_of(rate)) @ dq
+        assert np.abs(mj.parameter_force(t) - expect).max() < 1e-9
+        assert mj.model.body_mass[-1] == pytest.approx(bank.value(t)[0])
+
+
+def test_mujoco_result_files_and_metrics(tmp_path):
+    sc = with_settings(tvadapt.scenario("paper-two-link"), {**MJ, "loop.duration": 0.2, "loop.settle_time": 0.0})
+    r = tvadapt.simulate(sc)
+    assert r.status == "ok" and r.complete
+    m = r.metrics()
+    json.dumps(m, allow_nan=False)
+    r.to_netcdf(tmp_path / "r.nc")
+    assert open_result(tmp_path / "r.nc").sizes["time"] == r.t.shape[0]
+    # the torque MuJoCo applied: within the actuators' forcerange, equal to the command when not saturated
+    assert np.all(np.abs(r.tau) <= np.array([240.0, 40.0]) + 1e-9)
+    ok = np.all(np.abs(r.tau_cmd) < [240.0, 40.0], axis=1)
+    assert np.abs(r.tau[ok] - r.tau_cmd[ok]).max() < 1e-9
+
+
+def test_actuator_forcerange_limits_the_applied_torque():
+    sc = with_settings(tvadapt.scenario("paper-two-link-ideal"), {**MJ, "loop.duration": 0.05, "loop.torque_limit": [1000.0, 1000.0],
+                                                                 "control.open_loop_torque": [0.0, 100.0]})
+    r = tvadapt.simulate(sc)
+    assert np.allclose(r.tau_cmd[:, 1], 100.0) and np.allclose(r.tau[:, 1], 40.0)  # motor2 forcerange 40 N m
+
+
+def test_bad_mujoco_settings_are_one_line_errors():
+    base = tvadapt.scenario("paper-two-link-ideal")
+    with pytest.raises(ScenarioError, match="plant.simulator"):
+        with_settings(base, {"plant.simulator": "bullet"})
+    with pytest.raises(ScenarioError, match="plant.mjcf"):
+        with_settings(base, {"plant.simulator": "mujoco"})
+    with pytest.raises(ScenarioError, match="plant.mujoco_bodies.payload"):
+        with_settings(base, {**MJ, "plant.mujoco_bodies": {"payload": "m_p"}})
+    with pytest.raises(ScenarioError, match="plant.mjcf"):
+        tvadapt.simulate(with_settings(base, {**MJ, "plant.mjcf": "no-such-robot"}))
+    with pytest.raises(ScenarioError, match="nq = 3"):
+        tvadapt.simulate(with_settings(base, {**MJ, "plant.mjcf": "filling-arm"}))
+    with pytest.raises(ScenarioError, match="plant.mjcf"):
+        load_mjcf(__file__)  # not MJCF
