@@ -1,6 +1,7 @@
 """tvadapt.mujoco_plant: the same closed loop with MuJoCo integrating the plant."""
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -9,7 +10,7 @@ import tvadapt
 from tvadapt.errors import ScenarioError
 from tvadapt.result import open_result
 from tvadapt.scenarios.io import with_settings
-from tvadapt.scenarios.schema import Plant, Signal
+from tvadapt.scenarios.schema import Signal
 
 mujoco = pytest.importorskip("mujoco")
 from tvadapt.assets import asset_path  # noqa: E402
@@ -84,7 +85,9 @@ def test_F_term_is_M_of_the_mass_rate_times_dq():
 
     urdf = load("filling-arm", {"payload": "m_p"})
     sig = Signal(offset=1.5, amplitude=(1.0,), frequency=(0.4,))
-    spec = Plant(mjcf="filling-arm", physical={"m_p": sig}, mujoco_bodies={"payload": "m_p"})
+    # the [plant] table's fields the MuJoCo plant reads (plant.physical is tvadapt.symbolic's field)
+    spec = SimpleNamespace(model="filling-arm", mjcf="filling-arm", viscous=(), coulomb=(), physical={"m_p": sig},
+                           mujoco_bodies={"payload": "m_p"})
     mj = MujocoPlant(spec, 3, 0.0005)
     rng = np.random.default_rng(0)
     from tvadapt.signals import SineBank

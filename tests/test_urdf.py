@@ -89,8 +89,8 @@ def test_which_base_parameters_vary_with_the_payload(arm):
     # the payload sits on link 3 at 0.15 m: it changes the link-3 first moment and inertia and,
     # through the lumping of joint masses into the parent links, link 1's and link 2's
     assert arm.varying == ("b1", "b3", "b4", "b6", "b7", "b9")
-    assert arm.A[arm.parameter_names.index("b7"), 0] == pytest.approx(0.15)  # d(mcx3)/dm_p
-    assert arm.A[arm.parameter_names.index("b9"), 0] == pytest.approx(0.001 + 0.15**2)  # d(Iyy3)/dm_p
+    assert arm.phi_B[arm.parameter_names.index("b7"), 0] == pytest.approx(0.15)  # d(mcx3)/dm_p
+    assert arm.phi_B[arm.parameter_names.index("b9"), 0] == pytest.approx(0.001 + 0.15**2)  # d(Iyy3)/dm_p
 
 
 def test_bad_inputs_are_one_line_errors():

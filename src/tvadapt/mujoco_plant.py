@@ -126,11 +126,11 @@ class MujocoPlant:
         # time-varying bodies
         self.bodies = []
         names = []
+        physical = getattr(spec, "physical", {})  # [plant] physical (tvadapt.symbolic's field)
         for body, pname in spec.mujoco_bodies.items():
             b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, body)
             if b < 0:
                 raise ScenarioError(f"plant.mujoco_bodies.{body}: no body of that name in the MJCF")
-            physical = getattr(spec, "physical", {})
             if pname not in physical:
                 raise ScenarioError(f"plant.mujoco_bodies.{body}: {pname!r} is not a physical parameter of [plant] physical"
                                     f" (have: {', '.join(physical) or 'none'})")
@@ -138,7 +138,7 @@ class MujocoPlant:
                 raise ScenarioError(f"plant.mujoco_bodies.{body}: the MJCF body's nominal mass must be > 0 (it sets the inertia per kg)")
             self.bodies.append((b, m.body_inertia[b].copy() / m.body_mass[b]))
             names.append(pname)
-        self.masses = SineBank([spec.physical[p] for p in names]) if names else None
+        self.masses = SineBank([physical[p] for p in names]) if names else None
         self.jacp = np.zeros((3, m.nv))
         self.jacr = np.zeros((3, m.nv))
         self.set_masses(0.0)

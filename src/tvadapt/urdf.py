@@ -31,8 +31,8 @@ combination each one is) and its regressors are ``Y_b``.
 **Time-varying parameters.** ``bodies = {link: name}`` makes the mass of a URDF link a physical
 parameter ``name`` whose inertia and centre of mass scale with it (a payload fixed to a link, or a
 moving link's own mass and inertia): ``Pi(t) = Pi_0 + sum_b m_b(t) u_b`` with ``u_b`` the link's
-nominal dynamic parameters per kg, placed in its joint's frame, so ``phi(t) = phi0 + A m(t)``
-(:meth:`URDFModel.parameters_of`, :attr:`URDFModel.varying`).
+nominal dynamic parameters per kg, placed in its joint's frame, so ``phi(t) = phi0 + phi_B m(t)``
+(``phi0``, ``phi_B``, :meth:`URDFModel.parameters_of`, :attr:`URDFModel.varying`).
 
 The model follows the contract of :mod:`tvadapt.models.base` but its functions call Pinocchio, so
 it is not numba-compiled: it runs in tvadapt's uncompiled (Python) loop.
@@ -150,8 +150,8 @@ class URDFModel(MechanicalModel):
         self.T = T
         self.parameter_names = tuple(f"b{k + 1}" for k in range(rank))
         self.phi0 = T @ self.Pi0
-        self.A = T @ self.U
-        self.varying = tuple(self.parameter_names[k] for k in range(rank) if np.any(self.A[k] != 0.0))
+        self.phi_B = T @ self.U  # phi = phi0 + phi_B m (the names tvadapt.symbolic's models use)
+        self.varying = tuple(self.parameter_names[k] for k in range(rank) if np.any(self.phi_B[k] != 0.0))
         self.combinations = {self.parameter_names[k]: self._describe(k) for k in range(rank)}
 
     def _describe(self, k: int) -> str:
@@ -163,11 +163,11 @@ class URDFModel(MechanicalModel):
     def parameters_of(self, physical=None) -> np.ndarray:
         """phi for the physical parameters (the masses of ``bodies``, in that order; default nominal)."""
         m = self.physical_nominal if physical is None else np.asarray(physical, float)
-        return self.phi0 + self.A @ m
+        return self.phi0 + self.phi_B @ m
 
     def parameter_rates_of(self, physical_rate) -> np.ndarray:
         """dphi/dt for the rates of the physical parameters (phi is affine in them)."""
-        return self.A @ np.asarray(physical_rate, float)
+        return self.phi_B @ np.asarray(physical_rate, float)
 
     def dynamic_parameters_of(self, physical=None) -> np.ndarray:
         """Pi, the stacked Pinocchio dynamic parameters, for the physical parameters."""

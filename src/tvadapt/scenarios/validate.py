@@ -61,7 +61,7 @@ def validate(sc: Scenario, where: str = "scenario") -> None:
     if p.simulator == "mujoco" and not p.mjcf:
         raise ScenarioError(f"{where}: plant.mjcf: needed with simulator = 'mujoco' (a shipped asset name or an MJCF path)")
     for body, pname in p.mujoco_bodies.items():
-        if pname not in p.physical:
+        if pname not in getattr(p, "physical", {}):
             raise ScenarioError(f"{where}: plant.mujoco_bodies.{body}: {pname!r} is not a key of plant.physical")
     if any(f < 0 for f in p.viscous + p.coulomb):
         raise ScenarioError(f"{where}: plant.viscous/coulomb: friction coefficients must be >= 0")
