@@ -21,6 +21,7 @@ from .api import Controller, make_controller
 from .errors import ScenarioError
 from .scenarios import CONTROLLER_NAMES, Scenario, builtin_names, scenario
 from .simulate import simulate
+from .sweep import sweep  # noqa: E402 - after simulate: the function shadows the subpackage's name on purpose
 
 __all__ = ["scenario", "simulate", "make_controller", "Controller", "Scenario", "ScenarioError",
-           "CONTROLLER_NAMES", "builtin_names", "__version__"]
+           "CONTROLLER_NAMES", "builtin_names", "sweep", "__version__"]

@@ -24,6 +24,22 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--controller", default=None, help="taylor-adaptive, robust, slotine-li, slotine-li-bias, pd-ff")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key, e.g. loop.delay=1")
     r.add_argument("--out", default=None, help="write metrics.json, result.nc and a figure under this folder")
+    w = sub.add_parser("sweep", help="run a scenario over a grid or random samples of its keys into a resumable table",
+                       description="Sweep scenario keys (see docs/sweeps.md). Running the same command again resumes.")
+    w.add_argument("scenario")
+    w.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
+                   help="values of a key, every combination with the other --grid keys (lists in brackets: Kv=[500.0],[800.0])")
+    w.add_argument("--random", action="append", default=[], metavar="KEY=LO:HI[:log]",
+                   help="a key drawn in [LO, HI] (Latin hypercube of --samples points; integer LO, HI draw integers)")
+    w.add_argument("--samples", type=int, default=0, help="number of random points (with --random)")
+    w.add_argument("--seed", type=int, default=0, help="seed of the random points (default 0)")
+    w.add_argument("--controller", action="append", default=[], metavar="NAME",
+                   help="controller(s) to run at every point (repeat or comma-separate; default: the scenario's)")
+    w.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the base scenario first")
+    w.add_argument("--workers", type=int, default=None, help="local worker processes (default: 2 or the cores)")
+    w.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on this Dask scheduler (e.g. tcp://host:8786) instead")
+    w.add_argument("--out", required=True, help="folder of the sweep: manifest, table runs.csv, summary.md, figures/")
+    w.add_argument("--no-figures", action="store_true", help="skip the figures")
     sub.add_parser("list", help="list built-in scenarios and controllers")
     s = sub.add_parser("scenario", help="scenario files")
     ss = s.add_subparsers(dest="action", required=True)
@@ -81,6 +97,8 @@ def _dispatch(args) -> int:
         return 0
     if args.command == "run":
         return _run(args)
+    if args.command == "sweep":
+        return _sweep(args)
     raise AssertionError(args.command)  # pragma: no cover
 
 
@@ -108,6 +126,26 @@ def _run(args) -> int:
         print(f"tvadapt: run {result.status}: {result.message}", file=sys.stderr)
         return 1
     return 0
+
+
+def _sweep(args) -> int:
+    from .sweep import parse_grid, parse_random, sweep
+
+    grid, rnd = {}, {}
+    for item in args.grid:
+        key, values = parse_grid(item)
+        if key in grid:
+            raise ScenarioError(f"--grid {key}: given twice")
+        grid[key] = values
+    for item in args.random:
+        key, axis = parse_random(item)
+        if key in rnd:
+            raise ScenarioError(f"--random {key}: given twice")
+        rnd[key] = (int(axis.lo), int(axis.hi)) if axis.integer else ((axis.lo, axis.hi, "log") if axis.log else (axis.lo, axis.hi))
+    controllers = [c.strip() for item in args.controller for c in item.split(",") if c.strip()]
+    frame = sweep(args.scenario, grid=grid, random=rnd, samples=args.samples, seed=args.seed, controllers=controllers or None,
+                  workers=args.workers, scheduler=args.scheduler, out=args.out, settings=args.set, figures=not args.no_figures)
+    return 0 if (frame["status"] == "ok").all() else 1
 
 
 if __name__ == "__main__":  # pragma: no cover
