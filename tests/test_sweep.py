@@ -155,6 +155,7 @@ def test_table_holds_the_runs_metrics_and_is_identical_for_1_and_2_workers(tmp_p
     f1 = small_sweep(tmp_path / "w1", workers=1, controllers=["taylor-adaptive", "robust"])
     f2 = small_sweep(tmp_path / "w2", workers=2, controllers=["taylor-adaptive", "robust"])
     assert len(f1) == 8 and (f1["status"] == "ok").all()
+    assert f2.equals(f1)
     assert lines(tmp_path / "w1" / "runs.csv") == lines(tmp_path / "w2" / "runs.csv")  # bitwise, as text
     # one row against a run made here, directly (the table is the run's metrics, flattened)
     row = f1.iloc[5]
