@@ -211,6 +211,7 @@ def test_a_changed_definition_is_refused(tmp_path, capsys):
     (["--random", "control.gains.eps=0.2:0.1", "--samples", "2"], "control.gains.eps"),
     (["--grid", "loop.delay=x"], "loop.delay"),
     (["--grid", "loop.Ts=0.002", "--controller", "nope"], "nope"),
+    (["--grid", "controller=robust,pd-ff"], "--controller NAME1,NAME2"),
 ])
 def test_bad_keys_and_values_are_one_line_errors_exit_2(tmp_path, capsys, args, names):
     argv = ["sweep", "paper-two-link", "--set", "loop.duration=0.2", "--out", str(tmp_path / "s"), *args]

@@ -47,6 +47,8 @@ def sweep(scenario, grid: dict | None = None, random: dict | None = None, sample
         if not isinstance(values, (list, tuple)):
             raise ScenarioError(f"grid {key}: expected a list of values, got {values!r}")
         g[key] = list(values)
+    if "controller" in g or "controller" in rnd:
+        raise ScenarioError("--grid controller: sweep controllers with --controller NAME1,NAME2 (the table's controller column)")
     if samples and not rnd:
         raise ScenarioError("--samples: needs at least one --random KEY=LO:HI axis")
     dup = set(g) & set(rnd)
