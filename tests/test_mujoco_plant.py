@@ -137,3 +137,20 @@ def test_bad_mujoco_settings_are_one_line_errors():
         tvadapt.simulate(with_settings(base, {**MJ, "plant.mjcf": "filling-arm"}))
     with pytest.raises(ScenarioError, match="plant.mjcf"):
         load_mjcf(__file__)  # not MJCF
+
+
+def test_filling_arm_with_a_ramping_payload_matches_the_builtin_plant(monkeypatch):
+    """The symbolic filling-arm model on tvadapt's RK4 against the MJCF on MuJoCo's, the payload
+    filling from 0.3 to 2.8 kg in 1 s under pd-ff: the joints agree to 1e-4 rad (measured 4e-6,
+    4e-6, 4e-5). Without the F term of (1) they differ by 5e-3 to 4e-2 rad: MuJoCo alone does not
+    integrate plant (1) when a mass changes."""
+    pytest.importorskip("sympy")
+    from pathlib import Path
+
+    sc = tvadapt.scenario(str(Path(__file__).with_name("filling_arm_check.toml")))
+    scm = with_settings(sc, {"plant.simulator": "mujoco", "plant.mjcf": "filling-arm", "plant.mujoco_bodies": {"payload": "m_p"}})
+    rb, rm = tvadapt.simulate(sc), tvadapt.simulate(scm)
+    assert np.abs(rb.q - rm.q).max() < 1e-4
+    assert np.abs(rb.e).max() > 1e-2  # the payload does disturb the loop
+    monkeypatch.setattr(MujocoPlant, "parameter_force", lambda self, t: np.zeros(self.n))
+    assert np.abs(rb.q - tvadapt.simulate(scm).q).max() > 1e-3

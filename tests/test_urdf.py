@@ -98,3 +98,20 @@ def test_bad_inputs_are_one_line_errors():
         load("filling-arm", {"nolink": "m"})
     with pytest.raises(ScenarioError, match="shipped"):
         load("no-such-robot")
+
+
+def test_a_registered_urdf_model_is_a_plant_like_the_symbolic_one():
+    """register_model + [plant] physical: the URDF model's phi0/phi_B are the map a plant uses."""
+    pytest.importorskip("sympy")
+    from tvadapt.models import register_model
+    from tvadapt.plant import Plant as SimPlant
+    from tvadapt.scenarios.schema import Plant, Signal
+
+    register_model("filling-arm-urdf-test", load("filling-arm", {"payload": "m_p"}))
+    m_p = Signal(offset=1.2, amplitude=(0.8,), frequency=(0.5,))
+    a = SimPlant.from_spec(Plant(model="filling-arm-urdf-test", physical={"m_p": m_p}, viscous=(0.5, 0.3, 0.05)))
+    b = SimPlant.from_spec(Plant(model="filling-arm", physical={"m_p": m_p}, viscous=(0.5, 0.3, 0.05)))
+    rng = np.random.default_rng(5)
+    for t in rng.uniform(0, 2, 20):
+        q, dq, tau = rng.normal(size=3), rng.normal(size=3), rng.normal(0, 10, 3)
+        assert np.abs(a.acceleration(t, q, dq, tau, dq) - b.acceleration(t, q, dq, tau, dq)).max() < 1e-9
