@@ -16,6 +16,12 @@ function is a polynomial between the ramps' ends, so the sup is at a piece's end
 of the next derivative), plus the sines' bound: exact when a component has only ramps or only
 sines, an upper bound when it has both. For order >= 4 with a ramp of positive duration the
 derivative does not exist at the ramp's ends: the bound is inf.
+
+Expressions: a component may also carry an expression in t (``Signal.expression``, parsed by
+:mod:`tvadapt.expr`, never evaluated as code), added to its sines and ramps; its derivatives are
+symbolic and its bound is rigorous over ``[0, horizon]`` (the run), so ``derivative_bound`` takes
+the horizon (default: the bank's). Alone, an expression's bound is its sup within
+``tvadapt.expr.RTOL``; with sines or ramps the bounds add (triangle inequality).
 """
 
 from __future__ import annotations
@@ -25,6 +31,8 @@ import math
 import numpy as np
 from numpy.polynomial import Polynomial
 
+from .errors import ScenarioError
+from .expr import compile_expression
 from .scenarios.schema import Signal
 from .taylor import Sines
 
@@ -49,8 +57,10 @@ def _ramp_part(t, start, dur, change, order):
 
 
 class SineBank:
-    def __init__(self, signals: tuple[Signal, ...] | list[Signal]):
+    def __init__(self, signals: tuple[Signal, ...] | list[Signal], horizon: float | None = None):
         self.signals = tuple(signals)
+        self.horizon = horizon  # [0, horizon]: where the bounds of expression components hold
+        self.exprs = [compile_expression(s.expression) if getattr(s, "expression", "") else None for s in self.signals]
         k = max([len(s.amplitude) for s in self.signals] + [1])
         n = len(self.signals)
         self.offset = np.zeros(n)
@@ -71,7 +81,7 @@ class SineBank:
             for j, r in enumerate(s.ramps):
                 self.r_start[a, j], self.r_dur[a, j], self.r_change[a, j] = r.start, r.duration, r.change
         self.has_ramps = bool(np.any(self.r_change))
-        self.constant = not np.any(self.A * self.w) and not self.has_ramps
+        self.constant = not np.any(self.A * self.w) and not self.has_ramps and not any(self.exprs)
 
     def __len__(self) -> int:
         return len(self.signals)
@@ -82,7 +92,7 @@ class SineBank:
         v = self.offset + (self.A * np.sin(self.w * t + self.ph)).sum(axis=1)
         if self.has_ramps:
             v = v + _ramp_part(float(t), self.r_start, self.r_dur, self.r_change, 0)
-        return v
+        return self._add_exprs(v, t, 0)
 
     def derivative(self, t: float, order: int) -> np.ndarray:
         if order == 0:
@@ -92,7 +102,7 @@ class SineBank:
         v = (self.A * self.w**order * np.sin(self.w * t + self.ph + order * math.pi / 2)).sum(axis=1)
         if self.has_ramps:
             v = v + _ramp_part(float(t), self.r_start, self.r_dur, self.r_change, order)
-        return v
+        return self._add_exprs(v, t, order)
 
     def values(self, t: np.ndarray, order: int = 0) -> np.ndarray:
         """All components at many times: shape (len(t), n)."""
@@ -100,22 +110,45 @@ class SineBank:
         v = (self.A * self.w**order * np.sin(self.w * t + self.ph + order * math.pi / 2)).sum(axis=2)
         if self.has_ramps:
             v = v + _ramp_part(t, self.r_start, self.r_dur, self.r_change, order)
-        return v + (self.offset if order == 0 else 0.0)
+        v = v + (self.offset if order == 0 else 0.0)
+        for a, ex in enumerate(self.exprs):
+            if ex is not None:
+                v[:, a] += ex.values(t[:, 0, 0], order)
+        return v
+
+    def _add_exprs(self, v: np.ndarray, t: float, order: int) -> np.ndarray:
+        for a, ex in enumerate(self.exprs):
+            if ex is not None:
+                v[a] += ex.derivative(t, order)
+        return v
 
     def sines(self, a: int) -> Sines:
         s = self.signals[a]
         return Sines(offset=s.offset, amplitude=tuple(s.amplitude), frequency=tuple(s.frequency),
                      phase=tuple(s.phase) if s.phase else tuple(0.0 for _ in s.amplitude))
 
-    def derivative_bound(self, order: int) -> np.ndarray:
-        """sup_t |f_a^(order)| per component (exact for one sinusoid, or for ramps alone; see the module docstring)."""
+    def derivative_bound(self, order: int, horizon: float | None = None) -> np.ndarray:
+        """sup_t |f_a^(order)| per component (exact for one sinusoid, for ramps alone, or for an
+        expression alone over [0, horizon]; see the module docstring)."""
         out = np.zeros(len(self))
         for a in range(len(self)):
             s = self.signals[a]
             sines = Sines(offset=0.0, amplitude=tuple(s.amplitude), frequency=tuple(s.frequency))
+            ex = self.exprs[a]
+            if ex is not None and order == 0 and not s.amplitude and not np.any(self.r_change[a]):
+                out[a] = ex.shifted_bound(self.offset[a], self._horizon(ex, horizon))
+                continue
             out[a] = sines.derivative_bound(order) + ramp_sup(self.offset[a], self.r_start[a], self.r_dur[a],
                                                               self.r_change[a], order)
+            if ex is not None:
+                out[a] += ex.derivative_bound(order, self._horizon(ex, horizon))
         return out
+
+    def _horizon(self, ex, horizon):
+        h = horizon if horizon is not None else self.horizon
+        if h is None:
+            raise ScenarioError(f"expression {ex.text!r}: its derivative bound needs a horizon (the run's duration)")
+        return h
 
 
 def ramp_sup(offset: float, start, dur, change, order: int) -> float:
@@ -179,18 +212,18 @@ class AffineBank:
         v = self.physical.values(t, order) @ self.B.T
         return v + (self.phi0 if order == 0 else 0.0)
 
-    def derivative_bound(self, order: int) -> np.ndarray:
+    def derivative_bound(self, order: int, horizon: float | None = None) -> np.ndarray:
         if order == 0:
-            return self.bound_of_values()
-        return np.abs(self.B) @ self.physical.derivative_bound(order)
+            return self.bound_of_values(horizon)
+        return np.abs(self.B) @ self.physical.derivative_bound(order, horizon)
 
-    def bound_of_values(self) -> np.ndarray:
+    def bound_of_values(self, horizon: float | None = None) -> np.ndarray:
         """sup |phi0 + B p|: exact for one ramped physical quantity per parameter (phi_j is then offset plus ramps)."""
-        out = np.abs(self.phi0) + np.abs(self.B) @ self.physical.derivative_bound(0)
+        out = np.abs(self.phi0) + np.abs(self.B) @ self.physical.derivative_bound(0, horizon)
         P = self.physical
         for j in range(len(self)):
             nz = np.flatnonzero(self.B[j])
-            if nz.size == 1 and not P.signals[nz[0]].amplitude:
+            if nz.size == 1 and not P.signals[nz[0]].amplitude and P.exprs[nz[0]] is None:
                 k, b = nz[0], self.B[j, nz[0]]
                 out[j] = ramp_sup(self.phi0[j] + b * P.offset[k], P.r_start[k], P.r_dur[k], b * P.r_change[k], 0)
         return out

@@ -177,6 +177,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         raise ScenarioError(f"{wk('residue_window')}: must be 'interval' or 'elapsed', got {g.residue_window!r}")
     if g.boundary_layer < 0:
         raise ScenarioError(f"{wk('boundary_layer')}: must be >= 0 (0 = sgn), got {g.boundary_layer}")
+    H = scenario.loop.duration  # expression signals are bounded over the run [0, duration]
     dist_bank = SineBank([plant.dist.signals[j] for j in joints]) if same_model else None
     if robust_mode == "off":
         dphi, ddphi, dd = np.zeros(m), np.zeros(m), np.zeros(n)
@@ -185,23 +186,23 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         ddphi = _vec(g.residue.get("phi_rate"), m, f"{wk('residue')}.phi_rate")
         dd = _vec(g.residue.get("d"), n, f"{wk('residue')}.d")
     elif name == "robust":
-        dphi = np.array([_known(g.parameter_error, pn, lambda j=j: _sup_error(plant, j, g.nominal[pnames[j]]),
+        dphi = np.array([_known(g.parameter_error, pn, lambda j=j: _sup_error(plant, j, g.nominal[pnames[j]], H),
                                 same_model, f"{wk('parameter_error')}") for j, pn in enumerate(pnames)])
-        ddphi = np.array([_known(g.parameter_rate, pn, lambda j=j: plant.phi.derivative_bound(1)[j],
+        ddphi = np.array([_known(g.parameter_rate, pn, lambda j=j: plant.phi.derivative_bound(1, H)[j],
                                  same_model, f"{wk('parameter_rate')}") for j, pn in enumerate(pnames)])
         if g.disturbance_bound:
             dd = _vec(g.disturbance_bound, n, f"{wk('disturbance_bound')}")
         elif dist_bank is not None:
-            dd = dist_bank.derivative_bound(0)
+            dd = dist_bank.derivative_bound(0, H)
         else:
             raise ScenarioError(f"{wk('disturbance_bound')}: needed (the true disturbance is not a known signal of the design model)")
     else:
-        c_phi = np.array([_known(g.derivative_bound, pn, lambda j=j: plant.phi.derivative_bound(int(order[j]))[j],
+        c_phi = np.array([_known(g.derivative_bound, pn, lambda j=j: plant.phi.derivative_bound(int(order[j]), H)[j],
                                  same_model, f"{wk('derivative_bound')}") for j, pn in enumerate(pnames)])
         if g.disturbance_derivative_bound:
             c_d = _vec(g.disturbance_derivative_bound, n, f"{wk('disturbance_derivative_bound')}")
         elif dist_bank is not None:
-            c_d = dist_bank.derivative_bound(r)
+            c_d = dist_bank.derivative_bound(r, H)
         else:
             raise ScenarioError(f"{wk('disturbance_derivative_bound')}: needed (c_r of the disturbance seen by the design model)")
         dphi = np.array([residue_bound(c_phi[j], T, int(order[j])) for j in range(m)])  # (5)
@@ -267,8 +268,13 @@ def _known(table, key, compute, same_model, where):
     return float(compute())
 
 
-def _sup_error(plant: Plant, j: int, nominal: float) -> float:
+def _sup_error(plant: Plant, j: int, nominal: float, horizon: float) -> float:
+    """sup |phi_j - nominal| (triangle inequality over the sines and ramps; exact for an expression alone)."""
     if plant.phi.signals is None:  # phi from physical quantities (AffineBank): no per-parameter signal
         raise ScenarioError(f"parameter_error.{plant.parameter_names[j]}: needed (phi follows from plant.physical)")
     s = plant.phi.signals[j]
-    return abs(s.offset - nominal) + float(np.sum(np.abs(s.amplitude)))
+    ex = plant.phi.exprs[j]
+    rest = float(np.sum(np.abs(s.amplitude))) + sum(abs(r.change) for r in s.ramps)
+    if ex is None:
+        return abs(s.offset - nominal) + rest
+    return ex.shifted_bound(s.offset - nominal, horizon) + rest

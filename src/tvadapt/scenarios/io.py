@@ -16,10 +16,20 @@ def loads(text: str, where: str = "scenario") -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{where}: not valid TOML: {exc}") from None
+    if not isinstance(data, dict):  # pragma: no cover - tomllib always gives a table
+        raise ScenarioError(f"{where}: not a table")
     from .validate import validate
-    sc = from_dict(Scenario, data, where)
+    sc = _from_dict(data, where)
     validate(sc, where)
     return sc
+
+
+def _from_dict(data: dict, where: str) -> Scenario:
+    """The Scenario of ``data``; errors start with ``where`` (the file name) then the key."""
+    try:
+        return from_dict(Scenario, data)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
 
 
 def load(path) -> Scenario:
@@ -28,6 +38,8 @@ def load(path) -> Scenario:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: not a text file (scenario files are UTF-8 TOML)") from None
     return loads(text, str(path))
 
 
@@ -83,6 +95,7 @@ def with_settings(scenario: Scenario, settings: list[str] | dict) -> Scenario:
             node = nxt
         node[path[-1]] = value
     from .validate import validate
-    sc = from_dict(Scenario, data, "scenario")
-    validate(sc, "--set" if not isinstance(settings, dict) else "scenario")
+    where = "--set" if not isinstance(settings, dict) else "scenario"
+    sc = _from_dict(data, where)
+    validate(sc, where)
     return sc

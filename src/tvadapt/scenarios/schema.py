@@ -34,6 +34,9 @@ class Signal:
     Each ramp adds ``change * S((t - start) / duration)`` with ``S(x) = 10x^3 - 15x^4 + 6x^5`` on
     [0, 1] (0 before, 1 after): twice continuously differentiable, so a ramped parameter or
     trajectory keeps the derivatives law (10) uses. ``duration = 0`` is a jump (see signals.py).
+
+    A bare string is an expression in t (:mod:`tvadapt.expr`, e.g. ``"3 + 1.5*sin(4*pi*t)"``),
+    parsed against an allow-list, never evaluated as code; ``expression`` adds one to the rest.
     """
 
     offset: float = 0.0
@@ -41,8 +44,12 @@ class Signal:
     frequency: tuple[float, ...] = ()
     phase: tuple[float, ...] = ()
     ramps: tuple[Ramp, ...] = ()
+    expression: str = ""  # added to the sines; "" = none
 
     def check(self, where: str) -> None:
+        if self.expression:
+            from ..expr import parse
+            parse(self.expression, f"{where}.expression")
         k = len(self.amplitude)
         if len(self.frequency) != k or len(self.phase) not in (0, k):
             raise ScenarioError(f"{where}: amplitude, frequency (and phase, if given) must have the same length")
@@ -174,6 +181,10 @@ def _suggest(key: str, allowed) -> str:
     return f" (did you mean {near[0]!r}?)" if near else ""
 
 
+def _key(where: str, key) -> str:
+    return f"{where}.{key}" if where else str(key)
+
+
 def _convert(value, tp, where: str):
     origin = typing.get_origin(tp)
     if tp is dict:  # a raw table, validated where it is used (per-controller overrides)
@@ -183,6 +194,10 @@ def _convert(value, tp, where: str):
     if dataclasses.is_dataclass(tp):
         if tp is Signal and isinstance(value, (int, float)) and not isinstance(value, bool):
             return Signal(offset=_number(value, where))
+        if tp is Signal and isinstance(value, str):
+            from ..expr import parse
+            parse(value, where)  # refused here, with the key, if it is not an allowed expression
+            return Signal(expression=value)
         if not isinstance(value, dict):
             raise ScenarioError(f"{where}: must be a table, got {type(value).__name__}")
         return from_dict(tp, value, where)
@@ -190,7 +205,7 @@ def _convert(value, tp, where: str):
         ktp, vtp = typing.get_args(tp)
         if not isinstance(value, dict):
             raise ScenarioError(f"{where}: must be a table, got {type(value).__name__}")
-        return {str(k): _convert(v, vtp, f"{where}.{k}") for k, v in value.items()}
+        return {str(k): _convert(v, vtp, _key(where, k)) for k, v in value.items()}
     if origin is tuple:
         (etp, _) = typing.get_args(tp)
         if isinstance(value, (int, float)) and not isinstance(value, bool) and etp in (float, int):
@@ -226,15 +241,19 @@ def _number(value, where: str) -> float:
     return v
 
 
-def from_dict(cls, data: dict, where: str = "scenario"):
-    """Build dataclass ``cls`` from ``data``; unknown keys and wrong types are ScenarioErrors."""
+def from_dict(cls, data: dict, where: str = ""):
+    """Build dataclass ``cls`` from ``data``; unknown keys and wrong types are ScenarioErrors.
+
+    ``where`` is the dotted key path of ``data`` ("" at the top); messages start with it.
+    """
     hints = typing.get_type_hints(cls)
     keys = {f.metadata.get("key", f.name): f.name for f in dataclasses.fields(cls)}
     kwargs = {}
     for key, value in data.items():
         if key not in keys:
-            raise ScenarioError(f"{where}: unknown key {key!r}{_suggest(key, keys)}; allowed: {', '.join(sorted(keys))}")
-        kwargs[keys[key]] = _convert(value, hints[keys[key]], f"{where}.{key}")
+            at = f"{where}: " if where else ""
+            raise ScenarioError(f"{at}unknown key {key!r}{_suggest(key, keys)}; allowed: {', '.join(sorted(keys))}")
+        kwargs[keys[key]] = _convert(value, hints[keys[key]], _key(where, key))
     return cls(**kwargs)
 
 

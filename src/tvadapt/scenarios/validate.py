@@ -65,8 +65,12 @@ def validate(sc: Scenario, where: str = "scenario") -> None:
             raise ScenarioError(f"{where}: plant.mujoco_bodies.{body}: {pname!r} is not a key of plant.physical")
     if any(f < 0 for f in p.viscous + p.coulomb):
         raise ScenarioError(f"{where}: plant.viscous/coulomb: friction coefficients must be >= 0")
+    if sc.seed < 0:
+        raise ScenarioError(f"{where}: seed: must be an integer >= 0, got {sc.seed}")
     try:
         check_loop(sc)
+        _check_run_length(sc)
+        _check_signals(sc)
         plant = Plant.from_spec(p)
         _check_inertia(plant, sc.loop.duration, where)
         for name in CONTROLLER_NAMES:
@@ -75,6 +79,42 @@ def validate(sc: Scenario, where: str = "scenario") -> None:
     except ScenarioError as exc:
         msg = str(exc)
         raise ScenarioError(msg if msg.startswith(where) else f"{where}: {msg}") from None
+
+
+MAX_SAMPLES = 50_000_000  # a run's record is a few float64 arrays of this length: beyond it, memory runs out
+
+
+def _check_run_length(sc: Scenario) -> None:
+    from ..controllers.factory import control_period
+    L = sc.loop
+    Tc = control_period(sc)
+    if L.duration < Tc:
+        raise ScenarioError(f"loop.duration: must be at least one control period ({Tc:g} s), got {L.duration:g}")
+    if L.duration / Tc > MAX_SAMPLES:
+        raise ScenarioError(f"loop.duration: {L.duration:g} s is {L.duration / Tc:.3g} control periods; at most {MAX_SAMPLES:.0e}")
+    if L.substep > L.Ts:
+        raise ScenarioError(f"loop.substep: must be <= loop.Ts ({L.Ts:g} s), got {L.substep:g}")
+    if not L.settle_time >= 0:
+        raise ScenarioError(f"loop.settle_time: must be >= 0, got {L.settle_time:g}")
+
+
+def _check_signals(sc: Scenario) -> None:
+    """Expression signals: defined (sqrt, log, / and ** arguments) and bounded over the whole run, proved
+    by interval arithmetic; the trajectory with its first two derivatives (law (10) needs ddq_d)."""
+    from ..expr import Expression
+    H = sc.loop.duration
+    p = sc.plant_spec
+    items = [(f"plant.parameters.{k}", s, 1) for k, s in p.parameters.items()]
+    items += [(f"plant.disturbance[{i}]", s, 0) for i, s in enumerate(p.disturbance)]
+    items += [(f"control.desired[{i}]", s, 2) for i, s in enumerate(sc.control.desired)]
+    for key, sig, orders in items:
+        sig.check(key)
+        if not sig.expression:
+            continue
+        ex = Expression(sig.expression, key)
+        ex.check_domain(H)
+        for order in range(orders + 1):
+            ex.derivative_bound(order, H)  # raises if not bounded
 
 
 def _check_inertia(plant, duration: float, where: str) -> None:
