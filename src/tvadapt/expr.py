@@ -601,6 +601,19 @@ def run_program_many(ops, args, times, out, stack):
     return out
 
 
+def jit_evaluators(jit):
+    """(run_program, run_program_many) compiled with ``jit`` (e.g. ``numba.njit``); the plain
+    functions above are the source, unchanged."""
+    run = jit(run_program)
+
+    def many(ops, args, times, out, stack):
+        for k in range(times.shape[0]):
+            out[k] = run(ops, args, times[k], stack)
+        return out
+
+    return run, jit(many)
+
+
 # ---------------------------------------------------------------------------------------
 # the signal object
 # ---------------------------------------------------------------------------------------
