@@ -9,16 +9,30 @@ import traceback
 from pathlib import Path
 
 from .errors import ScenarioError
+from .scenarios.schema import CONTROLLER_NAMES
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit status 2), like every other user error of tvadapt."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"tvadapt: warning: {message}", file=sys.stderr)
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="tvadapt", description="Adaptive control of mechanical systems with time-varying parameters.")
+    p = _Parser(prog="tvadapt", description="Adaptive control of mechanical systems with time-varying parameters.")
     p.add_argument("--debug", action="store_true", help="show a traceback on errors")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("reproduce", help="reproduce the paper's results into a folder")
     r.add_argument("--out", default="out", help="output folder (default: out)")
     r.add_argument("--workers", type=int, default=None, help="parallel runs (default: 2 or the cores)")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a key in every scenario (e.g. loop.duration=2)")
+    r.add_argument("--only", action="append", default=None, metavar="SCENARIO",
+                   help="run only this scenario's runs (repeatable); writes summary.md, no claims or figures")
     r = sub.add_parser("run", help="run one scenario (a built-in name or a TOML file)")
     r.add_argument("scenario")
     r.add_argument("--controller", default=None, help="taylor-adaptive, robust, slotine-li, slotine-li-bias, pd-ff")
@@ -40,6 +54,8 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on this Dask scheduler (e.g. tcp://host:8786) instead")
     w.add_argument("--out", required=True, help="folder of the sweep: manifest, table runs.csv, summary.md, figures/")
     w.add_argument("--no-figures", action="store_true", help="skip the figures")
+    v = sub.add_parser("verify", help="check result files: readable, checksum matches; print what made them")
+    v.add_argument("files", nargs="+", metavar="RESULT.nc")
     sub.add_parser("list", help="list built-in scenarios and controllers")
     s = sub.add_parser("scenario", help="scenario files")
     ss = s.add_subparsers(dest="action", required=True)
@@ -54,6 +70,9 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    import warnings
+    if not args.debug:
+        warnings.showwarning = _one_line_warning
     try:
         return _dispatch(args)
     except ScenarioError as exc:
@@ -71,7 +90,9 @@ def main(argv=None) -> int:
 def _dispatch(args) -> int:
     if args.command == "reproduce":
         from .reproduce import reproduce
-        reproduce(args.out, args.workers, settings=args.set)
+        if args.workers is not None and args.workers < 1:
+            raise ScenarioError(f"--workers: must be an integer >= 1, got {args.workers}")
+        reproduce(args.out, args.workers, settings=args.set, only=args.only)
         return 0
     if args.command == "list":
         from .scenarios import CONTROLLER_NAMES, builtin_names, scenario
@@ -99,6 +120,13 @@ def _dispatch(args) -> int:
         return _run(args)
     if args.command == "sweep":
         return _sweep(args)
+    if args.command == "verify":
+        from .result import open_result
+        for f in args.files:
+            a = open_result(f).attrs
+            print(f"{f}: ok: {a['scenario']} / {a['controller']}, seed {a['seed']}, status {a['status']}, "
+                  f"data sha256 {a.get('data_sha256', '?')[:16]}, tvadapt {a['tvadapt_version']}, numpy {a.get('numpy_version', '?')}")
+        return 0
     raise AssertionError(args.command)  # pragma: no cover
 
 
@@ -110,6 +138,11 @@ def _run(args) -> int:
     sc = scenario(args.scenario)
     if args.set:
         sc = with_settings(sc, args.set)
+    if args.controller is not None and args.controller not in CONTROLLER_NAMES:
+        import difflib
+        near = difflib.get_close_matches(args.controller, CONTROLLER_NAMES, n=1)
+        hint = f" (did you mean {near[0]!r}?)" if near else ""
+        raise ScenarioError(f"--controller: unknown controller {args.controller!r}{hint}; allowed: {', '.join(CONTROLLER_NAMES)}")
     controller = args.controller or sc.controller
     if args.out:
         from .reproduce import run_and_save, run_dir

@@ -48,6 +48,32 @@ def run_dir(out: Path, scenario_name: str, controller: str) -> Path:
     return Path(out) / "runs" / f"{scenario_name}__{controller}"
 
 
+def saved_run(sc, controller: str, out: Path):
+    """(result, metrics) of a run already saved whole under ``out`` for this very scenario, else None.
+
+    Whole means: ``result.nc`` reads back and matches its checksum, and its stored scenario is
+    ``sc`` (a run made with other settings is redone). ``metrics.json`` is (re)written from the
+    result when it is missing or differs, since it is a pure function of the result.
+    """
+    from .errors import ScenarioError
+    from .result import load_result
+    d = run_dir(out, sc.name, controller)
+    if not (d / "result.nc").exists():
+        return None
+    try:
+        result = load_result(d / "result.nc")
+    except ScenarioError:
+        return None
+    if result.scenario != sc or result.controller != controller:
+        return None
+    metrics = result.metrics()
+    text = json.dumps(metrics, indent=2, allow_nan=False) + "\n"
+    mpath = d / "metrics.json"
+    if not mpath.exists() or mpath.read_text(encoding="utf-8", errors="replace") != text:
+        write_text_atomic(mpath, text)
+    return result, metrics
+
+
 def run_and_save(sc, controller: str, out: Path):
     """Simulate, write ``result.nc`` and ``metrics.json`` (atomically), return (result, metrics, seconds)."""
     t = time.monotonic()
@@ -67,29 +93,55 @@ def _job(args):
         sc = with_settings(sc, common)
     if settings:
         sc = with_settings(sc, {tuple(k.split(".")): v for k, v in settings.items()})
+    done = saved_run(sc, controller, Path(out))
+    if done is not None:  # resumed: this run is already saved whole
+        return (sc.name, controller), (*done, None)
     return (sc.name, controller), run_and_save(sc, controller, Path(out))
 
 
-def jobs(out: Path, common=()):
+def jobs(out: Path, common=(), only=None):
     for name in PAPER_SCENARIOS:
         for c in CONTROLLER_NAMES:
-            yield (name, None, c, str(out), list(common))
-    for _label, base, settings in VARIANTS:
-        yield (base, settings, "taylor-adaptive", str(out), list(common))
-    if have_mujoco():
-        for _label, base, settings, _cmp in MUJOCO_VARIANTS:
+            if only is None or name in only:
+                yield (name, None, c, str(out), list(common))
+    for label, base, settings in VARIANTS:
+        if only is None or label in only:
             yield (base, settings, "taylor-adaptive", str(out), list(common))
+    if have_mujoco():
+        for label, base, settings, _cmp in MUJOCO_VARIANTS:
+            if only is None or label in only:
+                yield (base, settings, "taylor-adaptive", str(out), list(common))
 
 
-def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()) -> dict:
+def _remove_stale_temporaries(out: Path) -> None:
+    """Temporaries (``.NAME.*.tmp``) left by a run that was killed mid-write; nothing reads them."""
+    for p in out.rglob(".*.tmp"):
+        try:
+            p.unlink()
+        except OSError:  # pragma: no cover
+            pass
+
+
+def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=(), only=None) -> dict:
     """Run every paper scenario with every controller, check the claims, draw the figures.
 
     ``settings`` (``KEY=VALUE`` strings) apply to every scenario, e.g. a shorter duration.
+    Resumable: a run whose ``result.nc`` is already saved whole for the same scenario is read
+    back instead of run again, so a killed ``reproduce`` continues where it stopped.
+    ``only`` (scenario or variant names) runs a subset and writes ``summary.md`` only (no
+    claims, no figures: they need every run); for quick checks and the kill test.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    _remove_stale_temporaries(out)
     workers = workers or min(2, os.cpu_count() or 1)
-    todo = list(jobs(out, settings))
+    if only is not None:
+        known = set(PAPER_SCENARIOS) | {v[0] for v in VARIANTS} | {v[0] for v in MUJOCO_VARIANTS}
+        for name in only:
+            if name not in known:
+                from .errors import ScenarioError
+                raise ScenarioError(f"--only {name!r}: not a reproduce scenario; allowed: {', '.join(sorted(known))}")
+    todo = list(jobs(out, settings, only))
     runs, seconds = {}, {}
     t_start = time.monotonic()
     log.write(f"tvadapt reproduce: {len(todo)} runs on {workers} worker(s) into {out}/\n")
@@ -98,8 +150,13 @@ def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()
             runs[key] = (result, metrics)
             seconds[key] = sec
             pe = metrics["peak_error_settled"] or metrics["peak_error"]
+            when = "already saved, skipped" if sec is None else f"{sec:.1f} s"
             log.write(f"  [{i:2d}/{len(todo)}] {key[0]:<24} {key[1]:<16} peak|e| settled {pe[0]:.2e} rad, "
-                      f"{metrics['status']}, {sec:.1f} s\n")
+                      f"{metrics['status']}, {when}\n")
+    if only is not None:
+        write_text_atomic(out / "summary.md", summary(runs, seconds, [], [], time.monotonic() - t_start))
+        log.write(f"done in {time.monotonic() - t_start:.0f} s (subset: no claims, no figures): {out}/summary.md\n")
+        return runs
     table = claims_mod.evaluate(runs)
     write_text_atomic(out / "claims.json", json.dumps(table, indent=2, allow_nan=False) + "\n")
     write_text_atomic(out / "claims.md", claims_mod.to_markdown(table))
@@ -156,7 +213,8 @@ def summary(runs, seconds, table, figures, total) -> str:
         res = m["rms_error_settled"] or [float("nan")]
         lines.append(f"| {s} | {c} | {m['peak_error'][0]:.2e} | {pes[0]:.2e} | {res[0]:.2e} | "
                      f"{', '.join(f'{x:.1f}' for x in m['peak_torque'])} | {m['torque_variation_per_s'][0]:.3g} | "
-                     f"{m['peak_robust_term'][0]:.3g} | {m['estimates_within_sets']} | {m['status']} | {seconds[(s, c)]:.1f} |")
+                     f"{m['peak_robust_term'][0]:.3g} | {m['estimates_within_sets']} | {m['status']} | "
+                     f"{'resumed' if seconds[(s, c)] is None else format(seconds[(s, c)], '.1f')} |")
     lines += mujoco_section(runs)
     lines += ["", "## Claims", "", f"{sum(c['verdict'] == 'holds' for c in table)} of {len(table)} hold; see claims.md.", "",
               "## Figures", ""] + [f"- figures/{f}" for f in figures]

@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
+import platform
+import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from .errors import ScenarioError
+
+CHECKSUM_ATTR = "tvadapt_sha256"  # SHA-256 of every variable, coordinate and attribute but itself
+DATA_CHECKSUM_ATTR = "data_sha256"  # SHA-256 of the variables, scenario, controller and seed only: equal on every rerun
 
 SERIES = ("q", "dq", "q_meas", "dq_meas", "qd", "dqd", "tau", "tau_cmd", "robust", "s", "theta",
           "phi_hat", "d_hat", "phi_true", "d_true")
@@ -101,9 +109,26 @@ class Result:
                    "scenario_toml": dumps(self.scenario), "scenario": self.scenario.name,
                    "controller": self.controller, "seed": int(self.scenario.seed),
                    "tvadapt_version": __version__, "status": self.status, "message": self.message,
-                   "complete": int(self.complete)},
+                   "complete": int(self.complete), **versions()},
         )
+        ds.attrs[DATA_CHECKSUM_ATTR] = data_checksum(ds)
+        ds.attrs[CHECKSUM_ATTR] = dataset_checksum(ds)
         return ds
+
+    @classmethod
+    def from_dataset(cls, ds) -> Result:
+        """The Result of a (verified) result file: the design is rebuilt from the stored scenario."""
+        from .controllers.factory import build_design
+        from .scenarios.io import loads
+
+        sc = loads(ds.attrs["scenario_toml"], "stored scenario")
+        controller = str(ds.attrs["controller"])
+        D = build_design(sc, controller)
+        arrays = {k: np.asarray(ds[k].values) for k in SERIES if k in ds}
+        return cls(scenario=sc, controller=controller, design=D, t=np.asarray(ds["time"].values),
+                   t0=np.asarray(ds["t0"].values), V=np.asarray(ds["V"].values) if "V" in ds else None,
+                   status=str(ds.attrs["status"]), message=str(ds.attrs["message"]),
+                   complete=bool(int(ds.attrs["complete"])), **arrays)
 
     def to_netcdf(self, path) -> Path:
         """Write the run to netCDF-4 (HDF5), atomically: a crash leaves the old file or the new one."""
@@ -112,8 +137,62 @@ class Result:
         return write_atomic(path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
 
 
+def versions() -> dict:
+    """What produced a result: tvadapt and its dependencies' versions, Python, the machine."""
+    from importlib.metadata import PackageNotFoundError, version
+    out = {"python_version": platform.python_version(), "platform": f"{sys.platform}-{platform.machine()}"}
+    for pkg in ("numpy", "xarray", "h5netcdf", "h5py", "numba"):
+        try:
+            out[f"{pkg}_version"] = version(pkg)
+        except PackageNotFoundError:
+            out[f"{pkg}_version"] = "not installed"
+    return out
+
+
+def _norm(v) -> bytes:
+    a = np.asarray(v)
+    if a.dtype.kind in "OUS":
+        return ("\x1f".join(str(x) for x in a.ravel().tolist())).encode("utf-8")
+    if a.dtype.kind == "b":
+        a = a.astype(np.int64)
+    a = np.ascontiguousarray(a.astype(a.dtype.newbyteorder("<")))
+    return f"{a.dtype.str}{a.shape}".encode() + a.tobytes()
+
+
+def dataset_checksum(ds) -> str:
+    """SHA-256 over every variable (name, dims, dtype, shape, bytes, attributes) and the dataset's
+    attributes (the stored scenario among them), in sorted order; the checksum attribute itself is left out."""
+    h = hashlib.sha256()
+    for name in sorted(ds.variables):
+        v = ds.variables[name]
+        h.update(b"\x00var:" + str(name).encode() + repr(tuple(v.dims)).encode())
+        h.update(_norm(v.values))
+        for k in sorted(v.attrs):
+            h.update(b"\x00vattr:" + k.encode() + _norm(v.attrs[k]))
+    for k in sorted(ds.attrs):
+        if k != CHECKSUM_ATTR:
+            h.update(b"\x00attr:" + k.encode() + _norm(ds.attrs[k]))
+    return h.hexdigest()
+
+
+def data_checksum(ds) -> str:
+    """SHA-256 of what a run computed (variables) and what it was asked (scenario, controller, seed),
+    without versions or platform: two reruns of a scenario and seed have the same one."""
+    h = hashlib.sha256()
+    for name in sorted(ds.variables):
+        h.update(b"\x00var:" + str(name).encode() + repr(tuple(ds.variables[name].dims)).encode())
+        h.update(_norm(ds.variables[name].values))
+    for k in ("scenario_toml", "controller", "seed", "status", "message", "complete"):
+        h.update(b"\x00attr:" + k.encode() + _norm(ds.attrs[k]))
+    return h.hexdigest()
+
+
 def write_atomic(path: Path, write) -> Path:
-    """Call ``write(tmp_path)``, flush it to disk, then rename over ``path``."""
+    """Call ``write(tmp_path)``, fsync it, rename it over ``path``, fsync the folder.
+
+    A crash at any moment leaves either the old file or the new one under ``path`` (never a
+    part of one); at worst a ``.NAME.*.tmp`` file is left beside it, which nothing reads.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -121,23 +200,85 @@ def write_atomic(path: Path, write) -> Path:
     try:
         write(tmp)
         with open(tmp, "rb+") as fh:
+            fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+    _fsync_dir(path.parent)
     return path
+
+
+def _fsync_dir(d: Path) -> None:
+    """Make the rename itself durable (POSIX; a no-op where folders cannot be opened)."""
+    try:
+        fd = os.open(d, os.O_RDONLY)
+    except OSError:  # pragma: no cover - e.g. Windows
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # pragma: no cover
+        pass
+    finally:
+        os.close(fd)
 
 
 def write_text_atomic(path, text: str) -> Path:
     def w(tmp):
         with open(tmp, "w", encoding="utf-8") as fh:
             fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
     return write_atomic(Path(path), w)
 
 
-def open_result(path):
-    """Read a result file back as an xarray Dataset (the scenario is in ``attrs['scenario_toml']``)."""
+def open_result(path, verify: bool = True):
+    """Read a result file back as an xarray Dataset (the scenario is in ``attrs['scenario_toml']``).
+
+    The file must be whole: unreadable files, files without tvadapt's checksum and files whose
+    contents do not match it raise a one-line ScenarioError naming the file.
+    """
     import xarray as xr
-    return xr.load_dataset(path, engine="h5netcdf")
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such result file")
+    problem = None
+    # a damaged file's half-built h5netcdf handle complains (AttributeError in File.__del__) when it
+    # is freed, which happens as the exception is dropped: keep that noise out while reading
+    hook = sys.unraisablehook
+    sys.unraisablehook = lambda unraisable: None
+    try:
+        try:
+            ds = xr.load_dataset(path, engine="h5netcdf")
+        except Exception as exc:  # h5py/h5netcdf raise many kinds on a damaged file
+            problem = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if problem is not None:
+            import gc
+            gc.collect()
+    finally:
+        sys.unraisablehook = hook
+    if problem is not None:
+        raise ScenarioError(f"{path}: not a readable result file (damaged or not netCDF-4: {problem})")
+    if verify:
+        stored = ds.attrs.get(CHECKSUM_ATTR)
+        if stored is None:
+            raise ScenarioError(f"{path}: not a tvadapt result file (no {CHECKSUM_ATTR} attribute)")
+        try:
+            actual = dataset_checksum(ds)
+        except Exception as exc:  # pragma: no cover - damaged attribute types
+            raise ScenarioError(f"{path}: damaged result file ({type(exc).__name__})") from None
+        if actual != str(stored):
+            raise ScenarioError(f"{path}: checksum mismatch: the file is damaged or was changed "
+                                f"(stored {str(stored)[:12]}..., contents {actual[:12]}...); rerun to regenerate it")
+    return ds
+
+
+def load_result(path) -> Result:
+    """A verified result file back as a :class:`Result`."""
+    ds = open_result(path)
+    try:
+        return Result.from_dataset(ds)
+    except KeyError as exc:
+        raise ScenarioError(f"{path}: not a tvadapt result file (missing {exc})") from None
