@@ -54,6 +54,12 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on this Dask scheduler (e.g. tcp://host:8786) instead")
     w.add_argument("--out", required=True, help="folder of the sweep: manifest, table runs.csv, summary.md, figures/")
     w.add_argument("--no-figures", action="store_true", help="skip the figures")
+    r = sub.add_parser("robustness", help="run the fault matrix (noise, quantisation, delay, dropouts, saturation, ...) per controller")
+    r.add_argument("scenario")
+    r.add_argument("--controller", action="append", default=None, help="a controller (repeatable; default: all)")
+    r.add_argument("--out", default="robustness", help="folder for SCENARIO.md and SCENARIO.json (default: robustness)")
+    r.add_argument("--workers", type=int, default=None, help="parallel runs (default: 2 or the cores)")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key, e.g. loop.duration=5")
     v = sub.add_parser("verify", help="check result files: readable, checksum matches; print what made them")
     v.add_argument("files", nargs="+", metavar="RESULT.nc")
     sub.add_parser("list", help="list built-in scenarios and controllers")
@@ -120,6 +126,12 @@ def _dispatch(args) -> int:
         return _run(args)
     if args.command == "sweep":
         return _sweep(args)
+    if args.command == "robustness":
+        from .robustness import robustness
+        if args.workers is not None and args.workers < 1:
+            raise ScenarioError(f"--workers: must be an integer >= 1, got {args.workers}")
+        report = robustness(args.scenario, args.controller, args.out, args.workers, settings=args.set)
+        return 0 if report["all_finite"] else 1
     if args.command == "verify":
         from .result import open_result
         for f in args.files:

@@ -1,0 +1,51 @@
+"""`tvadapt robustness`: the fault matrix runs, is reported in JSON and markdown, and lists what it skipped."""
+
+import json
+
+import pytest
+
+from tvadapt.robustness import FAULTS, available, fault_settings, robustness
+from tvadapt.scenarios import scenario
+from tvadapt.scenarios.io import with_settings
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rob")
+    import io
+    r = robustness("paper-single-link", ["taylor-adaptive", "pd-ff"], out, workers=2,
+                   settings=["loop.duration=0.2", "loop.settle_time=0.1"], log=io.StringIO())
+    return out, r
+
+
+def test_report_files_and_contents(report):
+    out, r = report
+    stored = json.loads((out / "paper-single-link.json").read_text())
+    assert stored["scenario"] == "paper-single-link" and stored["duration"] == 0.2
+    ran = {f["name"] for f in stored["faults"]}
+    assert ran == {f.name for f in FAULTS if available(f)}
+    assert {f["name"] for f in stored["skipped_faults"]} == {f.name for f in FAULTS if not available(f)}
+    assert len(stored["runs"]) == 2 * len(ran)
+    for run in stored["runs"]:
+        assert {"peak_error_settled", "rms_error_settled", "estimates_within_sets", "finite", "status"} <= set(run)
+    md = (out / "paper-single-link.md").read_text()
+    assert md.count("\n| ") == len(stored["runs"]) + 1
+    assert not list(out.glob(".*.tmp"))
+
+
+def test_fault_levels_are_applied(report):
+    out, r = report
+    runs = {(x["fault"], x["controller"]): x for x in r["runs"]}
+    ref = runs[("none", "pd-ff")]
+    sat = runs[("saturation", "pd-ff")]
+    assert sat["settings"]["loop.torque_limit"][0] == pytest.approx(0.8 * ref["peak_torque"][0])
+    assert sat["peak_torque"][0] <= 0.8 * ref["peak_torque"][0] * (1 + 1e-12)  # the limit holds
+    assert runs[("delay-1", "pd-ff")]["settings"] == {"loop.delay": 1}
+
+
+def test_every_available_fault_makes_a_valid_scenario():
+    sc = scenario("paper-two-link")
+    ref = {"peak_torque": [100.0, 4.0], "peak_torque_rate": [1e4, 1e3]}
+    for f in FAULTS:
+        if available(f):
+            with_settings(sc, {tuple(k.split(".")): v for k, v in fault_settings(f, sc, ref).items()})
