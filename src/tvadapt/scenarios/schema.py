@@ -181,6 +181,12 @@ def _suggest(key: str, allowed) -> str:
     return f" (did you mean {near[0]!r}?)" if near else ""
 
 
+def _short(value) -> str:
+    """repr of a bad value, cut to keep the message one short line."""
+    r = repr(value)
+    return r if len(r) <= 60 else r[:57] + "..."
+
+
 def _key(where: str, key) -> str:
     return f"{where}.{key}" if where else str(key)
 
@@ -219,25 +225,25 @@ def _convert(value, tp, where: str):
         if isinstance(value, bool) or not isinstance(value, int):
             if isinstance(value, float) and value.is_integer():
                 return int(value)
-            raise ScenarioError(f"{where}: must be an integer, got {value!r}")
+            raise ScenarioError(f"{where}: must be an integer, got {_short(value)}")
         return value
     if tp is str:
         if not isinstance(value, str):
-            raise ScenarioError(f"{where}: must be a string, got {value!r}")
+            raise ScenarioError(f"{where}: must be a string, got {_short(value)}")
         return value
     if tp is bool:
         if not isinstance(value, bool):
-            raise ScenarioError(f"{where}: must be true or false, got {value!r}")
+            raise ScenarioError(f"{where}: must be true or false, got {_short(value)}")
         return value
     raise TypeError(f"unsupported field type {tp!r}")  # pragma: no cover - schema bug
 
 
 def _number(value, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{where}: must be a number, got {value!r}")
+        raise ScenarioError(f"{where}: must be a number, got {_short(value)}")
     v = float(value)
     if not math.isfinite(v):
-        raise ScenarioError(f"{where}: must be finite, got {value!r}")
+        raise ScenarioError(f"{where}: must be finite, got {_short(value)}")
     return v
 
 

@@ -1,0 +1,202 @@
+"""Fuzzing the boundary: generated scenario files and command lines, valid and invalid.
+
+Whatever comes in: a ScenarioError of one line or a result, never another exception (a
+traceback), never a hang (each example runs under an alarm), never a non-finite result reported
+as a success. The budget is fixed (max_examples, no shrinking deadline) so CI stays fast.
+And the hand-written corpus tests/data/bad/*.toml: each file gives exactly the message written
+on its first line.
+"""
+
+import contextlib
+import io
+import json
+import math
+import signal
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tomli_w
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import tvadapt
+from tvadapt.cli import main
+from tvadapt.errors import ScenarioError
+from tvadapt.scenarios import builtin_text, loads
+from tvadapt.scenarios.io import with_settings
+
+BAD = Path(__file__).parent / "data" / "bad"
+FUZZ = settings(max_examples=80, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+ALARM_S = 30  # an example that takes longer has hung
+
+
+@contextlib.contextmanager
+def alarm(seconds=ALARM_S):
+    def boom(*a):
+        raise TimeoutError(f"hung for more than {seconds} s")
+    old = signal.signal(signal.SIGALRM, boom)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+
+
+@pytest.mark.parametrize("path", sorted(BAD.glob("*.toml")), ids=lambda p: p.stem)
+def test_bad_file_gives_its_exact_message(path, monkeypatch, capsys):
+    expected = path.read_bytes().split(b"\n", 1)[0].decode("ascii").removeprefix("# expect: ")
+    monkeypatch.chdir(BAD)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        code = main(["run", path.name])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err == f"tvadapt: error: {expected}\n"
+
+
+def test_corpus_is_big_enough():
+    assert len(list(BAD.glob("*.toml"))) >= 25
+
+
+# ---------------------------------------------------------------------------------------
+# generated scenario files
+# ---------------------------------------------------------------------------------------
+
+BASE = {name: __import__("tomllib").loads(builtin_text(name)) for name in ("paper-single-link", "paper-two-link")}
+
+
+def get(d, path):
+    for p in path:
+        if not isinstance(d, dict):
+            return None
+        d = d.get(p)
+    return d
+
+
+def leaves(d, prefix=()):
+    for k, v in d.items():
+        if isinstance(v, dict):
+            yield from leaves(v, prefix + (k,))
+        yield prefix + (k,)
+
+
+LEAVES = {name: sorted(set(leaves(d))) for name, d in BASE.items()}
+
+
+def _numeric(v):
+    return (isinstance(v, (int, float)) and not isinstance(v, bool)) or (isinstance(v, list) and v and all(_numeric(x) for x in v))
+
+
+NUMERIC = {name: [p for p in LEAVES[name] if _numeric(get(BASE[name], p))] for name in BASE}
+
+values = st.recursive(
+    st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True), st.booleans(),
+              st.sampled_from(["", "t", "3 + sin(t)", "sqrt(t)", "1/t", "exp(t)**8", "__import__('os')", "sin(", "hold",
+                               "difference", "continuous", "robust", "x" * 50, "9**9**9", "log(2 + cos(40*t))"]),
+              st.floats(-1e3, 1e3), st.integers(0, 8)),
+    lambda inner: st.one_of(st.lists(inner, max_size=3), st.dictionaries(st.sampled_from(["centre", "half_width", "offset", "amplitude",
+                                                                                            "frequency", "I", "zz"]), inner, max_size=3)),
+    max_leaves=6)
+
+
+def _scale(x, factor):
+    return type(x)(x * factor) if isinstance(x, (int, float)) and not isinstance(x, bool) else x
+
+
+@st.composite
+def scenario_files(draw):
+    """A built-in scenario with 1-3 edits: mostly plausible (numbers scaled: often still valid, so it
+    runs), else wild (any value, sometimes under a misspelt key)."""
+    name = draw(st.sampled_from(sorted(BASE)))
+    data = json.loads(json.dumps(BASE[name]))
+    for _ in range(draw(st.integers(1, 3))):
+        plausible = draw(st.integers(0, 3)) > 0
+        path = draw(st.sampled_from(NUMERIC[name] if plausible else LEAVES[name]))
+        old = get(data, path)
+        if plausible and _numeric(old):
+            factor = draw(st.sampled_from([0.0, -1.0, 0.5, 0.9, 1.1, 2.0, 10.0, 1e3]))
+            new = [_scale(x, factor) for x in old] if isinstance(old, list) else _scale(old, factor)
+        else:
+            if draw(st.integers(0, 3)) == 0:
+                path = path[:-1] + (draw(st.sampled_from(["typo", path[-1] + "s", path[-1][:-1] or "x"])),)
+            new = draw(values)
+        node = data
+        for p in path[:-1]:
+            if not isinstance(node.get(p), dict):
+                node[p] = {}
+            node = node[p]
+        node[path[-1]] = new
+    try:
+        return tomli_w.dumps(data)
+    except (TypeError, ValueError):  # not representable in TOML (e.g. a mixed-type array): a raw edit instead
+        raw = draw(st.sampled_from(["-1", "inf", '"x"', "[1]", "1e400"]))
+        return builtin_text(name).replace("duration = 10.0", "duration = " + raw)
+
+
+def check_result(sc):
+    """Run a shortened copy; a finite record unless the status says otherwise, JSON-clean metrics."""
+    from tvadapt.controllers.factory import control_period
+    Tc = control_period(sc)
+    short = with_settings(sc, {"loop.duration": 25 * Tc, "loop.settle_time": 0.0})
+    r = tvadapt.simulate(short, progress=False)
+    m = r.metrics()
+    json.dumps(m, allow_nan=False)
+    if r.status == "ok":
+        assert r.complete
+        for a in (r.q, r.dq, r.tau, r.theta):
+            assert np.all(np.isfinite(a))
+        assert all(math.isfinite(x) for x in m["peak_error"])
+    else:
+        assert r.status == "diverged" and r.message and not r.complete
+
+
+@FUZZ
+@given(text=scenario_files())
+def test_generated_scenario_files(text):
+    with alarm(), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            sc = loads(text, "fuzz.toml")
+        except ScenarioError as exc:
+            msg = str(exc)
+            assert msg.startswith("fuzz.toml: ") and "\n" not in msg and "Traceback" not in msg
+            return
+        check_result(sc)
+
+
+# ---------------------------------------------------------------------------------------
+# generated command lines
+# ---------------------------------------------------------------------------------------
+
+TOKENS = ["run", "list", "scenario", "show", "bounds", "verify", "robustness", "reproduce", "paper-single-link", "paper-two-link",
+          "paper-singel-link", "nofile.toml", "--c", "--T", "--p", "--set", "--controller", "--workers", "--only", "--help",
+          "robust", "pd-ff", "mpc", "0", "-1", "2", "1e300", "nan", "abc", "loop.delay=1", "loop.delay=-1", "loop.Ts=0",
+          "control.gains.eps=2", "x=y", "=", "loop=3", "plant.parameters.I='sqrt(t-1)'", "control.gains.Kv=[1e6]", "--set=loop"]
+
+
+@FUZZ
+@given(argv=st.lists(st.sampled_from(TOKENS), min_size=0, max_size=7))
+def test_generated_command_lines(argv, tmp_path_factory):
+    argv = list(argv)
+    if argv and argv[0] in ("reproduce", "robustness"):
+        argv += ["--workers", "0"]  # refused before any work: the fuzz checks parsing, not long runs
+    if argv and argv[0] == "run":
+        argv += ["--set", "loop.duration=0.004", "--set", "loop.settle_time=0"]
+    out, err = io.StringIO(), io.StringIO()
+    with alarm(), warnings.catch_warnings(), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        warnings.simplefilter("ignore")
+        try:
+            code = main(argv)
+        except SystemExit as exc:  # argparse: --help (0) or a usage error (2)
+            code = exc.code
+    e = err.getvalue()
+    assert "Traceback" not in e
+    assert code in (0, 1, 2), (argv, code, e)
+    if code == 2:
+        assert e.count("\n") == 1 and "error:" in e, (argv, e)
+    if code == 0 and argv and argv[0] == "run":
+        m = json.loads(out.getvalue())
+        assert m["status"] == "ok"
