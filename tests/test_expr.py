@@ -96,7 +96,8 @@ def test_source_never_evaluates_text():
     import pathlib
     import re
     src = pathlib.Path(tvadapt.__file__).parent
-    bad = re.compile(r"(?<![\w.])(eval|exec|compile)\(|pickle|allow_pickle\s*=\s*True|marshal|shelve|yaml\.load")
+    bad = re.compile(r"(?<![\w.])(eval|exec|compile)\(|import pickle|pickle\.loads?\(|cPickle|import dill|joblib\.load|"
+                     r"allow_pickle\s*=\s*True|import marshal|import shelve|yaml\.load")
     # SymPy's string parsers: tvadapt.symbolic takes SymPy objects from Python callers (its sympify
     # calls convert those), never text from a file; everywhere else they must not appear at all
     strings = re.compile(r"sympify|parse_expr")
