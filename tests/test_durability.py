@@ -159,18 +159,18 @@ def test_sigkill_at_random_moments_then_resume(tmp_path):
     """Kill `reproduce` (its whole process group) with SIGKILL 10 times at random moments; every file
     present is whole after each kill; a final rerun completes with each run once and the same bits
     as an uninterrupted run."""
-    import io
-
-    from tvadapt.reproduce import reproduce
     ref = tmp_path / "ref"
-    reproduce(ref, workers=1, log=io.StringIO(), settings=KILL_ARGS[6::2], only=["paper-single-link"])
+    t = time.monotonic()
+    p = run_cli(*KILL_ARGS, "--out", str(ref))
+    wall = time.monotonic() - t  # kills land anywhere in a run of this length, on a busy machine or not
+    assert p.returncode == 0, p.stderr
     out = tmp_path / "killed"
     rng = random.Random(11)
     saved_after_kill = []
     for _ in range(10):
         proc = subprocess.Popen([sys.executable, "-m", "tvadapt.cli", *KILL_ARGS, "--out", str(out)],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-        time.sleep(rng.uniform(0.5, 2.5))
+        time.sleep(rng.uniform(0.15, 0.95) * wall)
         try:
             os.killpg(proc.pid, signal.SIGKILL)
         except ProcessLookupError:  # it had finished
