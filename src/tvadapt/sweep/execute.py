@@ -92,9 +92,10 @@ def run_one(run_id: str, data: dict, controller: str) -> tuple[str, dict]:
 # local pool
 # ---------------------------------------------------------------------------------------
 
-def _worker_init(parent: int) -> None:
-    """Leave Ctrl-C to the driver, and exit if the driver dies (even by SIGKILL)."""
+def _worker_init() -> None:
+    """Leave Ctrl-C to the driver, and exit if the parent (the driver, or a forkserver) dies, even by SIGKILL."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
 
     def watch():
         while True:
@@ -108,7 +109,7 @@ def _worker_init(parent: int) -> None:
 def local(runs, workers: int) -> Iterator[tuple[str, dict]]:
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, initargs=(os.getpid(),))
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
     try:
         futures = [pool.submit(run_one, r.run_id, r.data, r.controller) for r in runs]
         for f in as_completed(futures):

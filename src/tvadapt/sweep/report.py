@@ -12,7 +12,8 @@ from ..result import write_atomic
 # the figures of merit a sweep is usually chosen on (per controlled joint), smaller is better
 BEST = ("peak_error_settled", "rms_error_settled", "torque_variation_per_s", "peak_torque")
 FIGURE_METRICS = ("peak_error_settled", "torque_variation_per_s")
-LABELS = {"peak_error_settled": "peak |e| after settling (rad)", "rms_error_settled": "RMS e after settling (rad)",
+LABELS = {"peak_error": "peak |e| over the whole run (rad)",
+          "peak_error_settled": "peak |e| after settling (rad)", "rms_error_settled": "RMS e after settling (rad)",
           "torque_variation_per_s": "torque variation (N m/s)", "peak_torque": "peak |tau| (N m)"}
 
 
@@ -75,12 +76,12 @@ def axis_value(v):
     return None
 
 
-def _axis(frame, key):
-    """(positions, tick labels or None, log scale?) of a swept key's values."""
+def _axis(frame, key, spec=None):
+    """(positions, tick labels or None, log scale?) of a swept key's values (log if sampled in log or spanning > 50x)."""
     nums = [axis_value(v) for v in frame[key]]
     if all(x is not None for x in nums):
         arr = np.array(nums)
-        log = bool(arr.min() > 0 and arr.max() / arr.min() > 50)
+        log = bool(arr.min() > 0 and (arr.max() / arr.min() > 50 or (spec is not None and key in spec.random and spec.random[key].log)))
         return arr, None, log
     text = [json.dumps(_py(v)) for v in frame[key]]
     labels = list(dict.fromkeys(text))
@@ -115,6 +116,9 @@ def figures(frame, spec, fig_dir: Path, log) -> list[str]:
     if j is None:
         return []
     made = []
+    # runs shorter than loop.settle_time have no settled metrics: then the whole run's
+    metrics = [m if frame[f"{m}_{j}"].astype(float).notna().any() or m != "peak_error_settled" else "peak_error"
+               for m in FIGURE_METRICS]
     controllers = list(dict.fromkeys(frame["controller"]))
     ok = frame["status"] == "ok"
 
@@ -125,11 +129,11 @@ def figures(frame, spec, fig_dir: Path, log) -> list[str]:
 
     # --- one key: each figure metric against it -----------------------------------------
     for key in spec.keys:
-        x, labels, logx = _axis(frame, key)
-        fig = new(7.0, 2.6 * len(FIGURE_METRICS))
-        axes = fig.subplots(len(FIGURE_METRICS), 1, sharex=True, squeeze=False)[:, 0]
+        x, labels, logx = _axis(frame, key, spec)
+        fig = new(7.0, 2.6 * len(metrics))
+        axes = fig.subplots(len(metrics), 1, sharex=True, squeeze=False)[:, 0]
         others = len(spec.keys) > 1
-        for ax, m in zip(axes, FIGURE_METRICS, strict=True):
+        for ax, m in zip(axes, metrics, strict=True):
             col = f"{m}_{j}"
             y = frame[col].astype(float).to_numpy()
             for c in controllers:
@@ -139,6 +143,9 @@ def figures(frame, spec, fig_dir: Path, log) -> list[str]:
                 colour = controller_colour(c)
                 xs, ys = x[sel], y[sel]
                 ux = np.unique(xs)
+                if ux.size == xs.size and others:  # a random key: every run its own x, no line to draw
+                    ax.scatter(xs, ys, s=14, color=colour, linewidths=0, label=f"{c} (each run; the other keys vary)")
+                    continue
                 best = np.array([ys[xs == u].min() for u in ux])
                 if others:
                     ax.scatter(xs, ys, s=9, color=colour, alpha=0.35, linewidths=0)
@@ -152,9 +159,14 @@ def figures(frame, spec, fig_dir: Path, log) -> list[str]:
                 ax.set_yscale("log")
             ax.set_ylabel(LABELS[m].replace("(", f"{j}\n("))
             ax.grid(alpha=0.3, which="both")
-            ax.legend(fontsize=7, loc="best")
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=7, loc="best")
+            else:
+                ax.text(0.5, 0.5, "no finite values", transform=ax.transAxes, ha="center", va="center", color="0.4")
         if logx:
+            from matplotlib.ticker import NullFormatter
             axes[-1].set_xscale("log")
+            axes[-1].xaxis.set_minor_formatter(NullFormatter())
         if labels:
             axes[-1].set_xticks(range(len(labels)), labels, rotation=20, fontsize=8)
         axes[-1].set_xlabel(key)
@@ -166,9 +178,9 @@ def figures(frame, spec, fig_dir: Path, log) -> list[str]:
     # --- two keys: a heat map of the first figure metric ----------------------------------
     if len(spec.keys) >= 2:
         k1, k2 = spec.keys[0], spec.keys[1]
-        col = f"{FIGURE_METRICS[0]}_{j}"
-        x, xl, logx = _axis(frame, k1)
-        yv, yl, logy = _axis(frame, k2)
+        col = f"{metrics[0]}_{j}"
+        x, xl, logx = _axis(frame, k1, spec)
+        yv, yl, logy = _axis(frame, k2, spec)
         z = frame[col].astype(float).to_numpy()
         good = ok.to_numpy() & np.isfinite(z)
         vals = z[good]
@@ -219,10 +231,10 @@ def figures(frame, spec, fig_dir: Path, log) -> list[str]:
             ax.set_xlabel(k1)
             ax.set_ylabel(k2)
             ax.set_title(c, fontsize=9)
-        fig.suptitle(f"{frame.attrs.get('title', 'sweep')}: {LABELS[FIGURE_METRICS[0]].split(' (')[0]}, {j}"
+        fig.suptitle(f"{frame.attrs.get('title', 'sweep')}: {LABELS[metrics[0]].split(' (')[0]}, {j}"
                      + (" (best over the other keys)" if len(spec.keys) > 2 and gridded else ""), fontsize=10)
         if mappable is not None:
-            fig.colorbar(mappable, ax=list(axes), label=f"{LABELS[FIGURE_METRICS[0]]}, {j}")
+            fig.colorbar(mappable, ax=list(axes), label=f"{LABELS[metrics[0]]}, {j}")
         name = f"heatmap_{_slug(k1)}__{_slug(k2)}.png"
         _save(fig, fig_dir / name)
         made.append(name)
