@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .projection import projection_function
-
 
 def _lists(x) -> list:
     """Per-joint floats; a non-finite value (only in a diverged run) becomes None (JSON null)."""
@@ -27,9 +25,24 @@ def group_P(result) -> np.ndarray:
     out = np.zeros((result.t.shape[0], G))
     for g in range(G):
         idx = D.group == g
-        for k in range(result.t.shape[0]):
-            out[k, g] = projection_function(result.theta[k, idx], D.centre[idx], D.half_width[idx], D.eps[g], D.q_exp[g])
+        out[:, g] = projection_values(result.theta[:, idx], D.centre[idx], D.half_width[idx], D.eps[g], D.q_exp[g])
     return out
+
+
+def projection_values(theta, centre, half_width, eps, q) -> np.ndarray:
+    """:func:`tvadapt.projection.projection_function` of every row of ``theta`` (N, m) at once.
+
+    The same evaluation, ``umax^q sum (|u_j|/umax)^q`` (inf when ``umax^q`` would overflow),
+    vectorised over the samples: the per-sample Python loop cost about 10 us a sample, twice
+    the time of a whole compiled run for 10 s at 2 ms (tests/test_metrics_vector.py compares them).
+    """
+    u = np.abs((theta - centre) / half_width)
+    umax = u.max(axis=1) if u.shape[1] else np.zeros(u.shape[0])
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        s = ((u / umax[:, None]) ** q).sum(axis=1)
+        P = (2.0 / eps) * (umax**q * s - 1.0 + eps)
+        P = np.where(q * np.log(umax) > 700.0, np.inf, P)
+    return np.where(umax == 0.0, (2.0 / eps) * (eps - 1.0), P)
 
 
 def lyapunov_jumps(result) -> np.ndarray:
