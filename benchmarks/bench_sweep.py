@@ -12,7 +12,9 @@ same machine at the same moment (on a shared machine the absolute times move; th
   included (per-value validation, expansion, process start, each worker's first compile or
   cache load, per-run validation, pickling, the fsync'd table row, the summary; no figures);
 - cost ratio = sweep time / (baseline time / W): 1.0 means no overhead at all; the issue asks
-  for at most 1.5 at N = 1,000.
+  for at most 1.5 at N = 1,000. Also against a second baseline, the runs as a script would make
+  them (``with_settings``, which runs the scenario checks, then ``simulate``): the sweep checks
+  every run's scenario in its worker too, so this is the like-for-like one.
 """
 
 from __future__ import annotations
@@ -59,9 +61,15 @@ def main(argv=None) -> int:
     for sc in scenarios:
         tvadapt.simulate(sc, progress=False).metrics()
     single = time.perf_counter() - t
+    t = time.perf_counter()
+    for r in runs:
+        tvadapt.simulate(with_settings(base, r.params), progress=False).metrics()
+    scripted = time.perf_counter() - t
     print(f"  load average before: {os.getloadavg()[0]:.2f} (above 0 means other processes share the cores)")
     print(f"  {'first run here (includes any compile or cache load)':<54} {warm:9.3f} s")
     print(f"  {f'baseline: {args.n} single runs here':<54} {single:9.3f} s  ({1e3 * single / args.n:9.2f} ms per run)")
+    print(f"  {'the same, each scenario built by with_settings':<54} {scripted:9.3f} s  ({1e3 * scripted / args.n:9.2f} ms per run;"
+          f" includes the scenario checks)")
 
     results = {}
     for w in workers:
@@ -77,7 +85,7 @@ def main(argv=None) -> int:
     print("ratios (measured above, same process run):")
     for w, sec in results.items():
         print(f"  cost of the {args.n}-run sweep / ({args.n} single runs / {w} worker(s)): {sec / (single / w):6.3f}"
-              f"   (issue: <= 1.5 at N = 1000 on 2 workers)")
+              f"   (issue: <= 1.5 at N = 1000 on 2 workers); against runs built by with_settings: {sec / (scripted / w):6.3f}")
     if 1 in results:
         print(f"  per-run overhead of the sweep at 1 worker: {1e3 * (results[1] - single) / args.n:+.2f} ms "
               f"on {1e3 * single / args.n:.2f} ms per run")

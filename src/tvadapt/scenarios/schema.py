@@ -247,12 +247,19 @@ def _number(value, where: str) -> float:
     return v
 
 
+@functools.cache
+def _type_hints(cls) -> dict:
+    """``typing.get_type_hints`` once per class: it compiles every string annotation on each call
+    (about 20 ms per scenario read, a third of a compiled 10 s run; see benchmarks/bench_sweep.py)."""
+    return typing.get_type_hints(cls)
+
+
 def from_dict(cls, data: dict, where: str = ""):
     """Build dataclass ``cls`` from ``data``; unknown keys and wrong types are ScenarioErrors.
 
     ``where`` is the dotted key path of ``data`` ("" at the top); messages start with it.
     """
-    hints = typing.get_type_hints(cls)
+    hints = _type_hints(cls)
     keys = {f.metadata.get("key", f.name): f.name for f in dataclasses.fields(cls)}
     kwargs = {}
     for key, value in data.items():
