@@ -117,3 +117,15 @@ def test_diverging_run_stops_with_status_and_nonzero_exit(tmp_path):
     assert p.returncode == 1 and "diverged" in p.stderr
     m = (tmp_path / "runs" / "paper-single-link__pd-ff" / "metrics.json").read_text()
     assert '"status": "diverged"' in m and '"complete": false' in m
+
+
+def test_a_scenario_built_in_python_is_validated_like_a_file():
+    import dataclasses
+    sc = tvadapt.scenario("paper-single-link")
+    bad = dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, Ts=-1.0))
+    with pytest.raises(ScenarioError, match=r"^scenario: loop.Ts: must be > 0, got -1.0$"):
+        tvadapt.make_controller(bad)
+    bad = dataclasses.replace(sc, control=dataclasses.replace(sc.control, desired=(tvadapt.scenarios.schema.Signal(expression="sqrt(t - 1)"),)))
+    with pytest.raises(ScenarioError, match=r"^scenario: control.desired\[0\]: the argument of sqrt must be > 0"):
+        tvadapt.make_controller(bad)
+    assert tvadapt.make_controller(sc).Ts == 0.002

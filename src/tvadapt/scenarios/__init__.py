@@ -25,8 +25,11 @@ def builtin_text(name: str) -> str:
 
 
 def scenario(name_or_path) -> Scenario:
-    """A built-in scenario by name, or a scenario TOML file by path."""
+    """A built-in scenario by name, or a scenario TOML file by path; a Scenario built in Python is
+    validated like a file (the same one-line ScenarioErrors), then returned as is."""
     if isinstance(name_or_path, Scenario):
+        from .validate import validate
+        validate(name_or_path, "scenario")
         return name_or_path
     s = str(name_or_path)
     if s in builtin_names():
