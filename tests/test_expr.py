@@ -101,8 +101,12 @@ def test_source_never_evaluates_text():
     # SymPy's string parsers: tvadapt.symbolic takes SymPy objects from Python callers (its sympify
     # calls convert those), never text from a file; everywhere else they must not appear at all
     strings = re.compile(r"sympify|parse_expr")
+    # the compiled engine execs the entry-point source it generates itself (from its own kernel's
+    # signatures, into its cache), never text from a scenario: that one line is allowed
+    generated = 'exec(compile(path.read_text(), str(path), "exec"), ns)'
     hits = [f"{p}:{i}" for p in src.rglob("*.py") for i, line in enumerate(p.read_text().splitlines(), 1)
-            if bad.search(line) or (strings.search(line) and "symbolic" not in p.parts)]
+            if (bad.search(line) and not (p.parent.name == "engine" and line.strip() == generated))
+            or (strings.search(line) and "symbolic" not in p.parts)]
     assert not hits, hits
 
 
