@@ -45,7 +45,7 @@ def test_fault_levels_are_applied(report):
 
 def test_every_available_fault_makes_a_valid_scenario():
     sc = scenario("paper-two-link")
-    ref = {"peak_torque": [100.0, 4.0], "peak_torque_rate": [1e4, 1e3]}
+    ref = {"peak_torque": [100.0, 4.0], "peak_torque_rate": [1e4, 1e3], "torque_rate_p99": [5e3, 5e2]}
     for f in FAULTS:
         if available(f):
             with_settings(sc, {tuple(k.split(".")): v for k, v in fault_settings(f, sc, ref).items()})

@@ -5,8 +5,11 @@ lost samples and saturation is measured here, not assumed. Each fault is a set o
 (all seeded: the random ones draw from ``numpy.random.default_rng(scenario.seed)``), applied on
 top of the scenario; a fault whose keys this installation's schema lacks is listed as skipped.
 Levels are fixed (docs/reliability.md); the saturation and rate-limit levels are fractions of
-the controller's own fault-free peak torque and peak torque rate, so they bite for every
-controller.
+the controller's own fault-free peak torque and (99th percentile) torque rate, so they bite for
+every controller. Every run has an envelope on the controlled joints (``loop.position_limit``,
+``loop.velocity_limit``, where the schema has them): a run that leaves it, or whose values turn
+non-finite, stops with status ``diverged``, and the report says so; a blown-up run is never
+reported as a finite success.
 """
 
 from __future__ import annotations
@@ -29,7 +32,9 @@ from .scenarios.io import with_settings
 from .scenarios.schema import Loop, Signal, to_dict
 
 SATURATION = 0.8  # torque limit = this x the fault-free peak |tau| per joint
-RATE_LIMIT = 0.5  # slew limit = this x the fault-free peak |dtau/dt| per joint
+RATE_LIMIT = 0.8  # slew limit = this x the fault-free 99th percentile of |dtau/dt| per joint (80 %, like the torque limit)
+ENVELOPE_POSITION = math.pi  # rad beyond sup |q_d| on a controlled joint: the run has diverged
+ENVELOPE_VELOCITY = 100.0  # rad/s beyond sup |dq_d| on a controlled joint: the run has diverged
 JUMP = -0.1  # sudden change of every true parameter at mid-run, as a fraction of its mean (a payload dropped)
 
 
@@ -50,7 +55,7 @@ FAULTS = (
     Fault("delay-2", "two samples of computation delay", ("delay",)),
     Fault("dropout", "5 % of the torque commands lost (the last torque held)", ("dropout_probability",)),
     Fault("saturation", f"actuator saturation at {SATURATION:g} x the fault-free peak torque", ("torque_limit",)),
-    Fault("rate-limit", f"torque slew limit at {RATE_LIMIT:g} x the fault-free peak torque rate", ("rate_limit",)),
+    Fault("rate-limit", f"torque slew limit at {RATE_LIMIT:g} x the fault-free torque rate (99th percentile)", ("rate_limit",)),
     Fault("parameter-jump", f"every true parameter jumps by {JUMP:+.0%} of its mean at mid-run (payload dropped)", ("plant ramps",)),
     Fault("spikes", "sensor spikes: per sample and joint, probability 0.002 of a +-0.01 rad outlier",
           ("spike_probability", "spike_size")),
@@ -88,7 +93,7 @@ def fault_settings(fault: Fault, sc, reference: dict | None) -> dict:
     if name == "saturation":
         return {"loop.torque_limit": [max(SATURATION * x, 1e-6) for x in reference["peak_torque"]]}
     if name == "rate-limit":
-        return {"loop.rate_limit": [max(RATE_LIMIT * x, 1e-6) for x in reference["peak_torque_rate"]]}
+        return {"loop.rate_limit": [max(RATE_LIMIT * x, 1e-6) for x in reference["torque_rate_p99"]]}
     if name == "spikes":
         return {"loop.spike_probability": 0.002, "loop.spike_size": 0.01}
     if name == "parameter-jump":
@@ -103,6 +108,22 @@ def fault_settings(fault: Fault, sc, reference: dict | None) -> dict:
     raise AssertionError(name)  # pragma: no cover
 
 
+def envelope(sc) -> dict:
+    """Position and velocity limits around the trajectory on the controlled joints (none on the others)."""
+    names = {f.name for f in dataclasses.fields(Loop)}
+    if not {"position_limit", "velocity_limit"} <= names:
+        return {}
+    from .controllers.factory import build_design
+    D = build_design(sc)
+    H = sc.loop.duration
+    n = sc.plant.n
+    pos, vel = [1e300] * n, [1e300] * n  # never reached: the joints the controller does not close
+    for a, j in enumerate(D.joints):
+        pos[int(j)] = float(D.desired.derivative_bound(0, H)[a]) + ENVELOPE_POSITION
+        vel[int(j)] = float(D.desired.derivative_bound(1, H)[a]) + ENVELOPE_VELOCITY
+    return {"loop.position_limit": pos, "loop.velocity_limit": vel}
+
+
 def _mean(s: Signal, horizon: float) -> float:
     from .signals import SineBank
     return float(SineBank([s]).values(np.linspace(0.0, horizon, 1001))[:, 0].mean())
@@ -113,17 +134,19 @@ def _figures(result) -> dict:
     m = result.metrics()
     arrays = [result.q, result.dq, result.tau, result.theta]
     finite = bool(all(np.all(np.isfinite(a)) for a in arrays))
-    rate = np.abs(np.diff(result.tau, axis=0)).max(axis=0) / result.design.Ts if result.tau.shape[0] > 1 else np.zeros(result.tau.shape[1])
+    steps = np.abs(np.diff(result.tau, axis=0)) / result.design.Ts if result.tau.shape[0] > 1 else np.zeros((1, result.tau.shape[1]))
     return {
         "status": result.status,
         "complete": bool(result.complete),
         "finite": finite,
         "message": result.message,
+        "stopped_at": float(result.t[-1]) if result.t.shape[0] else 0.0,
         "peak_error": m["peak_error"],
         "peak_error_settled": m["peak_error_settled"],
         "rms_error_settled": m["rms_error_settled"],
         "peak_torque": m["peak_torque"],
-        "peak_torque_rate": [float(x) for x in rate],
+        "peak_torque_rate": [float(x) for x in steps.max(axis=0)],
+        "torque_rate_p99": [float(x) for x in np.percentile(steps, 99, axis=0)],
         "torque_variation_per_s": m["torque_variation_per_s"],
         "estimates_within_sets": m["estimates_within_sets"],
     }
@@ -151,6 +174,9 @@ def robustness(scenario, controllers=None, out="robustness", workers: int | None
             raise ScenarioError(f"--controller: unknown controller {c!r}; allowed: {', '.join(CONTROLLER_NAMES)}")
     faults = [f for f in FAULTS if available(f)]
     skipped = [f for f in FAULTS if not available(f)]
+    env = envelope(sc)
+    if env:
+        sc = with_settings(sc, {tuple(k.split(".")): v for k, v in env.items()})
     text = dumps(sc)
     workers = workers or min(2, os.cpu_count() or 1)
     runs: dict = {}
@@ -174,6 +200,7 @@ def robustness(scenario, controllers=None, out="robustness", workers: int | None
         "duration": sc.loop.duration,
         "seed": sc.seed,
         "controllers": controllers,
+        "envelope": env,
         "faults": [{"name": f.name, "description": f.description} for f in faults],
         "skipped_faults": [{"name": f.name, "description": f.description, "needs": list(f.needs)} for f in skipped],
         "runs": [{"fault": f.name, "controller": c, "settings": settings_of.get((f.name, c), {}), **runs[(f.name, c)]}
@@ -182,12 +209,22 @@ def robustness(scenario, controllers=None, out="robustness", workers: int | None
     report["all_within_sets"] = all(r["estimates_within_sets"] for r in report["runs"])
     report["all_finite"] = all(r["finite"] for r in report["runs"])
     report["all_ok"] = all(r["status"] == "ok" and r["complete"] for r in report["runs"])
+    report["diverged"] = [f"{r['fault']} / {r['controller']}" for r in report["runs"] if r["status"] != "ok"]
     out = Path(out)
     write_text_atomic(out / f"{sc.name}.json", json.dumps(_clean(report), indent=2, allow_nan=False) + "\n")
     write_text_atomic(out / f"{sc.name}.md", to_markdown(report))
     log.write(f"  every estimate in its set: {report['all_within_sets']}; nothing non-finite: {report['all_finite']}; "
               f"all runs ok: {report['all_ok']} -> {out}/{sc.name}.md, {out}/{sc.name}.json\n")
     return report
+
+
+def _envelope_text(env: dict) -> str:
+    if not env:
+        return "No run envelope (this installation's schema has no loop.position_limit / velocity_limit)."
+    pos = [f"{x:.3g}" for x in env["loop.position_limit"] if x < 1e299]
+    vel = [f"{x:.3g}" for x in env["loop.velocity_limit"] if x < 1e299]
+    return (f"Run envelope on the controlled joints: |q| <= {', '.join(pos)} rad (sup|q_d| + pi), |dq| <= {', '.join(vel)} rad/s "
+            f"(sup|dq_d| + 100); leaving it stops the run as diverged.")
 
 
 def _clean(x):
@@ -210,13 +247,17 @@ def to_markdown(report: dict) -> str:
     lines = [f"# Fault matrix: {report['scenario']}", "",
              f"{len(report['runs'])} runs of {report['duration']:g} s, seed {report['seed']}. "
              f"Every estimate in its set: **{report['all_within_sets']}**; nothing non-finite: **{report['all_finite']}**; "
-             f"every run complete with status ok: **{report['all_ok']}**.", "",
-             "| fault | controller | peak e settled (rad) | rms e settled (rad) | peak torque (N m) | in sets | finite | status |",
-             "|---|---|---|---|---|---|---|---|"]
+             f"every run complete with status ok: **{report['all_ok']}**"
+             + (f" (diverged: {', '.join(report['diverged'])})" if report["diverged"] else "") + ".", "",
+             _envelope_text(report["envelope"]), "",
+             "| fault | controller | peak e (rad) | peak e settled (rad) | rms e settled (rad) | peak torque (N m) | in sets | finite | status |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in report["runs"]:
-        lines.append(f"| {r['fault']} | {r['controller']} | {_fmt(r['peak_error_settled'])} | {_fmt(r['rms_error_settled'])} | "
+        stop = "" if r["complete"] else f" at t = {r['stopped_at']:.3g} s"
+        lines.append(f"| {r['fault']} | {r['controller']} | {_fmt(r['peak_error'])} | {_fmt(r['peak_error_settled'])} | "
+                     f"{_fmt(r['rms_error_settled'])} | "
                      f"{', '.join('-' if x is None else f'{x:.1f}' for x in r['peak_torque'])} | {r['estimates_within_sets']} | "
-                     f"{r['finite']} | {r['status']}{'' if r['complete'] else ' (incomplete)'} |")
+                     f"{r['finite']} | {r['status']}{stop} |")
     lines += ["", "## Faults", ""] + [f"- **{f['name']}**: {f['description']}" for f in report["faults"]]
     if report["skipped_faults"]:
         lines += ["", "## Not run (this installation's scenario schema lacks the keys)", ""]
