@@ -56,15 +56,19 @@ def true_coefficients(D, plant, times, t0s, log=None) -> np.ndarray:
     return theta
 
 
-def lyapunov_function(D, plant, times, t0s, log) -> np.ndarray:
-    q = log["q"][:, D.joints]
-    dq = log["dq"][:, D.joints]
-    e = q - log["qd"]
-    s = (dq - log["dqd"]) + D.lam * e  # the true e_v, from the true state
-    V = np.empty(times.shape[0])
-    for k in range(times.shape[0]):
-        M = D.model.mass_matrix(q[k], log["phi_true"][k])
-        V[k] = 0.5 * s[k] @ M @ s[k]
+def lyapunov_function(D, plant, times, t0s, log, kinetic=None) -> np.ndarray:
+    """V (18) per sample; ``kinetic``, if given, is its first term already computed (the compiled loop logs it)."""
+    if kinetic is not None:
+        V = np.array(kinetic, float)
+    else:
+        q = log["q"][:, D.joints]
+        dq = log["dq"][:, D.joints]
+        e = q - log["qd"]
+        s = (dq - log["dqd"]) + D.lam * e  # the true e_v, from the true state
+        V = np.empty(times.shape[0])
+        for k in range(times.shape[0]):
+            M = D.model.mass_matrix(q[k], log["phi_true"][k])
+            V[k] = 0.5 * s[k] @ M @ s[k]
     if D.adapts:
         tt = true_coefficients(D, plant, times, t0s, log)
         err = log["theta"] - tt

@@ -11,23 +11,38 @@ from __future__ import annotations
 import numpy as np
 
 from .models import TwoLink
+from .models.two_link import link1_disturbance, link1_inertia, link1_inertia_rate
+
+
+def reduced_link1(q, dq, tau, phi, d_ext, friction):
+    """(I, d) of link 1's reduced model (33)-(36) at the two-link state; a plain function (the
+    compiled loop logs it too). ``friction`` = [fv.., fc..] of the plant, ``d_ext`` its d(t)."""
+    n = q.shape[0]
+    sg = 1.0 if dq[1] > 0.0 else (-1.0 if dq[1] < 0.0 else 0.0)
+    u2 = tau[1] - (friction[1] * dq[1] + friction[n + 1] * sg) + d_ext[1]
+    inertia = link1_inertia(q, phi)
+    d = link1_disturbance(q, dq, u2, phi) + link1_inertia_rate(q, dq, phi) * dq[0]
+    return inertia, d + d_ext[0]
+
+
+def view_mode(plant, design) -> int:
+    """0: no view of the true design-model quantities, 1: the plant's own, 2: link 1 of the two-link arm."""
+    if plant.model.name == design.model.name and design.joints.shape[0] == plant.n:
+        return 1
+    if isinstance(plant.model, TwoLink) and design.model.name == "single-link" and list(design.joints) == [0]:
+        return 2
+    return 0
 
 
 def design_view(plant, design):
     """A function ``(t, q, dq, tau) -> (phi_true, d_true)`` for the design model, or None."""
-    same = plant.model.name == design.model.name and design.joints.shape[0] == plant.n
-    if same:
+    mode = view_mode(plant, design)
+    if mode == 1:
         return lambda t, q, dq, tau: (plant.parameters(t), plant.disturbance(t))
-    if isinstance(plant.model, TwoLink) and design.model.name == "single-link" and list(design.joints) == [0]:
-        n = plant.n
-
+    if mode == 2:
         def view(t, q, dq, tau):
-            phi = plant.parameters(t)
-            d_ext = plant.disturbance(t)
-            u2 = tau[1] - (plant.friction[1] * dq[1] + plant.friction[n + 1] * np.sign(dq[1])) + d_ext[1]
-            inertia = TwoLink.link1_inertia(q, phi)
-            d = TwoLink.link1_disturbance(q, dq, u2, phi) + TwoLink.link1_inertia_rate(q, dq, phi) * dq[0]
-            return np.array([inertia]), np.array([d + d_ext[0]])
-
+            inertia, d = reduced_link1(np.asarray(q, float), np.asarray(dq, float), np.asarray(tau, float),
+                                       plant.parameters(t), plant.disturbance(t), plant.friction)
+            return np.array([inertia]), np.array([d])
         return view
     return None

@@ -8,15 +8,14 @@ import time
 import numpy as np
 
 from .controllers.factory import build_design
-from .controllers.law import estimated_functions, init_state, step
+from .engine import kernel
+from .engine.build import NotCompilable, kernel_namespace, numba_available
+from .engine.pack import design_arrays, log_arrays, loop_arrays
 from .errors import ScenarioError
-from .integrate import integrate_held
 from .lyapunov import lyapunov_function
 from .plant import Plant
-from .reduction import design_view
 from .result import Result
 from .scenarios.schema import Scenario
-from .sensing import lowpass_coefficient, quantise, saturate, velocity_estimate
 
 
 def check_loop(scenario: Scenario) -> int:
@@ -42,21 +41,45 @@ def check_loop(scenario: Scenario) -> int:
     return int(k)
 
 
-def simulate(scenario: Scenario, controller: str | None = None, progress: bool | None = None) -> Result:
+def simulate(scenario: Scenario, controller: str | None = None, progress: bool | None = None,
+             engine: str = "auto") -> Result:
     """Run ``scenario`` with ``controller`` (default: the scenario's) and return the Result.
 
-    A run whose torque, estimates or state turn non-finite stops there with ``status =
-    "diverged"``, the time and values in ``message``, and the partial record kept.
+    ``engine``: ``"auto"`` (compiled when numba is importable and the models compile, else the
+    uncompiled path with a one-line note), ``"compiled"`` or ``"python"``; both paths run the
+    same functions (:mod:`tvadapt.engine.kernel`) and give bitwise identical Results.
+    A run whose torque, estimates or state turn non-finite, or whose state leaves
+    ``loop.position_limit``/``loop.velocity_limit``, stops there with ``status = "diverged"``,
+    the time and values in ``message``, and the partial record kept (``complete = False``).
     """
+    if engine not in ("auto", "compiled", "python"):
+        raise ValueError(f"engine must be 'auto', 'compiled' or 'python', got {engine!r}")
     if scenario.plant_spec.simulator == "mujoco":  # the plant integrated by MuJoCo, same loop (tvadapt.mujoco_plant)
         from .mujoco_plant import simulate_mujoco
         return simulate_mujoco(scenario, controller, progress)
     # overflow on the way to a divergence is expected and reported through the status
-    with np.errstate(over="ignore", invalid="ignore"):
-        return _simulate(scenario, controller, progress)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return _simulate(scenario, controller, progress, engine)
 
 
-def _simulate(scenario: Scenario, controller: str | None, progress: bool | None) -> Result:
+def kernel_for(plant_model, design_model, engine: str = "auto"):
+    """The loop's kernel for a model pair: compiled when possible (``engine = "auto"``)."""
+    if engine == "python" or (engine == "auto" and not numba_available()):
+        return kernel_namespace(plant_model, design_model, compiled=False)
+    try:
+        return kernel_namespace(plant_model, design_model, compiled=True)
+    except NotCompilable as exc:
+        if engine == "compiled":
+            raise
+        _note(f"{exc}; running the uncompiled loop")
+        return kernel_namespace(plant_model, design_model, compiled=False)
+
+
+def _note(text: str) -> None:
+    sys.stderr.write(f"tvadapt: {text}\n")
+
+
+def _simulate(scenario: Scenario, controller: str | None, progress: bool | None, engine: str) -> Result:
     nsub = check_loop(scenario)
     L = scenario.loop
     plant = Plant.from_spec(scenario.plant_spec)
@@ -64,73 +87,61 @@ def _simulate(scenario: Scenario, controller: str | None, progress: bool | None)
     if L.torque_limit and len(L.torque_limit) != plant.n:
         raise ScenarioError(f"loop.torque_limit: needs {plant.n} entries (one per plant joint)")
     limit = np.asarray(L.torque_limit, float) if L.torque_limit else None
-    continuous = L.mode == "continuous"
-    Tc = D.Ts
-    N = int(round(L.duration / Tc))
-    n, nc, nth = plant.n, D.joints.shape[0], D.n_theta
-    view = design_view(plant, D)
-    alpha = lowpass_coefficient(L.velocity_cutoff, Tc)
-    cpr = 0 if continuous else L.counts_per_rev
-    diff_vel = (L.velocity == "difference") and not continuous
-    delay = 0 if continuous else L.delay
-
-    log = {k: np.full((N, w), np.nan) for k, w in dict(
-        q=n, dq=n, q_meas=n, dq_meas=n, qd=nc, dqd=nc, tau=n, tau_cmd=n, robust=nc, s=nc,
-        theta=nth, phi_hat=D.model.m, d_hat=nc).items()}
-    if view is not None:
-        log["phi_true"] = np.full((N, D.model.m), np.nan)
-        log["d_true"] = np.full((N, nc), np.nan)
-    t0_log = np.zeros(N)
-    q, dq = plant.q0.copy(), plant.dq0.copy()
-    state = init_state(D)
-    q_prev = quantise(q, cpr)
-    v_filt = dq.copy()
-    pending = [np.zeros(n)] * delay
-    status, message, done = "ok", "", N
+    LA = loop_arrays(scenario, plant, D, nsub, limit)
+    DA = design_arrays(D)
+    N, n, nc, nth, m = LA.N, plant.n, D.joints.shape[0], D.n_theta, D.model.m
+    out = log_arrays(N, n, nc, nth, m)
+    K = kernel_for(plant.model, D.model, engine)
     show = sys.stderr.isatty() if progress is None else progress
     t_wall = time.monotonic()
-    for k in range(N):
-        t = k * Tc
-        q_meas = quantise(q, cpr)
-        if diff_vel:
-            dq_meas = velocity_estimate(q_meas, q_prev, v_filt, Tc, alpha) if k > 0 else v_filt
-            v_filt = dq_meas
-        else:
-            dq_meas = dq.copy()
-        q_prev = q_meas
-        phi_hat, d_hat = estimated_functions(D, state.theta, state.count * Tc)
-        theta_before, t0_before = state.theta, state.t0
-        tau_cmd, state, info = step(D, state, t, q_meas, dq_meas)
-        if delay:
-            pending.append(tau_cmd)
-            tau_app = pending.pop(0)
-        else:
-            tau_app = tau_cmd
-        tau_app = saturate(tau_app, limit)
-        row = dict(q=q, dq=dq, q_meas=q_meas, dq_meas=dq_meas, qd=D.desired.value(t),
-                   dqd=D.desired.derivative(t, 1), tau=tau_app, tau_cmd=tau_cmd, robust=info.robust,
-                   s=info.s, theta=theta_before, phi_hat=phi_hat, d_hat=d_hat)
-        if view is not None:
-            row["phi_true"], row["d_true"] = view(t, q, dq, tau_app)
-        for key, v in row.items():
-            log[key][k] = v
-        t0_log[k] = t0_before
-        if not (np.all(np.isfinite(tau_app)) and np.all(np.isfinite(state.theta))):
-            status, message, done = "diverged", f"non-finite torque or estimate at t = {t:.6g} s: tau = {tau_app}", k + 1
-            break
-        q, dq = integrate_held(plant, t, q, dq, tau_app, Tc, nsub)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
-            status, message, done = "diverged", f"non-finite state at t = {t + Tc:.6g} s: q = {q}, dq = {dq}", k + 1
-            break
-        if show and k % max(1, N // 50) == 0:
-            _progress(k / N, time.monotonic() - t_wall)
+    try:
+        done, code = K.run_loop(DA, LA, out)
+    except Exception as exc:
+        if not K.compiled or engine == "compiled" or not _is_numba_error(exc):
+            raise
+        _note(f"the models {plant.model.name!r}/{D.model.name!r} do not compile with numba ({type(exc).__name__}); "
+              "running the uncompiled loop")
+        K = kernel_for(plant.model, D.model, "python")
+        out = log_arrays(N, n, nc, nth, m)
+        done, code = K.run_loop(DA, LA, out)
     if show:
         _progress(1.0, time.monotonic() - t_wall, end=True)
-    times = np.arange(done) * Tc
-    log = {k: v[:done] for k, v in log.items()}
-    V = lyapunov_function(D, plant, times, t0_log[:done], log) if view is not None else None
-    return Result(scenario=scenario, controller=D.name, design=D, t=times, t0=t0_log[:done],
+    status, message = _status(code, done, D.Ts, out, LA)
+    times = np.arange(done) * D.Ts
+    log = {k: getattr(out, k)[:done] for k in ("q", "dq", "q_meas", "dq_meas", "tau", "tau_cmd", "robust", "s",
+                                                "theta", "phi_hat", "d_hat")}
+    log["qd"] = LA.qd_tab[:done].copy()
+    log["dqd"] = LA.dqd_tab[:done].copy()
+    t0 = out.t0[:done]
+    V = None
+    if LA.view_mode:
+        log["phi_true"] = out.phi_true[:done]
+        log["d_true"] = out.d_true[:done]
+        V = lyapunov_function(D, plant, times, t0, log, kinetic=out.V_kinetic[:done])
+    return Result(scenario=scenario, controller=D.name, design=D, t=times, t0=t0,
                   V=V, status=status, message=message, complete=(done == N), **log)
+
+
+def _is_numba_error(exc: Exception) -> bool:
+    try:
+        from numba.core.errors import NumbaError
+    except ImportError:  # pragma: no cover
+        return False
+    return isinstance(exc, NumbaError)
+
+
+def _status(code: int, done: int, Tc: float, out, LA) -> tuple[str, str]:
+    if code == kernel.OK:
+        return "ok", ""
+    t = (done - 1) * Tc
+    q, dq = out.q_end, out.dq_end
+    if code == kernel.NONFINITE_TORQUE:
+        return "diverged", f"non-finite torque or estimate at t = {t:.6g} s: tau = {out.tau[done - 1]}"
+    if code == kernel.NONFINITE_STATE:
+        return "diverged", f"non-finite state at t = {t + Tc:.6g} s: q = {q}, dq = {dq}"
+    if code == kernel.POSITION_LIMIT:
+        return "diverged", f"position beyond loop.position_limit = {LA.position_limit} rad at t = {t + Tc:.6g} s: q = {q}"
+    return "diverged", f"velocity beyond loop.velocity_limit = {LA.velocity_limit} rad/s at t = {t + Tc:.6g} s: dq = {dq}"
 
 
 def _progress(frac: float, elapsed: float, end: bool = False) -> None:

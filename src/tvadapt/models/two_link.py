@@ -69,14 +69,16 @@ def inertia_regressor(q, x):
 def link1_inertia(q, phi):
     """I = p1 - p2 - p3^2 c2^2 / p2, eq. (34)."""
     p1, p2, p3 = phi[0], phi[1], phi[2]
-    return p1 - p2 - p3 * p3 * np.cos(q[1]) ** 2 / p2
+    c2 = np.cos(q[1])
+    return p1 - p2 - p3 * p3 * (c2 * c2) / p2
 
 
 def link1_disturbance(q, dq, u2, phi):
     """d of (35), so that ``I ddq1 = u1 + d`` holds exactly (u1 = tau1 - friction1)."""
     p2, p3 = phi[1], phi[2]
     c2, s2 = np.cos(q[1]), np.sin(q[1])
-    return p3 * ((dq[0] + dq[1]) ** 2 + (p3 / p2) * c2 * dq[0] ** 2) * s2 - (1.0 + (p3 / p2) * c2) * u2
+    w = dq[0] + dq[1]  # products, not ** 2: numba and Python then agree to the bit
+    return p3 * (w * w + (p3 / p2) * c2 * (dq[0] * dq[0])) * s2 - (1.0 + (p3 / p2) * c2) * u2
 
 
 def link1_inertia_rate(q, dq, phi):

@@ -106,6 +106,14 @@ class Loop:
     velocity: str = "measured"  # or "difference": backward difference of the measured position
     velocity_cutoff: float = 0.0  # Hz, first-order low-pass on the differenced velocity, 0 = none
     settle_time: float = 1.0  # metrics "after settling" start here
+    # faults (docs/scenarios.md), all off by default; random ones drawn from the scenario's seed
+    position_noise: float = 0.0  # rad, std of white Gaussian noise on each measured position
+    spike_probability: float = 0.0  # per sample and joint: an outlier of +-spike_size on the reading
+    spike_size: float = 0.0  # rad
+    dropout_probability: float = 0.0  # per sample: the new command is lost, the last applied torque held
+    rate_limit: tuple[float, ...] = ()  # N m/s per joint, slew limit on the applied torque
+    position_limit: tuple[float, ...] = ()  # rad per joint: leaving it stops the run ("diverged")
+    velocity_limit: tuple[float, ...] = ()  # rad/s per joint: leaving it stops the run ("diverged")
 
 
 @dataclass(frozen=True)

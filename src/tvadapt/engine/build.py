@@ -1,0 +1,210 @@
+"""Specialise the kernel on a model pair, compiled by numba (cached on disk) or run by Python.
+
+numba binds the globals of a compiled function when it compiles it, so the kernel is specialised
+on a (plant model, design model) pair by executing its functions in a namespace of their own:
+every plain function of the core modules (Taylor basis, projection, law, friction regressor,
+reduction, kernel) is cloned with that namespace as its globals, ``pm_*``/``dm_*`` bound to the
+models' own functions (themselves cloned with the rest of their module), and, when compiling,
+each clone wrapped in ``numba.njit``. Run by Python, the very same clones are the uncompiled
+path: one numerical core.
+
+On-disk cache: numba caches a function next to the file its code comes from, keyed by that
+file's time stamp, and does not notice a change in the functions it calls. The entry points
+are therefore defined in a small generated file per model pair,
+``<cache>/engine/loop_<plant>__<design>_<key>.py``, whose name carries a hash of the sources of
+every module involved (kernel, core, models) and of the numba, NumPy and Python versions; any
+change gives a new file and a fresh compile, an unchanged one loads in a fraction of a second
+in a new process. ``<cache>`` is ``$TVADAPT_CACHE_DIR`` or ``~/.cache/tvadapt``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import os
+import platform
+import sys
+import tempfile
+import types
+from pathlib import Path
+
+import numpy as np
+
+from .. import projection, reduction, taylor
+from ..controllers import core
+from ..models import base, two_link
+from . import faults, kernel, pack
+
+# model-independent modules, each calling only its own functions: compiled once, cached by numba
+# next to their own files (their time stamps key their caches)
+SHARED_MODULES = (taylor, projection, core, base)
+# per model pair: the loop, the reduction (which calls the two-link model's link-1 functions)
+CORE_MODULES = SHARED_MODULES + (two_link, reduction, kernel)
+_SHARED: dict = {}
+MODEL_FUNCTIONS = ("mass_matrix", "coriolis_matrix", "gravity", "regressor", "inertia_regressor")
+ENTRIES = ("run_loop", "realtime_step", "control_step")
+
+_NAMESPACES: dict = {}
+
+
+class NotCompilable(Exception):
+    """The model's functions are not plain functions numba can compile (e.g. they call a C++ library)."""
+
+
+def numba_available() -> bool:
+    if os.environ.get("TVADAPT_NO_COMPILE"):
+        return False
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def cache_dir() -> Path:
+    root = os.environ.get("TVADAPT_CACHE_DIR") or os.path.join(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache", "tvadapt")
+    return Path(root) / "engine"
+
+
+def model_functions(model) -> dict:
+    """The model's five functions, which must be plain Python functions (the model contract)."""
+    fns = {}
+    for name in MODEL_FUNCTIONS:
+        f = getattr(model, name, None)
+        if not inspect.isfunction(f):
+            raise NotCompilable(f"model {model.name!r}: {name} is not a plain function")
+        fns[name] = f
+    return fns
+
+
+def _clone_module(mod, ns: dict, jit) -> None:
+    """Copy ``mod``'s globals into ``ns``, its plain functions cloned to resolve their globals in ``ns``."""
+    for name, v in vars(mod).items():
+        if name.startswith("__"):
+            continue
+        if inspect.isfunction(v) and v.__module__ == mod.__name__:
+            f = types.FunctionType(v.__code__, ns, name, v.__defaults__, v.__closure__)
+            f.__kwdefaults__ = v.__kwdefaults__
+            f.__qualname__ = v.__qualname__
+            f.__doc__ = v.__doc__
+            ns[name] = jit(f) if jit else f
+        elif name not in ns:
+            ns[name] = v
+
+
+def _shared_namespace(mod, compiled: bool) -> dict:
+    """A model-independent module's functions, compiled with numba's on-disk cache (or plain)."""
+    key = (mod.__name__, compiled)
+    if key not in _SHARED:
+        jit = None
+        if compiled:
+            import numba
+            jit = numba.njit(cache=True, fastmath=False, error_model="numpy")
+        module = _module(f"tvadapt.engine._shared_{_safe(mod.__name__)}_{'compiled' if compiled else 'python'}")
+        _clone_module(mod, module.__dict__, jit)
+        _SHARED[key] = {k: v for k, v in module.__dict__.items() if not k.startswith("__")}
+    return _SHARED[key]
+
+
+def _model_namespace(fns: dict, jit) -> dict:
+    """The five model functions, each resolving its module's globals (helpers included) in a clone."""
+    out = {}
+    for name, f in fns.items():
+        mod = sys.modules[f.__module__]
+        module = _module(f"tvadapt.engine._model_{_safe(mod.__name__)}_{'compiled' if jit else 'python'}")
+        ns = module.__dict__
+        _clone_module(mod, ns, jit)
+        if f.__name__ not in ns:
+            raise NotCompilable(f"model function {name} is not a module-level function of {mod.__name__}")
+        out[name] = ns[f.__name__]
+    return out
+
+
+def _source_key(plant_fns: dict, design_fns: dict) -> str:
+    h = hashlib.sha256()
+    mods = {m.__name__: m for m in CORE_MODULES + (pack, faults, sys.modules[__name__])}
+    for f in list(plant_fns.values()) + list(design_fns.values()):
+        mods[f.__module__] = sys.modules[f.__module__]
+    for name in sorted(mods):
+        try:
+            src = inspect.getsource(mods[name])
+        except (OSError, TypeError):
+            raise NotCompilable(f"module {name}: no source to key the compiled cache on") from None
+        h.update(name.encode())
+        h.update(src.encode())
+    import numba
+    h.update(f"{numba.__version__} {np.__version__} {sys.version} {platform.machine()}".encode())
+    return h.hexdigest()[:16]
+
+
+def _entry_file(label: str, key: str, params: dict) -> Path:
+    """The generated file that hosts the cached entry points (written once, atomically)."""
+    d = cache_dir()
+    d.mkdir(parents=True, exist_ok=True)
+    path = d / f"loop_{label}_{key}.py"
+    if path.exists():
+        return path
+    lines = [f'"""Generated by tvadapt.engine.build: the compiled loop for {label}; key {key}.',
+             "", "Executed in the namespace of the specialised kernel (whose functions these call); do not edit.", '"""', ""]
+    for name, args in params.items():
+        lines += [f"def entry_{name}({args}):", f"    return {name}({args})", "", ""]
+    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        fh.write("\n".join(lines).rstrip() + "\n")
+    if path.exists():  # another process wrote it first: keep its time stamp (numba's cache key)
+        os.unlink(tmp)
+    else:
+        os.replace(tmp, path)
+    return path
+
+
+def kernel_namespace(plant_model, design_model, compiled: bool) -> types.SimpleNamespace:
+    """The kernel's entry points specialised on the two models: compiled (cached) or Python."""
+    plant_model = plant_model or design_model
+    key = (type(plant_model), plant_model.name, type(design_model), design_model.name, compiled)
+    got = _NAMESPACES.get(key)
+    if got is not None:
+        return got
+    pf = model_functions(plant_model)
+    dfn = model_functions(design_model)
+    jit = None
+    if compiled:
+        import numba
+        jit = numba.njit(cache=False, fastmath=False, error_model="numpy")
+    label = f"{_safe(plant_model.name)}__{_safe(design_model.name)}"
+    # the namespace is a registered module's dict: numba's cache re-imports it by name on loading
+    ns = _module(f"tvadapt.engine._specialised_{label}_{'compiled' if compiled else 'python'}").__dict__
+    for mod in SHARED_MODULES:
+        ns.update(_shared_namespace(mod, compiled))
+    for mod in (two_link, reduction, kernel):
+        _clone_module(mod, ns, jit)
+    pm = _model_namespace(pf, jit)
+    dm = _model_namespace(dfn, jit)
+    ns.update(pm_mass_matrix=pm["mass_matrix"], pm_coriolis_matrix=pm["coriolis_matrix"], pm_gravity=pm["gravity"],
+              dm_mass_matrix=dm["mass_matrix"], dm_regressor=dm["regressor"], dm_inertia_regressor=dm["inertia_regressor"])
+    entries = {}
+    if compiled:
+        import numba
+        params = {name: ", ".join(inspect.signature(getattr(kernel, name)).parameters) for name in ENTRIES}
+        path = _entry_file(label, _source_key(pf, dfn), params)
+        exec(compile(path.read_text(), str(path), "exec"), ns)
+        for name in ENTRIES:
+            entries[name] = numba.njit(cache=True, fastmath=False, error_model="numpy")(ns[f"entry_{name}"])
+    else:
+        entries = {name: ns[name] for name in ENTRIES + ("interval_reset", "estimated_functions")}
+    out = types.SimpleNamespace(compiled=compiled, **entries)
+    _NAMESPACES[key] = out
+    return out
+
+
+def _module(name: str) -> types.ModuleType:
+    """A module registered in ``sys.modules`` (numba's cache re-imports a compiled function's module by name)."""
+    module = sys.modules.get(name)
+    if module is None:
+        module = types.ModuleType(name)
+        sys.modules[name] = module
+    return module
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in name)

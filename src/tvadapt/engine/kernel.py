@@ -1,0 +1,475 @@
+"""The whole sampled-data loop as plain functions over arrays: compiled by numba, or run by Python.
+
+One numerical core: the law is :mod:`tvadapt.controllers.core` (10), (15)-(17), the projection
+:mod:`tvadapt.projection` (12)-(14), the Taylor basis :mod:`tvadapt.taylor`; this module adds
+only the loop around them (plant RK4 substeps with the Coulomb sign frozen per substep,
+sensing, delay, saturation, faults, interval resets, logging). ``tvadapt.controllers.law.step``
+is :func:`control_step` run by Python.
+
+The model functions are *not* imported here: :mod:`tvadapt.engine.build` executes these
+functions in a namespace that binds ``pm_*`` (the plant's model) and ``dm_*`` (the design
+model) to the model's own plain functions, numba-compiled or not. The placeholders below only
+name them. Rules that keep the compiled and the Python runs bitwise identical: scalar loops in a
+fixed order (no BLAS ``@``), float exponents in ``**`` (numba turns an integer exponent into
+repeated multiplication, Python calls ``pow``), ``np.rint`` for rounding, no ``fastmath``.
+"""
+
+import math
+
+import numpy as np
+
+from ..controllers.core import law_increment, law_torque, tracking_errors
+from ..models.base import friction_regressor
+from ..projection import clip_to_set, project_step
+from ..reduction import reduced_link1
+from ..taylor import basis, basis_integral, taylor_shift
+
+# bound per model pair by tvadapt.engine.build (plant model: pm_, design model: dm_)
+pm_mass_matrix = pm_coriolis_matrix = pm_gravity = None
+dm_mass_matrix = dm_regressor = dm_inertia_regressor = None
+
+# status codes of run_loop
+OK, NONFINITE_TORQUE, NONFINITE_STATE, POSITION_LIMIT, VELOCITY_LIMIT = 0, 1, 2, 3, 4
+# reset codes (Design.reset)
+RECENTRE, HOLD, RESTART = 0, 1, 2
+
+
+# --------------------------------------------------------------------------------------------
+# the controller: law (10) and the exact-ZOH update (15)-(17), one sample
+# --------------------------------------------------------------------------------------------
+
+def factorial_f(p):
+    """p! as a float (exact for the small orders used here)."""
+    f = 1.0
+    for i in range(2, p + 1):
+        f *= i
+    return f
+
+
+def residues(D, tau_):
+    """Residue bounds (5), (7), (9): over the whole interval, or at the elapsed tau_."""
+    if not D.residue_elapsed:
+        return D.dphi, D.ddphi, D.dd
+    m = D.order_phi.shape[0]
+    dphi = np.empty(m)
+    ddphi = np.empty(m)
+    for j in range(m):
+        p = D.order_phi[j]
+        dphi[j] = D.c_phi[j] * tau_ ** float(p) / factorial_f(p)
+        ddphi[j] = D.c_phi[j] * tau_ ** float(p - 1) / factorial_f(p - 1)
+    r = D.order_d
+    scale = tau_ ** float(r) / factorial_f(r) if r > 0 else 1.0
+    dd = np.empty(D.c_d.shape[0])
+    for a in range(dd.shape[0]):
+        dd[a] = D.c_d[a] * scale
+    return dphi, ddphi, dd
+
+
+def interval_reset(D, theta):
+    """The estimates at an interval boundary (docs/method.md; the paper leaves this open)."""
+    if D.reset == HOLD:
+        return theta
+    out = theta.copy()
+    ncoef = D.coef_param.shape[0]
+    base = ncoef + D.fric_col.shape[0]
+    if D.reset == RESTART:
+        for e in range(ncoef):
+            out[e] = D.centre[e]
+        for e in range(base, out.shape[0]):
+            out[e] = D.centre[e]
+        return out
+    # recentre: Taylor shift of each estimated polynomial to the new t0 (a continuous estimate)
+    for j in range(D.order_phi.shape[0]):
+        p = D.order_phi[j]
+        if p > 1:
+            idx = np.empty(p, np.int64)
+            for e in range(ncoef):
+                if D.coef_param[e] == j:
+                    idx[D.coef_order[e]] = e
+            c = np.empty(p)
+            for i in range(p):
+                c[i] = out[idx[i]]
+            c = taylor_shift(c, D.interval)
+            for i in range(p):
+                out[idx[i]] = c[i]
+    r = D.order_d
+    if r > 1:
+        for a in range(D.joints.shape[0]):
+            idx = np.empty(r, np.int64)
+            for e in range(D.dist_joint.shape[0]):
+                if D.dist_joint[e] == a:
+                    idx[D.dist_order[e]] = base + e
+            c = np.empty(r)
+            for i in range(r):
+                c[i] = out[idx[i]]
+            c = taylor_shift(c, D.interval)
+            for i in range(r):
+                out[idx[i]] = c[i]
+    return clip_to_set(out, D.gamma_safe, D.centre, D.half_width, D.eps, D.q_exp, D.group, D.n_groups)
+
+
+def estimated_functions(D, theta, tau_, phi_hat, d_hat):
+    """phi_hat(t) and d_hat(t): the estimated polynomials (4), (8) at tau_ = t - t0, into the outputs."""
+    phi_hat[:] = 0.0
+    for e in range(D.coef_param.shape[0]):
+        phi_hat[D.coef_param[e]] += theta[e] * tau_ ** float(D.coef_order[e])
+    d_hat[:] = 0.0
+    base = D.coef_param.shape[0] + D.fric_col.shape[0]
+    for e in range(D.dist_joint.shape[0]):
+        d_hat[D.dist_joint[e]] += theta[base + e] * tau_ ** float(D.dist_order[e])
+
+
+def control_step(D, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out, robust_out):
+    """One sample of law (10) and the exact-ZOH update of (15)-(17).
+
+    Fills ``tau_out`` (all plant joints), ``s_out`` and ``robust_out`` (controlled joints);
+    returns the new ``(theta, count, t0)``.
+    """
+    nc = D.joints.shape[0]
+    q = np.empty(nc)
+    dq = np.empty(nc)
+    for a in range(nc):
+        q[a] = q_full[D.joints[a]]
+        dq[a] = dq_full[D.joints[a]]
+    e, de, s, dqr, ddqr = tracking_errors(q, dq, qd, dqd, ddqd, D.lam)
+    tau_ = count * D.Ts
+    if D.feedforward:
+        Y1 = dm_regressor(qd, dqd, dqd, ddqd)
+        Y2 = np.zeros_like(Y1)
+        Yf = friction_regressor(dqd, dqd)
+    else:
+        Y1 = dm_regressor(q, dq, dqr, ddqr)
+        Y2 = dm_inertia_regressor(q, dq + dqr)
+        Yf = friction_regressor(dq, dqr if D.friction_sign_dqr else dq)
+    Phi = np.empty((nc, D.theta0.shape[0]))
+    dphi, ddphi, dd = residues(D, tau_)
+    u, robust = law_torque(s, Y1, Y2, Yf, theta, basis(tau_, D.pmax), D.Kv, D.coef_param, D.coef_order,
+                           D.fric_col, D.dist_joint, D.dist_order, dphi, ddphi, dd, D.boundary_layer, Phi)
+    new = theta
+    if D.adapts:
+        delta = law_increment(s, Y1, Y2, Yf, basis_integral(tau_, tau_ + D.Ts, D.pmax), D.gamma, D.coef_param,
+                              D.coef_order, D.fric_col, D.dist_joint, D.dist_order, Phi)
+        new = project_step(theta, delta, D.gamma_safe, D.centre, D.half_width, D.eps, D.q_exp, D.group, D.n_groups)
+    count = count + 1
+    if D.interval_samples > 0 and count >= D.interval_samples:
+        new = interval_reset(D, new)
+        count = 0
+        t0 = t0 + D.interval
+    for a in range(tau_out.shape[0]):
+        tau_out[a] = D.open_loop[a]
+    for a in range(nc):
+        tau_out[D.joints[a]] = u[a]
+        s_out[a] = s[a]
+        robust_out[a] = robust[a]
+    return new, count, t0
+
+
+def sine_values(offset, A, w, ph, t, order, out):
+    """``SineBank`` components at one time (the same operations as ``SineBank.values``)."""
+    shift = order * math.pi / 2
+    for a in range(out.shape[0]):
+        v = 0.0
+        for j in range(A.shape[1]):
+            v += A[a, j] * w[a, j] ** float(order) * math.sin(w[a, j] * t + ph[a, j] + shift)
+        out[a] = v + offset[a] if order == 0 else v
+
+
+def realtime_step(D, R, t, q, dq, tau_out):
+    """``Controller.step`` compiled: the desired trajectory at ``t`` from its sines, then the law.
+
+    ``R`` holds the state (``theta``, ``count``, ``t0``) and the work arrays; returns False
+    (and leaves the state) when ``t``, ``q`` or ``dq`` is not finite.
+    """
+    ok = math.isfinite(t)
+    for a in range(q.shape[0]):
+        ok = ok and math.isfinite(q[a]) and math.isfinite(dq[a])
+    if not ok:
+        return False
+    sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, t, 0, R.qd)
+    sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, t, 1, R.dqd)
+    sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, t, 2, R.ddqd)
+    theta, count, t0 = control_step(D, R.theta, R.count[0], R.t0[0], R.qd, R.dqd, R.ddqd, q, dq, tau_out, R.s, R.robust)
+    for c in range(theta.shape[0]):
+        R.theta[c] = theta[c]
+    R.count[0] = count
+    R.t0[0] = t0
+    return True
+
+
+# --------------------------------------------------------------------------------------------
+# the plant: (1) with friction, RK4 substeps under a held torque
+# --------------------------------------------------------------------------------------------
+
+def solve_small(M, b, out):
+    """out = M^-1 b: closed form for n <= 3, Cholesky (M is symmetric positive definite) above."""
+    n = b.shape[0]
+    if n == 1:
+        out[0] = b[0] / M[0, 0]
+    elif n == 2:
+        det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+        out[0] = (M[1, 1] * b[0] - M[0, 1] * b[1]) / det
+        out[1] = (M[0, 0] * b[1] - M[1, 0] * b[0]) / det
+    elif n == 3:  # Cramer's rule with the cofactors, as tvadapt.plant.solve_small
+        c00 = M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1]
+        c01 = M[1, 2] * M[2, 0] - M[1, 0] * M[2, 2]
+        c02 = M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0]
+        det = M[0, 0] * c00 + M[0, 1] * c01 + M[0, 2] * c02
+        c10 = M[0, 2] * M[2, 1] - M[0, 1] * M[2, 2]
+        c11 = M[0, 0] * M[2, 2] - M[0, 2] * M[2, 0]
+        c12 = M[0, 1] * M[2, 0] - M[0, 0] * M[2, 1]
+        c20 = M[0, 1] * M[1, 2] - M[0, 2] * M[1, 1]
+        c21 = M[0, 2] * M[1, 0] - M[0, 0] * M[1, 2]
+        c22 = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+        out[0] = (c00 * b[0] + c10 * b[1] + c20 * b[2]) / det
+        out[1] = (c01 * b[0] + c11 * b[1] + c21 * b[2]) / det
+        out[2] = (c02 * b[0] + c12 * b[1] + c22 * b[2]) / det
+    else:
+        L = np.zeros((n, n))
+        for i in range(n):
+            for j in range(i + 1):
+                v = M[i, j]
+                for k in range(j):
+                    v -= L[i, k] * L[j, k]
+                L[i, j] = math.sqrt(v) if i == j else v / L[j, j]
+        for i in range(n):
+            v = b[i]
+            for k in range(i):
+                v -= L[i, k] * out[k]
+            out[i] = v / L[i, i]
+        for i in range(n - 1, -1, -1):
+            v = out[i]
+            for k in range(i + 1, n):
+                v -= L[k, i] * out[k]
+            out[i] = v / L[i, i]
+
+
+def plant_acceleration(q, dq, tau, sg, phi, dphi, dist, friction, out):
+    """ddq of (1): ``M ddq = tau + d - C dq - M(q, dphi) dq - g - fv dq - fc sgn(sg)``."""
+    n = q.shape[0]
+    M = pm_mass_matrix(q, phi)
+    C = pm_coriolis_matrix(q, dq, phi)
+    F = pm_mass_matrix(q, dphi)
+    g = pm_gravity(q, phi)
+    rhs = np.empty(n)
+    for a in range(n):
+        cd = 0.0
+        fd = 0.0
+        for b in range(n):
+            cd += C[a, b] * dq[b]
+            fd += F[a, b] * dq[b]
+        sgn = 1.0 if sg[a] > 0.0 else (-1.0 if sg[a] < 0.0 else 0.0)
+        fr = friction[a] * dq[a] + friction[n + a] * sgn
+        rhs[a] = tau[a] + dist[a] - cd - fd - g[a] - fr
+    solve_small(M, rhs, out)
+
+
+def rk4_substep(q, dq, tau, h, L, row, q_new, dq_new):
+    """Advance (q, dq) by h under a held motor torque; Coulomb sign frozen at the substep's start.
+
+    ``row``: the substep's rows in the signal tables (start, middle, end = row, row + 1, row + 2).
+    """
+    n = q.shape[0]
+    r0, r1, r2 = row * L.phi_step, (row + 1) * L.phi_step, (row + 2) * L.phi_step
+    s0, s1, s2 = row * L.dphi_step, (row + 1) * L.dphi_step, (row + 2) * L.dphi_step
+    d0, d1, d2 = row * L.dist_step, (row + 1) * L.dist_step, (row + 2) * L.dist_step
+    sg = dq.copy()
+    a1 = np.empty(n)
+    a2 = np.empty(n)
+    a3 = np.empty(n)
+    a4 = np.empty(n)
+    x = np.empty(n)
+    v2 = np.empty(n)
+    v3 = np.empty(n)
+    v4 = np.empty(n)
+    plant_acceleration(q, dq, tau, sg, L.phi_tab[r0], L.dphi_tab[s0], L.dist_tab[d0], L.friction, a1)
+    for a in range(n):
+        v2[a] = dq[a] + 0.5 * h * a1[a]
+        x[a] = q[a] + 0.5 * h * dq[a]
+    plant_acceleration(x, v2, tau, sg, L.phi_tab[r1], L.dphi_tab[s1], L.dist_tab[d1], L.friction, a2)
+    for a in range(n):
+        v3[a] = dq[a] + 0.5 * h * a2[a]
+        x[a] = q[a] + 0.5 * h * v2[a]
+    plant_acceleration(x, v3, tau, sg, L.phi_tab[r1], L.dphi_tab[s1], L.dist_tab[d1], L.friction, a3)
+    for a in range(n):
+        v4[a] = dq[a] + h * a3[a]
+        x[a] = q[a] + h * v3[a]
+    plant_acceleration(x, v4, tau, sg, L.phi_tab[r2], L.dphi_tab[s2], L.dist_tab[d2], L.friction, a4)
+    for a in range(n):
+        q_new[a] = q[a] + (h / 6.0) * (dq[a] + 2.0 * v2[a] + 2.0 * v3[a] + v4[a])
+        dq_new[a] = dq[a] + (h / 6.0) * (a1[a] + 2.0 * a2[a] + 2.0 * a3[a] + a4[a])
+
+
+# --------------------------------------------------------------------------------------------
+# the loop
+# --------------------------------------------------------------------------------------------
+
+def quantise_value(x, cpr):
+    """A position read by an encoder with ``cpr`` counts per revolution (0 = ideal)."""
+    if cpr <= 0:
+        return x
+    lsb = 2.0 * math.pi / cpr
+    return np.rint(x / lsb) * lsb
+
+
+def run_loop(D, L, out):
+    """The closed loop over ``L.N`` samples, logging into ``out``; returns (samples done, status).
+
+    Per sample k (t = k Ts): sense (quantise, faults on the reading, differenced/filtered
+    velocity), step the controller, delay, drop-out, saturate, rate-limit, log, integrate the
+    plant over Ts in ``L.nsub`` RK4 substeps, check the state. The state after the last
+    integrated sample is left in ``out.q_end``, ``out.dq_end``.
+    """
+    n = L.q0.shape[0]
+    nc = D.joints.shape[0]
+    Tc = L.Tc
+    q = L.q0.copy()
+    dq = L.dq0.copy()
+    q_next = np.empty(n)
+    dq_next = np.empty(n)
+    theta = D.theta0.copy()
+    count = 0
+    t0 = 0.0
+    q_meas = np.empty(n)
+    dq_meas = np.empty(n)
+    q_prev = np.empty(n)
+    v_filt = dq.copy()
+    tau_cmd = np.empty(n)
+    tau_app = np.zeros(n)  # before the first sample the actuator holds 0
+    s = np.empty(nc)
+    robust = np.empty(nc)
+    phi_hat = np.empty(out.phi_hat.shape[1])
+    d_hat = np.empty(nc)
+    pending = np.zeros((max(L.delay, 1), n))
+    head = 0
+    nphi = out.phi_true.shape[1]
+    status = OK
+    done = L.N
+    for k in range(L.N):
+        # --- sensing (t = k Tc) ---
+        for j in range(n):
+            x = quantise_value(q[j], L.cpr)
+            if L.position_faults:
+                x = x + L.noise[k, j] + L.spikes[k, j]
+            q_meas[j] = x
+        if L.diff_vel:
+            if k > 0:
+                for j in range(n):
+                    raw = (q_meas[j] - q_prev[j]) / Tc
+                    v_filt[j] = L.alpha * v_filt[j] + (1.0 - L.alpha) * raw
+            for j in range(n):
+                dq_meas[j] = v_filt[j]
+        else:
+            for j in range(n):
+                dq_meas[j] = dq[j]
+        for j in range(n):
+            q_prev[j] = q_meas[j]
+        # --- controller ---
+        estimated_functions(D, theta, count * Tc, phi_hat, d_hat)
+        t0_before = t0
+        for c in range(theta.shape[0]):
+            out.theta[k, c] = theta[c]
+        theta, count, t0 = control_step(D, theta, count, t0, L.qd_tab[k], L.dqd_tab[k], L.ddqd_tab[k],
+                                        q_meas, dq_meas, tau_cmd, s, robust)
+        # --- actuator: delay, drop-out (hold the last applied torque), saturation, slew rate ---
+        if L.delay > 0:
+            for j in range(n):
+                held = pending[head, j]
+                pending[head, j] = tau_cmd[j]
+                tau_cmd_late = held
+                if not L.dropout[k]:
+                    tau_app[j] = tau_cmd_late
+            head = (head + 1) % L.delay
+        elif not L.dropout[k]:
+            for j in range(n):
+                tau_app[j] = tau_cmd[j]
+        for j in range(n):
+            v = tau_app[j]
+            if L.limit.shape[0] > 0:
+                lim = L.limit[j]
+                if v < -lim:
+                    v = -lim
+                elif v > lim:
+                    v = lim
+            if L.rate_limit.shape[0] > 0:
+                dmax = L.rate_limit[j] * Tc
+                prev = out.tau[k - 1, j] if k > 0 else 0.0
+                if v - prev > dmax:
+                    v = prev + dmax
+                elif v - prev < -dmax:
+                    v = prev - dmax
+            tau_app[j] = v
+        # --- log the sample ---
+        for j in range(n):
+            out.q[k, j] = q[j]
+            out.dq[k, j] = dq[j]
+            out.q_meas[k, j] = q_meas[j]
+            out.dq_meas[k, j] = dq_meas[j]
+            out.tau[k, j] = tau_app[j]
+            out.tau_cmd[k, j] = tau_cmd[j]
+        for a in range(nc):
+            out.s[k, a] = s[a]
+            out.robust[k, a] = robust[a]
+            out.d_hat[k, a] = d_hat[a]
+        for i in range(phi_hat.shape[0]):
+            out.phi_hat[k, i] = phi_hat[i]
+        out.t0[k] = t0_before
+        if L.view_mode > 0:
+            row = 3 * k * L.nsub
+            phi_t = L.phi_tab[row * L.phi_step]
+            d_t = L.dist_tab[row * L.dist_step]
+            if L.view_mode == 1:
+                for i in range(nphi):
+                    out.phi_true[k, i] = phi_t[i]
+                for a in range(nc):
+                    out.d_true[k, a] = d_t[a]
+            else:
+                inertia, dist = reduced_link1(q, dq, tau_app, phi_t, d_t, L.friction)
+                out.phi_true[k, 0] = inertia
+                out.d_true[k, 0] = dist
+            qc = np.empty(nc)
+            sv = np.empty(nc)
+            for a in range(nc):
+                qc[a] = q[D.joints[a]]
+                e = qc[a] - L.qd_tab[k, a]
+                sv[a] = (dq[D.joints[a]] - L.dqd_tab[k, a]) + D.lam[a] * e
+            M = dm_mass_matrix(qc, out.phi_true[k])
+            V = 0.0
+            for b in range(nc):
+                w = 0.0
+                for a in range(nc):
+                    w += (0.5 * sv[a]) * M[a, b]
+                V += w * sv[b]
+            out.V_kinetic[k] = V
+        ok = True
+        for j in range(n):
+            ok = ok and math.isfinite(tau_app[j])
+        for c in range(theta.shape[0]):
+            ok = ok and math.isfinite(theta[c])
+        if not ok:
+            status = NONFINITE_TORQUE
+            done = k + 1
+            break
+        # --- the plant over one sample ---
+        for i in range(L.nsub):
+            rk4_substep(q, dq, tau_app, L.h, L, 3 * (k * L.nsub + i), q_next, dq_next)
+            for j in range(n):
+                q[j] = q_next[j]
+                dq[j] = dq_next[j]
+        for j in range(n):
+            out.q_end[j] = q[j]
+            out.dq_end[j] = dq[j]
+        for j in range(n):
+            if not (math.isfinite(q[j]) and math.isfinite(dq[j])):
+                status = NONFINITE_STATE
+        if status == OK and L.position_limit.shape[0] > 0:
+            for j in range(n):
+                if abs(q[j]) > L.position_limit[j]:
+                    status = POSITION_LIMIT
+        if status == OK and L.velocity_limit.shape[0] > 0:
+            for j in range(n):
+                if abs(dq[j]) > L.velocity_limit[j]:
+                    status = VELOCITY_LIMIT
+        if status != OK:
+            done = k + 1
+            break
+    return done, status

@@ -1,0 +1,154 @@
+"""The compiled engine is the uncompiled core, bit for bit; the new [loop] faults and divergence.
+
+Bitwise equality between ``engine="compiled"`` (numba) and ``engine="python"`` (the same kernel
+functions run by Python) is exact, not a tolerance: both execute the same IEEE operations in the
+same order (scalar loops, no BLAS, float exponents, fastmath off, libm's sin/cos on both sides).
+Runs are shortened to keep the Python side fast; the interval resets, the projection's active
+branch and the friction sign changes all occur within them.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import tvadapt
+from conftest import shortened
+from tvadapt.errors import ScenarioError
+from tvadapt.scenarios.io import with_settings
+
+numba = pytest.importorskip("numba")
+
+FIELDS = ("t", "t0", "q", "dq", "q_meas", "dq_meas", "qd", "dqd", "tau", "tau_cmd", "robust", "s", "theta",
+          "phi_hat", "d_hat", "phi_true", "d_true", "V")
+
+
+def assert_same(a, b):
+    assert (a.status, a.message, a.complete) == (b.status, b.message, b.complete)
+    for k in FIELDS:
+        x, y = getattr(a, k), getattr(b, k)
+        if x is None:
+            assert y is None, k
+            continue
+        np.testing.assert_array_equal(x, y, err_msg=k)
+        assert x.shape == y.shape, k
+
+
+@pytest.mark.parametrize("name", tvadapt.builtin_names())
+@pytest.mark.parametrize("controller", tvadapt.CONTROLLER_NAMES)
+def test_compiled_equals_uncompiled_bitwise(name, controller):
+    sc = shortened(name, duration=0.04, settle=0.01)
+    assert_same(tvadapt.simulate(sc, controller, engine="compiled"), tvadapt.simulate(sc, controller, engine="python"))
+
+
+@pytest.mark.parametrize("settings", [
+    {"loop.delay": 2, "loop.velocity_cutoff": 200.0},
+    {"control.gains.reset": "hold", "control.gains.interval": 0.006, "control.gains.residue_window": "elapsed"},
+    {"control.gains.reset": "restart", "control.gains.interval": 0.004, "control.gains.boundary_layer": 0.01},
+    {"loop.position_noise": 1e-4, "loop.spike_probability": 0.05, "loop.spike_size": 0.01,
+     "loop.dropout_probability": 0.2, "loop.rate_limit": [20000.0, 5000.0]},
+    {"loop.mode": "continuous", "loop.duration": 0.01},
+])
+def test_compiled_equals_uncompiled_with_every_loop_option(settings):
+    sc = with_settings(shortened("paper-two-link", duration=0.04, settle=0.01), settings)
+    assert_same(tvadapt.simulate(sc, engine="compiled"), tvadapt.simulate(sc, engine="python"))
+
+
+def test_engine_matches_the_reference_step_and_integrator():
+    """Independent of the kernel's loop: replaying the logged measurements through law.step
+    gives the logged commands exactly, and one sample of the plant integrated by
+    tvadapt.integrate (the reference RK4 on Plant.acceleration) reproduces the next logged state
+    to round-off (1e-12 relative: the reference sums its 2x2 products through BLAS)."""
+    from tvadapt.controllers.law import init_state, step
+    from tvadapt.integrate import integrate_held
+    sc = shortened("paper-single-link", duration=0.05)
+    r = tvadapt.simulate(sc)
+    st = init_state(r.design)
+    for k in range(r.t.shape[0]):
+        tau, st, _ = step(r.design, st, r.t[k], r.q_meas[k], r.dq_meas[k])
+        np.testing.assert_array_equal(tau, r.tau_cmd[k])
+    plant = sc.plant
+    for k in range(0, r.t.shape[0] - 1, 5):
+        q, dq = integrate_held(plant, r.t[k], r.q[k], r.dq[k], r.tau[k], sc.loop.Ts, 4)
+        np.testing.assert_allclose(q, r.q[k + 1], rtol=1e-12)
+        np.testing.assert_allclose(dq, r.dq[k + 1], rtol=1e-12, atol=1e-12)
+
+
+def test_faults_are_reproducible_and_do_what_they_say():
+    base = shortened("paper-single-link", duration=0.2)
+    clean = tvadapt.simulate(base)
+    sc = with_settings(base, {"loop.position_noise": 1e-3})
+    a, b = tvadapt.simulate(sc), tvadapt.simulate(sc)
+    np.testing.assert_array_equal(a.q_meas, b.q_meas)  # the same seed, the same draws
+    err = a.q_meas - a.q
+    assert 0.8e-3 < err.std() < 1.2e-3  # 100 samples of N(0, 1e-3): the std within 20 %
+    other = tvadapt.simulate(dataclasses.replace(sc, seed=1))
+    assert not np.array_equal(other.q_meas, a.q_meas)
+    # spikes: +-spike_size exactly, on about the given fraction of samples (100 samples, p = 0.2)
+    sp = tvadapt.simulate(with_settings(base, {"loop.spike_probability": 0.2, "loop.spike_size": 0.05}))
+    dev = sp.q_meas - sp.q
+    hits = np.abs(dev) > 0
+    assert set(np.round(np.abs(dev[hits]), 12)) == {0.05}
+    assert 5 <= hits.sum() <= 40
+    # drop-out: where a command is lost the applied torque repeats the previous one
+    dr = tvadapt.simulate(with_settings(base, {"loop.dropout_probability": 0.3}))
+    held = np.all(dr.tau[1:] == dr.tau[:-1], axis=1)
+    assert 10 <= held.sum() <= 55
+    assert not np.array_equal(dr.tau, dr.tau_cmd)
+    # rate limit: the applied torque moves at most rate * Ts per sample (from 0 before the start)
+    rl = tvadapt.simulate(with_settings(base, {"loop.rate_limit": [2000.0]}))
+    steps = np.abs(np.diff(np.vstack([np.zeros((1, 1)), rl.tau]), axis=0))
+    assert steps.max() <= 2000.0 * sc.loop.Ts * (1 + 1e-12)
+    assert np.any(np.abs(clean.tau - rl.tau) > 1.0)
+
+
+def test_leaving_a_state_limit_diverges_with_time_and_values():
+    sc = with_settings(shortened("paper-single-link", duration=0.5), {"loop.velocity_limit": [1.0]})
+    r = tvadapt.simulate(sc)
+    assert r.status == "diverged" and not r.complete
+    assert "velocity_limit" in r.message and "t = " in r.message and "dq = " in r.message
+    assert r.t.shape[0] < 250 and np.all(np.isfinite(r.q))
+    sc = with_settings(shortened("paper-single-link", duration=0.5), {"loop.position_limit": 0.1})
+    r = tvadapt.simulate(sc)
+    assert r.status == "diverged" and "position_limit" in r.message
+    # the run is cut at the first sample after which |q| > 0.1: q_d = 0.5 sin(pi t) gets there at t ~ 0.064 s
+    assert 0.05 < r.t[-1] < 0.08
+
+
+def test_non_finite_state_diverges_in_both_engines():
+    sc = with_settings(shortened("paper-single-link", duration=0.2), {"control.gains.Kv": [1e12]})
+    a, b = tvadapt.simulate(sc, engine="compiled"), tvadapt.simulate(sc, engine="python")
+    assert a.status == "diverged" and not a.complete
+    assert_same(a, b)
+
+
+@pytest.mark.parametrize("key, value, words", [
+    ("loop.position_noise", -1.0, "position_noise: must be >= 0"),
+    ("loop.spike_probability", 1.5, "spike_probability: must be a probability"),
+    ("loop.spike_probability", 0.1, "spike_size: must be > 0"),
+    ("loop.dropout_probability", 1.0, "dropout_probability: must be a probability per sample, 0 <= p < 1"),
+    ("loop.rate_limit", [1.0, 2.0, 3.0], "rate_limit: needs one value > 0"),
+    ("loop.position_limit", [-1.0], "position_limit: needs one value > 0"),
+    ("loop.velocity_limit", [0.0], "velocity_limit: needs one value > 0"),
+])
+def test_bad_fault_settings_are_one_line_errors(key, value, words):
+    sc = with_settings(shortened("paper-single-link", duration=0.01), {key: value})
+    with pytest.raises(ScenarioError) as exc:
+        tvadapt.simulate(sc)
+    assert words in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_a_model_that_does_not_compile_falls_back_with_a_note(capsys, monkeypatch):
+    """A model whose functions are not plain functions (e.g. bound to a C++ library) runs uncompiled."""
+    from tvadapt.models import SingleLink
+    from tvadapt.simulate import kernel_for
+
+    class Opaque(SingleLink):
+        name = "opaque"
+
+        def mass_matrix(self, q, phi):  # a method, not a plain function
+            return SingleLink.mass_matrix(q, phi)
+
+    K = kernel_for(Opaque(), SingleLink(), "auto")
+    assert not K.compiled
+    assert "not a plain function" in capsys.readouterr().err
