@@ -198,6 +198,9 @@ def metric_projection(z, gamma, centre, half_width, eps, q):
     m = z.shape[0]
     if projection_function(z, centre, half_width, eps, q) <= 1.0:
         return z.copy()
+    for j in range(m):
+        if not math.isfinite(z[j]):  # an overflowed step: no projection exists (the bisection below would not end);
+            return z.copy()           # returned as is, so that the loop reports the divergence
     r = 1.0 - 0.5 * eps
     w = np.empty(m)
     a = np.empty(m)
