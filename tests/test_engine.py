@@ -151,4 +151,43 @@ def test_a_model_that_does_not_compile_falls_back_with_a_note(capsys, monkeypatc
 
     K = kernel_for(Opaque(), SingleLink(), "auto")
     assert not K.compiled
-    assert "not a plain function" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "not a plain function" in err and "uncompiled" in err and err.count("\n") == 1
+    monkeypatch.setitem(tvadapt.models.MODELS, "opaque", Opaque)
+    sc = with_settings(shortened("paper-single-link", duration=0.02), {"plant.model": "opaque"})
+    r = tvadapt.simulate(sc)
+    ref = tvadapt.simulate(shortened("paper-single-link", duration=0.02), engine="python")
+    assert_same(r, ref)
+
+
+def test_realtime_step_is_compiled_equals_law_step_and_does_not_allocate_python_objects():
+    """make_controller(...).step is the compiled kernel, bitwise equal to law.step on random
+    measurements across interval resets; in steady state a call allocates only the returned
+    torque array on the Python side (tracemalloc over 2000 calls: no growth, a peak of one call's objects)."""
+    import tracemalloc
+
+    from tvadapt.controllers.law import init_state, step
+    rng = np.random.default_rng(4)
+    ctrl = tvadapt.make_controller("paper-two-link")
+    assert ctrl.compiled
+    D = ctrl.design
+    st = init_state(D)
+    for k in range(300):
+        t = k * D.Ts
+        q, dq = rng.normal(size=2) * 0.3, rng.normal(size=2)
+        tau, st, _ = step(D, st, t, q, dq)
+        np.testing.assert_array_equal(ctrl.step(t, q, dq), tau)
+        np.testing.assert_array_equal(ctrl.state.theta, st.theta)
+    q, dq = np.zeros(2), np.ones(2)
+    for k in range(200):
+        ctrl.step(k * D.Ts, q, dq)
+    tracemalloc.start()
+    start, _ = tracemalloc.get_traced_memory()
+    for k in range(2000):
+        ctrl.step(k * D.Ts, q, dq)
+    end, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert end - start < 1024  # nothing kept across 2000 calls (no leak, no growing cache)
+    assert peak - start < 4096  # at any time only the call's own few small objects (the returned 2-entry array)
+    with pytest.raises(ValueError, match="finite"):
+        ctrl.step(0.0, [np.nan, 0.0], [0.0, 0.0])

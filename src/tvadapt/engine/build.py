@@ -41,6 +41,9 @@ SHARED_MODULES = (taylor, projection, core, base)
 # per model pair: the loop, the reduction (which calls the two-link model's link-1 functions)
 CORE_MODULES = SHARED_MODULES + (two_link, reduction, kernel)
 _SHARED: dict = {}
+# kernel functions that take the Design or loop struct: passing a struct of ~40 arrays to a compiled call costs a
+# reference-count update per array, so these are inlined into their callers (measured: docs/engine.md)
+INLINE = ("control_step", "residues", "interval_reset", "estimated_functions")
 MODEL_FUNCTIONS = ("mass_matrix", "coriolis_matrix", "gravity", "regressor", "inertia_regressor")
 ENTRIES = ("run_loop", "realtime_step", "control_step")
 
@@ -66,13 +69,15 @@ def cache_dir() -> Path:
     return Path(root) / "engine"
 
 
-def model_functions(model) -> dict:
-    """The model's five functions, which must be plain Python functions (the model contract)."""
+def model_functions(model, compiled: bool = True) -> dict:
+    """The model's five functions; to compile, they must be plain Python functions (the model contract)."""
     fns = {}
     for name in MODEL_FUNCTIONS:
         f = getattr(model, name, None)
-        if not inspect.isfunction(f):
-            raise NotCompilable(f"model {model.name!r}: {name} is not a plain function")
+        if compiled and not inspect.isfunction(f):
+            raise NotCompilable(f"model {model.name!r}: {name} is not a plain function, so it cannot be compiled")
+        if not callable(f):
+            raise TypeError(f"model {model.name!r}: {name} is not callable")
         fns[name] = f
     return fns
 
@@ -110,6 +115,9 @@ def _model_namespace(fns: dict, jit) -> dict:
     """The five model functions, each resolving its module's globals (helpers included) in a clone."""
     out = {}
     for name, f in fns.items():
+        if not inspect.isfunction(f):  # a method or other callable: run by Python as it is
+            out[name] = f
+            continue
         mod = sys.modules[f.__module__]
         module = _module(f"tvadapt.engine._model_{_safe(mod.__name__)}_{'compiled' if jit else 'python'}")
         ns = module.__dict__
@@ -165,8 +173,8 @@ def kernel_namespace(plant_model, design_model, compiled: bool) -> types.SimpleN
     got = _NAMESPACES.get(key)
     if got is not None:
         return got
-    pf = model_functions(plant_model)
-    dfn = model_functions(design_model)
+    pf = model_functions(plant_model, compiled)
+    dfn = model_functions(design_model, compiled)
     jit = None
     if compiled:
         import numba
@@ -178,6 +186,10 @@ def kernel_namespace(plant_model, design_model, compiled: bool) -> types.SimpleN
         ns.update(_shared_namespace(mod, compiled))
     for mod in (two_link, reduction, kernel):
         _clone_module(mod, ns, jit)
+    if compiled:  # inlined into their callers (numba IR): no call boundary for the design/loop structs
+        import numba
+        for name in INLINE:
+            ns[name] = numba.njit(inline="always", fastmath=False, error_model="numpy")(ns[name].py_func)
     pm = _model_namespace(pf, jit)
     dm = _model_namespace(dfn, jit)
     ns.update(pm_mass_matrix=pm["mass_matrix"], pm_coriolis_matrix=pm["coriolis_matrix"], pm_gravity=pm["gravity"],

@@ -243,57 +243,61 @@ def solve_small(M, b, out):
             out[i] = v / L[i, i]
 
 
-def plant_acceleration(q, dq, tau, sg, phi, dphi, dist, friction, out):
-    """ddq of (1): ``M ddq = tau + d - C dq - M(q, dphi) dq - g - fv dq - fc sgn(sg)``."""
+def plant_acceleration(q, dq, tau, sg, phi, dphi, rate, dist, friction, rhs, out):
+    """ddq of (1): ``M ddq = tau + d - C dq - M(q, dphi) dq - g - fv dq - fc sgn(sg)``.
+
+    ``rate``: False when dphi/dt is zero throughout (the term ``M(q, dphi) dq`` is then skipped).
+    """
     n = q.shape[0]
     M = pm_mass_matrix(q, phi)
     C = pm_coriolis_matrix(q, dq, phi)
-    F = pm_mass_matrix(q, dphi)
     g = pm_gravity(q, phi)
-    rhs = np.empty(n)
     for a in range(n):
         cd = 0.0
-        fd = 0.0
         for b in range(n):
             cd += C[a, b] * dq[b]
-            fd += F[a, b] * dq[b]
+        rhs[a] = tau[a] + dist[a] - cd
+    if rate:
+        F = pm_mass_matrix(q, dphi)
+        for a in range(n):
+            fd = 0.0
+            for b in range(n):
+                fd += F[a, b] * dq[b]
+            rhs[a] = rhs[a] - fd
+    for a in range(n):
         sgn = 1.0 if sg[a] > 0.0 else (-1.0 if sg[a] < 0.0 else 0.0)
         fr = friction[a] * dq[a] + friction[n + a] * sgn
-        rhs[a] = tau[a] + dist[a] - cd - fd - g[a] - fr
+        rhs[a] = rhs[a] - g[a] - fr
     solve_small(M, rhs, out)
 
 
-def rk4_substep(q, dq, tau, h, L, row, q_new, dq_new):
+def rk4_substep(q, dq, tau, h, phi_tab, phi_step, dphi_tab, dphi_step, rate, dist_tab, dist_step, friction, row,
+                q_new, dq_new, W):
     """Advance (q, dq) by h under a held motor torque; Coulomb sign frozen at the substep's start.
 
-    ``row``: the substep's rows in the signal tables (start, middle, end = row, row + 1, row + 2).
+    ``row``: the substep's rows in the signal tables (start, middle, end = row, row + 1, row + 2);
+    ``W`` (10, n): work space.
     """
     n = q.shape[0]
-    r0, r1, r2 = row * L.phi_step, (row + 1) * L.phi_step, (row + 2) * L.phi_step
-    s0, s1, s2 = row * L.dphi_step, (row + 1) * L.dphi_step, (row + 2) * L.dphi_step
-    d0, d1, d2 = row * L.dist_step, (row + 1) * L.dist_step, (row + 2) * L.dist_step
-    sg = dq.copy()
-    a1 = np.empty(n)
-    a2 = np.empty(n)
-    a3 = np.empty(n)
-    a4 = np.empty(n)
-    x = np.empty(n)
-    v2 = np.empty(n)
-    v3 = np.empty(n)
-    v4 = np.empty(n)
-    plant_acceleration(q, dq, tau, sg, L.phi_tab[r0], L.dphi_tab[s0], L.dist_tab[d0], L.friction, a1)
+    r0, r1, r2 = row * phi_step, (row + 1) * phi_step, (row + 2) * phi_step
+    s0, s1, s2 = row * dphi_step, (row + 1) * dphi_step, (row + 2) * dphi_step
+    d0, d1, d2 = row * dist_step, (row + 1) * dist_step, (row + 2) * dist_step
+    sg, a1, a2, a3, a4, x, v2, v3, v4, rhs = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7], W[8], W[9]
+    for a in range(n):
+        sg[a] = dq[a]
+    plant_acceleration(q, dq, tau, sg, phi_tab[r0], dphi_tab[s0], rate, dist_tab[d0], friction, rhs, a1)
     for a in range(n):
         v2[a] = dq[a] + 0.5 * h * a1[a]
         x[a] = q[a] + 0.5 * h * dq[a]
-    plant_acceleration(x, v2, tau, sg, L.phi_tab[r1], L.dphi_tab[s1], L.dist_tab[d1], L.friction, a2)
+    plant_acceleration(x, v2, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, a2)
     for a in range(n):
         v3[a] = dq[a] + 0.5 * h * a2[a]
         x[a] = q[a] + 0.5 * h * v2[a]
-    plant_acceleration(x, v3, tau, sg, L.phi_tab[r1], L.dphi_tab[s1], L.dist_tab[d1], L.friction, a3)
+    plant_acceleration(x, v3, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, a3)
     for a in range(n):
         v4[a] = dq[a] + h * a3[a]
         x[a] = q[a] + h * v3[a]
-    plant_acceleration(x, v4, tau, sg, L.phi_tab[r2], L.dphi_tab[s2], L.dist_tab[d2], L.friction, a4)
+    plant_acceleration(x, v4, tau, sg, phi_tab[r2], dphi_tab[s2], rate, dist_tab[d2], friction, rhs, a4)
     for a in range(n):
         q_new[a] = q[a] + (h / 6.0) * (dq[a] + 2.0 * v2[a] + 2.0 * v3[a] + v4[a])
         dq_new[a] = dq[a] + (h / 6.0) * (a1[a] + 2.0 * a2[a] + 2.0 * a3[a] + a4[a])
@@ -342,6 +346,8 @@ def run_loop(D, L, out):
     pending = np.zeros((max(L.delay, 1), n))
     head = 0
     nphi = out.phi_true.shape[1]
+    W = np.empty((10, n))
+    rate = L.dphi_step > 0 or np.any(L.dphi_tab != 0.0)
     status = OK
     done = L.N
     for k in range(L.N):
@@ -451,7 +457,8 @@ def run_loop(D, L, out):
             break
         # --- the plant over one sample ---
         for i in range(L.nsub):
-            rk4_substep(q, dq, tau_app, L.h, L, 3 * (k * L.nsub + i), q_next, dq_next)
+            rk4_substep(q, dq, tau_app, L.h, L.phi_tab, L.phi_step, L.dphi_tab, L.dphi_step, rate, L.dist_tab, L.dist_step,
+                        L.friction, 3 * (k * L.nsub + i), q_next, dq_next, W)
             for j in range(n):
                 q[j] = q_next[j]
                 dq[j] = dq_next[j]
