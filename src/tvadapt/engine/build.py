@@ -24,7 +24,6 @@ import inspect
 import os
 import platform
 import sys
-import tempfile
 import types
 from pathlib import Path
 
@@ -156,13 +155,8 @@ def _entry_file(label: str, key: str, params: dict) -> Path:
              "", "Executed in the namespace of the specialised kernel (whose functions these call); do not edit.", '"""', ""]
     for name, args in params.items():
         lines += [f"def entry_{name}({args}):", f"    return {name}({args})", "", ""]
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write("\n".join(lines).rstrip() + "\n")
-    if path.exists():  # another process wrote it first: keep its time stamp (numba's cache key)
-        os.unlink(tmp)
-    else:
-        os.replace(tmp, path)
+    from ..result import write_text_atomic
+    write_text_atomic(path, "\n".join(lines).rstrip() + "\n")  # if another process wrote it meanwhile: the same text
     return path
 
 
