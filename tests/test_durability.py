@@ -162,6 +162,7 @@ def test_sigkill_at_random_moments_then_resume(tmp_path):
     present is whole after each kill; a final rerun completes with each run once and the same bits
     as an uninterrupted run."""
     ref = tmp_path / "ref"
+    run_cli(*KILL_ARGS, "--out", str(tmp_path / "warm"))  # compiles the loop into numba's cache if it is cold (docs/engine.md)
     t = time.monotonic()
     p = run_cli(*KILL_ARGS, "--out", str(ref))
     wall = time.monotonic() - t  # kills land anywhere in a run of this length, on a busy machine or not
