@@ -51,7 +51,10 @@ def test_jump_changes_the_value_only():
     assert b.derivative_bound(0)[0] == 1.0 and b.derivative_bound(1)[0] == 0.0 and b.derivative_bound(5)[0] == 0.0
 
 
-ramps = st.lists(st.tuples(st.floats(0.0, 5.0), st.floats(0.2, 3.0), st.floats(-3.0, 3.0)), min_size=1, max_size=4)
+# starts and durations on a 0.25 s grid: ramps either share an end exactly or are >= 0.25 s apart (a
+# sliver of 1e-16 s where two ramps overlap has a true sup that no sampling can see)
+quarter = st.integers(0, 20).map(lambda k: 0.25 * k)
+ramps = st.lists(st.tuples(quarter, st.integers(1, 12).map(lambda k: 0.25 * k), st.floats(-3.0, 3.0)), min_size=1, max_size=4)
 
 
 @settings(max_examples=40, deadline=None)

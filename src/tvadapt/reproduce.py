@@ -21,6 +21,8 @@ from .scenarios.io import with_settings
 from .simulate import simulate
 
 PAPER_SCENARIOS = ("paper-single-link", "paper-two-link", "paper-two-link-ideal")
+# beyond the paper, every controller: the n-DOF law on a derived model (tvadapt.filling_arm)
+BEYOND_SCENARIOS = ("filling-arm",)
 # (label, base scenario, settings): variants reported beside the paper's runs
 VARIANTS = (
     # the hardware's one-sample computation delay, same gains (reported, not tuned for)
@@ -111,6 +113,10 @@ def jobs(out: Path, common=(), only=None):
         for label, base, settings, _cmp in MUJOCO_VARIANTS:
             if only is None or label in only:
                 yield (base, settings, "taylor-adaptive", str(out), list(common))
+    for name in BEYOND_SCENARIOS:
+        if only is None or name in only:
+            for c in CONTROLLER_NAMES:
+                yield (name, None, c, str(out), list(common))
 
 
 def _remove_stale_temporaries(out: Path) -> None:
@@ -136,12 +142,15 @@ def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()
     _remove_stale_temporaries(out)
     workers = workers or min(2, os.cpu_count() or 1)
     if only is not None:
-        known = set(PAPER_SCENARIOS) | {v[0] for v in VARIANTS} | {v[0] for v in MUJOCO_VARIANTS}
+        known = set(PAPER_SCENARIOS) | {v[0] for v in VARIANTS} | {v[0] for v in MUJOCO_VARIANTS} | set(BEYOND_SCENARIOS)
         for name in only:
             if name not in known:
                 from .errors import ScenarioError
                 raise ScenarioError(f"--only {name!r}: not a reproduce scenario; allowed: {', '.join(sorted(known))}")
     todo = list(jobs(out, settings, only))
+    from .models import get_model
+    for name in BEYOND_SCENARIOS:  # derive (or load) the models once, before the workers need them
+        get_model(load_scenario(name).plant_spec.model)
     runs, seconds = {}, {}
     t_start = time.monotonic()
     log.write(f"tvadapt reproduce: {len(todo)} runs on {workers} worker(s) into {out}/\n")
@@ -216,6 +225,8 @@ def summary(runs, seconds, table, figures, total) -> str:
                      f"{m['peak_robust_term'][0]:.3g} | {m['estimates_within_sets']} | {m['status']} | "
                      f"{'resumed' if seconds[(s, c)] is None else format(seconds[(s, c)], '.1f')} |")
     lines += mujoco_section(runs)
+    from . import filling_arm
+    lines += filling_arm.section(runs, CONTROLLER_NAMES)
     lines += ["", "## Claims", "", f"{sum(c['verdict'] == 'holds' for c in table)} of {len(table)} hold; see claims.md.", "",
               "## Figures", ""] + [f"- figures/{f}" for f in figures]
     return "\n".join(lines) + "\n"

@@ -41,19 +41,45 @@ _S = Polynomial([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
 _S_DER = [_S.deriv(k) if k else _S for k in range(6)]
 
 
+_S_COEF = [tuple(float(c) for c in P.coef) for P in _S_DER]  # increasing powers, for Horner
+
+
+def _horner(coef, x):
+    v = coef[-1]
+    for c in coef[-2::-1]:
+        v = v * x + c
+    return v
+
+
 def _ramp_part(t, start, dur, change, order):
-    """Sum over ramps of ``change * d^order/dt^order S((t - start)/dur)``; ramps have shape (n, kr)."""
+    """Sum over ramps of ``change * d^order/dt^order S((t - start)/dur)``; ramps have shape (n, kr), ``t`` broadcasts."""
     jump = dur == 0.0
     D = np.where(jump, 1.0, dur)
     x = (t - start) / D
     if order == 0:
-        v = np.where(jump, (x >= 0.0).astype(float), _S(np.clip(x, 0.0, 1.0)))
+        v = np.where(jump, (x >= 0.0).astype(float), _horner(_S_COEF[0], np.clip(x, 0.0, 1.0)))
         return (change * v).sum(axis=-1)
     if order >= len(_S_DER):
         return (change * 0.0 * x).sum(axis=-1)
     inside = (x > 0.0) & (x < 1.0) & ~jump
-    v = np.where(inside, _S_DER[order](np.where(inside, x, 0.0)) / D**order, 0.0)
+    v = np.where(inside, _horner(_S_COEF[order], np.where(inside, x, 0.0)) / D**order, 0.0)
     return (change * v).sum(axis=-1)
+
+
+def _ramp_scalar(t: float, ramps, order: int, n: int) -> np.ndarray:
+    """The same at one time, in plain float arithmetic (the loop calls this at every RK4 stage)."""
+    out = np.zeros(n)
+    for a, s0, D, c in ramps:
+        if D == 0.0:
+            if order == 0 and t >= s0:
+                out[a] += c
+            continue
+        x = (t - s0) / D
+        if order == 0:
+            out[a] += c * (1.0 if x >= 1.0 else (_horner(_S_COEF[0], x) if x > 0.0 else 0.0))
+        elif 0.0 < x < 1.0 and order < len(_S_COEF):
+            out[a] += c * _horner(_S_COEF[order], x) / D**order
+    return out
 
 
 class SineBank:
@@ -81,6 +107,7 @@ class SineBank:
             for j, r in enumerate(s.ramps):
                 self.r_start[a, j], self.r_dur[a, j], self.r_change[a, j] = r.start, r.duration, r.change
         self.has_ramps = bool(np.any(self.r_change))
+        self._ramps = [(a, r.start, r.duration, r.change) for a, s in enumerate(self.signals) for r in s.ramps if r.change != 0.0]
         self.constant = not np.any(self.A * self.w) and not self.has_ramps and not any(self.exprs)
 
     def __len__(self) -> int:
@@ -91,7 +118,7 @@ class SineBank:
             return self.offset.copy()
         v = self.offset + (self.A * np.sin(self.w * t + self.ph)).sum(axis=1)
         if self.has_ramps:
-            v = v + _ramp_part(float(t), self.r_start, self.r_dur, self.r_change, 0)
+            v = v + _ramp_scalar(float(t), self._ramps, 0, len(self.signals))
         return self._add_exprs(v, t, 0)
 
     def derivative(self, t: float, order: int) -> np.ndarray:
@@ -101,7 +128,7 @@ class SineBank:
             return np.zeros_like(self.offset)
         v = (self.A * self.w**order * np.sin(self.w * t + self.ph + order * math.pi / 2)).sum(axis=1)
         if self.has_ramps:
-            v = v + _ramp_part(float(t), self.r_start, self.r_dur, self.r_change, order)
+            v = v + _ramp_scalar(float(t), self._ramps, order, len(self.signals))
         return self._add_exprs(v, t, order)
 
     def values(self, t: np.ndarray, order: int = 0) -> np.ndarray:

@@ -274,7 +274,8 @@ def _sup_error(plant: Plant, j: int, nominal: float, horizon: float) -> float:
         raise ScenarioError(f"parameter_error.{plant.parameter_names[j]}: needed (phi follows from plant.physical)")
     s = plant.phi.signals[j]
     ex = plant.phi.exprs[j]
+    if ex is None:  # exact for ramps (signals.ramp_sup) and single sines: the shifted signal's own bound
+        import dataclasses
+        return float(SineBank([dataclasses.replace(s, offset=s.offset - nominal)]).derivative_bound(0)[0])
     rest = float(np.sum(np.abs(s.amplitude))) + sum(abs(r.change) for r in s.ramps)
-    if ex is None:
-        return abs(s.offset - nominal) + rest
     return ex.shifted_bound(s.offset - nominal, horizon) + rest

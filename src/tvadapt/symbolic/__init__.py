@@ -85,5 +85,6 @@ def cached_model(name: str, key_text: str):
 
 
 from .chain import Link, Payload, planar_chain  # noqa: E402  (chain calls back into this module)
+from .scenario import gains_by_rule, scenario_for  # noqa: E402
 
-__all__ = ["lagrangian_model", "planar_chain", "Link", "Payload", "SymbolicError", "DERIVATIONS", "cached_model"]
+__all__ = ["lagrangian_model", "scenario_for", "gains_by_rule", "planar_chain", "Link", "Payload", "SymbolicError", "DERIVATIONS", "cached_model"]
