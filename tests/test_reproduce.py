@@ -32,6 +32,9 @@ def test_layout(out):
         for name in ("paper-two-link-mujoco", "paper-two-link-ideal-mujoco"):
             assert (out / "runs" / f"{name}__taylor-adaptive" / "metrics.json").exists()
         assert "## Beyond the paper: the MuJoCo plant" in (out / "summary.md").read_text()
+    for c in CONTROLLER_NAMES:  # beyond the paper
+        assert (out / "runs" / f"filling-arm__{c}" / "metrics.json").exists()
+    assert "## Beyond the paper: filling-arm" in (out / "summary.md").read_text()
     assert not list(out.rglob("*.tmp"))
 
 
@@ -54,3 +57,4 @@ def test_figures(out):
     for f in ("fig1", "fig2", "fig3", "fig4", "fig5", "fig7", "fig8", "fig9"):
         assert any(n.startswith(f) for n in names), f
     assert "compare_robust_adaptive.png" in names
+    assert "filling_arm.png" in names
