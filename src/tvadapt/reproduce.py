@@ -209,6 +209,10 @@ def make_figures(runs, fig_dir: Path, log) -> list[str]:
              title=f"{name}: all controllers")
         save(f"compare_{name}.png", P.figure_comparison, {c: runs[(name, c)][0] for c in CONTROLLER_NAMES},
              title=f"{name}: all controllers")
+    from . import filling_arm
+    fa = {c: runs[(filling_arm.SCENARIO, c)][0] for c in CONTROLLER_NAMES if (filling_arm.SCENARIO, c) in runs}
+    if fa:
+        save("filling_arm.png", filling_arm.figure, fa)
     return made
 
 
