@@ -223,3 +223,16 @@ def test_generated_functions_compile_under_numba_unchanged(arm, rng):
         py = getattr(mod, fname)
         jit = numba.njit(py)
         np.testing.assert_allclose(jit(*args), py(*args), rtol=1e-13, atol=1e-14, err_msg=fname)
+
+
+def test_a_derived_model_unpickles_in_a_process_that_never_loaded_it(arm):
+    """Results travel between worker processes (tvadapt reproduce): the model pickles as its module file."""
+    import pickle
+    import subprocess
+    import sys
+    blob = pickle.dumps(arm)
+    code = ("import pickle, sys; m = pickle.loads(sys.stdin.buffer.read()); "
+            "print(m.name, m.parameter_names[-1], m.mass_matrix([0.1, 0.2, 0.3], m.phi0)[2, 2])")
+    out = subprocess.run([sys.executable, "-c", code], input=blob, capture_output=True, check=True).stdout.decode().split()
+    assert out[:2] == ["filling-arm", "m_p"]
+    assert float(out[2]) == arm.mass_matrix(np.array([0.1, 0.2, 0.3]), arm.phi0)[2, 2]

@@ -22,7 +22,7 @@ import re
 import sys
 from pathlib import Path
 
-GENERATOR_VERSION = "1"
+GENERATOR_VERSION = "2"
 
 
 def cache_dir() -> Path:
@@ -62,6 +62,11 @@ def load_module(path: Path):
         del sys.modules[modname]
         raise
     return mod
+
+
+def load_model(path):
+    """The model of a generated module file: how a derived model is unpickled in another process."""
+    return load_module(Path(path)).Model()
 
 
 def write_module(path: Path, source: str) -> None:
@@ -176,6 +181,11 @@ def generate_source(d, name: str, key: str) -> str:
         "",
         "    def potential_energy(self, q, phi):",
         "        return potential(np.asarray(q, float), np.asarray(phi, float))",
+        "",
+        "    def __reduce__(self):",
+        '        """Pickled as its module file, so that worker processes that never loaded it can unpickle it."""',
+        "        from tvadapt.symbolic.codegen import load_model",
+        "        return (load_model, (__file__,))",
         "",
         "    def phi_of_physical(self, values):",
         '        """phi = phi0 + B p for the physical quantities p (in PHYSICAL_NAMES order)."""',
