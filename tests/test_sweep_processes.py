@@ -59,11 +59,12 @@ def test_sweep_killed_at_random_moments_finishes_with_every_run_once(tmp_path):
         proc = subprocess.Popen(_cli(out), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         if kills % 2 == 0:  # anywhere in start-up: imports, manifest, table creation or recovery, first runs
             time.sleep(rng.uniform(0.0, 1.5))
-        else:  # while rows are being written: after 0 to 3 more rows, plus a random fraction of a run
-            target = before + rng.integers(0, 4)
+        else:  # while rows are being written: after 1 to 4 more rows, plus up to 10 ms (a row's fsync takes ms),
+            # so the kill lands mid-sweep whether a run takes 100 ms (Python loop) or 1 ms (compiled)
+            target = before + rng.integers(1, 5)
             while len(_rows(table)) < target and proc.poll() is None:
-                time.sleep(0.002)
-            time.sleep(rng.uniform(0.0, 0.1))
+                time.sleep(0.001)
+            time.sleep(rng.uniform(0.0, 0.01))
         if proc.poll() is not None:  # it finished first: start again from scratch so the kills keep landing
             assert proc.returncode == 0
             for f in out.iterdir():
