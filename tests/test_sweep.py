@@ -246,3 +246,30 @@ def test_an_invalid_combination_is_recorded_not_fatal(tmp_path):
     bad = frame[frame["status"] == "invalid"]
     assert len(bad) == 1 and "loop.substep" in bad.iloc[0]["message"]
     assert (frame["status"] == "ok").sum() == 3
+
+
+_text = st.text(st.characters(blacklist_categories=("Cs",)), max_size=20)
+
+
+@settings(max_examples=50, deadline=None)
+@given(rows=st.lists(st.tuples(st.one_of(st.floats(allow_nan=False, allow_infinity=False), st.none()),
+                               st.one_of(_text, st.lists(st.floats(allow_nan=False, allow_infinity=False), max_size=3)),
+                               _text), min_size=1, max_size=6),
+       data=st.data())
+def test_any_cut_of_the_table_reads_back_as_its_whole_rows(tmp_path_factory, rows, data):
+    """Property: a table truncated at any byte (a crash mid-write) opens as exactly its complete lines."""
+    path = tmp_path_factory.mktemp("t") / "runs.csv"
+    t = RunTable(path, COLS)
+    want = []
+    for i, (x, k, msg) in enumerate(rows):
+        t.append({"run_id": f"r{i}", "controller": "c", "k": k, "status": "ok", "x": x, "n": i, "ok": True, "message": msg})
+        want.append((x, k, " ".join(msg.split())))
+    t.close()
+    whole = path.read_bytes()
+    back = RunTable(path, COLS).rows
+    assert [(r["x"], r["k"], r["message"]) for r in back] == want  # floats bitwise, any text
+    head = len(whole.splitlines(keepends=True)[0])
+    cut = data.draw(st.integers(head, len(whole)))
+    path.write_bytes(whole[:cut])
+    complete = whole[:cut].count(b"\n") - 1
+    assert [r["run_id"] for r in RunTable(path, COLS).rows] == [f"r{i}" for i in range(complete)]
