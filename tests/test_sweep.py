@@ -193,7 +193,7 @@ def test_a_changed_definition_is_refused(tmp_path, capsys):
     before = (out / "runs.csv").read_bytes()
     with pytest.raises(ScenarioError, match=r"holds a different sweep \(differs in: grid\)"):
         small_sweep(out, grid={"control.gains.Lambda": [40.0, 50.0]})
-    with pytest.raises(ScenarioError, match=r"differs in: base_scenario_sha256"):
+    with pytest.raises(ScenarioError, match=r"differs in: the base scenario \(its file or --set\)"):
         small_sweep(out, grid={"control.gains.Lambda": [50.0]}, settings={**SHORT, "loop.duration": 0.3})
     argv = ["sweep", "paper-two-link", "--set", "loop.duration=0.2", "--set", "loop.settle_time=0.1",
             "--grid", "control.gains.Lambda=50.0", "--controller", "robust", "--out", str(out)]

@@ -62,6 +62,7 @@ def _manifest(out: Path, spec: SweepSpec, runs, cols) -> None:
         if have.get("definition") != want["definition"] or have.get("columns") != want["columns"]:
             old, new = have.get("definition") or {}, want["definition"]
             diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k)) or ["columns"]
+            diff = ["the base scenario (its file or --set)" if k == "base_scenario_sha256" else k for k in diff]
             raise ScenarioError(f"--out {out}: holds a different sweep (differs in: {', '.join(diff)}); "
                                 f"use another --out, or delete the folder to start again")
         return
