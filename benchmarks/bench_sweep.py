@@ -4,7 +4,9 @@
     python benchmarks/bench_sweep.py --n 1000   # the issue's figure (needs the compiled engine)
 
 Every number is measured in this one invocation, so the ratios compare like with like on the
-same machine at the same moment (on a shared machine the absolute times move; the ratios less).
+same machine at the same moment. On a machine shared with other work the wall-time ratio at 2
+workers also measures how much of the second core the sweep got; the CPU-time ratio (driver and
+workers against the single runs) is the sweep's own overhead whatever the load.
 
 - baseline: the sweep's N scenarios run one after another here with ``tvadapt.simulate`` and
   ``Result.metrics()``, after one warm-up run (so a compiled engine is already compiled);
@@ -23,6 +25,7 @@ import argparse
 import importlib.util
 import io
 import os
+import resource
 import sys
 import tempfile
 import time
@@ -32,6 +35,11 @@ import tvadapt
 from tvadapt.scenarios.io import with_settings
 from tvadapt.scenarios.schema import Scenario, from_dict, to_dict
 from tvadapt.sweep.spec import SweepSpec, expand, make_axis
+
+
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def main(argv=None) -> int:
@@ -57,10 +65,10 @@ def main(argv=None) -> int:
     t = time.perf_counter()
     tvadapt.simulate(scenarios[0], progress=False).metrics()
     warm = time.perf_counter() - t
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     for sc in scenarios:
         tvadapt.simulate(sc, progress=False).metrics()
-    single = time.perf_counter() - t
+    single, single_cpu = time.perf_counter() - t, time.process_time() - c
     t = time.perf_counter()
     for r in runs:
         tvadapt.simulate(with_settings(base, r.params), progress=False).metrics()
@@ -71,21 +79,26 @@ def main(argv=None) -> int:
     print(f"  {'the same, each scenario built by with_settings':<54} {scripted:9.3f} s  ({1e3 * scripted / args.n:9.2f} ms per run;"
           f" includes the scenario checks)")
 
-    results = {}
+    results, cpu = {}, {}
     for w in workers:
         with tempfile.TemporaryDirectory() as d:
-            t = time.perf_counter()
+            t, c, ch = time.perf_counter(), time.process_time(), _children_cpu()
             frame = tvadapt.sweep(args.scenario, random=random, samples=args.n, seed=0, settings=settings,
                                   workers=w, out=Path(d) / "sweep", figures=False, progress=False, log=io.StringIO())
             sec = time.perf_counter() - t
+            cpu[w] = time.process_time() - c + _children_cpu() - ch  # the driver and its (reaped) workers
         assert len(frame) == args.n and (frame["status"] == "ok").all(), frame["status"].value_counts()
         results[w] = sec
-        print(f"  {f'sweep, {w} worker(s)':<54} {sec:9.3f} s  ({1e3 * sec / args.n:9.2f} ms per run, {args.n / sec:8.2f} runs/s)")
+        print(f"  {f'sweep, {w} worker(s)':<54} {sec:9.3f} s  ({1e3 * sec / args.n:9.2f} ms per run, {args.n / sec:8.2f} runs/s;"
+              f" CPU {cpu[w]:.3f} s)")
     print(f"  load average after: {os.getloadavg()[0]:.2f}")
     print("ratios (measured above, same process run):")
     for w, sec in results.items():
         print(f"  cost of the {args.n}-run sweep / ({args.n} single runs / {w} worker(s)): {sec / (single / w):6.3f}"
               f"   (issue: <= 1.5 at N = 1000 on 2 workers); against runs built by with_settings: {sec / (scripted / w):6.3f}")
+    for w in results:
+        print(f"  CPU time of the sweep at {w} worker(s) / CPU time of the single runs ({single_cpu:.3f} s): {cpu[w] / single_cpu:6.3f}"
+              f"   (the overhead whatever the machine's load; wall ratio = this / parallel efficiency)")
     if 1 in results:
         print(f"  per-run overhead of the sweep at 1 worker: {1e3 * (results[1] - single) / args.n:+.2f} ms "
               f"on {1e3 * single / args.n:.2f} ms per run")
