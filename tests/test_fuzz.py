@@ -83,7 +83,9 @@ def leaves(d, prefix=()):
         yield prefix + (k,)
 
 
-LEAVES = {name: sorted(set(leaves(d))) for name, d in BASE.items()}
+# every [loop] key of the schema (fault keys too, which the built-in files leave out)
+LOOP_KEYS = [("loop", f.name) for f in __import__("dataclasses").fields(tvadapt.scenarios.schema.Loop)]
+LEAVES = {name: sorted(set(leaves(d)) | set(LOOP_KEYS)) for name, d in BASE.items()}
 
 
 def _numeric(v):
@@ -96,7 +98,8 @@ values = st.recursive(
     st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True), st.booleans(),
               st.sampled_from(["", "t", "3 + sin(t)", "sqrt(t)", "1/t", "exp(t)**8", "__import__('os')", "sin(", "hold",
                                "difference", "continuous", "robust", "x" * 50, "9**9**9", "log(2 + cos(40*t))"]),
-              st.floats(-1e3, 1e3), st.integers(0, 8)),
+              st.floats(-1e3, 1e3), st.integers(0, 8), st.sampled_from([1e-4, 0.01, 0.5, 1.0, 1e-300]),
+              st.lists(st.sampled_from([0.5, 10.0, 200.0, 1e300]), min_size=1, max_size=2)),
     lambda inner: st.one_of(st.lists(inner, max_size=3), st.dictionaries(st.sampled_from(["centre", "half_width", "offset", "amplitude",
                                                                                             "frequency", "I", "zz"]), inner, max_size=3)),
     max_leaves=6)
