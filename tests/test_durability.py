@@ -121,21 +121,33 @@ def test_every_writer_is_atomic():
     assert not hits, hits
 
 
-def test_same_scenario_and_seed_is_bitwise_identical_across_processes(tmp_path):
-    """Another process, same scenario and seed: the same bits (data checksum and every array)."""
+FAULTY = ["loop.position_noise=1e-4", "loop.dropout_probability=0.05", "loop.spike_probability=0.01", "loop.spike_size=0.01"]
+
+
+@pytest.mark.parametrize("faults", [False, True], ids=["ideal", "seeded-faults"])
+def test_same_scenario_and_seed_is_bitwise_identical_across_processes(tmp_path, faults):
+    """Another process, same scenario and seed: the same bits (data checksum and every array);
+    with seeded random faults too, and another seed then gives other bits."""
+    import dataclasses
+    if faults and "position_noise" not in {f.name for f in dataclasses.fields(tvadapt.scenarios.schema.Loop)}:
+        pytest.skip("this schema has no random fault keys")
+    settings = ["loop.duration=0.2", "loop.settle_time=0.1", "seed=7"] + (FAULTY if faults else [])
     code = ("import sys, tvadapt; from tvadapt.scenarios.io import with_settings; "
-            "sc = with_settings(tvadapt.scenario('paper-two-link'), ['loop.duration=0.2', 'loop.settle_time=0.1', 'seed=7']); "
+            f"sc = with_settings(tvadapt.scenario('paper-two-link'), {settings!r}); "
             "tvadapt.simulate(sc).to_netcdf(sys.argv[1])")
     p = subprocess.run([sys.executable, "-c", code, str(tmp_path / "a.nc")], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     from tvadapt.scenarios.io import with_settings
-    sc = with_settings(tvadapt.scenario("paper-two-link"), ["loop.duration=0.2", "loop.settle_time=0.1", "seed=7"])
+    sc = with_settings(tvadapt.scenario("paper-two-link"), settings)
     b = tvadapt.simulate(sc).to_netcdf(tmp_path / "b.nc")
     a, b = open_result(tmp_path / "a.nc"), open_result(b)
     assert a.attrs[DATA_CHECKSUM_ATTR] == b.attrs[DATA_CHECKSUM_ATTR]
     assert a.attrs["seed"] == 7
     for k in a.data_vars:
         np.testing.assert_array_equal(a[k].values, b[k].values)
+    if faults:
+        other = tvadapt.simulate(with_settings(sc, ["seed=8"]))
+        assert not np.array_equal(other.q_meas, a["q_meas"].values)
 
 
 KILL_ARGS = ["reproduce", "--only", "paper-single-link", "--workers", "1",
