@@ -108,10 +108,8 @@ def test_every_writer_is_atomic():
     pattern = re.compile(r"\.write_text\(|\.write_bytes\(|open\([^)]*[\"'][wa]b?[\"']|savefig\(|(?<!result)\.to_netcdf\(")
     # the two writers that are durable another way: the sweep's table is an append-only log (one
     # whole line per run, flush + fsync, a CRC per line, a torn last line dropped on open), and
-    # its .lock file is empty (held with flock, never read); the compiled engine's generated entry
-    # file in its cache is written to a mkstemp name and os.replace'd (atomic, not fsynced: a cache)
-    other_durable = {("table.py", 'open(self.path, "a", encoding="utf-8", newline="")'), ("driver.py", 'open(out / ".lock", "w")'),
-                     ("build.py", 'with os.fdopen(fd, "w") as fh:')}
+    # its .lock file is empty (held with flock, never read)
+    other_durable = {("table.py", 'open(self.path, "a", encoding="utf-8", newline="")'), ("driver.py", 'open(out / ".lock", "w")')}
     hits = []
     for p in src.rglob("*.py"):
         for i, line in enumerate(p.read_text().splitlines(), 1):
@@ -150,8 +148,9 @@ def test_same_scenario_and_seed_is_bitwise_identical_across_processes(tmp_path, 
         assert not np.array_equal(other.q_meas, a["q_meas"].values)
 
 
-KILL_ARGS = ["reproduce", "--only", "paper-single-link", "--workers", "1",
+KILL_ARGS = ["reproduce", "--only", "paper-single-link", "--only", "paper-two-link", "--workers", "1",
              "--set", "loop.duration=0.3", "--set", "loop.settle_time=0.1"]
+KILL_RUNS = 10
 
 
 def _check_whole(out):
@@ -169,38 +168,57 @@ def _check_whole(out):
             raise AssertionError(f"unexpected file {f}")
 
 
+def _kill_moment(proc, out, rng, mode):
+    """Wait for a random moment of the work: right after the n-th new result file, or in the middle
+    of a write (a temporary present), or a random time; the runs are too quick to hit by time alone."""
+    start = len(list(out.glob("runs/*/result.nc")))
+    target = start + rng.randint(0, 2)
+    delay = rng.uniform(0.0, 0.3)
+    deadline = time.monotonic() + 60
+    while proc.poll() is None and time.monotonic() < deadline:
+        if mode == "mid-write" and list(out.rglob(".*.tmp")):
+            return
+        if mode == "after-results" and len(list(out.glob("runs/*/result.nc"))) >= target:
+            time.sleep(delay)
+            return
+        if mode == "random-time":
+            time.sleep(rng.uniform(0.5, 2.5))
+            return
+        time.sleep(0.005)
+
+
 def test_sigkill_at_random_moments_then_resume(tmp_path):
-    """Kill `reproduce` (its whole process group) with SIGKILL 10 times at random moments; every file
-    present is whole after each kill; a final rerun completes with each run once and the same bits
-    as an uninterrupted run."""
+    """Kill `reproduce` (its whole process group) with SIGKILL 10 times at random moments (after a
+    random number of new results, in the middle of a write, or at a random time); every file present
+    is whole after each kill; a final rerun completes with each run once and the same bits as an
+    uninterrupted run."""
     ref = tmp_path / "ref"
-    run_cli(*KILL_ARGS, "--out", str(tmp_path / "warm"))  # compiles the loop into numba's cache if it is cold (docs/engine.md)
-    t = time.monotonic()
-    p = run_cli(*KILL_ARGS, "--out", str(ref))
-    wall = time.monotonic() - t  # kills land anywhere in a run of this length, on a busy machine or not
+    p = run_cli(*KILL_ARGS, "--out", str(ref))  # also compiles the loop into numba's cache if it is cold (docs/engine.md)
     assert p.returncode == 0, p.stderr
     out = tmp_path / "killed"
+    out.mkdir()
     rng = random.Random(11)
-    saved_after_kill = []
-    for _ in range(10):
+    saved_after_kill, killed = [], 0
+    for i in range(10):
         proc = subprocess.Popen([sys.executable, "-m", "tvadapt.cli", *KILL_ARGS, "--out", str(out)],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-        time.sleep(rng.uniform(0.15, 0.95) * wall)
+        _kill_moment(proc, out, rng, ("after-results", "mid-write", "random-time")[i % 3])
         try:
             os.killpg(proc.pid, signal.SIGKILL)
+            killed += 1
         except ProcessLookupError:  # it had finished
             pass
         proc.wait()
-        if out.exists():
-            _check_whole(out)
-            saved_after_kill.append(len(list(out.glob("runs/*/result.nc"))))
-    assert any(0 < k < 5 for k in saved_after_kill), saved_after_kill  # some kills landed mid-way
+        _check_whole(out)
+        saved_after_kill.append(len(list(out.glob("runs/*/result.nc"))))
+    assert killed >= 10 or saved_after_kill[-1] == KILL_RUNS, (killed, saved_after_kill)
+    assert sum(0 < k < KILL_RUNS for k in saved_after_kill) >= 3, saved_after_kill  # kills landed mid-way
     p = run_cli(*KILL_ARGS, "--out", str(out))
     assert p.returncode == 0, p.stderr
     _check_whole(out)
     assert not list(out.rglob("*.tmp"))
     runs = sorted(d.name for d in (out / "runs").iterdir())
-    assert runs == sorted(d.name for d in (ref / "runs").iterdir()) and len(runs) == 5
+    assert runs == sorted(d.name for d in (ref / "runs").iterdir()) and len(runs) == KILL_RUNS
     for name in runs:
         assert sorted(f.name for f in (out / "runs" / name).iterdir()) == ["metrics.json", "result.nc"]
         a, b = open_result(out / "runs" / name / "result.nc"), open_result(ref / "runs" / name / "result.nc")
