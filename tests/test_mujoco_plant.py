@@ -95,10 +95,10 @@ def test_F_term_is_M_of_the_mass_rate_times_dq():
     for t in rng.uniform(0, 3, 20):
         q, dq = rng.uniform(-np.pi, np.pi, 3), rng.normal(0, 2, 3)
         mj.reset(q, dq)
-        mj.set_masses(t)
+        mj.set_masses(bank.value(t))
         rate = bank.derivative(t, 1)
         expect = urdf.mass_matrix(q, urdf.parameter_rates_of(rate)) @ dq
-        assert np.abs(mj.parameter_force(t) - expect).max() < 1e-9
+        assert np.abs(mj.parameter_force(bank.derivative(t, 1)) - expect).max() < 1e-9
         assert mj.model.body_mass[-1] == pytest.approx(bank.value(t)[0])
 
 
@@ -152,5 +152,5 @@ def test_filling_arm_with_a_ramping_payload_matches_the_builtin_plant(monkeypatc
     rb, rm = tvadapt.simulate(sc), tvadapt.simulate(scm)
     assert np.abs(rb.q - rm.q).max() < 1e-4
     assert np.abs(rb.e).max() > 1e-2  # the payload does disturb the loop
-    monkeypatch.setattr(MujocoPlant, "parameter_force", lambda self, t: np.zeros(self.n))
+    monkeypatch.setattr(MujocoPlant, "parameter_force", lambda self, rate: np.zeros(self.n))
     assert np.abs(rb.q - tvadapt.simulate(scm).q).max() > 1e-3

@@ -141,25 +141,20 @@ class MujocoPlant:
         self.masses = SineBank([physical[p] for p in names]) if names else None
         self.jacp = np.zeros((3, m.nv))
         self.jacr = np.zeros((3, m.nv))
-        self.set_masses(0.0)
+        if self.masses is not None:
+            self.set_masses(self.masses.value(0.0))
 
-    def set_masses(self, t: float) -> None:
-        """Body masses and inertias at ``t``, then MuJoCo's derived constants (mj_setConst)."""
-        if self.masses is None:
-            return
-        mass = self.masses.value(t)
+    def set_masses(self, mass) -> None:
+        """Body masses (one per varying body) and their inertias, then MuJoCo's derived constants (mj_setConst)."""
         for (b, per_kg), mb in zip(self.bodies, mass, strict=True):
             self.model.body_mass[b] = mb
             self.model.body_inertia[b] = per_kg * mb
         _mujoco().mj_setConst(self.model, self.scratch)
 
-    def parameter_force(self, t: float) -> np.ndarray:
-        """F dq = M(q, dphi/dt) dq of (1) for the varying bodies, at the current state (kinematics must be current)."""
+    def parameter_force(self, rate) -> np.ndarray:
+        """F dq = M(q, dphi/dt) dq of (1) for the varying bodies' mass rates, at the current state (kinematics must be current)."""
         out = np.zeros(self.n)
-        if self.masses is None:
-            return out
         mujoco = _mujoco()
-        rate = self.masses.derivative(t, 1)
         d, dq = self.data, self.data.qvel
         for (b, per_kg), mdot in zip(self.bodies, rate, strict=True):
             if mdot == 0.0:
@@ -170,6 +165,16 @@ class MujocoPlant:
             out += mdot * (self.jacp.T @ (self.jacp @ dq) + self.jacr.T @ (R @ (per_kg * (R.T @ w))))
         return out
 
+    def tabulate(self, t0: float, steps: int) -> None:
+        """Masses, mass rates and d(t) at the midpoints of ``steps`` MuJoCo steps from ``t0``, before the loop
+        (vectorised ``values(times, order)``, as the shared signal interface intends)."""
+        times = t0 + (np.arange(steps) + 0.5) * self.h
+        self.times = times
+        self.dist_tab = self.disturbance.values(times, 0)
+        if self.masses is not None:
+            self.mass_tab = self.masses.values(times, 0)
+            self.rate_tab = self.masses.values(times, 1)
+
     def reset(self, q0, dq0) -> None:
         mujoco = _mujoco()
         mujoco.mj_resetData(self.model, self.data)
@@ -177,21 +182,23 @@ class MujocoPlant:
         self.data.qvel[:] = dq0
         mujoco.mj_forward(self.model, self.data)
 
-    def advance(self, t: float, tau, nsub: int):
-        """Hold joint torques ``tau`` over ``nsub`` MuJoCo steps from time ``t``; return the torque the joints received."""
+    def advance(self, k: int, tau, nsub: int):
+        """Hold joint torques ``tau`` over MuJoCo steps ``k*nsub .. (k+1)*nsub - 1`` of the table; return the state
+        and the torque the joints received."""
         mujoco = _mujoco()
-        m, d, h = self.model, self.data, self.h
+        m, d = self.model, self.data
         direct = np.where(self.actuator < 0, tau, 0.0)
         has = self.actuator >= 0
         d.ctrl[self.actuator[has]] = tau[has] / self.gear[has]
         received = None
-        for i in range(nsub):
-            tm = t + (i + 0.5) * h
-            self.set_masses(tm)
+        for i in range(k * nsub, (k + 1) * nsub):
+            force = direct + self.dist_tab[i]
             if self.masses is not None:
+                self.set_masses(self.mass_tab[i])
                 mujoco.mj_kinematics(m, d)
                 mujoco.mj_comPos(m, d)
-            d.qfrc_applied[:] = direct + self.disturbance.value(tm) - self.parameter_force(tm)
+                force = force - self.parameter_force(self.rate_tab[i])
+            d.qfrc_applied[:] = force
             mujoco.mj_step(m, d)
             if received is None:
                 received = d.qfrc_actuator + direct
@@ -235,6 +242,7 @@ def _simulate(scenario: Scenario, controller: str | None) -> Result:
         log["d_true"] = np.full((N, nc), np.nan)
     t0_log = np.zeros(N)
     mj.reset(plant.q0, plant.dq0)
+    mj.tabulate(0.0, N * nsub)
     q, dq = plant.q0.copy(), plant.dq0.copy()
     state = init_state(D)
     q_prev = quantise(q, cpr)
@@ -265,7 +273,7 @@ def _simulate(scenario: Scenario, controller: str | None) -> Result:
             received = tau_app
             q_next = dq_next = None
         else:
-            q_next, dq_next, received = mj.advance(t, tau_app, nsub)
+            q_next, dq_next, received = mj.advance(k, tau_app, nsub)
         row = dict(q=q, dq=dq, q_meas=q_meas, dq_meas=dq_meas, qd=D.desired.value(t),
                    dqd=D.desired.derivative(t, 1), tau=received, tau_cmd=tau_cmd, robust=info.robust,
                    s=info.s, theta=theta_before, phi_hat=phi_hat, d_hat=d_hat)
