@@ -194,7 +194,8 @@ class MujocoPlant:
         for i in range(k * nsub, (k + 1) * nsub):
             force = direct + self.dist_tab[i]
             if self.masses is not None:
-                self.set_masses(self.mass_tab[i])
+                if i == 0 or np.any(self.mass_tab[i] != self.mass_tab[i - 1]):  # constant between ramps: nothing to redo
+                    self.set_masses(self.mass_tab[i])
                 mujoco.mj_kinematics(m, d)
                 mujoco.mj_comPos(m, d)
                 force = force - self.parameter_force(self.rate_tab[i])
