@@ -31,6 +31,8 @@ def test_layout(out):
     if importlib.util.find_spec("mujoco"):  # beyond the paper: the MuJoCo plant
         for name in ("paper-two-link-mujoco", "paper-two-link-ideal-mujoco"):
             assert (out / "runs" / f"{name}__taylor-adaptive" / "metrics.json").exists()
+        for c in CONTROLLER_NAMES:
+            assert (out / "runs" / f"filling-arm-mujoco__{c}" / "metrics.json").exists()
         assert "## Beyond the paper: the MuJoCo plant" in (out / "summary.md").read_text()
     for c in CONTROLLER_NAMES:  # beyond the paper
         assert (out / "runs" / f"filling-arm__{c}" / "metrics.json").exists()

@@ -32,12 +32,15 @@ VARIANTS = (
 )
 
 # beyond the paper: the same closed loops with MuJoCo integrating the plant (extra 'mujoco'; skipped
-# without it). (label, base scenario, settings, built-in run it is compared with)
+# without it). (label, base scenario, settings, built-in run it is compared with, controllers)
+_MJ_TWO_LINK = {"plant.simulator": "mujoco", "plant.mjcf": "two-link"}
+_MJ_FILLING_ARM = {"plant.simulator": "mujoco", "plant.mjcf": "filling-arm", "plant.mujoco_bodies": {"payload": "m_p"}}
 MUJOCO_VARIANTS = (
-    ("paper-two-link-mujoco", "paper-two-link",
-     {"plant.simulator": "mujoco", "plant.mjcf": "two-link", "name": "paper-two-link-mujoco"}, "paper-two-link"),
-    ("paper-two-link-ideal-mujoco", "paper-two-link-ideal",
-     {"plant.simulator": "mujoco", "plant.mjcf": "two-link", "name": "paper-two-link-ideal-mujoco"}, "paper-two-link-ideal"),
+    ("paper-two-link-mujoco", "paper-two-link", {**_MJ_TWO_LINK, "name": "paper-two-link-mujoco"}, "paper-two-link",
+     ("taylor-adaptive",)),
+    ("paper-two-link-ideal-mujoco", "paper-two-link-ideal", {**_MJ_TWO_LINK, "name": "paper-two-link-ideal-mujoco"},
+     "paper-two-link-ideal", ("taylor-adaptive",)),
+    ("filling-arm-mujoco", "filling-arm", {**_MJ_FILLING_ARM, "name": "filling-arm-mujoco"}, "filling-arm", CONTROLLER_NAMES),
 )
 
 
@@ -110,9 +113,10 @@ def jobs(out: Path, common=(), only=None):
         if only is None or label in only:
             yield (base, settings, "taylor-adaptive", str(out), list(common))
     if have_mujoco():
-        for label, base, settings, _cmp in MUJOCO_VARIANTS:
+        for label, base, settings, _cmp, controllers in MUJOCO_VARIANTS:
             if only is None or label in only:
-                yield (base, settings, "taylor-adaptive", str(out), list(common))
+                for c in controllers:
+                    yield (base, settings, c, str(out), list(common))
     for name in BEYOND_SCENARIOS:
         if only is None or name in only:
             for c in CONTROLLER_NAMES:
@@ -237,16 +241,23 @@ def summary(runs, seconds, table, figures, total) -> str:
 
 
 def mujoco_section(runs) -> list[str]:
-    """Beyond the paper: link-1 peak error on the built-in plant against the MuJoCo plant, same loop and law."""
-    rows = [(label, cmp) for label, _b, _s, cmp in MUJOCO_VARIANTS if (label, "taylor-adaptive") in runs]
+    """Beyond the paper: peak errors on the built-in plant against the MuJoCo plant, same loop and law."""
+    rows = [(label, cmp, c) for label, _b, _s, cmp, controllers in MUJOCO_VARIANTS for c in controllers
+            if (label, c) in runs and (cmp, c) in runs]
     if not rows:
         return []
     out = ["", "## Beyond the paper: the MuJoCo plant", "",
-           "The same closed loop (taylor-adaptive) with MuJoCo (RK4, step = loop.substep) integrating the MJCF "
-           "`two-link` instead of tvadapt's RK4 on (29)-(31). Link-1 peak error after settling:", "",
-           "| scenario | built-in (rad) | MuJoCo (rad) | MuJoCo / built-in |", "|---|---|---|---|"]
-    for label, cmp in rows:
-        pm = (runs[(label, "taylor-adaptive")][1]["peak_error_settled"] or [float("nan")])[0]
-        pb = (runs[(cmp, "taylor-adaptive")][1]["peak_error_settled"] or [float("nan")])[0] if (cmp, "taylor-adaptive") in runs else float("nan")
-        out.append(f"| {label} | {pb:.3e} | {pm:.3e} | {pm / pb:.3f} |")
+           "The same closed loops with MuJoCo (the MJCF's integrator, RK4, at step = loop.substep) integrating the "
+           "shipped MJCF (`two-link`, `filling-arm`) instead of tvadapt's RK4 on the model; MuJoCo's friction is "
+           "its `frictionloss` constraint, not sgn (docs/mujoco.md). Peak error after settling, per joint:", "",
+           "| scenario | controller | built-in (rad) | MuJoCo (rad) | MuJoCo / built-in |", "|---|---|---|---|---|"]
+
+    def peaks(key):
+        return runs[key][1]["peak_error_settled"] or [float("nan")]
+
+    for label, cmp, c in rows:
+        pb, pm = peaks((cmp, c)), peaks((label, c))
+        fmt = " / ".join
+        out.append(f"| {label} | {c} | {fmt(f'{x:.3e}' for x in pb)} | {fmt(f'{x:.3e}' for x in pm)} | "
+                   f"{fmt(f'{m / b:.3f}' for m, b in zip(pm, pb, strict=True))} |")
     return out
