@@ -137,6 +137,8 @@ def test_bad_mujoco_settings_are_one_line_errors():
         tvadapt.simulate(with_settings(base, {**MJ, "plant.mjcf": "filling-arm"}))
     with pytest.raises(ScenarioError, match="plant.mjcf"):
         load_mjcf(__file__)  # not MJCF
+    with pytest.raises(ScenarioError, match="loop.spike_size"):
+        tvadapt.simulate(with_settings(base, {**MJ, "loop.spike_probability": 0.1}))
 
 
 def test_filling_arm_with_a_ramping_payload_matches_the_builtin_plant(monkeypatch):
@@ -154,3 +156,35 @@ def test_filling_arm_with_a_ramping_payload_matches_the_builtin_plant(monkeypatc
     assert np.abs(rb.e).max() > 1e-2  # the payload does disturb the loop
     monkeypatch.setattr(MujocoPlant, "parameter_force", lambda self, rate: np.zeros(self.n))
     assert np.abs(rb.q - tvadapt.simulate(scm).q).max() > 1e-3
+
+
+def test_loop_faults_act_as_in_the_engine():
+    """Noise, spikes, drop-outs and a slew limit with the scenario's seed: the same draws on both plants,
+    so the two runs stay as close as without faults; a velocity limit stops the run the same way."""
+    faults = {"loop.position_noise": 2e-5, "loop.spike_probability": 0.01, "loop.spike_size": 1e-3,
+              "loop.dropout_probability": 0.05, "loop.rate_limit": [1e4, 1e3]}
+    sc = with_settings(tvadapt.scenario("paper-two-link-ideal"), {"loop.duration": 0.5, "loop.settle_time": 0.0, **faults})
+    rb, rm = tvadapt.simulate(sc), tvadapt.simulate(with_settings(sc, MJ))
+    assert np.array_equal(rb.q_meas[0] - rb.q[0], rm.q_meas[0] - rm.q[0])  # the same noise and spike draws
+    assert np.any(np.abs(rb.q_meas - rb.q) > 5e-4)  # spikes happened
+    held_b, held_m = (np.all(r.tau[1:] == r.tau[:-1], axis=1) for r in (rb, rm))  # lost commands: torque held
+    assert held_b.sum() > 5 and np.array_equal(held_b, held_m)
+    assert np.abs(np.diff(rm.tau, axis=0)).max(axis=0) == pytest.approx([1e4 * 0.002, 1e3 * 0.002])  # the slew limit binds
+    clean = with_settings(sc, {"loop.position_noise": 0.0, "loop.spike_probability": 0.0, "loop.dropout_probability": 0.0,
+                               "loop.rate_limit": []})
+    gap_clean = np.abs(tvadapt.simulate(clean).q - tvadapt.simulate(with_settings(clean, MJ)).q).max()
+    assert np.abs(rb.q - rm.q).max() < max(10 * gap_clean, 1e-6)
+    stop = with_settings(sc, {**MJ, "loop.velocity_limit": [1.0, 1e3]})
+    r = tvadapt.simulate(stop)
+    assert r.status == "diverged" and "loop.velocity_limit" in r.message and not r.complete
+    assert r.t.shape[0] == tvadapt.simulate(with_settings(stop, {"plant.simulator": "builtin"})).t.shape[0]
+
+
+def test_compiled_and_python_controller_give_the_same_run_bit_for_bit():
+    pytest.importorskip("numba")
+    from tvadapt.mujoco_plant import simulate_mujoco
+
+    sc = with_settings(tvadapt.scenario("paper-two-link"), {**MJ, "loop.duration": 0.3, "loop.settle_time": 0.0})
+    a, b = simulate_mujoco(sc, engine="python"), simulate_mujoco(sc, engine="compiled")
+    for k in ("q", "dq", "q_meas", "dq_meas", "tau", "tau_cmd", "theta", "s", "robust", "phi_hat", "d_hat"):
+        assert np.array_equal(getattr(a, k), getattr(b, k), equal_nan=True), k

@@ -5,8 +5,9 @@ Scenario keys (``[plant]``): ``simulator = "mujoco"``, ``mjcf`` (a shipped asset
 follows that parameter's signal (``[plant] physical``) and its inertia scales with the mass.
 
 What the loop does, per control period ``Ts`` (the same loop as :mod:`tvadapt.simulate`, with the
-same sensing functions of :mod:`tvadapt.sensing` and the same controller,
-:func:`tvadapt.controllers.law.step`): quantise the position, difference and filter the velocity,
+same sensing functions of :mod:`tvadapt.sensing` and the same controller: the engine's
+``control_step``, which :func:`tvadapt.controllers.law.step` runs, compiled when numba is there):
+quantise the position, difference and filter the velocity,
 run the law, delay and saturate the command, hold it (zero-order hold) over ``Ts / substep``
 MuJoCo steps of ``substep`` seconds with the MJCF's integrator (the shipped assets use RK4).
 
@@ -34,7 +35,10 @@ Per MuJoCo step:
   received).
 
 External signals and masses are frozen over each MuJoCo step at its midpoint (second order in the
-step), and the F term at the step's start velocity. This loop is plain Python over MuJoCo calls.
+step), and the F term at the step's start velocity. The ``[loop]`` faults (position noise and
+spikes, lost commands, slew rate, position and velocity limits) act as in tvadapt's engine, with
+the same random draws (:func:`tvadapt.engine.faults.fault_tables`). This loop is plain Python over
+MuJoCo calls (not compiled).
 """
 
 from __future__ import annotations
@@ -45,7 +49,8 @@ import numpy as np
 
 from .assets import asset_path
 from .controllers.factory import build_design
-from .controllers.law import estimated_functions, init_state, step
+from .controllers.law import ControllerState, estimated_functions, init_state
+from .engine.faults import fault_tables
 from .errors import ScenarioError
 from .lyapunov import lyapunov_function
 from .plant import Plant
@@ -206,18 +211,25 @@ class MujocoPlant:
         return d.qpos.copy(), d.qvel.copy(), received.copy()
 
 
-def simulate_mujoco(scenario: Scenario, controller: str | None = None, progress: bool | None = None) -> Result:
-    """:func:`tvadapt.simulate.simulate` with MuJoCo integrating the plant (``[plant] simulator = "mujoco"``)."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        return _simulate(scenario, controller)
+def simulate_mujoco(scenario: Scenario, controller: str | None = None, progress: bool | None = None,
+                    engine: str = "auto") -> Result:
+    """:func:`tvadapt.simulate.simulate` with MuJoCo integrating the plant (``[plant] simulator = "mujoco"``).
+
+    The controller is the engine's ``control_step`` (the function :func:`tvadapt.controllers.law.step`
+    runs), compiled when ``engine`` allows it (as for the built-in plant), else run by Python.
+    """
+    if engine not in ("auto", "compiled", "python"):
+        raise ValueError(f"engine must be 'auto', 'compiled' or 'python', got {engine!r}")
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return _simulate(scenario, controller, engine)
 
 
-def _simulate(scenario: Scenario, controller: str | None) -> Result:
-    from .simulate import check_loop
+def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result:
+    from .engine.pack import design_arrays
+    from .simulate import check_loop, kernel_for
 
     nsub = check_loop(scenario)
     L = scenario.loop
-    _check_supported(L)
     Tc = scenario.loop.substep if L.mode == "continuous" else L.Ts
     plant = Plant.from_spec(scenario.plant_spec)  # the same plant on tvadapt's side: design, true phi(t), V
     mj = MujocoPlant(scenario.plant_spec, plant.n, Tc / nsub, plant.dist)
@@ -234,6 +246,9 @@ def _simulate(scenario: Scenario, controller: str | None) -> Result:
     cpr = 0 if continuous else L.counts_per_rev
     diff_vel = (L.velocity == "difference") and not continuous
     delay = 0 if continuous else L.delay
+    # the [loop] faults: validated and drawn by the engine's own function (same streams, same draws)
+    faults = fault_tables(scenario, N, n, continuous)
+    rate = faults.rate_limit * Tc if faults.rate_limit.size else None
 
     log = {k: np.full((N, w), np.nan) for k, w in dict(
         q=n, dq=n, q_meas=n, dq_meas=n, qd=nc, dqd=nc, tau=n, tau_cmd=n, robust=nc, s=nc,
@@ -242,6 +257,11 @@ def _simulate(scenario: Scenario, controller: str | None) -> Result:
         log["phi_true"] = np.full((N, D.model.m), np.nan)
         log["d_true"] = np.full((N, nc), np.nan)
     t0_log = np.zeros(N)
+    K = kernel_for(plant.model, D.model, engine)
+    A = design_arrays(D)
+    grid = np.arange(N) * Tc
+    qd_tab, dqd_tab, ddqd_tab = (np.ascontiguousarray(D.desired.values(grid, o)) for o in (0, 1, 2))
+    tau_cmd_buf, s_buf, robust_buf = np.empty(n), np.empty(nc), np.empty(nc)
     mj.reset(plant.q0, plant.dq0)
     mj.tabulate(0.0, N * nsub)
     q, dq = plant.q0.copy(), plant.dq0.copy()
@@ -249,11 +269,14 @@ def _simulate(scenario: Scenario, controller: str | None) -> Result:
     q_prev = quantise(q, cpr)
     v_filt = dq.copy()
     pending = [np.zeros(n)] * delay
+    tau_app = np.zeros(n)  # before the first sample the actuator holds 0
     status, message, done = "ok", "", N
     t_wall = time.monotonic()
     for k in range(N):
         t = k * Tc
         q_meas = quantise(q, cpr)
+        if faults.position_faults:
+            q_meas = q_meas + faults.noise[k] + faults.spikes[k]
         if diff_vel:
             dq_meas = velocity_estimate(q_meas, q_prev, v_filt, Tc, alpha) if k > 0 else v_filt
             v_filt = dq_meas
@@ -262,22 +285,30 @@ def _simulate(scenario: Scenario, controller: str | None) -> Result:
         q_prev = q_meas
         phi_hat, d_hat = estimated_functions(D, state.theta, state.count * Tc)
         theta_before, t0_before = state.theta, state.t0
-        tau_cmd, state, info = step(D, state, t, q_meas, dq_meas)
+        theta, count, t_start = K.control_step(A, state.theta, state.count, state.t0, qd_tab[k], dqd_tab[k], ddqd_tab[k],
+                                               q_meas, dq_meas, tau_cmd_buf, s_buf, robust_buf)
+        state = ControllerState(theta, int(count), float(t_start))
+        tau_cmd = tau_cmd_buf.copy()
+        # actuator: delay, drop-out (the last applied torque held), saturation, slew rate (as tvadapt.engine.kernel)
         if delay:
             pending.append(tau_cmd)
-            tau_app = pending.pop(0)
+            late = pending.pop(0)
         else:
-            tau_app = tau_cmd
+            late = tau_cmd
+        prev = tau_app
+        if not faults.dropout[k]:
+            tau_app = late
         tau_app = saturate(tau_app, limit)
+        if rate is not None:
+            tau_app = np.clip(tau_app, prev - rate, prev + rate)
         if not (np.all(np.isfinite(tau_app)) and np.all(np.isfinite(state.theta))):
             status, message, done = "diverged", f"non-finite torque or estimate at t = {t:.6g} s: tau = {tau_app}", k + 1
             received = tau_app
             q_next = dq_next = None
         else:
             q_next, dq_next, received = mj.advance(k, tau_app, nsub)
-        row = dict(q=q, dq=dq, q_meas=q_meas, dq_meas=dq_meas, qd=D.desired.value(t),
-                   dqd=D.desired.derivative(t, 1), tau=received, tau_cmd=tau_cmd, robust=info.robust,
-                   s=info.s, theta=theta_before, phi_hat=phi_hat, d_hat=d_hat)
+        row = dict(q=q, dq=dq, q_meas=q_meas, dq_meas=dq_meas, qd=qd_tab[k], dqd=dqd_tab[k], tau=received,
+                   tau_cmd=tau_cmd, robust=robust_buf, s=s_buf, theta=theta_before, phi_hat=phi_hat, d_hat=d_hat)
         if view is not None:
             row["phi_true"], row["d_true"] = view(t, q, dq, received)
         for key, v in row.items():
@@ -289,6 +320,14 @@ def _simulate(scenario: Scenario, controller: str | None) -> Result:
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
             status, message, done = "diverged", f"non-finite state at t = {t + Tc:.6g} s: q = {q}, dq = {dq}", k + 1
             break
+        if faults.position_limit.size and np.any(np.abs(q) > faults.position_limit):
+            status, done = "diverged", k + 1
+            message = f"position beyond loop.position_limit = {faults.position_limit} rad at t = {t + Tc:.6g} s: q = {q}"
+            break
+        if faults.velocity_limit.size and np.any(np.abs(dq) > faults.velocity_limit):
+            status, done = "diverged", k + 1
+            message = f"velocity beyond loop.velocity_limit = {faults.velocity_limit} rad/s at t = {t + Tc:.6g} s: dq = {dq}"
+            break
     times = np.arange(done) * Tc
     log = {k: v[:done] for k, v in log.items()}
     V = lyapunov_function(D, plant, times, t0_log[:done], log) if view is not None else None
@@ -299,11 +338,3 @@ def _simulate(scenario: Scenario, controller: str | None) -> Result:
     return Result(scenario=scenario, controller=D.name, design=D, t=times, t0=t0_log[:done],
                   V=V, status=status, message=message, complete=(done == N), extra=extra, **log)
 
-
-def _check_supported(L) -> None:
-    """Loop options this plant does not implement are errors, never silently ignored."""
-    for key, off in (("position_noise", 0.0), ("spike_probability", 0.0), ("dropout_probability", 0.0),
-                     ("rate_limit", ()), ("position_limit", ()), ("velocity_limit", ())):
-        v = getattr(L, key, off)
-        if v not in (off, 0, (), None):
-            raise ScenarioError(f"loop.{key}: not supported with plant.simulator = 'mujoco' (use the built-in plant)")

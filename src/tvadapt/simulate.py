@@ -56,7 +56,7 @@ def simulate(scenario: Scenario, controller: str | None = None, progress: bool |
         raise ValueError(f"engine must be 'auto', 'compiled' or 'python', got {engine!r}")
     if scenario.plant_spec.simulator == "mujoco":  # the plant integrated by MuJoCo, same loop (tvadapt.mujoco_plant)
         from .mujoco_plant import simulate_mujoco
-        return simulate_mujoco(scenario, controller, progress)
+        return simulate_mujoco(scenario, controller, progress, engine)
     # overflow on the way to a divergence is expected and reported through the status
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         return _simulate(scenario, controller, progress, engine)
