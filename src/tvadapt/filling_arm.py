@@ -56,20 +56,26 @@ def figure(results: dict, path=None):
     any_r = next(iter(results.values()))
     t = any_r.t
     n = any_r.q.shape[1]
-    for name, r in results.items():
+    order = sorted(results, key=lambda c: c != "robust")  # the robust law's chattering torque behind the others
+    for name in order:
+        r = results[name]
         col = P.controller_colour(name)
+        back = name == "robust"
         for j in range(n):
-            axes[j, 0].plot(r.t, r.e[:, j], color=col, lw=0.8, label=name)
-            axes[j, 1].plot(r.t, r.tau[:, j], color=col, lw=0.6, label=name)
+            axes[j, 0].semilogy(r.t, np.abs(r.e[:, j]), color=col, lw=0.8, label=name)
+            axes[j, 1].plot(r.t, r.tau[:, j], color=col, lw=0.4 if back else 0.8, alpha=0.35 if back else 1.0,
+                            label=name + (" (chatters; behind)" if back else ""), zorder=1 if back else 2)
     for j in range(n):
-        axes[j, 0].set_ylabel(f"$e_{j + 1}$ (rad)")
+        axes[j, 0].set_ylabel(f"$|e_{j + 1}|$ (rad)")
         axes[j, 1].set_ylabel(rf"$\tau_{j + 1}$ (N m)")
-        peak = max(np.abs(r.e[r.t >= r.scenario.loop.settle_time, j]).max() for r in results.values() if r.t.size)
-        axes[j, 0].set_ylim(-1.3 * peak, 1.3 * peak)
+        settled = [np.abs(r.e[r.t >= r.scenario.loop.settle_time, j]) for r in results.values()]
+        hi = max(x.max() for x in settled if x.size)
+        axes[j, 0].set_ylim(hi * 1e-4, hi * 3)
         axes[j, 0].axvspan(0, any_r.scenario.loop.settle_time, color=P.SETTLE_COLOUR, lw=0)
-        axes[j, 0].set_title(f"joint {j + 1}: tracking error (grey: before settling, off scale)")
+        axes[j, 0].set_title(f"joint {j + 1}: tracking error (grey: before settling)")
         axes[j, 1].set_title(f"joint {j + 1}: applied torque")
-    axes[0, 0].legend(fontsize=7, ncol=2, loc="upper right")
+    axes[0, 0].legend(fontsize=7, ncol=3, loc="lower right")
+    axes[0, 1].legend(fontsize=7, ncol=2, loc="upper left")
     names = any_r.design.model.parameter_names
     k = names.index("m_p")
     ax = axes[3, 0]
