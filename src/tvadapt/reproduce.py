@@ -154,7 +154,8 @@ def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()
     todo = list(jobs(out, settings, only))
     from .models import get_model
     for name in BEYOND_SCENARIOS:  # derive (or load) the models once, before the workers need them
-        get_model(load_scenario(name).plant_spec.model)
+        if only is None or name in only:
+            get_model(load_scenario(name).plant_spec.model)
     runs, seconds = {}, {}
     t_start = time.monotonic()
     log.write(f"tvadapt reproduce: {len(todo)} runs on {workers} worker(s) into {out}/\n")
