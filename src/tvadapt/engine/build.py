@@ -19,11 +19,13 @@ in a new process. ``<cache>`` is ``$TVADAPT_CACHE_DIR`` or ``~/.cache/tvadapt``.
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import inspect
 import os
 import platform
 import sys
+import textwrap
 import types
 from pathlib import Path
 
@@ -42,7 +44,7 @@ CORE_MODULES = SHARED_MODULES + (two_link, reduction, kernel)
 _SHARED: dict = {}
 # kernel functions that take the Design or loop struct: passing a struct of ~40 arrays to a compiled call costs a
 # reference-count update per array, so these are inlined into their callers (measured: docs/engine.md)
-INLINE = ("control_step", "residues", "interval_reset", "estimated_functions")
+INLINE = ("control_step", "residues", "interval_reset", "estimated_functions", "rk4_substep", "plant_acceleration", "solve_small", "power")
 MODEL_FUNCTIONS = ("mass_matrix", "coriolis_matrix", "gravity", "regressor", "inertia_regressor")
 ENTRIES = ("run_loop", "realtime_step", "control_step")
 
@@ -110,12 +112,59 @@ def _shared_namespace(mod, compiled: bool) -> dict:
     return _SHARED[key]
 
 
+def _alloc_kind(node):
+    """'empty' or 'zeros' for a call ``np.empty(...)``/``np.zeros(...)``, else None."""
+    if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr in ("empty", "zeros")
+            and isinstance(node.func.value, ast.Name) and node.func.value.id in ("np", "numpy")):
+        return node.func.attr
+    return None
+
+
+def into_source(f) -> str:
+    """Source of ``<f>_into(*args, _out)``: ``f`` writing its result into ``_out`` instead of allocating it.
+
+    The model contract's functions allocate their result (``X = np.empty(shape)``, fill it, ``return
+    X``; or ``return np.zeros(shape)``); a compiled allocation costs about as much as the arithmetic of
+    a 2x2 model, so the loop calls this form with preallocated arrays. The rewrite is mechanical (the
+    allocation becomes ``X = _out``, plus ``_out.fill(0.0)`` for ``zeros``) and keeps every other
+    statement; a function of any other form gets a wrapper that copies its result into ``_out``.
+    """
+    src = textwrap.dedent(inspect.getsource(f))
+    fn = ast.parse(src).body[0]
+    args = ", ".join(a.arg for a in fn.args.args)
+    wrapper = f"def {f.__name__}_into({args}, _out):\n    _out[:] = {f.__name__}({args})\n    return _out\n"
+    if not isinstance(fn, ast.FunctionDef) or fn.decorator_list or fn.args.vararg or fn.args.kwarg or fn.args.kwonlyargs:
+        return wrapper
+    body, ret = fn.body, fn.body[-1]
+    if not isinstance(ret, ast.Return) or ret.value is None or sum(isinstance(n, ast.Return) for n in ast.walk(fn)) != 1:
+        return wrapper
+    if _alloc_kind(ret.value) == "zeros":
+        fn.body = body[:-1] + ast.parse("_out.fill(0.0)\nreturn _out").body
+    elif isinstance(ret.value, ast.Name):
+        name = ret.value.id
+        binds = [n for n in ast.walk(fn) if isinstance(n, ast.Name) and n.id == name and isinstance(n.ctx, ast.Store)]
+        top = [i for i, st in enumerate(body) if isinstance(st, ast.Assign) and len(st.targets) == 1
+               and isinstance(st.targets[0], ast.Name) and st.targets[0].id == name and _alloc_kind(st.value)]
+        if len(binds) != 1 or len(top) != 1:
+            return wrapper
+        i = top[0]
+        kind = _alloc_kind(body[i].value)
+        fn.body = body[:i] + ast.parse(f"{name} = _out" + ("\n_out.fill(0.0)" if kind == "zeros" else "")).body + body[i + 1:]
+    else:
+        return wrapper
+    fn.name = f"{f.__name__}_into"
+    fn.args.args.append(ast.arg(arg="_out"))
+    return ast.unparse(ast.fix_missing_locations(fn)) + "\n"
+
+
 def _model_namespace(fns: dict, jit) -> dict:
-    """The five model functions, each resolving its module's globals (helpers included) in a clone."""
+    """The five model functions (and their ``_into`` forms), each resolving its module's globals
+    (helpers included) in a clone of the module."""
     out = {}
     for name, f in fns.items():
         if not inspect.isfunction(f):  # a method or other callable: run by Python as it is
             out[name] = f
+            out[name + "_into"] = _into_wrapper(f)
             continue
         mod = sys.modules[f.__module__]
         module = _module(f"tvadapt.engine._model_{_safe(mod.__name__)}_{'compiled' if jit else 'python'}")
@@ -124,7 +173,22 @@ def _model_namespace(fns: dict, jit) -> dict:
         if f.__name__ not in ns:
             raise NotCompilable(f"model function {name} is not a module-level function of {mod.__name__}")
         out[name] = ns[f.__name__]
+        try:
+            src = into_source(f)
+        except (OSError, TypeError, SyntaxError):
+            raise NotCompilable(f"model function {name}: no source") from None
+        exec(compile(src, f"<tvadapt.engine: {mod.__name__}.{f.__name__}_into>", "exec"), ns)
+        g = ns[f"{f.__name__}_into"]
+        out[name + "_into"] = ns[f"{f.__name__}_into"] = jit(g) if jit else g
     return out
+
+
+def _into_wrapper(f):
+    def into(*args):
+        out = args[-1]
+        out[:] = f(*args[:-1])
+        return out
+    return into
 
 
 def _source_key(plant_fns: dict, design_fns: dict) -> str:
@@ -187,7 +251,10 @@ def kernel_namespace(plant_model, design_model, compiled: bool) -> types.SimpleN
     pm = _model_namespace(pf, jit)
     dm = _model_namespace(dfn, jit)
     ns.update(pm_mass_matrix=pm["mass_matrix"], pm_coriolis_matrix=pm["coriolis_matrix"], pm_gravity=pm["gravity"],
-              dm_mass_matrix=dm["mass_matrix"], dm_regressor=dm["regressor"], dm_inertia_regressor=dm["inertia_regressor"])
+              dm_mass_matrix=dm["mass_matrix"], dm_regressor=dm["regressor"], dm_inertia_regressor=dm["inertia_regressor"],
+              pm_mass_matrix_into=pm["mass_matrix_into"], pm_coriolis_matrix_into=pm["coriolis_matrix_into"],
+              pm_gravity_into=pm["gravity_into"], dm_mass_matrix_into=dm["mass_matrix_into"], dm_regressor_into=dm["regressor_into"],
+              dm_inertia_regressor_into=dm["inertia_regressor_into"])
     entries = {}
     if compiled:
         import numba

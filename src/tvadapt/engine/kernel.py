@@ -27,6 +27,9 @@ from ..taylor import basis, basis_integral, taylor_shift
 # bound per model pair by tvadapt.engine.build (plant model: pm_, design model: dm_)
 pm_mass_matrix = pm_coriolis_matrix = pm_gravity = None
 dm_mass_matrix = dm_regressor = dm_inertia_regressor = None
+# the same functions writing into a preallocated last argument (engine.build.into_source)
+pm_mass_matrix_into = pm_coriolis_matrix_into = pm_gravity_into = None
+dm_mass_matrix_into = dm_regressor_into = dm_inertia_regressor_into = None
 
 # status codes of run_loop
 OK, NONFINITE_TORQUE, NONFINITE_STATE, POSITION_LIMIT, VELOCITY_LIMIT = 0, 1, 2, 3, 4
@@ -112,11 +115,19 @@ def estimated_functions(D, theta, tau_, phi_hat, d_hat):
     """phi_hat(t) and d_hat(t): the estimated polynomials (4), (8) at tau_ = t - t0, into the outputs."""
     phi_hat[:] = 0.0
     for e in range(D.coef_param.shape[0]):
-        phi_hat[D.coef_param[e]] += theta[e] * tau_ ** float(D.coef_order[e])
+        phi_hat[D.coef_param[e]] += theta[e] * power(tau_, D.coef_order[e])
     d_hat[:] = 0.0
     base = D.coef_param.shape[0] + D.fric_col.shape[0]
     for e in range(D.dist_joint.shape[0]):
-        d_hat[D.dist_joint[e]] += theta[base + e] * tau_ ** float(D.dist_order[e])
+        d_hat[D.dist_joint[e]] += theta[base + e] * power(tau_, D.dist_order[e])
+
+
+def power(x, i):
+    """x^i for a small integer i >= 0 by repeated multiplication (the same operations compiled or not)."""
+    p = 1.0
+    for _ in range(i):
+        p *= x
+    return p
 
 
 def control_step(D, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out, robust_out):
@@ -243,22 +254,23 @@ def solve_small(M, b, out):
             out[i] = v / L[i, i]
 
 
-def plant_acceleration(q, dq, tau, sg, phi, dphi, rate, dist, friction, rhs, out):
+def plant_acceleration(q, dq, tau, sg, phi, dphi, rate, dist, friction, rhs, g, M, C, F, out):
     """ddq of (1): ``M ddq = tau + d - C dq - M(q, dphi) dq - g - fv dq - fc sgn(sg)``.
 
-    ``rate``: False when dphi/dt is zero throughout (the term ``M(q, dphi) dq`` is then skipped).
+    ``rate``: False when dphi/dt is zero throughout (the term ``M(q, dphi) dq`` is then skipped);
+    ``rhs``, ``g``, ``M``, ``C``, ``F``: work arrays.
     """
     n = q.shape[0]
-    M = pm_mass_matrix(q, phi)
-    C = pm_coriolis_matrix(q, dq, phi)
-    g = pm_gravity(q, phi)
+    pm_mass_matrix_into(q, phi, M)
+    pm_coriolis_matrix_into(q, dq, phi, C)
+    pm_gravity_into(q, phi, g)
     for a in range(n):
         cd = 0.0
         for b in range(n):
             cd += C[a, b] * dq[b]
         rhs[a] = tau[a] + dist[a] - cd
     if rate:
-        F = pm_mass_matrix(q, dphi)
+        pm_mass_matrix_into(q, dphi, F)
         for a in range(n):
             fd = 0.0
             for b in range(n):
@@ -272,32 +284,33 @@ def plant_acceleration(q, dq, tau, sg, phi, dphi, rate, dist, friction, rhs, out
 
 
 def rk4_substep(q, dq, tau, h, phi_tab, phi_step, dphi_tab, dphi_step, rate, dist_tab, dist_step, friction, row,
-                q_new, dq_new, W):
+                q_new, dq_new, W, WM):
     """Advance (q, dq) by h under a held motor torque; Coulomb sign frozen at the substep's start.
 
     ``row``: the substep's rows in the signal tables (start, middle, end = row, row + 1, row + 2);
-    ``W`` (10, n): work space.
+    ``W`` (11, n), ``WM`` (3, n, n): work space.
     """
     n = q.shape[0]
     r0, r1, r2 = row * phi_step, (row + 1) * phi_step, (row + 2) * phi_step
     s0, s1, s2 = row * dphi_step, (row + 1) * dphi_step, (row + 2) * dphi_step
     d0, d1, d2 = row * dist_step, (row + 1) * dist_step, (row + 2) * dist_step
-    sg, a1, a2, a3, a4, x, v2, v3, v4, rhs = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7], W[8], W[9]
+    sg, a1, a2, a3, a4, x, v2, v3, v4, rhs, g = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7], W[8], W[9], W[10]
+    M, C, F = WM[0], WM[1], WM[2]
     for a in range(n):
         sg[a] = dq[a]
-    plant_acceleration(q, dq, tau, sg, phi_tab[r0], dphi_tab[s0], rate, dist_tab[d0], friction, rhs, a1)
+    plant_acceleration(q, dq, tau, sg, phi_tab[r0], dphi_tab[s0], rate, dist_tab[d0], friction, rhs, g, M, C, F, a1)
     for a in range(n):
         v2[a] = dq[a] + 0.5 * h * a1[a]
         x[a] = q[a] + 0.5 * h * dq[a]
-    plant_acceleration(x, v2, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, a2)
+    plant_acceleration(x, v2, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, g, M, C, F, a2)
     for a in range(n):
         v3[a] = dq[a] + 0.5 * h * a2[a]
         x[a] = q[a] + 0.5 * h * v2[a]
-    plant_acceleration(x, v3, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, a3)
+    plant_acceleration(x, v3, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, g, M, C, F, a3)
     for a in range(n):
         v4[a] = dq[a] + h * a3[a]
         x[a] = q[a] + h * v3[a]
-    plant_acceleration(x, v4, tau, sg, phi_tab[r2], dphi_tab[s2], rate, dist_tab[d2], friction, rhs, a4)
+    plant_acceleration(x, v4, tau, sg, phi_tab[r2], dphi_tab[s2], rate, dist_tab[d2], friction, rhs, g, M, C, F, a4)
     for a in range(n):
         q_new[a] = q[a] + (h / 6.0) * (dq[a] + 2.0 * v2[a] + 2.0 * v3[a] + v4[a])
         dq_new[a] = dq[a] + (h / 6.0) * (a1[a] + 2.0 * a2[a] + 2.0 * a3[a] + a4[a])
@@ -346,7 +359,11 @@ def run_loop(D, L, out):
     pending = np.zeros((max(L.delay, 1), n))
     head = 0
     nphi = out.phi_true.shape[1]
-    W = np.empty((10, n))
+    qc = np.empty(nc)
+    sv = np.empty(nc)
+    Mc = np.empty((nc, nc))
+    W = np.empty((11, n))
+    WM = np.empty((3, n, n))
     rate = L.dphi_step > 0 or np.any(L.dphi_tab != 0.0)
     status = OK
     done = L.N
@@ -432,13 +449,11 @@ def run_loop(D, L, out):
                 inertia, dist = reduced_link1(q, dq, tau_app, phi_t, d_t, L.friction)
                 out.phi_true[k, 0] = inertia
                 out.d_true[k, 0] = dist
-            qc = np.empty(nc)
-            sv = np.empty(nc)
             for a in range(nc):
                 qc[a] = q[D.joints[a]]
                 e = qc[a] - L.qd_tab[k, a]
                 sv[a] = (dq[D.joints[a]] - L.dqd_tab[k, a]) + D.lam[a] * e
-            M = dm_mass_matrix(qc, out.phi_true[k])
+            M = dm_mass_matrix_into(qc, out.phi_true[k], Mc)
             V = 0.0
             for b in range(nc):
                 w = 0.0
@@ -458,7 +473,7 @@ def run_loop(D, L, out):
         # --- the plant over one sample ---
         for i in range(L.nsub):
             rk4_substep(q, dq, tau_app, L.h, L.phi_tab, L.phi_step, L.dphi_tab, L.dphi_step, rate, L.dist_tab, L.dist_step,
-                        L.friction, 3 * (k * L.nsub + i), q_next, dq_next, W)
+                        L.friction, 3 * (k * L.nsub + i), q_next, dq_next, W, WM)
             for j in range(n):
                 q[j] = q_next[j]
                 dq[j] = dq_next[j]
