@@ -25,11 +25,10 @@ import numpy as np
 
 import tvadapt
 from tvadapt import projection
+from tvadapt.engine.build import _shared_namespace
 
-REPEAT = 5
 
-
-def best_of(f, repeat=REPEAT):
+def best_of(f, repeat=5):
     times = []
     for _ in range(repeat):
         t = time.perf_counter()
@@ -41,10 +40,8 @@ def best_of(f, repeat=REPEAT):
 # ------------------------------------------------------------------------------------------
 # (b) hand-written numba loop of paper-two-link (link 1 on the single-link design, T = Ts)
 # ------------------------------------------------------------------------------------------
-proj_step = numba.njit(projection.project_step)
-clip = numba.njit(projection.clip_to_set)
-for _name in ("projection_function", "smooth_projection", "metric_projection", "_solve_scalar", "_sum_at", "_group_indices"):
-    setattr(projection, _name, numba.njit(getattr(projection, _name)))
+_P = _shared_namespace(projection, compiled=True)  # tvadapt's projection (12)-(14), compiled: the same algorithm
+proj_step, clip = _P["project_step"], _P["clip_to_set"]
 
 
 @numba.njit(cache=False)
@@ -131,15 +128,19 @@ def handwritten_args(sc):
 # (a) python-control: the plant as a discrete-time nlsys doing the RK4 substeps, the law as another
 # ------------------------------------------------------------------------------------------
 def python_control_run(sc, duration):
+    """The loop in python-control: the plant a discrete-time nlsys whose update is the RK4 substeps over one
+    period under the held torque; the controller a discrete-time nlsys whose state is the law's state
+    (estimates, interval count and start, last measured position) and whose output is law (10), both from
+    tvadapt's law.step (pure, so python-control may call the output function as often as it likes)."""
     import control as ct
 
-    from tvadapt.controllers.law import init_state, step
+    from tvadapt.controllers.law import ControllerState, init_state, step
     from tvadapt.integrate import integrate_held
     from tvadapt.sensing import quantise
     plant = sc.plant
     L = sc.loop
     D = tvadapt.controllers.factory.build_design(sc)
-    n, nsub, Ts = plant.n, int(round(L.Ts / L.substep)), L.Ts
+    n, nsub, Ts, nth = plant.n, int(round(L.Ts / L.substep)), L.Ts, D.n_theta
     lim = np.asarray(L.torque_limit, float) if L.torque_limit else None
     diff = L.velocity == "difference"
 
@@ -147,24 +148,23 @@ def python_control_run(sc, duration):
         q, dq = integrate_held(plant, t, x[:n], x[n:], u, Ts, nsub)
         return np.concatenate([q, dq])
 
-    P = ct.nlsys(plant_update, lambda t, x, u, params: x, dt=Ts, states=2 * n, inputs=n, outputs=2 * n, name="plant")
-    ctl = {"state": init_state(D), "q_prev": None, "tau": None, "t": None}
-
-    def ctrl_out(t, x, u, params):  # memoised: python-control calls the output function more than once per step
-        if ctl["t"] == t:
-            return ctl["tau"]
+    def law(t, x, u):
+        st = ControllerState(x[:nth].copy(), int(x[nth]), float(x[nth + 1]))
         qm = quantise(u[:n], L.counts_per_rev)
-        dqm = (qm - ctl["q_prev"]) / Ts if (diff and ctl["q_prev"] is not None) else u[n:]
-        ctl["q_prev"] = qm
-        tau, ctl["state"], _ = step(D, ctl["state"], t, qm, dqm)
-        ctl["tau"], ctl["t"] = np.clip(tau, -lim, lim) if lim is not None else tau, t
-        return ctl["tau"]
+        dqm = (qm - x[nth + 2:nth + 2 + n]) / Ts if (diff and x[-1] > 0) else u[n:]
+        tau, st, _ = step(D, st, t, qm, dqm)
+        tau = np.clip(tau, -lim, lim) if lim is not None else tau
+        return tau, np.concatenate([st.theta, [st.count, st.t0], qm, [1.0]])
 
-    C = ct.nlsys(None, ctrl_out, dt=Ts, inputs=2 * n, outputs=n, name="ctrl")
-    sysc = ct.interconnect([P, C], connections=[["plant.u", "ctrl.y"], ["ctrl.u", "plant.y"]], inplist=[], outlist=["plant.y"],
-                           dt=Ts)
+    P = ct.nlsys(plant_update, lambda t, x, u, params: x, dt=Ts, states=2 * n, inputs=n, outputs=2 * n, name="plant")
+    C = ct.nlsys(lambda t, x, u, params: law(t, x, u)[1], lambda t, x, u, params: law(t, x, u)[0], dt=Ts,
+                 states=nth + 3 + n, inputs=2 * n, outputs=n, name="ctrl")
+    sysc = ct.interconnect([P, C], connections=[["ctrl.u", "plant.y"], ["plant.u", "ctrl.y"]], inplist=[],
+                           outlist=["plant.y", "ctrl.y"], dt=Ts)
     T = np.arange(int(round(duration / Ts))) * Ts
-    return ct.input_output_response(sysc, T, 0, X0=np.concatenate([plant.q0, plant.dq0]))
+    st0 = init_state(D)
+    X0 = np.concatenate([plant.q0, plant.dq0, st0.theta, [0.0, 0.0], np.zeros(n), [0.0]])
+    return ct.input_output_response(sysc, T, 0, X0=X0)
 
 
 # ------------------------------------------------------------------------------------------
@@ -181,55 +181,84 @@ def compile_times():
     return first, second, imp
 
 
+def interleaved(fns: dict, repeat: int = 10) -> dict:
+    """Best time of each function, the calls alternating (a shared, loaded machine drifts; this keeps ratios honest)."""
+    best = {k: math.inf for k in fns}
+    for _ in range(repeat):
+        for k, f in fns.items():
+            t = time.perf_counter()
+            f()
+            best[k] = min(best[k], time.perf_counter() - t)
+    return best
+
+
+def ten_seconds(name):
+    import dataclasses
+    sc = tvadapt.scenario(name)
+    return dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=10.0))
+
+
 def main():
-    print(f"tvadapt {tvadapt.__version__}, numba {numba.__version__}, numpy {np.__version__}, {os.cpu_count()} cores\n")
-    rows = {}
-    for name in ("paper-two-link", "paper-single-link"):
-        sc = tvadapt.scenario(name)
-        import dataclasses
-        sc = dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=10.0))
-        tvadapt.simulate(sc)  # warm (cache load)
-        rows[name] = {"tvadapt": best_of(lambda sc=sc: tvadapt.simulate(sc))}
-        rows[name]["python"] = best_of(lambda sc=sc: tvadapt.simulate(sc, engine="python"), repeat=1)
-    sc2 = tvadapt.scenario("paper-two-link")
-    sc2 = dataclasses.replace(sc2, loop=dataclasses.replace(sc2.loop, duration=10.0))
-    args = handwritten_args(sc2)
-    ref = tvadapt.simulate(sc2)
+    print(f"tvadapt {tvadapt.__version__}, numba {numba.__version__}, numpy {np.__version__}, {os.cpu_count()} cores; "
+          f"load average {os.getloadavg()[0]:.1f}\n")
+    two, one = ten_seconds("paper-two-link"), ten_seconds("paper-single-link")
+    args = handwritten_args(two)
+    ref = tvadapt.simulate(two)
+    tvadapt.simulate(one)
     hw = handwritten_two_link(*args)
-    rows["paper-two-link"]["numba"] = best_of(lambda: handwritten_two_link(*args))
-    d1 = np.abs(hw[:200] - ref.tau[:200, 0]).max()
-    t_pc = best_of(lambda: python_control_run(sc2, 1.0), repeat=1) * 10.0  # 1 s run, scaled to 10 s
-    rows["paper-two-link"]["python-control"] = t_pc
-    print("10 s runs (best of 5; python-control: a 1 s run x 10; uncompiled: one run)")
-    for name, r in rows.items():
-        print(f"  {name}: tvadapt {1e3 * r['tvadapt']:.1f} ms; uncompiled {r['python']:.2f} s = {r['python'] / r['tvadapt']:.0f}x")
-        if "numba" in r:
-            print(f"    hand-written numba {1e3 * r['numba']:.1f} ms: tvadapt / hand-written = {r['tvadapt'] / r['numba']:.2f}"
-                  f"  (same problem: first 200 link-1 torques agree to {d1:.1e} N m)")
-            print(f"    python-control {t_pc:.2f} s: python-control / tvadapt = {t_pc / r['tvadapt']:.0f}x")
+    agree = np.abs(hw - ref.tau[:, 0]).max()
+    best = interleaved({"two": lambda: tvadapt.simulate(two), "hand": lambda: handwritten_two_link(*args),
+                        "one": lambda: tvadapt.simulate(one)})
+    py = interleaved({"two": lambda: tvadapt.simulate(two, engine="python"), "one": lambda: tvadapt.simulate(one, engine="python")}, 1)
+    pc = interleaved({"two": lambda: python_control_run(two, 0.5), "one": lambda: python_control_run(one, 0.5)}, 1)
+    print("10 s runs: tvadapt (compiled, warm; best of 10 interleaved) against the same loop in python-control (a 0.5 s run, x 20),")
+    print("a hand-written numba loop (paper-two-link) and tvadapt's uncompiled path (one run)")
+    for key, name in (("two", "paper-two-link"), ("one", "paper-single-link")):
+        t = best[key]
+        print(f"  {name}: tvadapt {1e3 * t:.1f} ms | python-control {20 * pc[key]:.2f} s = {20 * pc[key] / t:.0f}x slower"
+              f" | uncompiled {py[key]:.2f} s = {py[key] / t:.0f}x slower")
+    print(f"  paper-two-link: hand-written numba {1e3 * best['hand']:.1f} ms; tvadapt / hand-written = {best['two'] / best['hand']:.2f}"
+          f" (target <= 1.5); python-control / tvadapt = {20 * pc['two'] / best['two']:.0f} (target >= 100)")
+    print(f"  (the hand-written loop solves the same problem: its link-1 torques agree with tvadapt's to {agree:.1e} N m over the 10 s)")
+    # the step as a user's loop calls it: the measurements of the closed-loop run, replayed at the scenario's rate
     ctrl = tvadapt.make_controller("paper-two-link")
-    q, dq = np.zeros(2), np.ones(2)
-    lat = np.empty(20000)
-    pc = time.perf_counter_ns
-    for k in range(2000):
-        ctrl.step(k * ctrl.Ts, q, dq)
-    for k in range(lat.shape[0]):
-        t0 = pc()
-        ctrl.step(k * ctrl.Ts, q, dq)
-        lat[k] = pc() - t0
+    lat = np.empty(ref.t.shape[0])
+    pcns = time.perf_counter_ns
+    for _rep in range(3):  # the first pass warms caches; the last is reported
+        ctrl.reset()
+        for k in range(lat.shape[0]):
+            t, qk, dqk = ref.t[k], ref.q_meas[k], ref.dq_meas[k]
+            t0 = pcns()
+            ctrl.step(t, qk, dqk)
+            lat[k] = pcns() - t0
     p = np.percentile(lat, [50, 99, 99.9]) / 1e3
-    print(f"\nstep from Python (paper-two-link, compiled = {ctrl.compiled}, 20000 calls): median {p[0]:.2f} us, "
-          f"p99 {p[1]:.2f} us, p99.9 {p[2]:.2f} us; the control period is {1e6 * ctrl.Ts:.0f} us")
-    from numba.core.runtime import rtsys
-    a0 = rtsys.get_allocation_stats()
-    for k in range(1000):
+    print(f"\nstep from Python (paper-two-link, compiled = {ctrl.compiled}, the {lat.shape[0]} samples of the 10 s run replayed): "
+          f"median {p[0]:.2f} us, p99 {p[1]:.2f} us (target <= 5), p99.9 {p[2]:.2f} us (target <= 20), max {lat.max() / 1e3:.0f} us; "
+          f"the control period is {1e6 * ctrl.Ts:.0f} us")
+    ctrl.reset()
+    q, dq = np.zeros(2), np.ones(2)  # a frozen arm: the estimates run into their sets' boundary
+    for k in range(500):
         ctrl.step(k * ctrl.Ts, q, dq)
-    a1 = rtsys.get_allocation_stats()
-    print(f"  numba runtime allocations per step: {(a1.alloc - a0.alloc) / 1000:.0f} (small work arrays inside the law and "
-          "the model functions; all freed: {0})".format((a1.alloc - a0.alloc) == (a1.free - a0.free)))
+    sat = np.empty(2000)
+    for k in range(sat.shape[0]):
+        t0 = pcns()
+        ctrl.step((500 + k) * ctrl.Ts, q, dq)
+        sat[k] = pcns() - t0
+    ps = np.percentile(sat, [50, 99]) / 1e3
+    print(f"  worst case measured (estimates held at their sets' boundary, the metric projection (b) at every step): "
+          f"median {ps[0]:.1f} us, p99 {ps[1]:.1f} us")
+    code = ("import numpy as np, tvadapt; from numba.core.runtime import rtsys; c = tvadapt.make_controller('paper-two-link'); "
+            "q, dq = np.array([0.01, 0.0]), np.array([1.5, 0.0]); [c.step(k * c.Ts, q, dq) for k in range(100)]; "
+            "a = rtsys.get_allocation_stats(); [c.step(k * c.Ts, q, dq) for k in range(1000)]; b = rtsys.get_allocation_stats(); "
+            "print((b.alloc - a.alloc) / 1000, (b.alloc - a.alloc) == (b.free - a.free))")
+    res = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, NUMBA_NRT_STATS="1"), capture_output=True, text=True)
+    if res.returncode == 0:
+        per, freed = res.stdout.split()
+        print(f"  inside the compiled step: {float(per):.0f} numba-runtime allocations per call (small work arrays of the law, "
+              f"the projection and the models), all freed within the call: {freed}")
     first, second, imp = compile_times()
-    print(f"\nfirst call in a fresh process with empty caches (compile): {first:.1f} s; second process (cache): {second:.2f} s; "
-          f"import tvadapt alone: {imp:.2f} s")
+    print(f"\nfresh process, empty caches, first 10 ms paper-two-link run (compiles the loop): {first:.1f} s; a second process "
+          f"(loads numba's cache): {second:.2f} s; 'import tvadapt' alone: {imp:.2f} s")
 
 
 if __name__ == "__main__":
