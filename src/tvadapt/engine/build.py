@@ -177,7 +177,7 @@ def _model_namespace(fns: dict, jit) -> dict:
             src = into_source(f)
         except (OSError, TypeError, SyntaxError):
             raise NotCompilable(f"model function {name}: no source") from None
-        exec(compile(src, f"<tvadapt.engine: {mod.__name__}.{f.__name__}_into>", "exec"), ns)
+        _exec_generated(_generated_file(f"into_{_safe(mod.__name__)}_{f.__name__}", src), ns)
         g = ns[f"{f.__name__}_into"]
         out[name + "_into"] = ns[f"{f.__name__}_into"] = jit(g) if jit else g
     return out
@@ -260,7 +260,7 @@ def kernel_namespace(plant_model, design_model, compiled: bool) -> types.SimpleN
         import numba
         params = {name: ", ".join(inspect.signature(getattr(kernel, name)).parameters) for name in ENTRIES}
         path = _entry_file(label, _source_key(pf, dfn), params)
-        exec(compile(path.read_text(), str(path), "exec"), ns)
+        _exec_generated(path, ns)
         for name in ENTRIES:
             entries[name] = numba.njit(cache=True, fastmath=False, error_model="numpy")(ns[f"entry_{name}"])
     else:
@@ -268,6 +268,20 @@ def kernel_namespace(plant_model, design_model, compiled: bool) -> types.SimpleN
     out = types.SimpleNamespace(compiled=compiled, **entries)
     _NAMESPACES[key] = out
     return out
+
+
+def _generated_file(stem: str, src: str) -> Path:
+    """``src`` (generated here from a model's own source, never from scenario text) in the cache, named by its hash."""
+    from ..result import write_text_atomic
+    path = cache_dir() / f"{stem}_{hashlib.sha256(src.encode()).hexdigest()[:16]}.py"
+    if not path.exists():
+        write_text_atomic(path, src)
+    return path
+
+
+def _exec_generated(path: Path, ns: dict) -> None:
+    """Execute a file this module generated (the kernel's entry points, a model's ``_into`` forms) into ``ns``."""
+    exec(compile(path.read_text(), str(path), "exec"), ns)
 
 
 def _module(name: str) -> types.ModuleType:
