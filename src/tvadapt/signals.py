@@ -199,10 +199,12 @@ def ramp_sup(offset: float, start, dur, change, order: int) -> float:
                 if order == 0 and mid >= s0:
                     P = P + c
             elif mid > s0:  # d^order/dt^order of c S((t - s0)/D), a polynomial in t on this piece
-                P = P + c * _S_DER[order](Polynomial([-s0 / D, 1.0 / D])) / D**order
-        cand = [a, b]
+                # in the local variable u = t - mid: well-conditioned coefficients, so the roots
+                # of P' (the candidate extrema) come out to round-off, not to ~1e-4 as in t
+                P = P + c * _S_DER[order](Polynomial([(mid - s0) / D, 1.0 / D])) / D**order
+        cand = [a - mid, b - mid]
         if P.degree() >= 2:
-            cand += [r.real for r in P.deriv().roots() if abs(r.imag) < 1e-9 * (1 + abs(r)) and a <= r.real <= b]
+            cand += [r.real for r in P.deriv().roots() if abs(r.imag) < 1e-9 * (1 + abs(r)) and a - mid <= r.real <= b - mid]
         best = max(best, float(np.max(np.abs(P(np.asarray(cand))))))
     return best
 
