@@ -39,6 +39,7 @@ def test_fault_levels_are_applied(report):
     ref = runs[("none", "pd-ff")]
     sat = runs[("saturation", "pd-ff")]
     assert sat["settings"]["loop.torque_limit"][0] == pytest.approx(0.8 * ref["peak_torque"][0])
+    assert runs[("rate-limit", "pd-ff")]["settings"]["loop.rate_limit"][0] == pytest.approx(0.8 * ref["torque_rate_p99"][0])
     assert sat["peak_torque"][0] <= 0.8 * ref["peak_torque"][0] * (1 + 1e-12)  # the limit holds
     assert runs[("delay-1", "pd-ff")]["settings"] == {"loop.delay": 1}
 
@@ -49,3 +50,14 @@ def test_every_available_fault_makes_a_valid_scenario():
     for f in FAULTS:
         if available(f):
             with_settings(sc, {tuple(k.split(".")): v for k, v in fault_settings(f, sc, ref).items()})
+
+
+def test_actuator_faults_leave_open_loop_joints_alone():
+    """paper-two-link closes joint 1 only: joint 2's constant torque keeps the scenario's limit and no slew limit."""
+    sc = scenario("paper-two-link")
+    ref = {"peak_torque": [100.0, 4.0], "peak_torque_rate": [1e4, 0.0], "torque_rate_p99": [5e3, 0.0]}
+    by = {f.name: f for f in FAULTS}
+    sat = fault_settings(by["saturation"], sc, ref)["loop.torque_limit"]
+    assert sat[0] == pytest.approx(80.0) and sat[1] == (list(sc.loop.torque_limit) or [1e300, 1e300])[1]
+    rate = fault_settings(by["rate-limit"], sc, ref)["loop.rate_limit"]
+    assert rate[0] == pytest.approx(4e3) and rate[1] == 1e300

@@ -90,10 +90,16 @@ def fault_settings(fault: Fault, sc, reference: dict | None) -> dict:
         return {"loop.delay": 2}
     if name == "dropout":
         return {"loop.dropout_probability": 0.05}
-    if name == "saturation":
-        return {"loop.torque_limit": [max(SATURATION * x, 1e-6) for x in reference["peak_torque"]]}
-    if name == "rate-limit":
-        return {"loop.rate_limit": [max(RATE_LIMIT * x, 1e-6) for x in reference["torque_rate_p99"]]}
+    if name in ("saturation", "rate-limit"):
+        # on the controlled joints only: an open-loop joint's torque is the scenario's, not the controller's
+        controlled = set(_controlled(sc))
+        n = len(reference["peak_torque"])
+        if name == "saturation":
+            old = list(sc.loop.torque_limit) or [1e300] * n
+            return {"loop.torque_limit": [max(SATURATION * reference["peak_torque"][j], 1e-6) if j in controlled else old[j]
+                                          for j in range(n)]}
+        return {"loop.rate_limit": [max(RATE_LIMIT * reference["torque_rate_p99"][j], 1e-6) if j in controlled else 1e300
+                                    for j in range(n)]}
     if name == "spikes":
         return {"loop.spike_probability": 0.002, "loop.spike_size": 0.01}
     if name == "parameter-jump":
@@ -106,6 +112,10 @@ def fault_settings(fault: Fault, sc, reference: dict | None) -> dict:
             params[k] = d
         return {"plant.parameters": params}
     raise AssertionError(name)  # pragma: no cover
+
+
+def _controlled(sc) -> list[int]:
+    return [int(j) for j in (sc.control.joints or range(sc.plant.n))]
 
 
 def envelope(sc) -> dict:
