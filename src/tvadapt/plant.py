@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .engine import kernel
 from .models import MechanicalModel, friction_torque, get_model
 from .scenarios.schema import Plant as PlantSpec
 from .scenarios.schema import Signal
@@ -84,24 +85,7 @@ class Plant:
 
 
 def solve_small(M, b):
-    """M^-1 b, closed form for n <= 3 (a small LAPACK call costs more than the rest)."""
-    n = b.shape[0]
-    if n == 1:
-        return b / M[0, 0]
-    if n == 2:
-        det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
-        return np.array([(M[1, 1] * b[0] - M[0, 1] * b[1]) / det, (M[0, 0] * b[1] - M[1, 0] * b[0]) / det])
-    if n == 3:  # Cramer's rule with the cofactors; M is symmetric positive definite here
-        c00 = M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1]
-        c01 = M[1, 2] * M[2, 0] - M[1, 0] * M[2, 2]
-        c02 = M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0]
-        det = M[0, 0] * c00 + M[0, 1] * c01 + M[0, 2] * c02
-        c10 = M[0, 2] * M[2, 1] - M[0, 1] * M[2, 2]
-        c11 = M[0, 0] * M[2, 2] - M[0, 2] * M[2, 0]
-        c12 = M[0, 1] * M[2, 0] - M[0, 0] * M[2, 1]
-        c20 = M[0, 1] * M[1, 2] - M[0, 2] * M[1, 1]
-        c21 = M[0, 2] * M[1, 0] - M[0, 0] * M[1, 2]
-        c22 = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
-        return np.array([c00 * b[0] + c10 * b[1] + c20 * b[2], c01 * b[0] + c11 * b[1] + c21 * b[2],
-                         c02 * b[0] + c12 * b[1] + c22 * b[2]]) / det
-    return np.linalg.solve(M, b)
+    """M^-1 b: the engine's closed form for n <= 3 (Cholesky above), so both paths solve alike."""
+    out = np.empty(b.shape[0])
+    kernel.solve_small(M, np.asarray(b, float), out)
+    return out

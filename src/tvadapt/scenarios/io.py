@@ -83,19 +83,22 @@ def with_settings(scenario: Scenario, settings: list[str] | dict) -> Scenario:
     data = to_dict(scenario)
     items = settings.items() if isinstance(settings, dict) else [parse_set(s) for s in settings]
     for path, value in items:
-        if isinstance(path, str):
-            path = path.split(".")
-        node = data
-        for p in path[:-1]:
-            nxt = node.get(p)
-            if nxt is None:
-                nxt = node[p] = {}
-            if not isinstance(nxt, dict):
-                raise ScenarioError(f"--set {'.'.join(path)}: {p!r} is not a table")
-            node = nxt
-        node[path[-1]] = value
+        set_path(data, path.split(".") if isinstance(path, str) else path, value, "--set ")
     from .validate import validate
     where = "--set" if not isinstance(settings, dict) else "scenario"
     sc = _from_dict(data, where)
     validate(sc, where)
     return sc
+
+
+def set_path(data: dict, path, value, label: str = "") -> None:
+    """Set ``data[path[0]][path[1]]... = value`` in a plain scenario dict, creating tables on the way."""
+    node = data
+    for p in path[:-1]:
+        nxt = node.get(p)
+        if nxt is None:
+            nxt = node[p] = {}
+        if not isinstance(nxt, dict):
+            raise ScenarioError(f"{label}{'.'.join(path)}: {p!r} is not a table")
+        node = nxt
+    node[path[-1]] = value

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ScenarioError
+from ..scenarios.io import set_path
 from ..scenarios.schema import CONTROLLER_NAMES, Scenario, from_dict, to_dict
 
 
@@ -188,16 +189,7 @@ def apply_settings(data: dict, params: dict) -> dict:
     """``data`` (a plain scenario dict) with dotted keys set; no validation beyond the structure."""
     out = copy.deepcopy(data)
     for key, value in params.items():
-        path = key.split(".")
-        node = out
-        for p in path[:-1]:
-            nxt = node.get(p)
-            if nxt is None:
-                nxt = node[p] = {}
-            if not isinstance(nxt, dict):
-                raise ScenarioError(f"{key}: {p!r} is not a table")
-            node = nxt
-        node[path[-1]] = copy.deepcopy(value)
+        set_path(out, key.split("."), copy.deepcopy(value))
     return out
 
 
