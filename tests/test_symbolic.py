@@ -198,18 +198,18 @@ def test_payload_adds_a_point_mass_at_the_wrist(arm, rng):
 
 def test_second_build_loads_the_cache_without_deriving(tmp_path, monkeypatch):
     import tvadapt.symbolic as S
-    monkeypatch.setenv("TVADAPT_CACHE", str(tmp_path))
+    monkeypatch.setenv("TVADAPT_CACHE_DIR", str(tmp_path))
     links = (Link(0.3, 1.0, 0.15, 0.01),)
     before = S.DERIVATIONS
     m1 = planar_chain("cache-test", links, payloads=(Payload("m_c", 1, 0.3, 0.0),), register=False)
     assert S.DERIVATIONS == before + 1
-    files = list(tmp_path.glob("cache_test__*.py"))
+    files = list((tmp_path / "models").glob("cache_test__*.py"))
     assert len(files) == 1
     m2 = planar_chain("cache-test", links, payloads=(Payload("m_c", 1, 0.3, 0.0),))
     assert S.DERIVATIONS == before + 1  # no derivation the second time
     assert get_model("cache-test") is m2 and m2.parameter_names == m1.parameter_names
     planar_chain("cache-test", (Link(0.3, 1.0, 0.15, 0.02),), register=False)  # other numbers: another key
-    assert S.DERIVATIONS == before + 2 and len(list(tmp_path.glob("cache_test__*.py"))) == 2
+    assert S.DERIVATIONS == before + 2 and len(list((tmp_path / "models").glob("cache_test__*.py"))) == 2
 
 
 def test_generated_functions_compile_under_numba_unchanged(arm, rng):

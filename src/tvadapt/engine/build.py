@@ -14,7 +14,7 @@ are therefore defined in a small generated file per model pair,
 ``<cache>/engine/loop_<plant>__<design>_<key>.py``, whose name carries a hash of the sources of
 every module involved (kernel, core, models) and of the numba, NumPy and Python versions; any
 change gives a new file and a fresh compile, an unchanged one loads in a fraction of a second
-in a new process. ``<cache>`` is ``$TVADAPT_CACHE_DIR`` or ``~/.cache/tvadapt``.
+in a new process. ``<cache>`` is :func:`tvadapt.cache.cache_root`.
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import projection, reduction, taylor
+from ..cache import cache_root
 from ..controllers import core
 from ..models import base, two_link
 from . import faults, kernel, pack
@@ -66,8 +67,7 @@ def numba_available() -> bool:
 
 
 def cache_dir() -> Path:
-    root = os.environ.get("TVADAPT_CACHE_DIR") or os.path.join(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache", "tvadapt")
-    return Path(root) / "engine"
+    return cache_root() / "engine"
 
 
 def model_functions(model, compiled: bool = True) -> dict:

@@ -7,7 +7,7 @@ compile the built-in models) compile them unchanged. The module also carries the
 parameter names, which vary in time, what each base parameter stands for, and the affine map
 from named physical quantities to phi.
 
-The cache directory is ``$TVADAPT_CACHE`` or ``~/.cache/tvadapt/models``. A module's file name
+The cache directory is ``models/`` under :func:`tvadapt.cache.cache_root` (``$TVADAPT_CACHE_DIR``). A module's file name
 holds the model's name and a hash of its symbolic input, of tvadapt's version and of this
 generator's version and source, so changing any of them derives anew; files are written atomically
 (a temporary file renamed over), so parallel workers that build the same model at once are safe.
@@ -17,17 +17,17 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
-import os
 import re
 import sys
 from pathlib import Path
+
+from ..cache import cache_root
 
 GENERATOR_VERSION = "2"
 
 
 def cache_dir() -> Path:
-    env = os.environ.get("TVADAPT_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "tvadapt" / "models"
+    return cache_root() / "models"
 
 
 def _builder_digest() -> str:
