@@ -8,6 +8,8 @@ from .controllers.factory import build_design
 from .controllers.law import ControllerState, init_state, step
 from .scenarios import scenario as load_scenario
 
+_NDARRAY = np.ndarray
+
 
 class Controller:
     """Stateful wrapper around the pure ``step`` of :mod:`tvadapt.controllers.law`.
@@ -18,7 +20,7 @@ class Controller:
     estimates are in :attr:`state`; :meth:`reset` starts again from the initial estimates.
 
     With numba (``engine = "auto"``), :meth:`step` runs the compiled
-    :func:`tvadapt.engine.kernel.realtime_step` on preallocated state and work arrays (the
+    :func:`tvadapt.engine.kernel.realtime_step_flat` on preallocated flat buffers (the
     desired trajectory evaluated from its sines inside), bitwise equal to ``law.step``; a
     trajectory with other signal kinds (ramps, expressions) or ``engine = "python"`` runs
     ``law.step`` itself.
@@ -28,18 +30,30 @@ class Controller:
         self.design = design
         self._state = init_state(design)
         self._K = None
+        self._n = design.open_loop.shape[0]
         if engine != "python":
             from .engine.build import NotCompilable, kernel_namespace, numba_available
-            from .engine.pack import design_arrays, pure_sines, realtime_state
+            from .engine.pack import design_arrays, flat_design, flat_state, pure_sines
             if numba_available() and pure_sines(design.desired):
                 try:
                     self._K = kernel_namespace(None, design.model, compiled=True)
                 except NotCompilable:
                     self._K = None
             if self._K is not None:
-                self._A = design_arrays(design)
-                self._R = realtime_state(design)
-                self._n = design.open_loop.shape[0]
+                # the frozen design and the state as four flat buffers (engine.pack.flat_design, flat_state):
+                # unboxing them costs a fraction of the ~47 arrays of the named tuples
+                self._F, self._I = flat_design(design_arrays(design))
+                self._S, self._C, self._R = flat_state(design)
+                self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Compile (or load from numba's cache) the step for float64 vectors on copies of the state, then
+        forbid further compiles: an argument of another type (a strided view, an int time) then raises
+        TypeError in the dispatcher, and :meth:`step` converts it instead of compiling a new version."""
+        f = self._K.realtime_step_flat
+        n = self._n
+        f(self._F, self._I, self._S.copy(), self._C.copy(), 0.0, np.zeros(n), np.zeros(n), np.empty(n))
+        f.disable_compile()
 
     @property
     def Ts(self) -> float:
@@ -72,18 +86,32 @@ class Controller:
         self.state = init_state(self.design, t0)
 
     def step(self, t: float, q, dq) -> np.ndarray:
-        """Torques for all plant joints at time ``t`` from measured ``q``, ``dq`` (law (10))."""
-        n = self.design.open_loop.shape[0]
+        """Torques for all plant joints at time ``t`` from measured ``q``, ``dq`` (law (10)).
+
+        Fast path: ``q`` and ``dq`` float64 NumPy vectors (what a loop reading sensors into arrays
+        passes) go straight to the compiled step, which checks their length and finiteness
+        itself; anything else is converted first, with the same one-line errors.
+        """
+        K = self._K
+        if K is not None and type(q) is _NDARRAY and type(dq) is _NDARRAY:
+            tau = np.empty(self._n)
+            try:
+                done = K.realtime_step_flat(self._F, self._I, self._S, self._C, t, q, dq, tau)
+            except TypeError:  # not float64 vectors, or t not a float: converted below
+                done = 0
+            if done == 1:
+                return tau
+        n = self._n
         q = np.ascontiguousarray(q, dtype=float)
         dq = np.ascontiguousarray(dq, dtype=float)
         if q.shape != (n,) or dq.shape != (n,):
             raise ValueError(f"q and dq must each have {n} entries (one per plant joint), got shapes {q.shape} and {dq.shape}")
-        if self._K is not None:
-            tau = np.empty(n)
-            if self._K.realtime_step(self._A, self._R, float(t), q, dq, tau):
-                return tau
         if not (np.isfinite(t) and np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
             raise ValueError(f"t, q and dq must be finite, got t = {t}, q = {q}, dq = {dq}")
+        if K is not None:
+            tau = np.empty(n)
+            if K.realtime_step_flat(self._F, self._I, self._S, self._C, float(t), q, dq, tau) == 1:
+                return tau
         tau, self._state, _ = step(self.design, self._state, float(t), q, dq)
         return tau
 

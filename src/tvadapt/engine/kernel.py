@@ -23,6 +23,7 @@ from ..models.base import friction_regressor
 from ..projection import clip_to_set, project_step
 from ..reduction import reduced_link1
 from ..taylor import basis, basis_integral, taylor_shift
+from .pack import FLAT_HEADER, DesignArrays, RealtimeState
 
 # bound per model pair by tvadapt.engine.build (plant model: pm_, design model: dm_)
 pm_mass_matrix = pm_coriolis_matrix = pm_gravity = None
@@ -205,6 +206,72 @@ def realtime_step(D, R, t, q, dq, tau_out):
     R.count[0] = count
     R.t0[0] = t0
     return True
+
+
+def _fvec(F, I, k):
+    """Float array field ``k`` of the flat design (engine.pack.flat_design): a 1-D view of ``F``."""
+    o = I[FLAT_HEADER * k]
+    return F[o:o + I[FLAT_HEADER * k + 1]]
+
+
+def _fmat(F, I, k):
+    """Float 2-D field ``k`` of the flat design: a (rows, cols) view of ``F``."""
+    o = I[FLAT_HEADER * k]
+    r = I[FLAT_HEADER * k + 1]
+    c = I[FLAT_HEADER * k + 2]
+    return F[o:o + r * c].reshape((r, c))
+
+
+def _ivec(I, k):
+    """Int array field ``k`` of the flat design: a 1-D view of ``I``."""
+    o = I[FLAT_HEADER * k]
+    return I[o:o + I[FLAT_HEADER * k + 1]]
+
+
+def _fsc(F, I, k):
+    """Float scalar field ``k`` of the flat design."""
+    return F[I[FLAT_HEADER * k]]
+
+
+def _isc(I, k):
+    """Int (or bool, as 0/1) scalar field ``k`` of the flat design."""
+    return I[I[FLAT_HEADER * k]]
+
+
+def design_view(F, I):
+    """The DesignArrays of ``engine.pack.flat_design`` rebuilt from its two buffers: views, no copy.
+
+    The fields in DesignArrays' order (tests/test_engine.py checks the round trip)."""
+    return DesignArrays(
+        _ivec(I, 0), _fvec(F, I, 1), _fvec(F, I, 2), _fvec(F, I, 3), _fsc(F, I, 4), _isc(I, 5), _fsc(F, I, 6), _isc(I, 7),
+        _ivec(I, 8), _ivec(I, 9), _ivec(I, 10), _isc(I, 11) != 0, _ivec(I, 12), _ivec(I, 13),
+        _fvec(F, I, 14), _fvec(F, I, 15), _fvec(F, I, 16), _fvec(F, I, 17), _fvec(F, I, 18), _ivec(I, 19),
+        _fvec(F, I, 20), _fvec(F, I, 21), _isc(I, 22), _fvec(F, I, 23), _fvec(F, I, 24), _fvec(F, I, 25),
+        _isc(I, 26) != 0, _ivec(I, 27), _isc(I, 28), _fsc(F, I, 29), _isc(I, 30) != 0, _fvec(F, I, 31), _fvec(F, I, 32),
+        _isc(I, 33), _isc(I, 34) != 0, _fvec(F, I, 35), _fmat(F, I, 36), _fmat(F, I, 37), _fmat(F, I, 38),
+    )
+
+
+def state_view(S, C, n_theta, nc):
+    """The RealtimeState of ``engine.pack.flat_state`` rebuilt from its buffers (views, no copy)."""
+    o = n_theta + 1
+    return RealtimeState(S[:n_theta], C, S[n_theta:n_theta + 1], S[o:o + nc], S[o + nc:o + 2 * nc],
+                         S[o + 2 * nc:o + 3 * nc], S[o + 3 * nc:o + 4 * nc], S[o + 4 * nc:o + 5 * nc])
+
+
+def realtime_step_flat(F, I, S, C, t, q, dq, tau_out):
+    """:func:`realtime_step` on the flat buffers of ``engine.pack.flat_design`` / ``flat_state``.
+
+    Seven arrays to unbox per call instead of ~47. Returns 1 after a step, 0 (state left) when
+    ``t``, ``q`` or ``dq`` is not finite, 2 when ``q``, ``dq`` or ``tau_out`` has not one entry
+    per plant joint (checked here: the compiled code has no bounds checks).
+    """
+    D = design_view(F, I)
+    n = D.open_loop.shape[0]
+    if q.shape[0] != n or dq.shape[0] != n or tau_out.shape[0] != n:
+        return 2
+    R = state_view(S, C, D.theta0.shape[0], D.joints.shape[0])
+    return 1 if realtime_step(D, R, t, q, dq, tau_out) else 0
 
 
 # --------------------------------------------------------------------------------------------

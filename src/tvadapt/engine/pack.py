@@ -227,3 +227,70 @@ def realtime_state(D) -> RealtimeState:
     nc = D.joints.shape[0]
     return RealtimeState(theta=_f(D.theta0).copy(), count=np.zeros(1, np.int64), t0=np.zeros(1), qd=np.empty(nc),
                          dqd=np.empty(nc), ddqd=np.empty(nc), s=np.empty(nc), robust=np.empty(nc))
+
+
+# --------------------------------------------------------------------------------------------
+# the real-time step's arguments as a few flat buffers
+# --------------------------------------------------------------------------------------------
+# numba unboxes every array of a tuple argument at every call (about 0.1 us each: the ~47 arrays
+# of DesignArrays and RealtimeState cost ~6 us per call, more than the law). The step therefore
+# receives the frozen design as one float64 and one int64 buffer and its state as one float64
+# and one int64 buffer; kernel.design_view / state_view rebuild the named tuples as views inside
+# the compiled code (no copy, no allocation).
+#
+# Layout of the int64 buffer I: a header of 3 int64 per DesignArrays field, in field order
+# (start, rows, cols), then the int arrays. A float array field lives at F[start:start + rows*cols]
+# (cols = 0 for a 1-D field), an int array at I[start:...], a float scalar at F[start], an int or
+# bool scalar at I[start].
+FLAT_HEADER = 3
+
+
+def flat_design(A: DesignArrays) -> tuple[np.ndarray, np.ndarray]:
+    """``(F, I)``: the DesignArrays ``A`` in one float64 and one int64 buffer (layout above)."""
+    nf = len(A._fields)
+    fl: list = []
+    il: list = []
+    head = np.zeros(FLAT_HEADER * nf, np.int64)
+    nF, nI = 0, FLAT_HEADER * nf
+    for k, v in enumerate(A):
+        if isinstance(v, np.ndarray):
+            rows = v.shape[0]
+            cols = v.shape[1] if v.ndim == 2 else 0
+            if v.ndim > 2:
+                raise TypeError(f"DesignArrays.{A._fields[k]}: arrays of more than 2 dimensions are not packed")
+            if v.dtype == np.float64:
+                head[FLAT_HEADER * k:FLAT_HEADER * k + 3] = (nF, rows, cols)
+                fl.append(v.reshape(-1))
+                nF += v.size
+            elif v.dtype == np.int64:
+                head[FLAT_HEADER * k:FLAT_HEADER * k + 3] = (nI, rows, cols)
+                il.append(v.reshape(-1))
+                nI += v.size
+            else:
+                raise TypeError(f"DesignArrays.{A._fields[k]}: dtype {v.dtype} is not packed")
+        elif isinstance(v, (bool, np.bool_, int, np.integer)):
+            head[FLAT_HEADER * k] = nI
+            il.append(np.array([int(v)], np.int64))
+            nI += 1
+        else:
+            head[FLAT_HEADER * k] = nF
+            fl.append(np.array([float(v)]))
+            nF += 1
+    F = np.concatenate(fl) if fl else np.zeros(0)
+    I = np.concatenate([head] + il)
+    return np.ascontiguousarray(F, np.float64), np.ascontiguousarray(I, np.int64)
+
+
+def flat_state(D) -> tuple[np.ndarray, np.ndarray, RealtimeState]:
+    """``(S, C, R)``: the real-time state in one float64 buffer ``S`` (theta, t0, qd, dqd, ddqd, s,
+    robust) and one int64 buffer ``C`` (count), and ``R``, the RealtimeState of views onto them
+    (what kernel.state_view rebuilds inside the compiled code)."""
+    nc = D.joints.shape[0]
+    N = _f(D.theta0).shape[0]
+    S = np.zeros(N + 1 + 5 * nc)
+    C = np.zeros(1, np.int64)
+    S[:N] = _f(D.theta0)
+    o = N + 1
+    R = RealtimeState(theta=S[:N], count=C, t0=S[N:N + 1], qd=S[o:o + nc], dqd=S[o + nc:o + 2 * nc],
+                      ddqd=S[o + 2 * nc:o + 3 * nc], s=S[o + 3 * nc:o + 4 * nc], robust=S[o + 4 * nc:o + 5 * nc])
+    return S, C, R
