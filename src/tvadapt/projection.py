@@ -68,7 +68,9 @@ __all__ = [
     "smooth_projection",
     "metric_projection",
     "project_step",
+    "project_step_into",
     "clip_to_set",
+    "clip_to_set_into",
     "validate_projection_parameters",
 ]
 
@@ -118,14 +120,21 @@ def smooth_projection(theta, y, gamma, centre, half_width, eps, q):
     invariant to scaling of dP), so no overflow occurs.
     """
     m = theta.shape[0]
-    out = y.copy()
+    return smooth_projection_into(theta, y, gamma, centre, half_width, eps, q, np.empty(m), np.empty(m))
+
+
+def smooth_projection_into(theta, y, gamma, centre, half_width, eps, q, out, work):
+    """:func:`smooth_projection` into ``out`` (length m), with ``work`` (length m) as work space."""
+    m = theta.shape[0]
+    for j in range(m):
+        out[j] = y[j]
     P = projection_function(theta, centre, half_width, eps, q)
     if not P > 0.0:
         return out
     umax = 0.0
     for j in range(m):
         umax = max(umax, abs((theta[j] - centre[j]) / half_width[j]))
-    g = np.empty(m)  # dP up to a positive factor
+    g = work  # dP up to a positive factor
     for j in range(m):
         u = (theta[j] - centre[j]) / half_width[j]
         g[j] = math.copysign((abs(u) / umax) ** (q - 1.0), u) / half_width[j]
@@ -187,26 +196,10 @@ def _sum_at(mu, w, a, q, v):
     return s
 
 
-def metric_projection(z, gamma, centre, half_width, eps, q):
-    """Gamma^-1-weighted projection of ``z`` onto ``{P <= 1}`` for one group.
-
-    ``argmin_x sum_j (x_j - z_j)^2 / gamma_j  s.t.  P(x) <= 1``.  Returns a
-    copy of ``z`` if it already satisfies ``P(z) <= 1``; otherwise a point
-    with ``P <= 1`` exactly (as evaluated by :func:`projection_function`).
-    See the module docstring for the algorithm.
-    """
-    m = z.shape[0]
-    if projection_function(z, centre, half_width, eps, q) <= 1.0:
-        return z.copy()
-    for j in range(m):
-        if not math.isfinite(z[j]):  # an overflowed step: no projection exists (the bisection below would not end);
-            return z.copy()           # returned as is, so that the loop reports the divergence
-    r = 1.0 - 0.5 * eps
-    w = np.empty(m)
-    a = np.empty(m)
-    for j in range(m):
-        w[j] = (z[j] - centre[j]) / half_width[j]
-        a[j] = half_width[j] * half_width[j] / gamma[j]
+def _kkt_radii(w, a, q, r, v, v_hi):
+    """The KKT radii ``v_hi`` of the metric projection (module docstring): bisection on the multiplier mu,
+    the feasible end of the bracket (``sum v_hi^q <= r``); ``v`` is work space."""
+    m = w.shape[0]
     # Feasible upper multiplier: with v_j <= (2 a_j |w_j| / (mu q))^(1/(q-1)),
     # sum v_j^q <= r once mu >= (2/q) (sum (a_j |w_j|)^p' / r)^(1/p'), p' = q/(q-1).
     pc = q / (q - 1.0)
@@ -218,8 +211,6 @@ def metric_projection(z, gamma, centre, half_width, eps, q):
         acc += (a[j] * abs(w[j]) / big) ** pc
     mu_hi = (2.0 / q) * big * (acc / r) ** (1.0 / pc) * (1.0 + 1e-12)
     mu_lo = 0.0
-    v = np.empty(m)
-    v_hi = np.empty(m)
     s = _sum_at(mu_hi, w, a, q, v_hi)
     while s > r:  # guard against round-off in the bound (rarely, if ever, runs)
         mu_lo = mu_hi
@@ -238,9 +229,48 @@ def metric_projection(z, gamma, centre, half_width, eps, q):
                 v_hi[j] = v[j]
         if mu_hi - mu_lo <= 1e-15 * mu_hi:
             break
+
+
+def metric_projection(z, gamma, centre, half_width, eps, q):
+    """Gamma^-1-weighted projection of ``z`` onto ``{P <= 1}`` for one group.
+
+    ``argmin_x sum_j (x_j - z_j)^2 / gamma_j  s.t.  P(x) <= 1``.  Returns a
+    copy of ``z`` if it already satisfies ``P(z) <= 1``; otherwise a point
+    with ``P <= 1`` exactly (as evaluated by :func:`projection_function`).
+    See the module docstring for the algorithm.
+    """
+    m = z.shape[0]
+    return metric_projection_into(z, gamma, centre, half_width, eps, q, np.empty(m), np.empty((4, m)))
+
+
+def metric_projection_into(z, gamma, centre, half_width, eps, q, out, W):
+    """:func:`metric_projection` into ``out`` (length m, not ``z``), with ``W`` (4, >= m) as work space."""
+    m = z.shape[0]
+    if projection_function(z, centre, half_width, eps, q) <= 1.0:
+        for j in range(m):
+            out[j] = z[j]
+        return out
+    for j in range(m):
+        if not math.isfinite(z[j]):  # an overflowed step: no projection exists (the bisection below would not end);
+            for i in range(m):        # returned as is, so that the loop reports the divergence
+                out[i] = z[i]
+            return out
+    r = 1.0 - 0.5 * eps
+    w = W[0, :m]
+    a = W[1, :m]
+    for j in range(m):
+        w[j] = (z[j] - centre[j]) / half_width[j]
+        a[j] = half_width[j] * half_width[j] / gamma[j]
+    v_hi = W[3, :m]
+    if m == 1:
+        # one component: {P <= 1} is the interval |u| <= r^(1/q) and P(z) > 1 puts z outside it, so the
+        # KKT radius below is its end, v = r^(1/q), in closed form (the bisection would converge to it)
+        v_hi[0] = r ** (1.0 / q)
+    else:
+        _kkt_radii(w, a, q, r, W[2, :m], v_hi)
     # Feasible end of the bracket; shrink toward the centre until P <= 1 holds
     # as evaluated (round-off in rho + sigma u).  The centre itself has P < 0.
-    x = np.empty(m)
+    x = out
     scale = 1.0
     for k in range(_SHRINK_ITERS):
         for j in range(m):
@@ -251,21 +281,6 @@ def metric_projection(z, gamma, centre, half_width, eps, q):
     for j in range(m):
         x[j] = centre[j]
     return x
-
-
-def _group_indices(group, g):
-    """Indices ``j`` with ``group[j] == g`` (int64 array)."""
-    n = 0
-    for j in range(group.shape[0]):
-        if group[j] == g:
-            n += 1
-    idx = np.empty(n, dtype=np.int64)
-    k = 0
-    for j in range(group.shape[0]):
-        if group[j] == g:
-            idx[k] = j
-            k += 1
-    return idx
 
 
 def project_step(theta, step, gamma, centre, half_width, eps, q, group, n_groups):
@@ -280,19 +295,36 @@ def project_step(theta, step, gamma, centre, half_width, eps, q, group, n_groups
     ``{P <= 1}``.  Requires ``P(theta) <= 1`` per group for the Lyapunov
     property; the result always has ``P <= 1`` per group.
     """
-    out = theta.copy()
+    N = theta.shape[0]
+    return project_step_into(theta, step, gamma, centre, half_width, eps, q, group, n_groups, np.empty(N), np.empty((PROJECT_WORK_ROWS, N)))
+
+
+# rows of the work space of project_step_into: the group's theta, step, gamma, centre, half-width,
+# Proj, theta + Proj, the projected group, then the four of metric_projection_into
+PROJECT_WORK_ROWS = 12
+
+
+def project_step_into(theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W):
+    """:func:`project_step` into ``out`` (length N, not ``theta``) with ``W`` (PROJECT_WORK_ROWS, N)
+    as work space: no allocation (the compiled real-time step calls it with preallocated arrays)."""
+    for j in range(theta.shape[0]):
+        out[j] = theta[j]
     for g in range(n_groups):
-        idx = _group_indices(group, g)
-        if idx.shape[0] == 0:
+        m = _group_size(group, g)
+        if m == 0:
             continue
-        th = theta[idx]
-        ga = gamma[idx]
-        ce = centre[idx]
-        hw = half_width[idx]
-        d = smooth_projection(th, step[idx], ga, ce, hw, eps[g], q[g])
-        new = metric_projection(th + d, ga, ce, hw, eps[g], q[g])
-        for k in range(idx.shape[0]):
-            out[idx[k]] = new[k]
+        th, st, ga, ce, hw = W[0, :m], W[1, :m], W[2, :m], W[3, :m], W[4, :m]
+        d, z, new = W[5, :m], W[6, :m], W[7, :m]
+        _gather(group, g, theta, th)
+        _gather(group, g, step, st)
+        _gather(group, g, gamma, ga)
+        _gather(group, g, centre, ce)
+        _gather(group, g, half_width, hw)
+        smooth_projection_into(th, st, ga, ce, hw, eps[g], q[g], d, new)
+        for i in range(m):
+            z[i] = th[i] + d[i]
+        metric_projection_into(z, ga, ce, hw, eps[g], q[g], new, W[8:12])
+        _scatter(group, g, new, out)
     return out
 
 
@@ -300,15 +332,52 @@ def clip_to_set(theta, gamma, centre, half_width, eps, q, group, n_groups):
     """Step (b) of :func:`project_step` alone: per group, the Gamma^-1 metric
     projection onto ``{P <= 1}`` (identity for groups already inside).  Used
     after re-centring the estimates at an interval boundary."""
-    out = theta.copy()
+    N = theta.shape[0]
+    return clip_to_set_into(theta, gamma, centre, half_width, eps, q, group, n_groups, np.empty(N), np.empty((PROJECT_WORK_ROWS, N)))
+
+
+def clip_to_set_into(theta, gamma, centre, half_width, eps, q, group, n_groups, out, W):
+    """:func:`clip_to_set` into ``out`` (not ``theta``) with ``W`` (PROJECT_WORK_ROWS, N) as work space."""
+    for j in range(theta.shape[0]):
+        out[j] = theta[j]
     for g in range(n_groups):
-        idx = _group_indices(group, g)
-        if idx.shape[0] == 0:
+        m = _group_size(group, g)
+        if m == 0:
             continue
-        new = metric_projection(theta[idx], gamma[idx], centre[idx], half_width[idx], eps[g], q[g])
-        for k in range(idx.shape[0]):
-            out[idx[k]] = new[k]
+        th, ga, ce, hw, new = W[0, :m], W[2, :m], W[3, :m], W[4, :m], W[7, :m]
+        _gather(group, g, theta, th)
+        _gather(group, g, gamma, ga)
+        _gather(group, g, centre, ce)
+        _gather(group, g, half_width, hw)
+        metric_projection_into(th, ga, ce, hw, eps[g], q[g], new, W[8:12])
+        _scatter(group, g, new, out)
     return out
+
+
+def _group_size(group, g):
+    m = 0
+    for j in range(group.shape[0]):
+        if group[j] == g:
+            m += 1
+    return m
+
+
+def _gather(group, g, src, dst):
+    """``dst[:m] = src[group == g]`` without allocating."""
+    k = 0
+    for j in range(group.shape[0]):
+        if group[j] == g:
+            dst[k] = src[j]
+            k += 1
+
+
+def _scatter(group, g, src, dst):
+    """``dst[group == g] = src[:m]`` without allocating."""
+    k = 0
+    for j in range(group.shape[0]):
+        if group[j] == g:
+            dst[j] = src[k]
+            k += 1
 
 
 def validate_projection_parameters(gamma, centre, half_width, eps, q, group, n_groups):
