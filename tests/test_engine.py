@@ -192,3 +192,66 @@ def test_realtime_step_is_compiled_equals_law_step_and_does_not_allocate_python_
     assert peak - start < 16384
     with pytest.raises(ValueError, match="finite"):
         ctrl.step(0.0, [np.nan, 0.0], [0.0, 0.0])
+
+
+@pytest.mark.parametrize("name", tvadapt.builtin_names())
+def test_flat_design_rebuilds_the_design_arrays_exactly(name):
+    """The real-time step's flat buffers (engine.pack.flat_design) give back every DesignArrays field,
+    value, dtype and shape, through kernel.design_view (run here by Python), and the state views share
+    the state buffer (so Controller.state reads what the compiled step writes)."""
+    from tvadapt.controllers.factory import build_design
+    from tvadapt.engine import kernel
+    from tvadapt.engine.pack import design_arrays, flat_design, flat_state
+    sc = tvadapt.scenario(name)
+    D = build_design(sc, None, sc.plant)
+    A = design_arrays(D)
+    B = kernel.design_view(*flat_design(A))
+    assert B._fields == A._fields
+    for f, a, b in zip(A._fields, A, B, strict=True):
+        if isinstance(a, np.ndarray):
+            assert (b.dtype, b.shape) == (a.dtype, a.shape), f
+            np.testing.assert_array_equal(b, a, err_msg=f)
+        else:
+            assert type(bool(b) if isinstance(a, bool) else b).__name__ in ("bool", "bool_", "int", "int64", "float", "float64"), f
+            assert b == a and (isinstance(a, bool) == isinstance(b, (bool, np.bool_))), f
+    S, C, R = flat_state(D)
+    V = kernel.state_view(S, C, A.theta0.shape[0], A.joints.shape[0])
+    for f, r, v in zip(R._fields, R, V, strict=True):
+        np.testing.assert_array_equal(r, v, err_msg=f)
+        assert np.shares_memory(r, S if f != "count" else C) and np.shares_memory(v, S if f != "count" else C), f
+    np.testing.assert_array_equal(R.theta, A.theta0)
+
+
+def test_realtime_step_takes_any_array_like_and_rejects_bad_input_in_one_line():
+    """The fast path (float64 vectors) and the converting path (lists, ints, float32, strided views) give the
+    same torques; wrong lengths and non-finite values are one-line ValueErrors that leave the state."""
+    c1, c2 = tvadapt.make_controller("paper-two-link"), tvadapt.make_controller("paper-two-link")
+    big = np.array([[0.1, 9.0], [-0.2, 9.0]])
+    for k in range(50):
+        t = k * c1.Ts
+        a = c1.step(t, np.array([0.1, -0.2]), np.array([0.5, 0.25]))
+        b = c2.step(0 if k == 0 else t, big[:, 0] if k % 2 else [0.1, -0.2], np.array([0.5, 0.25], np.float32))
+        np.testing.assert_array_equal(a, b)  # 0.25 and 0.5 are exact in float32
+    theta = c1.state.theta.copy()
+    for q, dq in (([0.0], [0.0, 0.0]), (np.zeros(3), np.zeros(2)), (np.zeros((2, 1)), np.zeros(2))):
+        with pytest.raises(ValueError, match="2 entries"):
+            c1.step(1.0, q, dq)
+    with pytest.raises(ValueError, match="finite"):
+        c1.step(np.inf, np.zeros(2), np.zeros(2))
+    np.testing.assert_array_equal(c1.state.theta, theta)
+
+
+def test_realtime_step_frees_every_numba_allocation():
+    """numba-runtime allocations inside the compiled step (NUMBA_NRT_STATS, in a subprocess since numba reads
+    it at start-up): over 1000 steady-state calls every allocation is freed within the call (no leak)."""
+    import os
+    import subprocess
+    import sys
+    code = ("import numpy as np, tvadapt; from numba.core.runtime import rtsys; c = tvadapt.make_controller('paper-two-link'); "
+            "q, dq = np.array([0.01, 0.0]), np.array([1.5, 0.0]); [c.step(k * c.Ts, q, dq) for k in range(100)]; "
+            "a = rtsys.get_allocation_stats(); [c.step(k * c.Ts, q, dq) for k in range(1000)]; b = rtsys.get_allocation_stats(); "
+            "print(b.alloc - a.alloc, b.free - a.free)")
+    res = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, NUMBA_NRT_STATS="1"), capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    alloc, free = map(int, res.stdout.split())
+    assert alloc == free
