@@ -1,6 +1,7 @@
 """Speed of tvadapt's closed loop and real-time step, as ratios measured in this process run.
 
     make bench            (or: .venv/bin/python benchmarks/bench_loop.py)
+    .venv/bin/python benchmarks/bench_loop.py --step      (the step latency alone)
 
 Compares tvadapt's 10 s runs (compiled engine, warm cache) with (a) the same loop written with
 python-control (a discrete-time ``nlsys`` plant doing the RK4 substeps, the only sampled-data
@@ -198,6 +199,70 @@ def ten_seconds(name):
     return dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=10.0))
 
 
+def step_latency(ref=None, passes: int = 10):
+    """The step as a user's loop calls it: the measurements of the 10 s closed-loop run replayed at the
+    scenario's rate, ``passes`` times (the first pass is a warm-up and not counted), each call timed
+    alone with perf_counter_ns; against an empty compiled function taking the same arguments (numba's
+    dispatch and unboxing alone, the floor of any compiled step called from Python)."""
+    if ref is None:
+        ref = tvadapt.simulate(ten_seconds("paper-two-link"))
+    load0 = os.getloadavg()[0]
+    ctrl = tvadapt.make_controller("paper-two-link")
+    N = ref.t.shape[0]
+    lat = np.empty((passes, N))
+    pcns = time.perf_counter_ns
+    T, Q, DQ = ref.t, ref.q_meas, ref.dq_meas
+    for rep in range(passes):
+        ctrl.reset()
+        row = lat[rep]
+        for k in range(N):
+            t, qk, dqk = T[k], Q[k], DQ[k]
+            t0 = pcns()
+            ctrl.step(t, qk, dqk)
+            row[k] = pcns() - t0
+    lat = lat[1:].reshape(-1)
+    p = np.percentile(lat, [50, 99, 99.9]) / 1e3
+    floor = np.empty(N)
+    flat = ctrl.compiled and hasattr(ctrl, "_F")  # (the flat buffers: absent before tvadapt's flat-buffer step)
+    if flat:
+        empty = numba.njit(lambda F, I, S, C, t, q, dq, tau: 1)
+        tau = np.empty(2)
+        F, I, S, C = ctrl._F, ctrl._I, ctrl._S.copy(), ctrl._C.copy()
+        empty(F, I, S, C, 0.0, Q[0], DQ[0], tau)
+        for k in range(N):
+            t, qk, dqk = T[k], Q[k], DQ[k]
+            t0 = pcns()
+            empty(F, I, S, C, t, qk, dqk, tau)
+            floor[k] = pcns() - t0
+    pf = np.percentile(floor, [50, 99]) / 1e3
+    print(f"\nstep from Python (paper-two-link, compiled = {ctrl.compiled}, the {N} samples of the 10 s run replayed "
+          f"{passes - 1} times after a warm-up pass, {lat.shape[0]} calls timed): "
+          f"median {p[0]:.2f} us, p99 {p[1]:.2f} us (target <= 5), p99.9 {p[2]:.2f} us (target <= 20), max {lat.max() / 1e3:.0f} us; "
+          f"the control period is {1e6 * ctrl.Ts:.0f} us; load average {load0:.1f} before, {os.getloadavg()[0]:.1f} after")
+    if flat:
+        print(f"  an empty compiled function with the same arguments (dispatch and unboxing alone): median {pf[0]:.2f} us, p99 {pf[1]:.2f} us")
+    ctrl.reset()
+    q, dq = np.zeros(2), np.ones(2)  # a frozen arm: the estimates run into their sets' boundary
+    for k in range(500):
+        ctrl.step(k * ctrl.Ts, q, dq)
+    sat = np.empty(2000)
+    for k in range(sat.shape[0]):
+        t0 = pcns()
+        ctrl.step((500 + k) * ctrl.Ts, q, dq)
+        sat[k] = pcns() - t0
+    ps = np.percentile(sat, [50, 99]) / 1e3
+    print(f"  estimates held at their sets' boundary (the metric projection (b) at every step): "
+          f"median {ps[0]:.1f} us, p99 {ps[1]:.1f} us")
+    code = ("import numpy as np, tvadapt; from numba.core.runtime import rtsys; c = tvadapt.make_controller('paper-two-link'); "
+            "q, dq = np.array([0.01, 0.0]), np.array([1.5, 0.0]); [c.step(k * c.Ts, q, dq) for k in range(100)]; "
+            "a = rtsys.get_allocation_stats(); [c.step(k * c.Ts, q, dq) for k in range(1000)]; b = rtsys.get_allocation_stats(); "
+            "print((b.alloc - a.alloc) / 1000, (b.alloc - a.alloc) == (b.free - a.free))")
+    res = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, NUMBA_NRT_STATS="1"), capture_output=True, text=True)
+    if res.returncode == 0:
+        per, freed = res.stdout.split()
+        print(f"  inside the compiled step: {float(per):.0f} numba-runtime allocations per call, all freed within the call: {freed}")
+
+
 def main():
     print(f"tvadapt {tvadapt.__version__}, numba {numba.__version__}, numpy {np.__version__}, {os.cpu_count()} cores; "
           f"load average {os.getloadavg()[0]:.1f}\n")
@@ -220,46 +285,15 @@ def main():
     print(f"  paper-two-link: hand-written numba {1e3 * best['hand']:.1f} ms; tvadapt / hand-written = {best['two'] / best['hand']:.2f}"
           f" (target <= 1.5); python-control / tvadapt = {20 * pc['two'] / best['two']:.0f} (target >= 100)")
     print(f"  (the hand-written loop solves the same problem: its link-1 torques agree with tvadapt's to {agree:.1e} N m over the 10 s)")
-    # the step as a user's loop calls it: the measurements of the closed-loop run, replayed at the scenario's rate
-    ctrl = tvadapt.make_controller("paper-two-link")
-    lat = np.empty(ref.t.shape[0])
-    pcns = time.perf_counter_ns
-    for _rep in range(3):  # the first pass warms caches; the last is reported
-        ctrl.reset()
-        for k in range(lat.shape[0]):
-            t, qk, dqk = ref.t[k], ref.q_meas[k], ref.dq_meas[k]
-            t0 = pcns()
-            ctrl.step(t, qk, dqk)
-            lat[k] = pcns() - t0
-    p = np.percentile(lat, [50, 99, 99.9]) / 1e3
-    print(f"\nstep from Python (paper-two-link, compiled = {ctrl.compiled}, the {lat.shape[0]} samples of the 10 s run replayed): "
-          f"median {p[0]:.2f} us, p99 {p[1]:.2f} us (target <= 5), p99.9 {p[2]:.2f} us (target <= 20), max {lat.max() / 1e3:.0f} us; "
-          f"the control period is {1e6 * ctrl.Ts:.0f} us")
-    ctrl.reset()
-    q, dq = np.zeros(2), np.ones(2)  # a frozen arm: the estimates run into their sets' boundary
-    for k in range(500):
-        ctrl.step(k * ctrl.Ts, q, dq)
-    sat = np.empty(2000)
-    for k in range(sat.shape[0]):
-        t0 = pcns()
-        ctrl.step((500 + k) * ctrl.Ts, q, dq)
-        sat[k] = pcns() - t0
-    ps = np.percentile(sat, [50, 99]) / 1e3
-    print(f"  worst case measured (estimates held at their sets' boundary, the metric projection (b) at every step): "
-          f"median {ps[0]:.1f} us, p99 {ps[1]:.1f} us")
-    code = ("import numpy as np, tvadapt; from numba.core.runtime import rtsys; c = tvadapt.make_controller('paper-two-link'); "
-            "q, dq = np.array([0.01, 0.0]), np.array([1.5, 0.0]); [c.step(k * c.Ts, q, dq) for k in range(100)]; "
-            "a = rtsys.get_allocation_stats(); [c.step(k * c.Ts, q, dq) for k in range(1000)]; b = rtsys.get_allocation_stats(); "
-            "print((b.alloc - a.alloc) / 1000, (b.alloc - a.alloc) == (b.free - a.free))")
-    res = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, NUMBA_NRT_STATS="1"), capture_output=True, text=True)
-    if res.returncode == 0:
-        per, freed = res.stdout.split()
-        print(f"  inside the compiled step: {float(per):.0f} numba-runtime allocations per call (small work arrays of the law, "
-              f"the projection and the models), all freed within the call: {freed}")
+    step_latency(ref)
     first, second, imp = compile_times()
     print(f"\nfresh process, empty caches, first 10 ms paper-two-link run (compiles the loop): {first:.1f} s; a second process "
           f"(loads numba's cache): {second:.2f} s; 'import tvadapt' alone: {imp:.2f} s")
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:] == ["--step"]:  # the step latency alone
+        print(f"tvadapt {tvadapt.__version__}, numba {numba.__version__}, {os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f}")
+        step_latency()
+    else:
+        main()
