@@ -215,7 +215,7 @@ def test_flat_design_rebuilds_the_design_arrays_exactly(name):
             assert type(bool(b) if isinstance(a, bool) else b).__name__ in ("bool", "bool_", "int", "int64", "float", "float64"), f
             assert b == a and (isinstance(a, bool) == isinstance(b, (bool, np.bool_))), f
     S, C, R = flat_state(D)
-    V = kernel.state_view(S, C, A.theta0.shape[0], A.joints.shape[0])
+    V = kernel.state_view(S, C, A)
     for f, r, v in zip(R._fields, R, V, strict=True):
         np.testing.assert_array_equal(r, v, err_msg=f)
         assert np.shares_memory(r, S if f != "count" else C) and np.shares_memory(v, S if f != "count" else C), f
@@ -241,17 +241,26 @@ def test_realtime_step_takes_any_array_like_and_rejects_bad_input_in_one_line():
     np.testing.assert_array_equal(c1.state.theta, theta)
 
 
-def test_realtime_step_frees_every_numba_allocation():
-    """numba-runtime allocations inside the compiled step (NUMBA_NRT_STATS, in a subprocess since numba reads
-    it at start-up): over 1000 steady-state calls every allocation is freed within the call (no leak)."""
+def test_realtime_step_allocates_nothing_in_steady_state():
+    """numba-runtime allocations (NUMBA_NRT_STATS, in a subprocess since numba reads it at start-up) over 1000
+    steady-state calls (estimates at their sets' boundary, interval resets at every sample): the compiled step
+    allocates exactly what an empty compiled function taking the same eight arguments does (numba's dispatcher
+    wraps each array argument in one runtime record when it unboxes it), so nothing inside; all of it freed."""
     import os
     import subprocess
     import sys
-    code = ("import numpy as np, tvadapt; from numba.core.runtime import rtsys; c = tvadapt.make_controller('paper-two-link'); "
-            "q, dq = np.array([0.01, 0.0]), np.array([1.5, 0.0]); [c.step(k * c.Ts, q, dq) for k in range(100)]; "
-            "a = rtsys.get_allocation_stats(); [c.step(k * c.Ts, q, dq) for k in range(1000)]; b = rtsys.get_allocation_stats(); "
-            "print(b.alloc - a.alloc, b.free - a.free)")
+    code = ("import numpy as np, numba, tvadapt; from numba.core.runtime import rtsys; c = tvadapt.make_controller('paper-two-link'); "
+            "empty = numba.njit(lambda F, I, S, C, t, q, dq, tau: 1); "
+            "q, dq, tau = np.array([0.01, 0.0]), np.array([1.5, 0.0]), np.empty(2); "
+            "f = c._K.realtime_step_flat; [f(c._F, c._I, c._S, c._C, k * c.Ts, q, dq, tau) for k in range(100)]; "
+            "empty(c._F, c._I, c._S, c._C, 0.0, q, dq, tau); "
+            "a = rtsys.get_allocation_stats(); [f(c._F, c._I, c._S, c._C, k * c.Ts, q, dq, tau) for k in range(1000)]; "
+            "b = rtsys.get_allocation_stats(); [empty(c._F, c._I, c._S, c._C, k * c.Ts, q, dq, tau) for k in range(1000)]; "
+            "e = rtsys.get_allocation_stats(); "
+            "print(b.alloc - a.alloc, b.free - a.free, e.alloc - b.alloc, c._K.realtime_step_flat(c._F, c._I, c._S, c._C, 1.0, q, dq, tau))")
     res = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, NUMBA_NRT_STATS="1"), capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
-    alloc, free = map(int, res.stdout.split())
+    alloc, free, empty, done = map(int, res.stdout.split())
+    assert done == 1
     assert alloc == free
+    assert alloc == empty

@@ -71,7 +71,11 @@ def basis_integral(tau_a, tau_b, p):
     (zero-order-held) regressor by this vector integrates an estimator update
     of the form ``e(t) * basis(t - t0)`` exactly over one sample.
     """
-    out = np.empty(p)
+    return basis_integral_into(tau_a, tau_b, p, np.empty(p))
+
+
+def basis_integral_into(tau_a, tau_b, p, out):
+    """:func:`basis_integral` into ``out`` (length >= p)."""
     pa = tau_a
     pb = tau_b
     for i in range(p):
@@ -92,8 +96,13 @@ def taylor_shift(coeffs, dt):
     of a 2-D array is shifted independently.  A new array is returned.
     """
     c = np.asarray(coeffs)
+    return taylor_shift_into(c, dt, np.empty(c.shape))
+
+
+def taylor_shift_into(c, dt, out):
+    """:func:`taylor_shift` of the array ``c`` into ``out`` (same shape, not ``c``)."""
     p = c.shape[0]
-    out = np.zeros(c.shape)
+    out.fill(0.0)
     for i in range(p):
         w = 1.0  # C(j, i) dt^(j - i), starting at j = i
         for j in range(i, p):

@@ -37,11 +37,18 @@ import numpy as np
 
 def tracking_errors(q, dq, qd, dqd, ddqd, lam):
     """e, de, s = de + Lambda e, dqr = dqd - Lambda e, ddqr = ddqd - Lambda de (Section 4)."""
-    e = q - qd
-    de = dq - dqd
-    s = de + lam * e
-    dqr = dqd - lam * e
-    ddqr = ddqd - lam * de
+    n = q.shape[0]
+    return tracking_errors_into(q, dq, qd, dqd, ddqd, lam, np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n))
+
+
+def tracking_errors_into(q, dq, qd, dqd, ddqd, lam, e, de, s, dqr, ddqr):
+    """:func:`tracking_errors` into the five given vectors (the same operations, element by element)."""
+    for a in range(q.shape[0]):
+        e[a] = q[a] - qd[a]
+        de[a] = dq[a] - dqd[a]
+        s[a] = de[a] + lam[a] * e[a]
+        dqr[a] = dqd[a] - lam[a] * e[a]
+        ddqr[a] = ddqd[a] - lam[a] * de[a]
     return e, de, s, dqr, ddqr
 
 
@@ -103,10 +110,17 @@ def law_torque(s, Y1, Y2, Yf, theta, w, Kv, coef_param, coef_order, fric_col, di
     ``w = basis(t - t0)``; ``Phi`` (n x N) is work space and holds Phi(w) on return.
     """
     n = s.shape[0]
+    return law_torque_into(s, Y1, Y2, Yf, theta, w, Kv, coef_param, coef_order, fric_col, dist_joint, dist_order,
+                           dphi, ddphi, dd, boundary_layer, Phi, np.empty(n), np.empty(n), np.empty(n))
+
+
+def law_torque_into(s, Y1, Y2, Yf, theta, w, Kv, coef_param, coef_order, fric_col, dist_joint, dist_order,
+                    dphi, ddphi, dd, boundary_layer, Phi, robust, sw, u):
+    """:func:`law_torque` into ``u`` and ``robust`` (length n), ``sw`` (length n) work space."""
+    n = s.shape[0]
     design_regressor(Y1, Y2, Yf, w, coef_param, coef_order, fric_col, dist_joint, dist_order, Phi)
-    robust = robust_gain(Y1, Y2, dphi, ddphi, dd, np.empty(n))
-    sw = switching(s, boundary_layer, np.empty(n))
-    u = np.empty(n)
+    robust_gain(Y1, Y2, dphi, ddphi, dd, robust)
+    switching(s, boundary_layer, sw)
     for a in range(n):
         robust[a] *= sw[a]
         v = -Kv[a] * s[a] - robust[a]
@@ -121,9 +135,14 @@ def law_increment(s, Y1, Y2, Yf, w_int, gamma, coef_param, coef_order, fric_col,
 
     ``w_int = basis_integral(t - t0, t - t0 + Ts)``; the projection is applied by the caller.
     """
+    return law_increment_into(s, Y1, Y2, Yf, w_int, gamma, coef_param, coef_order, fric_col, dist_joint, dist_order, Phi,
+                              np.empty(gamma.shape[0]))
+
+
+def law_increment_into(s, Y1, Y2, Yf, w_int, gamma, coef_param, coef_order, fric_col, dist_joint, dist_order, Phi, delta):
+    """:func:`law_increment` into ``delta`` (length N)."""
     design_regressor(Y1, Y2, Yf, w_int, coef_param, coef_order, fric_col, dist_joint, dist_order, Phi)
     N = gamma.shape[0]
-    delta = np.empty(N)
     for c in range(N):
         v = 0.0
         for a in range(s.shape[0]):

@@ -46,7 +46,8 @@ _SHARED: dict = {}
 # kernel functions that take the Design or loop struct: passing a struct of ~40 arrays to a compiled call costs a
 # reference-count update per array, so these are inlined into their callers (measured: docs/engine.md)
 INLINE = ("realtime_step", "design_view", "state_view", "_fvec", "_fmat", "_ivec", "_fsc", "_isc",
-          "control_step", "residues", "interval_reset", "estimated_functions", "rk4_substep", "plant_acceleration", "solve_small", "power")
+          "control_step", "control_step_into", "interval_reset_into", "_take",
+          "residues", "interval_reset", "estimated_functions", "rk4_substep", "plant_acceleration", "solve_small", "power")
 MODEL_FUNCTIONS = ("mass_matrix", "coriolis_matrix", "gravity", "regressor", "inertia_regressor")
 ENTRIES = ("run_loop", "realtime_step", "realtime_step_flat", "control_step")
 

@@ -18,11 +18,11 @@ import math
 
 import numpy as np
 
-from ..controllers.core import law_increment, law_torque, tracking_errors
-from ..models.base import friction_regressor
-from ..projection import clip_to_set, project_step
+from ..controllers.core import law_increment_into, law_torque_into, tracking_errors_into
+from ..models.base import friction_regressor_into
+from ..projection import PROJECT_WORK_ROWS, clip_to_set_into, project_step_into
 from ..reduction import reduced_link1
-from ..taylor import basis, basis_integral, taylor_shift
+from ..taylor import basis, basis_integral_into, taylor_shift_into
 from .pack import FLAT_HEADER, DesignArrays, RealtimeState
 
 # bound per model pair by tvadapt.engine.build (plant model: pm_, design model: dm_)
@@ -73,43 +73,55 @@ def interval_reset(D, theta):
     """The estimates at an interval boundary (docs/method.md; the paper leaves this open)."""
     if D.reset == HOLD:
         return theta
-    out = theta.copy()
+    N = theta.shape[0]
+    return interval_reset_into(D, theta, np.empty(N), np.empty((PROJECT_WORK_ROWS + 3, N)))
+
+
+def interval_reset_into(D, theta, out, W):
+    """:func:`interval_reset` into ``out`` (length N, not ``theta``) with ``W`` (PROJECT_WORK_ROWS + 3, N) as work space."""
+    N = theta.shape[0]
+    if D.reset == HOLD:
+        for c in range(N):
+            out[c] = theta[c]
+        return out
     ncoef = D.coef_param.shape[0]
     base = ncoef + D.fric_col.shape[0]
     if D.reset == RESTART:
+        for c in range(N):
+            out[c] = theta[c]
         for e in range(ncoef):
             out[e] = D.centre[e]
-        for e in range(base, out.shape[0]):
+        for e in range(base, N):
             out[e] = D.centre[e]
         return out
     # recentre: Taylor shift of each estimated polynomial to the new t0 (a continuous estimate)
+    tmp = W[PROJECT_WORK_ROWS]
+    for c in range(N):
+        tmp[c] = theta[c]
     for j in range(D.order_phi.shape[0]):
         p = D.order_phi[j]
         if p > 1:
-            idx = np.empty(p, np.int64)
+            c = W[PROJECT_WORK_ROWS + 1, :p]
             for e in range(ncoef):
                 if D.coef_param[e] == j:
-                    idx[D.coef_order[e]] = e
-            c = np.empty(p)
-            for i in range(p):
-                c[i] = out[idx[i]]
-            c = taylor_shift(c, D.interval)
-            for i in range(p):
-                out[idx[i]] = c[i]
+                    c[D.coef_order[e]] = tmp[e]
+            c = taylor_shift_into(c, D.interval, W[PROJECT_WORK_ROWS + 2, :p])
+            for e in range(ncoef):
+                if D.coef_param[e] == j:
+                    tmp[e] = c[D.coef_order[e]]
     r = D.order_d
     if r > 1:
         for a in range(D.joints.shape[0]):
-            idx = np.empty(r, np.int64)
+            c = W[PROJECT_WORK_ROWS + 1, :r]
             for e in range(D.dist_joint.shape[0]):
                 if D.dist_joint[e] == a:
-                    idx[D.dist_order[e]] = base + e
-            c = np.empty(r)
-            for i in range(r):
-                c[i] = out[idx[i]]
-            c = taylor_shift(c, D.interval)
-            for i in range(r):
-                out[idx[i]] = c[i]
-    return clip_to_set(out, D.gamma_safe, D.centre, D.half_width, D.eps, D.q_exp, D.group, D.n_groups)
+                    c[D.dist_order[e]] = tmp[base + e]
+            c = taylor_shift_into(c, D.interval, W[PROJECT_WORK_ROWS + 2, :r])
+            for e in range(D.dist_joint.shape[0]):
+                if D.dist_joint[e] == a:
+                    tmp[base + e] = c[D.dist_order[e]]
+    return clip_to_set_into(tmp, D.gamma_safe, D.centre, D.half_width, D.eps, D.q_exp, D.group, D.n_groups, out,
+                            W[:PROJECT_WORK_ROWS])
 
 
 def estimated_functions(D, theta, tau_, phi_hat, d_hat):
@@ -135,45 +147,98 @@ def control_step(D, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s
     """One sample of law (10) and the exact-ZOH update of (15)-(17).
 
     Fills ``tau_out`` (all plant joints), ``s_out`` and ``robust_out`` (controlled joints);
-    returns the new ``(theta, count, t0)``.
+    returns the new ``(theta, count, t0)`` (a new array). :func:`control_step_into` with its work
+    space allocated here (two allocations per call).
     """
+    N = D.theta0.shape[0]
+    W = np.empty(control_work_size(D.joints.shape[0], N, D.order_phi.shape[0], D.pmax))
+    return control_step_into(D, W, np.empty(N), theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out, robust_out)
+
+
+def control_work_size(nc, N, m, p):
+    """Length of the float64 work buffer of :func:`control_step_into` for nc controlled joints, N estimates,
+    m model parameters and basis length p (the layout is in control_step_into)."""
+    return 11 * nc + 2 * nc * m + 2 * nc * nc + nc * N + 2 * p + 2 * N + PROJECT_WORK_ROWS * N + (PROJECT_WORK_ROWS + 3) * N
+
+
+def _take(W, o, k):
+    """``W[o:o + k]`` and the next offset (carving the work buffer)."""
+    return W[o:o + k], o + k
+
+
+def control_step_into(D, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out, robust_out):
+    """:func:`control_step` with its work space ``W`` (length :func:`control_work_size`) and the new estimates written
+    into ``theta_out`` (not ``theta``): no allocation when the residue window is off."""
     nc = D.joints.shape[0]
-    q = np.empty(nc)
-    dq = np.empty(nc)
+    N = D.theta0.shape[0]
+    m = D.order_phi.shape[0]
+    o = 0
+    q, o = _take(W, o, nc)
+    dq, o = _take(W, o, nc)
+    e, o = _take(W, o, nc)
+    de, o = _take(W, o, nc)
+    s, o = _take(W, o, nc)
+    dqr, o = _take(W, o, nc)
+    ddqr, o = _take(W, o, nc)
+    x, o = _take(W, o, nc)
+    robust, o = _take(W, o, nc)
+    sw, o = _take(W, o, nc)
+    u, o = _take(W, o, nc)
+    Y1, o = _take(W, o, nc * m)
+    Y1 = Y1.reshape((nc, m))
+    Y2, o = _take(W, o, nc * m)
+    Y2 = Y2.reshape((nc, m))
+    Yf, o = _take(W, o, 2 * nc * nc)
+    Yf = Yf.reshape((nc, 2 * nc))
+    Phi, o = _take(W, o, nc * N)
+    Phi = Phi.reshape((nc, N))
+    wb, o = _take(W, o, D.pmax)
+    wi, o = _take(W, o, D.pmax)
+    delta, o = _take(W, o, N)
+    stepped, o = _take(W, o, N)
+    PW, o = _take(W, o, PROJECT_WORK_ROWS * N)
+    PW = PW.reshape((PROJECT_WORK_ROWS, N))
+    RW, o = _take(W, o, (PROJECT_WORK_ROWS + 3) * N)
+    RW = RW.reshape((PROJECT_WORK_ROWS + 3, N))
     for a in range(nc):
         q[a] = q_full[D.joints[a]]
         dq[a] = dq_full[D.joints[a]]
-    e, de, s, dqr, ddqr = tracking_errors(q, dq, qd, dqd, ddqd, D.lam)
+    tracking_errors_into(q, dq, qd, dqd, ddqd, D.lam, e, de, s, dqr, ddqr)
     tau_ = count * D.Ts
     if D.feedforward:
-        Y1 = dm_regressor(qd, dqd, dqd, ddqd)
-        Y2 = np.zeros_like(Y1)
-        Yf = friction_regressor(dqd, dqd)
+        dm_regressor_into(qd, dqd, dqd, ddqd, Y1)
+        Y2.fill(0.0)
+        friction_regressor_into(dqd, dqd, Yf)
     else:
-        Y1 = dm_regressor(q, dq, dqr, ddqr)
-        Y2 = dm_inertia_regressor(q, dq + dqr)
-        Yf = friction_regressor(dq, dqr if D.friction_sign_dqr else dq)
-    Phi = np.empty((nc, D.theta0.shape[0]))
+        dm_regressor_into(q, dq, dqr, ddqr, Y1)
+        for a in range(nc):
+            x[a] = dq[a] + dqr[a]
+        dm_inertia_regressor_into(q, x, Y2)
+        friction_regressor_into(dq, dqr if D.friction_sign_dqr else dq, Yf)
     dphi, ddphi, dd = residues(D, tau_)
-    u, robust = law_torque(s, Y1, Y2, Yf, theta, basis(tau_, D.pmax), D.Kv, D.coef_param, D.coef_order,
-                           D.fric_col, D.dist_joint, D.dist_order, dphi, ddphi, dd, D.boundary_layer, Phi)
+    law_torque_into(s, Y1, Y2, Yf, theta, basis(tau_, D.pmax, wb), D.Kv, D.coef_param, D.coef_order, D.fric_col,
+                    D.dist_joint, D.dist_order, dphi, ddphi, dd, D.boundary_layer, Phi, robust, sw, u)
     new = theta
     if D.adapts:
-        delta = law_increment(s, Y1, Y2, Yf, basis_integral(tau_, tau_ + D.Ts, D.pmax), D.gamma, D.coef_param,
-                              D.coef_order, D.fric_col, D.dist_joint, D.dist_order, Phi)
-        new = project_step(theta, delta, D.gamma_safe, D.centre, D.half_width, D.eps, D.q_exp, D.group, D.n_groups)
+        law_increment_into(s, Y1, Y2, Yf, basis_integral_into(tau_, tau_ + D.Ts, D.pmax, wi), D.gamma, D.coef_param,
+                           D.coef_order, D.fric_col, D.dist_joint, D.dist_order, Phi, delta)
+        new = project_step_into(theta, delta, D.gamma_safe, D.centre, D.half_width, D.eps, D.q_exp, D.group, D.n_groups,
+                                stepped, PW)
     count = count + 1
     if D.interval_samples > 0 and count >= D.interval_samples:
-        new = interval_reset(D, new)
+        interval_reset_into(D, new, theta_out, RW)
         count = 0
         t0 = t0 + D.interval
+    else:
+        for c in range(N):
+            theta_out[c] = new[c]
     for a in range(tau_out.shape[0]):
         tau_out[a] = D.open_loop[a]
     for a in range(nc):
         tau_out[D.joints[a]] = u[a]
         s_out[a] = s[a]
         robust_out[a] = robust[a]
-    return new, count, t0
+    return theta_out, count, t0
 
 
 def sine_values(offset, A, w, ph, t, order, out):
@@ -200,7 +265,8 @@ def realtime_step(D, R, t, q, dq, tau_out):
     sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, t, 0, R.qd)
     sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, t, 1, R.dqd)
     sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, t, 2, R.ddqd)
-    theta, count, t0 = control_step(D, R.theta, R.count[0], R.t0[0], R.qd, R.dqd, R.ddqd, q, dq, tau_out, R.s, R.robust)
+    theta, count, t0 = control_step_into(D, R.work, R.theta_new, R.theta, R.count[0], R.t0[0], R.qd, R.dqd, R.ddqd, q, dq,
+                                         tau_out, R.s, R.robust)
     for c in range(theta.shape[0]):
         R.theta[c] = theta[c]
     R.count[0] = count
@@ -252,11 +318,15 @@ def design_view(F, I):
     )
 
 
-def state_view(S, C, n_theta, nc):
-    """The RealtimeState of ``engine.pack.flat_state`` rebuilt from its buffers (views, no copy)."""
-    o = n_theta + 1
-    return RealtimeState(S[:n_theta], C, S[n_theta:n_theta + 1], S[o:o + nc], S[o + nc:o + 2 * nc],
-                         S[o + 2 * nc:o + 3 * nc], S[o + 3 * nc:o + 4 * nc], S[o + 4 * nc:o + 5 * nc])
+def state_view(S, C, D):
+    """The RealtimeState of ``engine.pack.flat_state`` for design ``D`` rebuilt from its buffers (views, no copy)."""
+    N = D.theta0.shape[0]
+    nc = D.joints.shape[0]
+    nw = control_work_size(nc, N, D.order_phi.shape[0], D.pmax)
+    o = N + 1
+    w = o + 5 * nc
+    return RealtimeState(S[:N], C, S[N:N + 1], S[o:o + nc], S[o + nc:o + 2 * nc], S[o + 2 * nc:o + 3 * nc],
+                         S[o + 3 * nc:o + 4 * nc], S[o + 4 * nc:o + 5 * nc], S[w:w + N], S[w + N:w + N + nw])
 
 
 def realtime_step_flat(F, I, S, C, t, q, dq, tau_out):
@@ -270,7 +340,7 @@ def realtime_step_flat(F, I, S, C, t, q, dq, tau_out):
     n = D.open_loop.shape[0]
     if q.shape[0] != n or dq.shape[0] != n or tau_out.shape[0] != n:
         return 2
-    R = state_view(S, C, D.theta0.shape[0], D.joints.shape[0])
+    R = state_view(S, C, D)
     return 1 if realtime_step(D, R, t, q, dq, tau_out) else 0
 
 

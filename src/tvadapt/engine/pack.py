@@ -122,6 +122,9 @@ class RealtimeState(NamedTuple):
     ddqd: np.ndarray
     s: np.ndarray
     robust: np.ndarray
+    theta_new: np.ndarray  # control_step_into's result, copied into theta
+    work: np.ndarray  # control_step_into's work space (control_work_size)
+
 
 
 RESET_CODES = {"recentre": 0, "hold": 1, "restart": 2}
@@ -225,8 +228,11 @@ def log_arrays(N: int, n: int, nc: int, n_theta: int, m: int) -> LogArrays:
 
 def realtime_state(D) -> RealtimeState:
     nc = D.joints.shape[0]
+    from .kernel import control_work_size
+    N = _f(D.theta0).shape[0]
     return RealtimeState(theta=_f(D.theta0).copy(), count=np.zeros(1, np.int64), t0=np.zeros(1), qd=np.empty(nc),
-                         dqd=np.empty(nc), ddqd=np.empty(nc), s=np.empty(nc), robust=np.empty(nc))
+                         dqd=np.empty(nc), ddqd=np.empty(nc), s=np.empty(nc), robust=np.empty(nc), theta_new=np.empty(N),
+                         work=np.empty(control_work_size(nc, N, len(D.order_phi), int(D.pmax))))
 
 
 # --------------------------------------------------------------------------------------------
@@ -285,12 +291,16 @@ def flat_state(D) -> tuple[np.ndarray, np.ndarray, RealtimeState]:
     """``(S, C, R)``: the real-time state in one float64 buffer ``S`` (theta, t0, qd, dqd, ddqd, s,
     robust) and one int64 buffer ``C`` (count), and ``R``, the RealtimeState of views onto them
     (what kernel.state_view rebuilds inside the compiled code)."""
+    from .kernel import control_work_size
     nc = D.joints.shape[0]
     N = _f(D.theta0).shape[0]
-    S = np.zeros(N + 1 + 5 * nc)
+    nw = control_work_size(nc, N, len(D.order_phi), int(D.pmax))
+    S = np.zeros(N + 1 + 5 * nc + N + nw)
     C = np.zeros(1, np.int64)
     S[:N] = _f(D.theta0)
     o = N + 1
+    w = o + 5 * nc
     R = RealtimeState(theta=S[:N], count=C, t0=S[N:N + 1], qd=S[o:o + nc], dqd=S[o + nc:o + 2 * nc],
-                      ddqd=S[o + 2 * nc:o + 3 * nc], s=S[o + 3 * nc:o + 4 * nc], robust=S[o + 4 * nc:o + 5 * nc])
+                      ddqd=S[o + 2 * nc:o + 3 * nc], s=S[o + 3 * nc:o + 4 * nc], robust=S[o + 4 * nc:o + 5 * nc],
+                      theta_new=S[w:w + N], work=S[w + N:w + N + nw])
     return S, C, R

@@ -78,7 +78,13 @@ class MechanicalModel:
 
 def friction_regressor(dq, dsign):
     n = dq.shape[0]
-    Yf = np.zeros((n, 2 * n))
+    return friction_regressor_into(dq, dsign, np.zeros((n, 2 * n)))
+
+
+def friction_regressor_into(dq, dsign, Yf):
+    """:func:`friction_regressor` into ``Yf`` (n, 2n)."""
+    n = dq.shape[0]
+    Yf.fill(0.0)
     for j in range(n):
         Yf[j, j] = dq[j]
         Yf[j, n + j] = np.sign(dsign[j])
