@@ -260,7 +260,8 @@ def step_latency(ref=None, passes: int = 10):
     res = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, NUMBA_NRT_STATS="1"), capture_output=True, text=True)
     if res.returncode == 0:
         per, freed = res.stdout.split()
-        print(f"  inside the compiled step: {float(per):.0f} numba-runtime allocations per call, all freed within the call: {freed}")
+        print(f"  numba-runtime allocations per call: {float(per):.0f}, all freed within the call: {freed} (numba's dispatcher makes one "
+              f"per array argument it unboxes, 7 here; tests/test_engine.py checks the step makes none beyond them)")
 
 
 def main():
