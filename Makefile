@@ -17,6 +17,7 @@ reproduce: $(STAMP)
 	$(BIN)/tvadapt reproduce --out out
 
 test: $(STAMP)
+	@tools/ensure-chromium
 	$(BIN)/ruff check src tests
 	$(BIN)/python -m pytest -q
 

@@ -60,3 +60,20 @@ def test_figures(out):
         assert any(n.startswith(f) for n in names), f
     assert "compare_robust_adaptive.png" in names
     assert "filling_arm.png" in names
+
+
+def test_report_page(out, tmp_path):
+    """reproduce ends with report.html: the claims styled, every figure embedded once, and it renders in Chromium."""
+    pytest.importorskip("matplotlib")
+    from chromium_check import inspect, require_chromium
+    page = out / "report.html"
+    html = page.read_text()
+    claims = json.loads((out / "claims.json").read_text())
+    assert html.count('<span class="verdict ') == len(claims)
+    figures = sorted((out / "figures").glob("*.png"))
+    assert html.count("<img ") == len(figures) and "<script" not in html
+    require_chromium()
+    found = inspect(page)
+    assert len(found["images"]) == len(figures) and all(i["complete"] and i["width"] > 0 for i in found["images"])
+    assert found["missing_targets"] == [] and found["fetched"] == []
+    assert [e for e in found["log"] if e["level"] in ("SEVERE", "WARNING")] == [], found["log"]

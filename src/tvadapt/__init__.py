@@ -19,9 +19,10 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 
 from .api import Controller, make_controller
 from .errors import ScenarioError
+from .report import report  # noqa: E402 - the function shadows the subpackage's name, as sweep does
 from .scenarios import CONTROLLER_NAMES, Scenario, builtin_names, scenario
 from .simulate import simulate
 from .sweep import sweep  # noqa: E402 - after simulate: the function shadows the subpackage's name on purpose
 
 __all__ = ["scenario", "simulate", "make_controller", "Controller", "Scenario", "ScenarioError",
-           "CONTROLLER_NAMES", "builtin_names", "sweep", "__version__"]
+           "CONTROLLER_NAMES", "builtin_names", "sweep", "report", "__version__"]

@@ -60,6 +60,10 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default="robustness", help="folder for SCENARIO.md and SCENARIO.json (default: robustness)")
     r.add_argument("--workers", type=int, default=None, help="parallel runs (default: 2 or the cores)")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key, e.g. loop.duration=5")
+    rp = sub.add_parser("report", help="a reproduce, sweep, tune or study folder as one self-contained HTML page",
+                        description="Render DIR (recognised by its manifest) as one HTML page with every figure embedded (docs/report.md).")
+    rp.add_argument("folder", metavar="DIR")
+    rp.add_argument("--out", default=None, metavar="FILE", help="the page to write (default: DIR/report.html)")
     v = sub.add_parser("verify", help="check result files: readable, checksum matches; print what made them")
     v.add_argument("files", nargs="+", metavar="RESULT.nc")
     sub.add_parser("list", help="list built-in scenarios and controllers")
@@ -132,6 +136,10 @@ def _dispatch(args) -> int:
             raise ScenarioError(f"--workers: must be an integer >= 1, got {args.workers}")
         report = robustness(args.scenario, args.controller, args.out, args.workers, settings=args.set)
         return 0 if report["all_finite"] else 1
+    if args.command == "report":
+        from .report import report
+        report(args.folder, args.out)
+        return 0
     if args.command == "verify":
         from .result import open_result
         for f in args.files:

@@ -169,6 +169,7 @@ def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()
                       f"{metrics['status']}, {when}\n")
     if only is not None:
         write_text_atomic(out / "summary.md", summary(runs, seconds, [], [], time.monotonic() - t_start))
+        write_report(out, log)
         log.write(f"done in {time.monotonic() - t_start:.0f} s (subset: no claims, no figures): {out}/summary.md\n")
         return runs
     table = claims_mod.evaluate(runs)
@@ -178,8 +179,19 @@ def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()
     write_text_atomic(out / "summary.md", summary(runs, seconds, table, figures, time.monotonic() - t_start))
     for c in table:
         log.write(f"  claim: {c['verdict']:<15} {c['claim']}\n")
-    log.write(f"done in {time.monotonic() - t_start:.0f} s: {out}/claims.md, {out}/summary.md, {out}/figures/\n")
+    write_report(out, log)
+    log.write(f"done in {time.monotonic() - t_start:.0f} s: {out}/report.html, {out}/claims.md, {out}/summary.md, {out}/figures/\n")
     return runs
+
+
+def write_report(out: Path, log) -> None:
+    """``out/report.html``: the folder as one page (tvadapt.report); the runs are saved whatever happens here."""
+    from .errors import ScenarioError
+    from .report import report
+    try:
+        report(out, log=log)
+    except ScenarioError as exc:
+        log.write(f"  report.html not written: {exc}\n")
 
 
 def make_figures(runs, fig_dir: Path, log) -> list[str]:

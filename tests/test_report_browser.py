@@ -1,0 +1,68 @@
+"""The report page in a real headless Chromium: every figure rendered, the contents' links resolve, no error, no fetch.
+
+The folder is real and small (two tiny sweeps of 100-sample runs, made here, a few seconds) plus a
+hand-written summary.md that references one of the figures and holds hostile text.
+Without Chromium this skips with the reason (tools/ensure-chromium installs it); under CI it fails.
+"""
+
+import io
+
+import pytest
+
+import tvadapt
+from chromium_check import inspect, require_chromium
+
+SHORT = {"loop.duration": 0.2, "loop.settle_time": 0.1}  # 100 samples at Ts = 2 ms: each run costs ~0.1 s
+
+HOSTILE = "<script>window.pwned = 1</script><img src=x onerror=\"window.pwned = 2\">"
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    pytest.importorskip("matplotlib")
+    root = tmp_path_factory.mktemp("reported")
+    tvadapt.sweep("paper-two-link", grid={"control.gains.Kv": [[600.0], [1160.0]], "control.gains.Lambda": [20.0, 50.0]},
+                  settings=SHORT, out=root / "kv_lambda", workers=1, log=io.StringIO())
+    tvadapt.sweep("paper-single-link", grid={"control.gains.interval": [0.002, 0.004]}, controllers=["taylor-adaptive", "slotine-li-bias"],
+                  settings=SHORT, out=root / "interval", workers=1, log=io.StringIO())
+    (root / "summary.md").write_text(
+        "# Two sweeps\n\nThe scenario `" + HOSTILE + "` and " + HOSTILE + " are shown as text.\n\n"
+        "- the first sweep: **Kv** against *Lambda*\n- the second: the interval\n\n"
+        "![the interval sweep](interval/figures/vs_control.gains.interval.png)\n", encoding="utf-8")
+    return root
+
+
+def test_every_figure_renders_in_chromium(folder, tmp_path):
+    require_chromium()
+    pngs = sorted(folder.rglob("*.png"))
+    assert len(pngs) == 4  # 3 (two keys: two against one key, one map) + 1 (one key)
+    page = tvadapt.report(folder, log=io.StringIO())
+    assert page == folder / "report.html"
+    found = inspect(page, screenshot=tmp_path / "report.png")
+    assert found["ready"] == "complete"
+    # every <img> decoded, one per figure of the folder (the one the summary references is not shown twice)
+    assert len(found["images"]) == len(pngs), found["images"]
+    for img in found["images"]:
+        assert img["complete"] and img["width"] > 0 and img["height"] > 0, img
+        assert img["src"].startswith("data:image/png;base64"), img
+    # the table of contents: links to every section, each target present
+    assert len(found["toc"]) >= 8, found["toc"]
+    assert found["missing_targets"] == []
+    # no error or warning in the console, nothing fetched, no script on the page, the hostile text inert and shown
+    assert [e for e in found["log"] if e["level"] in ("SEVERE", "WARNING")] == [], found["log"]
+    assert found["fetched"] == []
+    assert found["scripts"] == 0 and found["pwned"] is None
+    assert found["text"].count("<script>window.pwned = 1</script>") == 2
+    assert "Sweep: kv_lambda" in found["text"] and "Sweep: interval" in found["text"]
+
+
+def test_ci_without_chromium_fails(monkeypatch):
+    """Under CI a missing browser is a failure, elsewhere a skip with the reason."""
+    import chromium_check as browser
+    monkeypatch.setattr(browser, "_executables", lambda: (None, None))
+    monkeypatch.setenv("CI", "true")
+    with pytest.raises(pytest.fail.Exception, match="CI is set"):
+        browser.require_chromium()
+    monkeypatch.delenv("CI")
+    with pytest.raises(pytest.skip.Exception, match="Chromium is not installed"):
+        browser.require_chromium()
