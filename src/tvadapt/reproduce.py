@@ -169,7 +169,6 @@ def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()
                       f"{metrics['status']}, {when}\n")
     if only is not None:
         write_text_atomic(out / "summary.md", summary(runs, seconds, [], [], time.monotonic() - t_start))
-        write_report(out, log)
         log.write(f"done in {time.monotonic() - t_start:.0f} s (subset: no claims, no figures): {out}/summary.md\n")
         return runs
     table = claims_mod.evaluate(runs)
