@@ -54,6 +54,23 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on this Dask scheduler (e.g. tcp://host:8786) instead")
     w.add_argument("--out", required=True, help="folder of the sweep: manifest, table runs.csv, summary.md, figures/")
     w.add_argument("--no-figures", action="store_true", help="skip the figures")
+    t = sub.add_parser("tune", help="tune a controller's gains automatically (differential evolution on the sweep machinery)",
+                       description="Choose gains that minimise a metric subject to the torque limit before saturation, the "
+                                   "estimates in their sets and a finished run (see docs/tuning.md). Running the same command again resumes.")
+    t.add_argument("scenario")
+    t.add_argument("--controller", action="append", default=[], metavar="NAME",
+                   help="the controller; several (comma-separated or repeated) or 'all': each tuned with the same budget, "
+                        "side by side (default: the scenario's)")
+    t.add_argument("--objective", default="peak_error_settled[0]", metavar="KEY",
+                   help="metric to minimise: NAME[i] (i-th controlled joint) or a sweep-table column (default: peak_error_settled[0])")
+    t.add_argument("--budget", type=int, default=200, metavar="N", help="trials per controller (default 200)")
+    t.add_argument("--population", type=int, default=None, metavar="N", help="trials per generation (default 16)")
+    t.add_argument("--workers", type=int, default=1, help="local worker processes (default 1: trials run in this process)")
+    t.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the trials on this Dask scheduler instead")
+    t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the base scenario first")
+    t.add_argument("--seed", type=int, default=0, help="the optimiser's seed (default 0)")
+    t.add_argument("--out", required=True, help="folder: tune.json, trials.csv, best.toml, summary.md, figures/")
+    t.add_argument("--no-figures", action="store_true", help="skip the figures")
     r = sub.add_parser("robustness", help="run the fault matrix (noise, quantisation, delay, dropouts, saturation, ...) per controller")
     r.add_argument("scenario")
     r.add_argument("--controller", action="append", default=None, help="a controller (repeatable; default: all)")
@@ -130,6 +147,15 @@ def _dispatch(args) -> int:
         return _run(args)
     if args.command == "sweep":
         return _sweep(args)
+    if args.command == "tune":
+        from .tuning import tune
+        from .scenarios import scenario
+        controller = args.controller or [scenario(args.scenario).controller]
+        m = tune(args.scenario, controller, objective=args.objective, budget=args.budget, workers=args.workers,
+                 scheduler=args.scheduler, settings=args.set, seed=args.seed, population=args.population, out=args.out,
+                 figures=not args.no_figures)
+        best = [m["best"]] if "best" in m else [r["best"] for r in m["results"].values()]
+        return 0 if all(b["feasible"] for b in best) else 1
     if args.command == "robustness":
         from .robustness import robustness
         if args.workers is not None and args.workers < 1:

@@ -45,6 +45,15 @@ def projection_values(theta, centre, half_width, eps, q) -> np.ndarray:
     return np.where(umax == 0.0, (2.0 / eps) * (eps - 1.0), P)
 
 
+def saturated_fraction(result) -> np.ndarray:
+    """Per plant joint: the fraction of samples whose command |tau_cmd| exceeds loop.torque_limit (zeros without a limit)."""
+    lim = result.scenario.loop.torque_limit
+    n = result.tau_cmd.shape[1]
+    if not lim or result.tau_cmd.shape[0] == 0:
+        return np.zeros(n)
+    return (np.abs(result.tau_cmd) > np.asarray(lim, float)).mean(axis=0)
+
+
 def lyapunov_jumps(result) -> np.ndarray:
     """V(after) - V(before) at each interval boundary (where t0 changes)."""
     if result.V is None or result.V.shape[0] < 2:
@@ -60,6 +69,10 @@ def compute_metrics(result) -> dict:
     t >= settle_time; torque: max|tau| and rms per plant joint (applied torque);
     torque_variation_per_s: sum_k |tau_{k+1} - tau_k| / duration at the control rate, the
     chattering figure; peak_robust_term: max |rho sgn(s)|; estimates_within_sets: P <= 1 always.
+    peak_torque_command and saturated_fraction: the controller's command before the actuator
+    (delay, saturation, slew limit), max|tau_cmd| and the fraction of samples with |tau_cmd| above
+    ``loop.torque_limit`` (0 without a limit). The plant clips at the limit, so ``peak_torque``
+    cannot show that a command saturated; these two can (the tuner's torque constraint).
     """
     sc = result.scenario
     e = result.e
@@ -80,6 +93,8 @@ def compute_metrics(result) -> dict:
         "peak_torque": _lists(np.abs(result.tau).max(axis=0)),
         "rms_torque": _lists(np.sqrt((result.tau**2).mean(axis=0))),
         "torque_variation_per_s": _lists(tv),
+        "peak_torque_command": _lists(np.abs(result.tau_cmd).max(axis=0)),
+        "saturated_fraction": _lists(saturated_fraction(result)),
         "peak_robust_term": _lists(np.abs(result.robust).max(axis=0)),
         "estimates_within_sets": estimates_within_sets(result),
     }

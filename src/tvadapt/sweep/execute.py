@@ -19,7 +19,7 @@ from collections.abc import Iterator
 from ..errors import ScenarioError
 
 PER_CONTROLLED = ("peak_error", "rms_error", "peak_error_settled", "rms_error_settled", "peak_robust_term")
-PER_JOINT = ("peak_torque", "rms_torque", "torque_variation_per_s")
+PER_JOINT = ("peak_torque", "rms_torque", "torque_variation_per_s", "peak_torque_command", "saturated_fraction")
 LYAPUNOV = (("V_initial", "float"), ("V_final", "float"), ("V_max", "float"), ("boundaries", "int"),
             ("largest_jump", "float"), ("positive_jump_fraction", "float"))
 HEAD = (("status", "str"), ("complete", "bool"), ("estimates_within_sets", "bool"))
@@ -52,7 +52,8 @@ def flatten(metrics: dict, controlled, n: int) -> dict:
         vals = metrics[m] or [None] * len(controlled)
         row.update({f"{m}_joint{j + 1}": v for j, v in zip(controlled, vals, strict=True)})
     for m in PER_JOINT:
-        row.update({f"{m}_joint{j + 1}": v for j, v in zip(range(n), metrics[m], strict=True)})
+        vals = metrics.get(m) or [None] * n
+        row.update({f"{m}_joint{j + 1}": v for j, v in zip(range(n), vals, strict=True)})
     for k, _ in LYAPUNOV:
         if "lyapunov" in metrics:
             row[f"lyapunov_{k}"] = metrics["lyapunov"][k]
