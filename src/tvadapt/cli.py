@@ -148,8 +148,8 @@ def _dispatch(args) -> int:
     if args.command == "sweep":
         return _sweep(args)
     if args.command == "tune":
-        from .tuning import tune
         from .scenarios import scenario
+        from .tuning import tune
         controller = args.controller or [scenario(args.scenario).controller]
         m = tune(args.scenario, controller, objective=args.objective, budget=args.budget, workers=args.workers,
                  scheduler=args.scheduler, settings=args.set, seed=args.seed, population=args.population, out=args.out,

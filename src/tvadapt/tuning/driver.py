@@ -37,8 +37,8 @@ MANIFEST = "tune.json"
 TABLE = "trials.csv"
 POPULATION = 16  # individuals per generation, whatever the dimension (the budget buys generations)
 OPTIMISER = {"name": "scipy.optimize.differential_evolution", "strategy": "best1bin", "mutation": [0.5, 1.0],
-             "recombination": 0.7, "init": "latin hypercube (tvadapt.sweep.spec.latin_hypercube), first member the scenario's own gains", "polish": False,
-             "updating": "deferred", "tol": 0.0}
+             "recombination": 0.7, "init": "latin hypercube (tvadapt.sweep.spec.latin_hypercube), first member the scenario's own gains",
+             "polish": False, "updating": "deferred", "tol": 0.0}
 
 
 @dataclass

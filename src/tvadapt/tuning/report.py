@@ -36,7 +36,8 @@ def single_summary(outcome, space, column: str, figures: list[str]) -> str:
              "", "Feasible: the run finished, the estimates stayed in their projection sets, and every controlled joint's "
              "torque command stayed within the torque limit before saturation.", "",
              "## Best trial", "",
-             f"- trial {b.index} (generation {b.generation + 1}), run id `{b.run_id}`: **{column} = {_fmt(b.energy if b.feasible else row.get(column))}**"
+             f"- trial {b.index} (generation {b.generation + 1}), run id `{b.run_id}`: "
+             f"**{column} = {_fmt(b.energy if b.feasible else row.get(column))}**"
              + ("" if b.feasible else f", **infeasible**: {b.why}"),
              f"- peak torque command per joint: {_joint_cols(row, 'peak_torque_command')} N m; "
              f"saturated fraction: {_joint_cols(row, 'saturated_fraction')}",
@@ -128,9 +129,10 @@ def compare_figures(results: dict, column: str, folder: Path, log) -> list[str]:
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
     names = list(results)
     vals = [o.best.energy if o.best.feasible else np.nan for o in results.values()]
-    bars = a1.bar(range(len(names)), [v if np.isfinite(v) else 0 for v in vals], color="tab:blue")
-    for b_, v, o in zip(bars, vals, results.values(), strict=True):
-        a1.text(b_.get_x() + b_.get_width() / 2, v if np.isfinite(v) else 0, f"{v:.3g}" if np.isfinite(v) else "infeasible",
+    a1.bar(range(len(names)), vals, color="tab:blue")  # an infeasible best (nan) draws no bar
+    low = np.nanmin(vals) / 3 if np.isfinite(vals).any() else 1.0
+    for i, v in enumerate(vals):
+        a1.text(i, v if np.isfinite(v) else low, f"{v:.3g}" if np.isfinite(v) else "no feasible trial",
                 ha="center", va="bottom", fontsize=8)
     a1.set_xticks(range(len(names)), names, rotation=20, ha="right", fontsize=8)
     a1.set_yscale("log")

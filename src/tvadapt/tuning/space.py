@@ -5,15 +5,20 @@ per-joint or per-coefficient list), or a ``[loop]`` key. Its range is stated rel
 scenario's own value where the value sets the scale (a gain), and absolutely where physics sets
 it (the interval in samples, the velocity filter's cutoff against the sampling rate):
 
-| variable | controllers | scale | range | why |
-|---|---|---|---|---|
-| ``Kv[a]`` | all | log | base x [1/10, 10] | Kv = 4 I w0 for poles at -w0: a decade either side of the designed w0 |
-| ``Lambda[a]`` | all | log | base x [1/5, 5] | the sliding-surface corner; beyond 5x it nears the sampling rate |
-| ``gamma.KEY[i]`` | adaptive | log | base x [1e-2, 1e2] | pole placement scales G_i as w0^(i+2): a factor 2.2 in w0 moves l2 by 1e2; wider ranges diverge (measured: 64% of 400 trials infeasible with 1e+-3) |
-| ``interval`` | taylor-adaptive | integer samples | [1, 16] | T from one sample to 16; the residue bound c T^p / p! grows as T^p |
-| ``boundary_layer`` | taylor-adaptive, robust | log | [1e-5, 1e-1] rad/s | 1e-5 is sgn at the resolution of s; 0.1 is the size of s itself |
-| ``loop.velocity_cutoff`` | all, with differenced velocity | log | [10, 1000] Hz | 1000 Hz at Ts = 2 ms leaves alpha = 4e-6: unfiltered; 10 Hz lags the 0.5 Hz trajectory by 3 degrees |
-| ``lookahead`` | all, with ``loop.delay > 0`` | integer samples | [0, delay + 1] | the delay-aware law predicts the sample the torque is applied at |
+- ``Kv[a]`` (all controllers), log, base x [1/10, 10]: Kv = 4 I w0 places the poles at -w0, so a
+  decade either side of the designed w0.
+- ``Lambda[a]`` (all), log, base x [1/5, 5]: the sliding-surface corner; 5x nears the sampling rate.
+- ``gamma.KEY[i]`` (the adapting entries), log, base x [1e-2, 1e2]: pole placement scales the gain
+  of order i as w0^(i+2), so a factor 2.2 in w0 moves l2's gain by 1e2 (a first range of 1e+-3 left
+  255 of 400 trials infeasible on paper-two-link with delay).
+- ``interval`` (taylor-adaptive), whole samples in [1, 16]: T from one sample to 16; the residue
+  bound c T^p / p! grows as T^p.
+- ``boundary_layer`` (taylor-adaptive, robust), log, [1e-5, 1e-1] rad/s: 1e-5 is sgn at the
+  resolution of s, 0.1 the size of s itself.
+- ``loop.velocity_cutoff`` (all, with differenced velocity), log, [10, 1000] Hz: 1000 Hz at 2 ms
+  leaves alpha = 4e-6 (unfiltered); 10 Hz lags the 0.5 Hz trajectory by 3 degrees.
+- ``lookahead`` (all, with ``loop.delay > 0``, where the version has the delay-aware law), whole
+  samples in [0, delay + 1]: the law predicts the sample at which its torque is applied.
 
 The orders p and r are not searched: a changed order needs the derivative bound c_p (c_r) of
 that order, which the scenario states for its own order only (the study, ``tvadapt study``,
