@@ -202,3 +202,21 @@ def test_bad_input_is_one_line(tmp_path, capsys, argv, match):
 def test_finite_energies_in_the_manifest(tmp_path):
     m = _tune(tmp_path / "t")
     assert all(math.isfinite(h[2]) for h in m["history"])
+
+
+def test_separation_reports_the_ratio_of_the_equally_tuned_bests(tmp_path):
+    from tvadapt.separation import controllers, separation
+    m = separation(tmp_path / "s", budget=5, population=5, only="sep-single-link-fast", settings=SET, log=io.StringIO())
+    (case,) = m["cases"]
+    names = controllers()
+    assert names[0] == "taylor-adaptive" and "slotine-li-bias" in names
+    sub = json.loads((tmp_path / "s" / "sep-single-link-fast" / "tune.json").read_text())
+    assert all(sub["results"][c]["trials"] == 5 for c in names)  # the same budget for every controller
+    t, b = sub["results"]["taylor-adaptive"], sub["results"]["slotine-li-bias"]
+    if t["feasible"] and b["feasible"]:
+        assert case["ratio"]["slotine-li-bias"] == b["best_energy"] / t["best_energy"]
+    text = (tmp_path / "s" / "summary.md").read_text()
+    assert "| sep-single-link-fast |" in text and "2x" in text
+    assert (tmp_path / "s" / "figures" / "ratios.png").exists()
+    with pytest.raises(ScenarioError, match="unknown separation case"):
+        separation(tmp_path / "s2", only="sep-nothing", log=io.StringIO())

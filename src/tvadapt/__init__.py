@@ -23,6 +23,7 @@ from .report import report  # noqa: E402 - the function shadows the subpackage's
 from .scenarios import CONTROLLER_NAMES, Scenario, builtin_names, scenario
 from .simulate import simulate
 from .sweep import sweep  # noqa: E402 - after simulate: the function shadows the subpackage's name on purpose
+from .tuning import tune  # the package is tvadapt.tuning, so the function shadows nothing
 
 __all__ = ["scenario", "simulate", "make_controller", "Controller", "Scenario", "ScenarioError",
-           "CONTROLLER_NAMES", "builtin_names", "sweep", "report", "__version__"]
+           "CONTROLLER_NAMES", "builtin_names", "sweep", "report", "tune", "__version__"]

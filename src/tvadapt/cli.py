@@ -71,6 +71,18 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=int, default=0, help="the optimiser's seed (default 0)")
     t.add_argument("--out", required=True, help="folder: tune.json, trials.csv, best.toml, summary.md, figures/")
     t.add_argument("--no-figures", action="store_true", help="skip the figures")
+    t = sub.add_parser("separation", help="where the polynomial terms pay: the Taylor law against equally tuned ablations, per case",
+                       description="Tune taylor-adaptive and the ablations with the same budget on each sep-* case; write the "
+                                   "ratios of their peak errors (docs/tuning.md). Running the same command again resumes.")
+    t.add_argument("--budget", type=int, default=200, metavar="N", help="trials per controller and case (default 200)")
+    t.add_argument("--population", type=int, default=None, metavar="N", help="trials per generation (default 16)")
+    t.add_argument("--only", action="append", default=None, metavar="CASE", help="only these cases (comma-separated or repeated)")
+    t.add_argument("--workers", type=int, default=1, help="local worker processes (default 1: trials run in this process)")
+    t.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the trials on this Dask scheduler instead")
+    t.add_argument("--seed", type=int, default=0, help="the optimiser's seed (default 0)")
+    t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change every case's scenario first")
+    t.add_argument("--out", default="out/separation", help="folder (default out/separation)")
+    t.add_argument("--no-figures", action="store_true", help="skip the figures")
     r = sub.add_parser("robustness", help="run the fault matrix (noise, quantisation, delay, dropouts, saturation, ...) per controller")
     r.add_argument("scenario")
     r.add_argument("--controller", action="append", default=None, help="a controller (repeatable; default: all)")
@@ -156,6 +168,11 @@ def _dispatch(args) -> int:
                  figures=not args.no_figures)
         best = [m["best"]] if "best" in m else [r["best"] for r in m["results"].values()]
         return 0 if all(b["feasible"] for b in best) else 1
+    if args.command == "separation":
+        from .separation import separation
+        separation(args.out, budget=args.budget, workers=args.workers, scheduler=args.scheduler, only=args.only, seed=args.seed,
+                   population=args.population, settings=args.set, figures=not args.no_figures)
+        return 0
     if args.command == "robustness":
         from .robustness import robustness
         if args.workers is not None and args.workers < 1:

@@ -112,7 +112,10 @@ def _check_manifest(out: Path, want: dict) -> None:
 def tune_controller(space: Space, objective: str, budget: int, out, evaluator, seed: int = 0,
                     population: int = POPULATION, log=sys.stderr, figures: bool = True) -> TuneOutcome:
     """Tune one controller into ``out`` (or resume); return the trials and the best one."""
-    from scipy.optimize import differential_evolution
+    try:
+        from scipy.optimize import differential_evolution
+    except ImportError:
+        raise ScenarioError("tvadapt tune: needs SciPy: pip install 'tvadapt[tune]'") from None
 
     out = Path(out)
     population = int(population)

@@ -68,7 +68,8 @@ def single_figures(outcome, space, column: str, folder: Path, log) -> list[str]:
     _convergence(ax, outcome, space.controller, scatter=True)
     ax.set_ylabel(column)
     ax.set_title(f"{space.controller}: every trial and the best so far")
-    ax.legend(loc="lower left", fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="lower left", fontsize=8)
     fig.tight_layout()
     path = folder / "convergence.png"
     write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
@@ -92,7 +93,8 @@ def _convergence(ax, outcome, label: str, scatter: bool) -> None:
         top = np.nanmax(e[ok]) if ok.any() else 1.0
         ax.scatter(idx[~ok], np.full((~ok).sum(), top * 1.5), s=8, marker="x", color="tab:red",
                    label=f"infeasible ({(~ok).sum()}), drawn at the top")
-    ax.set_yscale("log")
+    if fin.any() or (scatter and ok.any()):
+        ax.set_yscale("log")
     ax.set_xlabel("trial")
     ax.grid(alpha=0.3, which="both")
 
@@ -135,14 +137,16 @@ def compare_figures(results: dict, column: str, folder: Path, log) -> list[str]:
         a1.text(i, v if np.isfinite(v) else low, f"{v:.3g}" if np.isfinite(v) else "no feasible trial",
                 ha="center", va="bottom", fontsize=8)
     a1.set_xticks(range(len(names)), names, rotation=20, ha="right", fontsize=8)
-    a1.set_yscale("log")
+    if np.isfinite(vals).any():
+        a1.set_yscale("log")
     a1.set_ylabel(f"best feasible {column}")
     a1.set_title("tuned with the same budget")
     for name, o in results.items():
         _convergence(a2, o, name, scatter=False)
     a2.set_ylabel(column)
     a2.set_title("best feasible so far")
-    a2.legend(fontsize=7)
+    if a2.get_legend_handles_labels()[0]:
+        a2.legend(fontsize=7)
     fig.tight_layout()
     path = folder / "compare.png"
     write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
