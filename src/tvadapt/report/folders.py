@@ -128,15 +128,16 @@ def section(page: Page, folder: Path, level: int, title: str | None) -> None:
             page.markdown(text, folder, level)
         else:  # its top heading becomes this level's
             page.markdown(text, folder, level - 1)
-    if k == "sweep":
-        _sweep_table(page, folder, level)
-    if k == "reproduce":
-        _runs(page, folder / "runs", level)
     figs = [p for p in figures_of(folder) if p.resolve() not in page.embedded]
     if figs:
         page.heading(level, "Figures" if k != "study" else "Maps")
         for p in figs:
             page.figure(p, caption(p))
+    # the tables of every run last: reference material, after what a reader looks at first
+    if k == "sweep":
+        _sweep_table(page, folder, level)
+    if k == "reproduce":
+        _runs(page, folder / "runs", level)
     for child in subfolders(folder, k):
         if has_content(child):
             ck = kind(child)
