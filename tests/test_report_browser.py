@@ -19,6 +19,7 @@ HOSTILE = "<script>window.pwned = 1</script><img src=x onerror=\"window.pwned = 
 
 @pytest.fixture(scope="module")
 def folder(tmp_path_factory):
+    require_chromium()  # before making the folder: a skip costs nothing
     pytest.importorskip("matplotlib")
     root = tmp_path_factory.mktemp("reported")
     tvadapt.sweep("paper-two-link", grid={"control.gains.Kv": [[600.0], [1160.0]], "control.gains.Lambda": [20.0, 50.0]},
