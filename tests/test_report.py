@@ -193,23 +193,34 @@ def test_report_writes_atomically_and_cli(tmp_path, capsys):
 
 
 def test_tune_folder(tmp_path):
-    """A tune folder as HELPERS.md's contract lays it out: manifest with the best gains, trials.csv, best.toml."""
+    """A tune folder laid out as `tvadapt tune` writes it: manifest (definition with the search space, objective column,
+    best trial), trials.csv with a feasibility column and a CRC, best.toml, summary.md."""
     d = tmp_path / "tune"
     d.mkdir()
-    (d / "tune.json").write_text(json.dumps({"scenario": "paper-two-link", "controller": "taylor-adaptive",
-                                             "objective": "peak_error_settled_joint1", "optimiser": {"name": "optuna", "budget": 3},
-                                             "best_gains": {"Kv": [1160.0], "Lambda": [50.0]},
-                                             "best_metrics": {"peak_error_settled_joint1": 2.4e-4}}))
-    (d / "trials.csv").write_text("trial,Kv,objective,crc32\n0,[900.0],0.00031,abcd1234\n1,[1160.0],0.00024,abcd1234\n2,[1500.0],,abcd1234\n")
+    (d / "tune.json").write_text(json.dumps({
+        "tvadapt_tune": 1, "definition": {"controller": "taylor-adaptive", "objective": "peak_error_settled[0]", "budget": 4,
+                                          "space": [{"name": "Kv[0]", "lo": 116.0, "hi": 11600.0, "scale": "log"}]},
+        "objective_column": "peak_error_settled_joint1", "history": [[0, 0, 1.0, False]] * 40,
+        "best": {"trial": 1, "values": {"Kv[0]": 1160.0}, "metrics": {"peak_error_settled_joint1": 2.4e-4}}}))
+    (d / "trials.csv").write_text("run_id,trial,generation,Kv[0],peak_error_settled_joint1,feasible,infeasible,crc32\n"
+                                  "a,0,0,900.0,0.00031,true,,abcd1234\n"
+                                  "b,1,0,1160.0,0.00024,true,,abcd1234\n"
+                                  "c,2,0,1500.0,0.00001,false,joint 1 command 300 > 240 N m,abcd1234\n"
+                                  "d,3,0,1300.0,0.00029,true,,abcd1234\n")
     (d / "best.toml").write_text('name = "paper-two-link"\n[control.gains]\nKv = [1160.0]\n')
     (d / "summary.md").write_text("# Tuning\n\nThe comparison.\n")
     html, page = build(d)
     self_contained(html)
-    assert "Best gains" in html and "Best metrics" in html and "0.00024" in html and "Kv = [1160.0]" in html
-    assert "crc32" not in html and "3 trials" in html
-    # the objective's statistics: 2 values (the third trial has none), min 2.4e-4, median (of two: their mean) 2.75e-4, max 3.1e-4
-    assert ('<td>all trials</td><td>objective</td><td class="num">2</td><td class="num">0.00024</td><td class="num">0.000275</td>'
-            '<td class="num">0.00031</td>') in html
+    assert "values.Kv[0]" in html and "Kv = [1160.0]" in html and "crc32" not in html
+    assert "4 trials in <code>trials.csv</code>, 3 feasible" in html
+    trials = html.split('id="trials">')[1]
+    body = trials.split("</table>")[0]
+    # the feasible trials, smallest objective first; the infeasible one (smaller, but over the torque limit) is left out
+    assert re.findall(r"<tr><td class=\"num\">(\d)</td>", body) == ["1", "3", "0"]
+    # statistics over the feasible trials: 3 values, min 2.4e-4, median 2.9e-4, max 3.1e-4
+    assert ('<td>feasible trials</td><td>peak_error_settled_joint1</td><td class="num">3</td><td class="num">0.00024</td>'
+            '<td class="num">0.00029</td><td class="num">0.00031</td>') in trials
+    assert "list of 40 entries" in html  # the long history folds away
 
 
 def test_sweep_table_first_rows_and_statistics(tmp_path):

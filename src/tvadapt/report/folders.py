@@ -119,8 +119,6 @@ def section(page: Page, folder: Path, level: int, title: str | None) -> None:
             raise ScenarioError(f"{folder / (k + '.json')}: expected a JSON object (the {k} manifest), got {type(manifest).__name__}")
         page.heading(level, "What made it")
         page.key_values(_flatten(manifest, skip=_best_keys(manifest) if k == "tune" else ()))
-        if k == "tune":
-            _tune(page, folder, manifest, level)
     if (folder / "summary.md").is_file():
         text = (folder / "summary.md").read_text(encoding="utf-8", errors="replace")
         if not re.match(r"\s*# ", text):
@@ -138,6 +136,8 @@ def section(page: Page, folder: Path, level: int, title: str | None) -> None:
         _sweep_table(page, folder, level)
     if k == "reproduce":
         _runs(page, folder / "runs", level)
+    if k == "tune":
+        _tune(page, folder, manifest, level)
     for child in subfolders(folder, k):
         if has_content(child):
             ck = kind(child)
@@ -275,25 +275,41 @@ def _best_keys(manifest: dict) -> list[str]:
 
 
 def _tune(page: Page, folder: Path, manifest: dict, level: int) -> None:
+    """The best gains and metrics, ``best.toml`` and the trials: the best feasible ones first when the manifest names the objective."""
     for k in _best_keys(manifest):
         page.heading(level, k.replace("_", " ").capitalize())
         page.key_values(_flatten(manifest[k], depth=3))
     if (folder / "best.toml").is_file():
+        text = (folder / "best.toml").read_text(encoding="utf-8", errors="replace")
         page.heading(level, "The best gains as a scenario file")
-        page.add(f"<p><code>best.toml</code>, which <code>tvadapt run {esc(folder.name)}/best.toml</code> accepts:</p>")
-        page.add(f"<pre><code>{esc((folder / 'best.toml').read_text(encoding='utf-8', errors='replace'))}</code></pre>")
-    if (folder / "trials.csv").is_file():
-        header, recs = read_csv(folder / "trials.csv")
-        page.heading(level, "Trials")
-        page.add(f"<p>{len(recs)} trials in <code>trials.csv</code>"
-                 + (f"; the first {TABLE_ROWS}:" if len(recs) > TABLE_ROWS else ":") + "</p>")
-        shown = header[:14]
-        page.table(shown, [[r.get(h) for h in shown] for r in recs[:TABLE_ROWS]])
-        numeric = [h for h in header if any(_number(r.get(h)) is not None for r in recs)][:16]
-        stats = _stats_rows({"all trials": recs}, numeric)
-        if stats:
-            page.add("<p>Statistics over every trial:</p>")
-            page.table(["trials", "column", "values", "min", "median", "max"], stats)
+        page.add(f"<p><code>best.toml</code>, which <code>tvadapt run {esc(folder.name)}/best.toml</code> accepts "
+                 f"({text.count(chr(10))} lines):</p>")
+        page.add(f"<details><summary>best.toml</summary><pre><code>{esc(text)}</code></pre></details>")
+    if not (folder / "trials.csv").is_file():
+        return
+    header, recs = read_csv(folder / "trials.csv")
+    objective = manifest.get("objective_column")
+    space = (manifest.get("definition") or {}).get("space") if isinstance(manifest.get("definition"), dict) else None
+    names = [v["name"] for v in space or [] if isinstance(v, dict) and "name" in v]
+    # the rows shown are feasible ones when the table says which: its feasibility columns would only repeat it
+    shown = [c for c in ("trial", "generation", *names, objective) if c and c in header] or header[:14]
+    page.heading(level, "Trials")
+    feasible = [r for r in recs if r.get("feasible") is True] if "feasible" in header else recs
+    if objective in header:
+        best = sorted((r for r in feasible if _number(r.get(objective)) is not None), key=lambda r: _number(r[objective]))
+        page.add(f"<p>{len(recs)} trials in <code>trials.csv</code>, {len(feasible)} feasible; "
+                 f"the {min(TABLE_ROWS, len(best))} feasible trials with the smallest <code>{esc(objective)}</code>:</p>")
+        rows = best[:TABLE_ROWS]
+    else:
+        page.add(f"<p>{len(recs)} trials in <code>trials.csv</code>" + (f"; the first {TABLE_ROWS}:" if len(recs) > TABLE_ROWS else ":") + "</p>")
+        rows = recs[:TABLE_ROWS]
+    page.table(shown, [[r.get(h) for h in shown] for r in rows])
+    numeric = [h for h in (([objective] if objective in header else []) + names or header)
+               if any(_number(r.get(h)) is not None for r in feasible)][:16]
+    stats = _stats_rows({"feasible trials" if "feasible" in header else "all trials": feasible}, numeric)
+    if stats:
+        page.add("<p>Statistics over " + ("the feasible trials:" if "feasible" in header else "every trial:") + "</p>")
+        page.table(["trials", "column", "values", "min", "median", "max"], stats)
 
 
 def _attrs(path: Path) -> dict:

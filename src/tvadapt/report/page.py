@@ -46,7 +46,8 @@ tbody tr:nth-child(even) td { background: #fafbfc; }
 td { overflow-wrap: break-word; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 table.kv th { width: 14rem; }
-.verdict { print-color-adjust: exact; -webkit-print-color-adjust: exact; display: inline-block; padding: .05rem .45rem; border-radius: 3px; font-weight: 600; white-space: nowrap; }
+.verdict { print-color-adjust: exact; -webkit-print-color-adjust: exact;
+           display: inline-block; padding: .05rem .45rem; border-radius: 3px; font-weight: 600; white-space: nowrap; }
 .holds { color: var(--good); background: var(--good-bg); }
 .does-not-hold { color: var(--bad); background: var(--bad-bg); }
 .not-comparable { color: var(--na); background: var(--na-bg); }
