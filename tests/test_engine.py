@@ -54,6 +54,18 @@ def test_compiled_equals_uncompiled_with_every_loop_option(settings):
     assert_same(tvadapt.simulate(sc, engine="compiled"), tvadapt.simulate(sc, engine="python"))
 
 
+@pytest.mark.parametrize("controller, settings", [
+    ("taylor-adaptive", {"loop.delay": 1, "control.gains.lookahead": 1}),
+    ("taylor-adaptive", {"control.gains.lookahead": 2, "control.gains.interval": 0.006, "control.gains.residue_window": "elapsed"}),
+    ("slotine-li-bias", {"loop.delay": 2, "control.gains.lookahead": 2}),
+    ("slotine-li-bias-rate", {"loop.delay": 1, "control.gains.lookahead": 1}),
+    ("pd-ff", {"control.gains.lookahead": 1}),
+])
+def test_compiled_equals_uncompiled_with_the_law_variants(controller, settings):
+    sc = with_settings(shortened("paper-two-link", duration=0.04, settle=0.01), settings)
+    assert_same(tvadapt.simulate(sc, controller, engine="compiled"), tvadapt.simulate(sc, controller, engine="python"))
+
+
 def test_engine_matches_the_reference_step_and_integrator():
     """Independent of the kernel's loop: replaying the logged measurements through law.step
     gives the logged commands exactly, and one sample of the plant integrated by

@@ -259,7 +259,7 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
     t0_log = np.zeros(N)
     K = kernel_for(plant.model, D.model, engine)
     A = design_arrays(D)
-    grid = np.arange(N) * Tc
+    grid = np.arange(N + D.lookahead) * Tc  # lookahead: the law reads the desired trajectory k samples ahead
     qd_tab, dqd_tab, ddqd_tab = (np.ascontiguousarray(D.desired.values(grid, o)) for o in (0, 1, 2))
     tau_cmd_buf, s_buf, robust_buf = np.empty(n), np.empty(nc), np.empty(nc)
     mj.reset(plant.q0, plant.dq0)
@@ -285,7 +285,8 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
         q_prev = q_meas
         phi_hat, d_hat = estimated_functions(D, state.theta, state.count * Tc)
         theta_before, t0_before = state.theta, state.t0
-        theta, count, t_start = K.control_step(A, state.theta, state.count, state.t0, qd_tab[k], dqd_tab[k], ddqd_tab[k],
+        kd = k + D.lookahead
+        theta, count, t_start = K.control_step(A, state.theta, state.count, state.t0, qd_tab[kd], dqd_tab[kd], ddqd_tab[kd],
                                                q_meas, dq_meas, tau_cmd_buf, s_buf, robust_buf)
         state = ControllerState(theta, int(count), float(t_start))
         tau_cmd = tau_cmd_buf.copy()

@@ -64,7 +64,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
     # --- what each controller estimates -----------------------------------------------
     pnames = model.parameter_names
     m = len(pnames)
-    adaptive = name in ("taylor-adaptive", "slotine-li", "slotine-li-bias")
+    adaptive = name in ("taylor-adaptive", "slotine-li", "slotine-li-bias", "slotine-li-bias-rate")
     if name == "taylor-adaptive":
         for k in g.order:
             if k not in pnames:
@@ -73,7 +73,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         r = g.disturbance_order
     else:
         order = np.ones(m, dtype=np.int64)
-        r = 1 if name == "slotine-li-bias" else 0
+        r = {"slotine-li-bias": 1, "slotine-li-bias-rate": 2}.get(name, 0)
     if any(p < 1 for p in order):
         raise ScenarioError(f"{wk('order')}: every order p must be an integer >= 1")
     if r < 0:
@@ -135,7 +135,10 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
             dist_order.append(j)
             names.append(f"l{j}[{dn}]")
             group.append(gid(f"l{j}"))
-            gm, ce, h, x0 = _entry(g, dn, j, wk)
+            if name == "slotine-li-bias-rate" and j == 1:  # the rate state: no projection set (docs/method.md (B4))
+                gm, ce, h, x0 = _rate_entry(g, dn, wk)
+            else:
+                gm, ce, h, x0 = _entry(g, dn, j, wk)
             add(gm, ce, h, x0)
 
     if not 0.0 < g.eps < 1.0:
@@ -168,6 +171,8 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         T = k * Ts
     else:
         interval_samples, T = 0, math.inf
+    if isinstance(g.lookahead, bool) or g.lookahead < 0:
+        raise ScenarioError(f"{wk('lookahead')}: must be an integer >= 0 (samples), got {g.lookahead!r}")
     c_phi = np.zeros(m)
     c_d = np.zeros(n)
     robust_mode = g.robust if name in ("taylor-adaptive", "robust") else "off"
@@ -221,6 +226,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         residue_elapsed=(g.residue_window == "elapsed" and robust_mode == "bounds"),
         order_phi=order, order_d=r, boundary_layer=g.boundary_layer,
         feedforward_desired=(name == "pd-ff"), theta_names=tuple(names), c_phi=c_phi, c_d=c_d,
+        lookahead=int(g.lookahead), reexpand=(name == "slotine-li-bias-rate"),
     )
 
 
@@ -256,6 +262,21 @@ def _entry(g: Gains, key: str, i: int, wk):
     x0 = g.initial.get(key)
     x = st.centre[i] if x0 is None or len(x0) <= i else x0[i]
     return gm[i], st.centre[i], st.half_width[i], x
+
+
+def _rate_entry(g: Gains, key: str, wk):
+    """(gamma, centre, half_width, initial) of the rate state l1 of slotine-li-bias-rate: gamma.KEY[1], no set.
+
+    The rate gain is the coefficient of ``dl1/dt = gamma_1 s`` (B1), not the paper's ``gamma_1 tau_ s``:
+    the gain equivalent to taylor-adaptive's with r = 2, T = Ts is ``gamma_1 Ts / 2`` (docs/method.md (B5)).
+    """
+    gm = g.gamma.get(key)
+    if gm is None or len(gm) < 2:
+        raise ScenarioError(f"{wk('gamma')}.{key}: slotine-li-bias-rate needs [gamma_0, gamma_1] (bias and rate gains)")
+    if gm[1] <= 0:
+        raise ScenarioError(f"{wk('gamma')}.{key}[1]: must be > 0")
+    x0 = g.initial.get(key)
+    return gm[1], 0.0, WIDE, (x0[1] if x0 is not None and len(x0) > 1 else 0.0)
 
 
 def _known(table, key, compute, same_model, where):

@@ -6,6 +6,8 @@ and :func:`step` are the whole controller. Every named controller is a ``Design`
 * ``taylor-adaptive``: orders p_j, r, interval T, residue bounds (5), (7), (9);
 * ``slotine-li``: p_j = 1, r = 0, no robust term, no intervals;
 * ``slotine-li-bias``: the same plus a constant disturbance estimate (r = 1);
+* ``slotine-li-bias-rate``: the same plus a constant-velocity disturbance model (r = 2) re-expanded
+  at every sample, no intervals (``reexpand``: "one more integrator" without the paper's scheme);
 * ``robust`` (22): p_j = 1, nothing adapts (Gamma = 0), the estimates fixed at nominal
   values, the robust term from worst-case bounds on the parameter error, rate and disturbance;
 * ``pd-ff``: nominal feed-forward along the desired trajectory plus ``-Kv s``
@@ -62,6 +64,8 @@ class Design:
     theta_names: tuple[str, ...]
     c_phi: np.ndarray  # c_p per parameter (for "elapsed" residue window)
     c_d: np.ndarray
+    lookahead: int = 0  # samples: the law computed for the time its torque applies (docs/method.md (L1)-(L3))
+    reexpand: bool = False  # d_hat re-expanded at every sample, no intervals (slotine-li-bias-rate, (B1)-(B3))
 
     @property
     def n_theta(self) -> int:
@@ -116,16 +120,18 @@ def step(D: Design, state: ControllerState, t: float, q_full, dq_full):
     A = design_arrays(D)
     q = np.asarray(q_full, float)
     dq = np.asarray(dq_full, float)
-    qd = D.desired.value(t)
-    dqd = D.desired.derivative(t, 1)
-    ddqd = D.desired.derivative(t, 2)
+    td = t + D.lookahead * D.Ts  # the desired trajectory when the torque applies (lookahead)
+    qd = D.desired.value(td)
+    dqd = D.desired.derivative(td, 1)
+    ddqd = D.desired.derivative(td, 2)
     nc = D.joints.shape[0]
     tau = np.empty(D.open_loop.shape[0])
     s = np.empty(nc)
     robust = np.empty(nc)
     tau_ = state.count * D.Ts
     theta, count, t0 = K.control_step(A, state.theta, state.count, state.t0, qd, dqd, ddqd, q, dq, tau, s, robust)
-    return tau, ControllerState(theta, int(count), float(t0)), StepInfo(s, q[D.joints] - qd, robust, tau_)
+    e = q[D.joints] - (qd if D.lookahead == 0 else D.desired.value(t))
+    return tau, ControllerState(theta, int(count), float(t0)), StepInfo(s, e, robust, tau_)
 
 
 def interval_reset(D: Design, theta: np.ndarray) -> np.ndarray:

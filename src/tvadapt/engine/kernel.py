@@ -143,6 +143,37 @@ def power(x, i):
     return p
 
 
+def binomial_f(k, j):
+    """C(k, j) as a float (exact for the small orders used here)."""
+    c = 1.0
+    for i in range(j):
+        c = c * (k - i) / (i + 1)
+    return c
+
+
+def reexpansion_drift(D, theta, delta):
+    """Add to ``delta`` the drift of a continuously re-expanded disturbance polynomial over one sample (B3).
+
+    With ``d_hat(t + u) = sum_j l_j u^j`` re-expanded at every instant, ``dl_j/dt = (j + 1) l_(j+1) + gamma_j s``.
+    Under zero-order hold (s constant over Ts) the exact solution is
+    ``l_j(t + Ts) = sum_(k>=j) C(k, j) [l_k Ts^(k-j) + delta_k Ts^(k-j) / (k - j + 1)]`` with
+    ``delta_k = gamma_k s Ts`` (what :func:`law_increment_into` put in ``delta``); this adds the terms
+    ``k > j`` to ``delta`` in place, lowest order first (each uses only higher orders, not yet changed).
+    """
+    base = D.coef_param.shape[0] + D.fric_col.shape[0]
+    nd = D.dist_joint.shape[0]
+    for e in range(nd):
+        a = D.dist_joint[e]
+        j = D.dist_order[e]
+        v = 0.0
+        for f in range(nd):
+            k = D.dist_order[f]
+            if D.dist_joint[f] == a and k > j:
+                c = binomial_f(k, j) * power(D.Ts, k - j)
+                v += c * theta[base + f] + (c / (k - j + 1)) * delta[base + f]
+        delta[base + e] += v
+
+
 def control_step(D, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out, robust_out):
     """One sample of law (10) and the exact-ZOH update of (15)-(17).
 
@@ -203,8 +234,15 @@ def control_step_into(D, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_full, 
     for a in range(nc):
         q[a] = q_full[D.joints[a]]
         dq[a] = dq_full[D.joints[a]]
+    if D.lookahead > 0:  # the delay-aware law: the state predicted to t + k Ts (docs/method.md (L1))
+        h = D.lookahead * D.Ts
+        for a in range(nc):
+            q[a] = q[a] + h * dq[a] + (0.5 * h * h) * ddqd[a]
+            dq[a] = dq[a] + h * ddqd[a]
     tracking_errors_into(q, dq, qd, dqd, ddqd, D.lam, e, de, s, dqr, ddqr)
-    tau_ = count * D.Ts
+    # tau_ = t - t0 (+ k Ts with lookahead: the polynomials evaluated when the torque applies, (L2));
+    # a continuously re-expanded design is always at its own origin (docs/method.md (B1))
+    tau_ = (0.0 if D.reexpand else count * D.Ts) + D.lookahead * D.Ts
     if D.feedforward:
         dm_regressor_into(qd, dqd, dqd, ddqd, Y1)
         Y2.fill(0.0)
@@ -220,8 +258,15 @@ def control_step_into(D, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_full, 
                     D.dist_joint, D.dist_order, dphi, ddphi, dd, D.boundary_layer, Phi, robust, sw, u)
     new = theta
     if D.adapts:
-        law_increment_into(s, Y1, Y2, Yf, basis_integral_into(tau_, tau_ + D.Ts, D.pmax, wi), D.gamma, D.coef_param,
-                           D.coef_order, D.fric_col, D.dist_joint, D.dist_order, Phi, delta)
+        if D.reexpand:  # every coefficient's gradient unweighted by tau_ over the sample (B2)
+            for i in range(D.pmax):
+                wi[i] = D.Ts
+        else:
+            basis_integral_into(tau_, tau_ + D.Ts, D.pmax, wi)
+        law_increment_into(s, Y1, Y2, Yf, wi, D.gamma, D.coef_param, D.coef_order, D.fric_col, D.dist_joint, D.dist_order,
+                           Phi, delta)
+        if D.reexpand:
+            reexpansion_drift(D, theta, delta)
         new = project_step_into(theta, delta, D.gamma_safe, D.centre, D.half_width, D.eps, D.q_exp, D.group, D.n_groups,
                                 stepped, PW)
     count = count + 1
@@ -262,9 +307,10 @@ def realtime_step(D, R, t, q, dq, tau_out):
         ok = ok and math.isfinite(q[a]) and math.isfinite(dq[a])
     if not ok:
         return False
-    sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, t, 0, R.qd)
-    sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, t, 1, R.dqd)
-    sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, t, 2, R.ddqd)
+    td = t + D.lookahead * D.Ts  # the desired trajectory when the torque applies (lookahead, (L1))
+    sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 0, R.qd)
+    sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 1, R.dqd)
+    sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 2, R.ddqd)
     theta, count, t0 = control_step_into(D, R.work, R.theta_new, R.theta, R.count[0], R.t0[0], R.qd, R.dqd, R.ddqd, q, dq,
                                          tau_out, R.s, R.robust)
     for c in range(theta.shape[0]):
@@ -315,6 +361,7 @@ def design_view(F, I):
         _fvec(F, I, 20), _fvec(F, I, 21), _isc(I, 22), _fvec(F, I, 23), _fvec(F, I, 24), _fvec(F, I, 25),
         _isc(I, 26) != 0, _ivec(I, 27), _isc(I, 28), _fsc(F, I, 29), _isc(I, 30) != 0, _fvec(F, I, 31), _fvec(F, I, 32),
         _isc(I, 33), _isc(I, 34) != 0, _fvec(F, I, 35), _fmat(F, I, 36), _fmat(F, I, 37), _fmat(F, I, 38),
+        _isc(I, 39), _isc(I, 40) != 0,
     )
 
 
@@ -528,7 +575,8 @@ def run_loop(D, L, out):
         t0_before = t0
         for c in range(theta.shape[0]):
             out.theta[k, c] = theta[c]
-        theta, count, t0 = control_step(D, theta, count, t0, L.qd_tab[k], L.dqd_tab[k], L.ddqd_tab[k],
+        kd = k + D.lookahead  # the tables run lookahead samples past N (engine.pack.loop_arrays)
+        theta, count, t0 = control_step(D, theta, count, t0, L.qd_tab[kd], L.dqd_tab[kd], L.ddqd_tab[kd],
                                         q_meas, dq_meas, tau_cmd, s, robust)
         # --- actuator: delay, drop-out (hold the last applied torque), saturation, slew rate ---
         if L.delay > 0:

@@ -59,6 +59,8 @@ class DesignArrays(NamedTuple):
     des_A: np.ndarray
     des_w: np.ndarray
     des_ph: np.ndarray
+    lookahead: int  # samples: the law computed for t + lookahead Ts (docs/method.md (L1)-(L3))
+    reexpand: bool  # the disturbance polynomial re-expanded at every sample (slotine-li-bias-rate, (B1)-(B3))
 
 
 class LoopArrays(NamedTuple):
@@ -83,7 +85,7 @@ class LoopArrays(NamedTuple):
     dphi_step: int
     dist_tab: np.ndarray
     dist_step: int
-    qd_tab: np.ndarray  # (N, n_controlled)
+    qd_tab: np.ndarray  # (N + lookahead, n_controlled)
     dqd_tab: np.ndarray
     ddqd_tab: np.ndarray
     position_faults: bool
@@ -158,6 +160,7 @@ def design_arrays(D) -> DesignArrays:
         boundary_layer=float(D.boundary_layer), feedforward=bool(D.feedforward_desired),
         c_phi=_f(D.c_phi), c_d=_f(D.c_d), pmax=int(D.pmax), adapts=bool(D.adapts),
         des_offset=_f(bank.offset), des_A=_f(bank.A), des_w=_f(bank.w), des_ph=_f(bank.ph),
+        lookahead=int(D.lookahead), reexpand=bool(D.reexpand),
     )
     _DESIGN_CACHE[D] = A
     return A
@@ -201,7 +204,7 @@ def loop_arrays(scenario, plant, D, nsub: int, limit) -> LoopArrays:
     phi_tab, phi_step = _table(plant.phi, times, 0)
     dphi_tab, dphi_step = _table(plant.phi, times, 1)
     dist_tab, dist_step = _table(plant.dist, times, 0)
-    grid = np.arange(N) * Tc
+    grid = np.arange(N + int(D.lookahead)) * Tc  # lookahead: the law reads the desired trajectory k samples ahead
     faults = fault_tables(scenario, N, n, continuous)
     return LoopArrays(
         N=N, nsub=nsub, Tc=float(Tc), h=float(Tc / nsub), cpr=0 if continuous else int(L.counts_per_rev),

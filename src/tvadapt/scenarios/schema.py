@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 from ..errors import ScenarioError
 
-CONTROLLER_NAMES = ("taylor-adaptive", "robust", "slotine-li", "slotine-li-bias", "pd-ff")
+CONTROLLER_NAMES = ("taylor-adaptive", "robust", "slotine-li", "slotine-li-bias", "pd-ff", "slotine-li-bias-rate")
 
 
 @dataclass(frozen=True)
@@ -149,6 +149,7 @@ class Gains:
     parameter_error: dict[str, float] = field(default_factory=dict)  # robust: sup|phi_hat - phi|
     parameter_rate: dict[str, float] = field(default_factory=dict)  # robust: sup|dphi/dt|
     disturbance_bound: tuple[float, ...] = ()  # robust: sup|d| per controlled joint
+    lookahead: int = 0  # samples: the law computed for t + lookahead Ts (set it to loop.delay), every controller
 
 
 @dataclass(frozen=True)

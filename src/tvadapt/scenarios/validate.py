@@ -74,6 +74,8 @@ def validate(sc: Scenario, where: str = "scenario") -> None:
         plant = Plant.from_spec(p)
         _check_inertia(plant, sc.loop.duration, where)
         for name in CONTROLLER_NAMES:
+            if name in NEEDS_OWN_GAINS and name != sc.controller and name not in sc.controllers:
+                continue  # checked when it runs: a scenario written before it need not carry its gains
             D = build_design(sc, name, plant)
             _warn_outside_sets(D, plant, sc)
     except ScenarioError as exc:
@@ -81,6 +83,10 @@ def validate(sc: Scenario, where: str = "scenario") -> None:
         raise ScenarioError(msg if msg.startswith(where) else f"{where}: {msg}") from None
 
 
+# controllers whose gains an older scenario does not have (slotine-li-bias-rate's rate gain gamma.dX[1]
+# means dl1/dt = gamma_1 s, not taylor-adaptive's gamma_1 tau_ s): validated only when the scenario runs
+# them by default or has their [controllers.NAME] table
+NEEDS_OWN_GAINS = ("slotine-li-bias-rate",)
 MAX_SAMPLES = 50_000_000  # a run's record is a few float64 arrays of this length: beyond it, memory runs out
 
 

@@ -1,0 +1,208 @@
+"""The law's variants (docs/method.md "Beyond the paper"): the delay-aware law (lookahead), the
+bias-rate ablation (slotine-li-bias-rate), each against an independent reference.
+
+Tolerances: the same quantity computed along two routes (a state predicted by the kernel against
+the constant-acceleration motion evaluated directly at the later time; a polynomial's shifted
+coefficients against numpy's evaluation) differs by round-off only, amplified by the gains
+(Kv ~ 1e2..1e3 times s, s ~ Lambda q): 1e-9 relative to the torque's scale leaves four orders
+of magnitude of margin over the ~1e-13 observed and would still catch a wrong term by far.
+"""
+
+import hashlib
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numpy.polynomial import Polynomial
+from scipy.linalg import expm
+
+import tvadapt
+from conftest import shortened
+from test_controller import random_theta_in_set, single_link, two_link_same_model
+from tvadapt.controllers.factory import build_design
+from tvadapt.controllers.law import ControllerState, step
+from tvadapt.errors import ScenarioError
+from tvadapt.scenarios.io import with_settings
+
+
+def motion(q0, v0, a, t):
+    """A constant-acceleration motion evaluated at t directly (not by stepping from an earlier time)."""
+    return q0 + v0 * t + 0.5 * a * t * t, v0 + a * t
+
+
+def shift_disturbance(D, theta, h):
+    """The disturbance polynomials of ``theta`` re-expanded about an origin h later (binomial formula)."""
+    th = theta.copy()
+    base = D.coef_param.shape[0] + D.fric_col.shape[0]
+    for e in range(D.dist_joint.shape[0]):
+        a, j = D.dist_joint[e], D.dist_order[e]
+        th[base + e] = sum(math.comb(k, j) * h ** (k - j) * theta[base + f]
+                           for f in range(D.dist_joint.shape[0]) for k in [D.dist_order[f]]
+                           if D.dist_joint[f] == a and k >= j)
+    return th
+
+
+SCENARIOS = {"single-link": lambda: single_link(**{"control.gains.residue_window": "elapsed", "control.gains.interval": 0.02}),
+             "two-link-same-model": two_link_same_model}
+
+
+@pytest.mark.parametrize("controller", tvadapt.CONTROLLER_NAMES)
+@pytest.mark.parametrize("which", SCENARIOS)
+@settings(max_examples=8, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), k=st.integers(1, 3))
+def test_lookahead_is_the_law_at_the_later_time_and_state(controller, which, seed, k):
+    """With lookahead = k, the law at t equals the plain law at t + k Ts for a joint motion of constant
+    acceleration equal to the desired one (the state prediction (L1) is then exact), its polynomials
+    evaluated k samples further into the interval (L2), the update over the sample where the torque
+    applies (L3). The residue window is 'elapsed' on the single link, so the residues move too."""
+    sc = SCENARIOS[which]()
+    D_la = build_design(with_settings(sc, {"control.gains.lookahead": k}), controller)
+    D0 = build_design(sc, controller)
+    rng = np.random.default_rng(seed)
+    n = D0.joints.shape[0]
+    theta = random_theta_in_set(D0, rng)
+    Ts = D0.Ts
+    h = k * Ts
+    samples = D0.interval_samples or 1000
+    c = int(rng.integers(0, samples - k - 1))  # no boundary within the k + 1 samples compared
+    t = c * Ts + 0.37  # the interval started at t0 = 0.37
+    a = D0.desired.derivative(t + k * Ts, 2)  # the desired acceleration at the time the torque applies
+    q0 = rng.uniform(-1, 1, n)
+    v0 = rng.uniform(-2, 2, n)
+    q_now, dq_now = motion(q0, v0, a, t)
+    q_later, dq_later = motion(q0, v0, a, t + h)
+    tau_la, new_la, _ = step(D_la, ControllerState(theta, c, 0.37), t, q_now, dq_now)
+    th0 = shift_disturbance(D0, theta, h) if D0.reexpand else theta  # bias-rate: d_hat is always at its origin
+    tau_0, new_0, _ = step(D0, ControllerState(th0, c + (0 if D0.reexpand else k), 0.37), t + k * Ts, q_later, dq_later)
+    scale = 1.0 + np.abs(tau_0).max()
+    np.testing.assert_allclose(tau_la, tau_0, rtol=0, atol=1e-9 * scale)
+    if not D0.reexpand:
+        np.testing.assert_allclose(new_la.theta, new_0.theta, rtol=1e-9, atol=1e-12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), k=st.integers(0, 4), r=st.integers(1, 3))
+def test_predicted_disturbance_is_exact_for_a_polynomial_of_degree_below_r(seed, k, r):
+    """With the exact Taylor coefficients l_j = d^(j)(t0)/j! of a disturbance polynomial of degree
+    < r, the torque's disturbance term with lookahead = k is -d(t + k Ts), evaluated independently
+    by numpy from the polynomial's own coefficients about another origin."""
+    rng = np.random.default_rng(seed)
+    sc = single_link(**{"control.gains.lookahead": k, "control.gains.disturbance_order": r, "control.gains.interval": 0.02,
+                        "control.gains.disturbance_derivative_bound": [1.0],
+                        "control.gains.gamma.d1": [1.0] * r,
+                        "control.gains.sets.d1": {"centre": [0.0] * r, "half_width": [1e6] * r}})
+    D = build_design(sc)
+    d = Polynomial(rng.uniform(-50, 50, r))  # degree r - 1, in (t - 1.0)
+    t0 = 0.37
+    c = int(rng.integers(0, D.interval_samples))
+    t = t0 + c * D.Ts
+    theta = random_theta_in_set(D, rng)
+    base = D.coef_param.shape[0] + D.fric_col.shape[0]
+    with_l = theta.copy()
+    for e in range(D.dist_joint.shape[0]):
+        j = D.dist_order[e]
+        with_l[base + e] = d.deriv(j)(t0 - 1.0) / math.factorial(j) if j else d(t0 - 1.0)
+    without = theta.copy()
+    without[base:] = 0.0
+    q, dq = np.array([0.2]), np.array([0.3])
+    tau_l, _, _ = step(D, ControllerState(with_l, c, t0), t, q, dq)
+    tau_0, _, _ = step(D, ControllerState(without, c, t0), t, q, dq)
+    truth = d(t + k * D.Ts - 1.0)
+    np.testing.assert_allclose(tau_0 - tau_l, [truth], rtol=1e-10, atol=1e-10 * (1 + np.abs(d.coef).sum()))
+
+
+# (q, tau_cmd, theta, s, d_hat, phi_hat) of four short runs by the uncompiled path, recorded from main at
+# 0462fa0, before lookahead existed: lookahead = 0 must reproduce them bit for bit.
+BEFORE_LOOKAHEAD = [
+    ("paper-two-link", "taylor-adaptive", {"loop.delay": 1}, "51e9243d27fbbe0990d53d908eb93027"),
+    ("paper-single-link", "taylor-adaptive", {}, "8a2b3dcadde61b11a6a4e45a0b82dcc3"),
+    ("paper-two-link", "slotine-li-bias", {"loop.delay": 1}, "993fa7247e259f2c5ff13c52e0207b51"),
+    ("filling-arm", "taylor-adaptive", {}, "361d71b0ddd5950cd25e03bc14d71485"),
+]
+
+
+@pytest.mark.parametrize("name, controller, extra, digest", BEFORE_LOOKAHEAD)
+def test_lookahead_zero_is_bitwise_the_law_before_it(name, controller, extra, digest):
+    sc = with_settings(shortened(name, duration=0.04, settle=0.01), {**extra, "control.gains.lookahead": 0})
+    r = tvadapt.simulate(sc, controller, engine="python")
+    h = hashlib.sha256()
+    for key in ("q", "tau_cmd", "theta", "s", "d_hat", "phi_hat"):
+        h.update(np.ascontiguousarray(getattr(r, key)).tobytes())
+    assert h.hexdigest()[:32] == digest
+
+
+@pytest.mark.parametrize("value", [-1, 1.5, True])
+def test_bad_lookahead_is_a_one_line_error(value):
+    with pytest.raises(ScenarioError) as err:
+        build_design(single_link(**{"control.gains.lookahead": value}))
+    assert "lookahead" in str(err.value) and "\n" not in str(err.value)
+
+
+# --- slotine-li-bias-rate ----------------------------------------------------------------------
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_bias_rate_update_is_the_exact_zoh_solution_of_its_ode(seed):
+    """Over one sample with s held, (l0, l1) follow dl0/dt = g0 s + l1, dl1/dt = g1 s (B1): the
+    kernel's update (B2), (B3) equals expm of that linear system (scipy), away from the set's edge."""
+    rng = np.random.default_rng(seed)
+    D = build_design(single_link(), "slotine-li-bias-rate")
+    theta = random_theta_in_set(D, rng)
+    base = D.coef_param.shape[0] + D.fric_col.shape[0]
+    theta[base] = rng.uniform(-0.5, 0.5) * D.half_width[base]  # l0 well inside its set: the projection is idle
+    theta[base + 1] = rng.uniform(-2e3, 2e3)
+    q, dq = rng.uniform(-1, 1, 1), rng.uniform(-1, 1, 1) * 1e-3
+    t = rng.uniform(0, 5)
+    qd = D.desired.value(t)
+    _, new, info = step(D, ControllerState(theta, 0, 0.0), t, qd + q * 1e-4, D.desired.derivative(t, 1) + dq)
+    s = info.s[0]
+    g0, g1 = D.gamma[base], D.gamma[base + 1]
+    A = np.array([[0.0, 1.0, g0 * s], [0.0, 0.0, g1 * s], [0.0, 0.0, 0.0]])
+    want = expm(A * D.Ts) @ np.array([theta[base], theta[base + 1], 1.0])
+    np.testing.assert_allclose(new.theta[base:base + 2], want[:2], rtol=1e-12, atol=1e-12 * (1 + np.abs(want).max()))
+    assert new.count == 1 and new.t0 == 0.0  # no intervals: t0 never moves
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_bias_rate_differs_from_taylor_r2_at_T_Ts_by_exactly_half_the_rate_increment(seed):
+    """taylor-adaptive with r = 2, T = Ts, recentre and Gamma_l1 = 2 g1 / Ts updates l1 as the bias-rate
+    law does, and l0 by g1 s Ts^2 / 2 more (B5): it carries the sample's new rate over the whole sample."""
+    rng = np.random.default_rng(seed)
+    sc = single_link()
+    Db = build_design(sc, "slotine-li-bias-rate")
+    Ts = Db.Ts
+    g1 = float(sc.controllers["slotine-li-bias-rate"]["gamma"]["d1"][1])
+    Dt = build_design(with_settings(sc, {"control.gains.order": {"I": 1}, "control.gains.robust": "off",
+                                         "control.gains.gamma.d1": [57600.0, 2 * g1 / Ts],
+                                         "control.gains.sets.d1": {"centre": [0.0, 0.0], "half_width": [250.0, 1e9]}}))
+    assert Dt.interval_samples == 1 and Dt.n_theta == Db.n_theta
+    theta = random_theta_in_set(Db, rng)
+    base = Db.coef_param.shape[0] + Db.fric_col.shape[0]
+    theta[base] = rng.uniform(-0.3, 0.3) * Db.half_width[base]
+    theta[base + 1] = rng.uniform(-2e3, 2e3)
+    t = rng.uniform(0, 5)
+    q = Db.desired.value(t) + rng.uniform(-1e-4, 1e-4, 1)
+    dq = Db.desired.derivative(t, 1) + rng.uniform(-1e-3, 1e-3, 1)
+    _, nb, info = step(Db, ControllerState(theta, 0, 0.0), t, q, dq)
+    _, nt, _ = step(Dt, ControllerState(theta, 0, 0.0), t, q, dq)
+    s = info.s[0]
+    np.testing.assert_allclose(nt.theta[base + 1], nb.theta[base + 1], rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(nt.theta[base] - nb.theta[base], g1 * s * Ts**2 / 2, rtol=1e-6, atol=1e-11)
+
+
+def test_bias_rate_needs_its_two_gains_in_one_line():
+    sc = with_settings(single_link(), {"controllers": {}, "control.gains.gamma.d1": [57600.0],
+                                       "control.gains.disturbance_order": 1})  # valid: the scenario does not run it
+    with pytest.raises(ScenarioError) as err:
+        build_design(sc, "slotine-li-bias-rate")
+    assert "gamma.d1" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_bias_rate_has_no_intervals_no_robust_term_and_an_unbounded_rate():
+    D = build_design(single_link(), "slotine-li-bias-rate")
+    assert D.interval_samples == 0 and D.reexpand and D.order_d == 2 and list(D.order_phi) == [1]
+    assert not np.any(D.dphi) and not np.any(D.dd)
+    assert D.theta_names[-2:] == ("l0[d1]", "l1[d1]") and D.half_width[-1] > 1e11
