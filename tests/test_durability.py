@@ -150,7 +150,7 @@ def test_same_scenario_and_seed_is_bitwise_identical_across_processes(tmp_path, 
 
 KILL_ARGS = ["reproduce", "--only", "paper-single-link", "--only", "paper-two-link", "--workers", "1",
              "--set", "loop.duration=0.3", "--set", "loop.settle_time=0.1"]
-KILL_RUNS = 10
+KILL_RUNS = 2 * len(tvadapt.CONTROLLER_NAMES)  # two scenarios, every controller
 
 
 def _check_whole(out):
