@@ -9,6 +9,7 @@ of magnitude of margin over the ~1e-13 observed and would still catch a wrong te
 """
 
 import hashlib
+import io
 import math
 
 import numpy as np
@@ -206,3 +207,44 @@ def test_bias_rate_has_no_intervals_no_robust_term_and_an_unbounded_rate():
     assert D.interval_samples == 0 and D.reexpand and D.order_d == 2 and list(D.order_phi) == [1]
     assert not np.any(D.dphi) and not np.any(D.dd)
     assert D.theta_names[-2:] == ("l0[d1]", "l1[d1]") and D.half_width[-1] > 1e11
+
+
+# --- estimate_excursion --------------------------------------------------------------------------
+
+def test_estimate_excursion_is_the_largest_normalised_distance_per_group():
+    """On a run whose estimates are overwritten with known values, the metric is the hand-computed
+    max |theta - centre| / half_width per group; entries without a set (the bias-rate's l1) are left out."""
+    import dataclasses
+
+    from tvadapt.metrics import compute_metrics
+    sc = shortened("paper-single-link", duration=0.02, settle=0.01)
+    r = tvadapt.simulate(sc, "slotine-li-bias-rate", engine="python")
+    D = r.design
+    theta = np.tile(D.centre, (r.t.shape[0], 1))
+    names = list(D.theta_names)
+    i_k0, i_fc, i_l0, i_l1 = (names.index(x) for x in ("k0[I]", "friction[fc1]", "l0[d1]", "l1[d1]"))
+    theta[3, i_k0] = D.centre[i_k0] - 0.5 * D.half_width[i_k0]  # 0.5 of its set
+    theta[5, i_fc] = D.centre[i_fc] + 0.25 * D.half_width[i_fc]
+    theta[7, i_l0] = D.centre[i_l0] + 0.9 * D.half_width[i_l0]
+    theta[2, i_l1] = 1e9  # no set: not a group of the metric
+    m = compute_metrics(dataclasses.replace(r, theta=theta))
+    assert m["estimate_excursion"] == pytest.approx({"k0": 0.5, "friction": 0.25, "l0": 0.9}, rel=1e-12)
+    assert m["estimate_excursion_max"] == pytest.approx(0.9, rel=1e-12)
+
+
+@pytest.mark.parametrize("controller", ["taylor-adaptive", "slotine-li-bias"])
+def test_estimate_excursion_stays_inside_the_set_and_reaches_the_sweep_table(tmp_path, controller):
+    """P <= 1 (13) bounds each normalised coordinate by (1 - eps/2)^(1/q); the sweep table carries the
+    metric's per-group values and maximum, as metrics.json has them."""
+    from tvadapt.sweep.driver import read_table
+    sc_settings = {"loop.duration": 0.3, "loop.settle_time": 0.1}
+    tvadapt.sweep("paper-single-link", grid={"control.gains.Lambda": [20.0]}, settings=sc_settings,
+                          controllers=[controller], out=tmp_path / "s", workers=1, figures=False, log=io.StringIO())
+    r = tvadapt.simulate(with_settings(tvadapt.scenario("paper-single-link"), sc_settings), controller)
+    m = r.metrics()
+    bound = (1 - r.design.eps[0] / 2) ** (1 / r.design.q_exp[0])
+    assert m["estimates_within_sets"] and 0 < m["estimate_excursion_max"] <= bound + 1e-12
+    row = read_table(tmp_path / "s").iloc[0]  # the durable table.csv, read back
+    assert row["estimate_excursion_max"] == m["estimate_excursion_max"]
+    for g, v in m["estimate_excursion"].items():
+        assert row[f"estimate_excursion_{g}"] == v

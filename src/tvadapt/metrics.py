@@ -54,6 +54,27 @@ def saturated_fraction(result) -> np.ndarray:
     return (np.abs(result.tau_cmd) > np.asarray(lim, float)).mean(axis=0)
 
 
+def estimate_excursion(result) -> dict:
+    """Per projection group: max over the run and the group's entries of |theta_hat - centre| / half_width.
+
+    1 = an estimate at the edge of its set along its own axis (the set P <= 1 (13) reaches
+    (1 - eps/2)^(1/q) of the half-width there, 0.994 for eps = 0.1, q = 8); a group stuck near 1 is
+    the drift the projection stops. Only entries that adapt and have a set (not the bias-rate's
+    unbounded rate l1, not the fixed estimates of robust and pd-ff); ``{}`` when there are none.
+    """
+    from .controllers.factory import WIDE
+    D = result.design
+    out = {}
+    for g, name in enumerate(D.group_names):
+        idx = (D.group == g) & (D.gamma > 0) & (D.half_width < WIDE)
+        if not idx.any() or result.theta.shape[0] == 0:
+            continue
+        u = np.abs(result.theta[:, idx] - D.centre[idx]) / D.half_width[idx]
+        v = float(u.max())
+        out[name] = v if np.isfinite(v) else None
+    return out
+
+
 def lyapunov_jumps(result) -> np.ndarray:
     """V(after) - V(before) at each interval boundary (where t0 changes)."""
     if result.V is None or result.V.shape[0] < 2:
@@ -73,6 +94,8 @@ def compute_metrics(result) -> dict:
     (delay, saturation, slew limit), max|tau_cmd| and the fraction of samples with |tau_cmd| above
     ``loop.torque_limit`` (0 without a limit). The plant clips at the limit, so ``peak_torque``
     cannot show that a command saturated; these two can (the tuner's torque constraint).
+    estimate_excursion: per projection group, max |theta_hat - centre| / half_width
+    (:func:`estimate_excursion`), and estimate_excursion_max, the largest of them.
     """
     sc = result.scenario
     e = result.e
@@ -98,6 +121,10 @@ def compute_metrics(result) -> dict:
         "peak_robust_term": _lists(np.abs(result.robust).max(axis=0)),
         "estimates_within_sets": estimates_within_sets(result),
     }
+    exc = estimate_excursion(result)
+    out["estimate_excursion"] = exc
+    vals = [v for v in exc.values() if v is not None]
+    out["estimate_excursion_max"] = max(vals) if vals and len(vals) == len(exc) else None
     if result.V is not None and np.all(np.isfinite(result.V)):
         jumps = lyapunov_jumps(result)
         out["lyapunov"] = {

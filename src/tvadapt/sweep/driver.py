@@ -126,6 +126,8 @@ def run_sweep(spec: SweepSpec, out, workers: int | None = None, scheduler: str |
                 results = execute.dask(todo, scheduler) if scheduler else execute.local(todo, workers or _default_workers())
                 for rid, metrics in results:
                     r = by_id[rid]
+                    # a projection group the columns did not foresee (execute.excursion_groups) stays in estimate_excursion_max
+                    metrics = {k: v for k, v in metrics.items() if k in table.names or not k.startswith("estimate_excursion_")}
                     table.append({"run_id": rid, "controller": r.controller, **r.params, **metrics})
                     bar.step()
         finally:

@@ -42,7 +42,17 @@ def metric_columns(data: dict) -> list[tuple[str, str]]:
     cols += [(f"{m}_joint{j + 1}", "float") for m in PER_CONTROLLED for j in controlled]
     cols += [(f"{m}_joint{j + 1}", "float") for m in PER_JOINT for j in range(n)]
     cols += [(f"lyapunov_{k}", kind) for k, kind in LYAPUNOV]
+    cols += [("estimate_excursion_max", "float")] + [(f"estimate_excursion_{g}", "float") for g in excursion_groups(data)]
     return cols + list(TAIL)
+
+
+def excursion_groups(data: dict) -> list[str]:
+    """The projection groups a controller of this scenario can have (keys of the metrics' estimate_excursion):
+    k0..k(P-1) for the highest order P, friction, l0..l(R-1) for the highest disturbance order R."""
+    tables = [data["control"]["gains"]] + [t for t in (data.get("controllers") or {}).values() if isinstance(t, dict)]
+    P = max([1] + [int(p) for t in tables for p in (t.get("order") or {}).values() if isinstance(p, (int, float))])
+    R = max([1] + [int(t["disturbance_order"]) for t in tables if isinstance(t.get("disturbance_order"), (int, float))])
+    return [f"k{i}" for i in range(P)] + ["friction"] + [f"l{j}" for j in range(R)]
 
 
 def flatten(metrics: dict, controlled, n: int) -> dict:
@@ -57,6 +67,9 @@ def flatten(metrics: dict, controlled, n: int) -> dict:
     for k, _ in LYAPUNOV:
         if "lyapunov" in metrics:
             row[f"lyapunov_{k}"] = metrics["lyapunov"][k]
+    row["estimate_excursion_max"] = metrics.get("estimate_excursion_max")
+    for g, v in (metrics.get("estimate_excursion") or {}).items():
+        row[f"estimate_excursion_{g}"] = v
     return row
 
 
