@@ -60,6 +60,8 @@ def test_compiled_equals_uncompiled_with_every_loop_option(settings):
     ("slotine-li-bias", {"loop.delay": 2, "control.gains.lookahead": 2}),
     ("slotine-li-bias-rate", {"loop.delay": 1, "control.gains.lookahead": 1}),
     ("pd-ff", {"control.gains.lookahead": 1}),
+    ("taylor-adaptive", {"control.gains.reset": "smooth"}),
+    ("taylor-adaptive", {"control.gains.reset": "smooth", "control.gains.interval": 0.004, "control.gains.lookahead": 1}),
 ])
 def test_compiled_equals_uncompiled_with_the_law_variants(controller, settings):
     sc = with_settings(shortened("paper-two-link", duration=0.04, settle=0.01), settings)

@@ -248,3 +248,112 @@ def test_estimate_excursion_stays_inside_the_set_and_reaches_the_sweep_table(tmp
     assert row["estimate_excursion_max"] == m["estimate_excursion_max"]
     for g, v in m["estimate_excursion"].items():
         assert row[f"estimate_excursion_{g}"] == v
+
+
+# --- the boundary rule "smooth" ----------------------------------------------------------------
+
+def _polynomials(D):
+    """[(entry indices by order)] for every estimated polynomial of more than one coefficient."""
+    polys = []
+    for j, p in enumerate(D.order_phi):
+        if p > 1:
+            polys.append([next(e for e in range(D.coef_param.shape[0]) if D.coef_param[e] == j and D.coef_order[e] == i)
+                          for i in range(p)])
+    base = D.coef_param.shape[0] + D.fric_col.shape[0]
+    if D.order_d > 1:
+        for a in range(D.joints.shape[0]):
+            polys.append([base + next(e for e in range(D.dist_joint.shape[0]) if D.dist_joint[e] == a and D.dist_order[e] == i)
+                          for i in range(D.order_d)])
+    return polys
+
+
+def _shifted(theta, polys, T):
+    """Each polynomial re-expanded about an origin T later, by numpy (p(u + T) as a Polynomial)."""
+    out = theta.copy()
+    for idx in polys:
+        poly = Polynomial(theta[idx])(Polynomial([T, 1.0]))
+        c = np.zeros(len(idx))
+        c[:len(poly.coef)] = poly.coef
+        out[idx] = c
+    return out
+
+
+def _group_P(D, theta):
+    from tvadapt.projection import projection_function
+    return [projection_function(theta[D.group == g], D.centre[D.group == g], D.half_width[D.group == g], D.eps[g], D.q_exp[g])
+            for g in range(len(D.group_names))]
+
+
+def _dist2(D, x):
+    return float((((x - D.centre) ** 2) / D.gamma_safe).sum())
+
+
+@pytest.mark.filterwarnings("ignore:.*outside the inner projection set")  # random sets need not hold the truth here
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), p=st.integers(2, 3), r=st.integers(2, 3), samples=st.integers(1, 40),
+       spread=st.sampled_from([0.3, 1.0, 3.0]))
+def test_smooth_reset_is_continuous_stays_in_the_set_and_never_moves_away_from_the_centre(seed, p, r, samples, spread):
+    """(S1)-(S3) on random estimates (also far outside the set, spread 3), sets, orders and intervals T:
+    the estimates land in P <= 1; every coefficient but each polynomial's highest is the numpy re-expansion
+    of the old polynomial wherever its group stayed inside its set (the estimated function and its first
+    p - 2 derivatives are continuous); the Gamma^-1 distance to the set centres grows by no more than the
+    continuity forces (not at all when the highest coefficient can absorb it)."""
+    from tvadapt.controllers.law import interval_reset
+    rng = np.random.default_rng(seed)
+    sc = single_link(**{"control.gains.reset": "smooth", "control.gains.interval": samples * 0.002,
+                        "control.gains.order": {"I": p}, "control.gains.disturbance_order": r,
+                        "control.gains.gamma.I": list(rng.uniform(1, 1e3, p)),
+                        "control.gains.gamma.d1": list(10 ** rng.uniform(3, 9, r)),
+                        "control.gains.sets.I": {"centre": [3.0] + [0.0] * (p - 1), "half_width": [2.5] + list(rng.uniform(5, 80, p - 1))},
+                        "control.gains.sets.d1": {"centre": [0.0] * r, "half_width": list(rng.uniform(100, 3e4, r))}})
+    D = build_design(sc)
+    theta = D.centre + spread * rng.uniform(-1, 1, D.n_theta) * D.half_width
+    polys = _polynomials(D)
+    T = D.interval
+    new = interval_reset(D, theta)
+    shifted = _shifted(theta, polys, T)
+    assert max(_group_P(D, new)) <= 1.0 + 1e-9
+    P_shift = _group_P(D, shifted)
+    for idx in polys:
+        for e in idx[:-1]:
+            if P_shift[D.group[e]] <= 1.0:  # that group needed no projection: carried over exactly
+                assert new[e] == pytest.approx(shifted[e], rel=1e-12, abs=1e-12 * D.half_width[e])
+    # the distance to the centres, polynomial by polynomial (the other entries are only clipped: never farther)
+    bound = 0.0
+    rest = np.ones(D.n_theta, bool)
+    for idx in polys:
+        rest[idx] = False
+        w = 1.0 / D.gamma_safe[idx]
+        d_old = float((((theta[idx] - D.centre[idx]) ** 2) * w).sum())
+        forced = float((((shifted[idx][:-1] - D.centre[idx][:-1]) ** 2) * w[:-1]).sum())
+        bound += max(d_old, forced)
+    bound += float((((theta[rest] - D.centre[rest]) ** 2) / D.gamma_safe[rest]).sum())
+    assert _dist2(D, new) <= bound * (1 + 1e-12) + 1e-300
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), samples=st.integers(1, 20))
+def test_smooth_reset_is_recentre_when_the_shift_moves_no_polynomial_away_from_its_centre(seed, samples):
+    """Each polynomial's rate points back toward its centre, so its re-expansion is no farther from the
+    centres than before: "smooth" then changes nothing beyond the Taylor shift, bit for bit "recentre"."""
+    from tvadapt.controllers.law import interval_reset
+    rng = np.random.default_rng(seed)
+    sc = single_link(**{"control.gains.interval": samples * 0.002})
+    Ds = build_design(with_settings(sc, {"control.gains.reset": "smooth"}))
+    Dr = build_design(sc)
+    theta = random_theta_in_set(Dr, rng)
+    for idx in _polynomials(Dr):
+        u0 = theta[idx[0]] - Dr.centre[idx[0]]
+        theta[idx[1]] = -np.sign(u0) * min(abs(theta[idx[1]]), abs(u0) / Dr.interval)  # |u0 + T k1| <= |u0|
+    np.testing.assert_array_equal(interval_reset(Ds, theta), interval_reset(Dr, theta))
+
+
+@settings(max_examples=50, deadline=None)
+@given(T=st.floats(1e-4, 1.0), g0=st.floats(1e-3, 1e6), g1=st.floats(1e-3, 1e6), lam=st.floats(0.0, 1.0))
+def test_no_value_continuous_rule_is_non_expansive_in_the_lyapunov_metric(T, g0, g1, lam):
+    """Proposition (S4): a boundary map that keeps the value, k0 <- k0 + T k1, whatever it does with k1
+    (here k1 <- lam k1), has Gamma^-1 - M^T Gamma^-1 M indefinite: some estimate error grows in V (18).
+    So "smooth" can only promise what (S3) says, not V non-increasing for every error."""
+    Gi = np.diag([1 / g0, 1 / g1])
+    M = np.array([[1.0, T], [0.0, lam]])
+    assert np.linalg.eigvalsh(Gi - M.T @ Gi @ M).min() < 0

@@ -24,7 +24,7 @@ import numpy as np
 from ..models import MechanicalModel
 from ..signals import SineBank
 
-RESETS = ("recentre", "hold", "restart")
+RESETS = ("recentre", "hold", "restart", "smooth")
 
 
 @dataclass(frozen=True, eq=False)

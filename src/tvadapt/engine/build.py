@@ -48,7 +48,7 @@ _SHARED: dict = {}
 INLINE = ("realtime_step", "design_view", "state_view", "_fvec", "_fmat", "_ivec", "_fsc", "_isc",
           "control_step", "control_step_into", "interval_reset_into", "_take",
           "residues", "interval_reset", "estimated_functions", "rk4_substep", "plant_acceleration", "solve_small", "power",
-          "reexpansion_drift")
+          "reexpansion_drift", "smooth_polynomial")
 MODEL_FUNCTIONS = ("mass_matrix", "coriolis_matrix", "gravity", "regressor", "inertia_regressor")
 ENTRIES = ("run_loop", "realtime_step", "realtime_step_flat", "control_step")
 

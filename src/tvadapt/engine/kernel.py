@@ -35,7 +35,7 @@ dm_mass_matrix_into = dm_regressor_into = dm_inertia_regressor_into = None
 # status codes of run_loop
 OK, NONFINITE_TORQUE, NONFINITE_STATE, POSITION_LIMIT, VELOCITY_LIMIT = 0, 1, 2, 3, 4
 # reset codes (Design.reset)
-RECENTRE, HOLD, RESTART = 0, 1, 2
+RECENTRE, HOLD, RESTART, SMOOTH = 0, 1, 2, 3
 
 
 # --------------------------------------------------------------------------------------------
@@ -94,7 +94,8 @@ def interval_reset_into(D, theta, out, W):
         for e in range(base, N):
             out[e] = D.centre[e]
         return out
-    # recentre: Taylor shift of each estimated polynomial to the new t0 (a continuous estimate)
+    # recentre: Taylor shift of each estimated polynomial to the new t0 (a continuous estimate);
+    # smooth: the same shift, then each polynomial's highest coefficient contracted toward its centre (S2)
     tmp = W[PROJECT_WORK_ROWS]
     for c in range(N):
         tmp[c] = theta[c]
@@ -105,10 +106,12 @@ def interval_reset_into(D, theta, out, W):
             for e in range(ncoef):
                 if D.coef_param[e] == j:
                     c[D.coef_order[e]] = tmp[e]
-            c = taylor_shift_into(c, D.interval, W[PROJECT_WORK_ROWS + 2, :p])
+            sh = taylor_shift_into(c, D.interval, W[PROJECT_WORK_ROWS + 2, :p])
+            if D.reset == SMOOTH:
+                smooth_polynomial(D, D.coef_param, D.coef_order, 0, j, p, c, sh)
             for e in range(ncoef):
                 if D.coef_param[e] == j:
-                    tmp[e] = c[D.coef_order[e]]
+                    tmp[e] = sh[D.coef_order[e]]
     r = D.order_d
     if r > 1:
         for a in range(D.joints.shape[0]):
@@ -116,12 +119,50 @@ def interval_reset_into(D, theta, out, W):
             for e in range(D.dist_joint.shape[0]):
                 if D.dist_joint[e] == a:
                     c[D.dist_order[e]] = tmp[base + e]
-            c = taylor_shift_into(c, D.interval, W[PROJECT_WORK_ROWS + 2, :r])
+            sh = taylor_shift_into(c, D.interval, W[PROJECT_WORK_ROWS + 2, :r])
+            if D.reset == SMOOTH:
+                smooth_polynomial(D, D.dist_joint, D.dist_order, base, a, r, c, sh)
             for e in range(D.dist_joint.shape[0]):
                 if D.dist_joint[e] == a:
-                    tmp[base + e] = c[D.dist_order[e]]
+                    tmp[base + e] = sh[D.dist_order[e]]
     return clip_to_set_into(tmp, D.gamma_safe, D.centre, D.half_width, D.eps, D.q_exp, D.group, D.n_groups, out,
                             W[:PROJECT_WORK_ROWS])
+
+
+def smooth_polynomial(D, owner, order, offset, which, p, old, new):
+    """The boundary rule "smooth" on one estimated polynomial (docs/method.md (S1)-(S4)), in place on ``new``.
+
+    ``old``: its p coefficients about the old t0; ``new``: the same polynomial shifted to the new t0
+    (every coefficient but the highest is kept: the estimated function and its first p - 2 derivatives
+    are continuous). The highest coefficient (unchanged by the shift) is pulled toward its set centre,
+    ``k_top <- c_top + lam (k_top - c_top)``, with the largest ``lam`` in [0, 1] for which the
+    Gamma^-1-weighted distance of the polynomial's coefficients to their centres does not grow (S2):
+    ``lam^2 = (D_old - A) / B``; ``lam = 0`` when even that cannot keep it (the least growth any rule
+    continuous in those derivatives allows). ``owner``/``order``/``offset``: which entries of theta
+    hold the polynomial (coef_param/coef_order/0 for a parameter, dist_joint/dist_order/base for d).
+    """
+    d_old = 0.0
+    A = 0.0
+    B = 0.0
+    top = 0.0
+    e_top = -1
+    for e in range(owner.shape[0]):
+        if owner[e] == which:
+            i = order[e]
+            ce = D.centre[offset + e]
+            ga = D.gamma_safe[offset + e]
+            d_old += (old[i] - ce) * (old[i] - ce) / ga
+            if i < p - 1:
+                A += (new[i] - ce) * (new[i] - ce) / ga
+            else:
+                B = (old[i] - ce) * (old[i] - ce) / ga
+                top = ce
+                e_top = e
+    if e_top < 0 or B <= 0.0:
+        return
+    if A + B > d_old:  # else lam = 1: the shift alone keeps the distance (and "smooth" is "recentre")
+        lam = math.sqrt((d_old - A) / B) if d_old > A else 0.0
+        new[p - 1] = top + lam * (old[p - 1] - top)
 
 
 def estimated_functions(D, theta, tau_, phi_hat, d_hat):

@@ -129,7 +129,7 @@ class RealtimeState(NamedTuple):
 
 
 
-RESET_CODES = {"recentre": 0, "hold": 1, "restart": 2}
+RESET_CODES = {"recentre": 0, "hold": 1, "restart": 2, "smooth": 3}
 _DESIGN_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 

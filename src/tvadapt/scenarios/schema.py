@@ -131,7 +131,7 @@ class Gains:
     interval: float = 0.002  # T, a whole number of samples
     order: dict[str, int] = field(default_factory=dict)  # p per parameter (1 = constant)
     disturbance_order: int = 2  # r
-    reset: str = "recentre"  # or "hold", "restart"
+    reset: str = "recentre"  # or "hold", "restart", "smooth" (docs/method.md (S1)-(S4))
     robust: str = "bounds"  # or "given", "off"
     residue_window: str = "interval"  # or "elapsed": bound with (t - t0) instead of T
     derivative_bound: dict[str, float] = field(default_factory=dict)  # c_p per parameter
