@@ -27,7 +27,7 @@ CASES = [
  ("hostile_expression", rep("[plant.parameters.I]        # kg m^2: 3 + 1.5 sin(2 pi 2 t)\noffset = 3.0\namplitude = [1.5]\nfrequency = [2.0]", "[plant.parameters]\nI = \"__import__('os').system('touch pwned')\""), "plant.parameters.I: only calls of sin, cos, exp, tanh, sqrt, log by name are allowed"),
  ("huge_exponent", rep("[plant.parameters.I]        # kg m^2: 3 + 1.5 sin(2 pi 2 t)\noffset = 3.0\namplitude = [1.5]\nfrequency = [2.0]", "[plant.parameters]\nI = \"3 + 9**9**9\""), "plant.parameters.I: exponent 9 too large (|exponent| <= 8)"),
  ("expression_domain", rep("[[control.desired]]         # rad: 0.5 sin(pi t)\namplitude = [0.5]\nfrequency = [0.5]", "desired = [\"0.5*sqrt(t - 1)\"]"), "control.desired[0]: the argument of sqrt must be > 0 over the run; it is not at t = 0 s"),
- ("unknown_controller", rep('controller = "taylor-adaptive"', 'controller = "mpc"'), "controller: unknown name 'mpc'; allowed: taylor-adaptive, robust, slotine-li, slotine-li-bias, pd-ff"),
+ ("unknown_controller", rep('controller = "taylor-adaptive"', 'controller = "mpc"'), "controller: unknown name 'mpc'; allowed: taylor-adaptive, robust, slotine-li, slotine-li-bias, pd-ff, slotine-li-bias-rate"),
  ("bool_for_int", rep("[loop]\n", "[loop]\ndelay = true\n"), "loop.delay: must be an integer, got True"),
  ("float_for_int", rep("[loop]\n", "[loop]\ndelay = 1.5\n"), "loop.delay: must be an integer, got 1.5"),
  ("length_mismatch", rep("amplitude = [1.5]", "amplitude = [1.5, 1.0]"), "plant.parameters.I: amplitude, frequency (and phase, if given) must have the same length"),
@@ -40,8 +40,8 @@ CASES = [
  ("not_a_table", lambda t: rep("seed = 0\n", "seed = 0\ncontrollers = { robust = 3 }\n")(t[:t.index("[controllers.robust]")]), "controllers.robust: must be a table, got int"),
  ("negative_half_width", rep("fv1 = { centre = [0.0], half_width = [1.0] }", "fv1 = { centre = [0.0], half_width = [-1.0] }"), "control.gains.sets.fv1.half_width: every entry must be > 0"),
  ("missing_gamma", rep("d1 = [57600.0, 1.536e9]", ""), "control.gains.gamma.d1: needs a gain for coefficient 0 (a list indexed by order)"),
- ("bad_reset", rep('reset = "recentre"', 'reset = "sometimes"'), "control.gains.reset: must be one of recentre, hold, restart, got 'sometimes'"),
- ("bad_override", rep('friction_sign = "dq"', 'friction_sign = "dq"\nKvv = [1.0]'), "controllers.robust: unknown key 'Kvv' (did you mean 'Kv'?); allowed: Kv, Lambda, boundary_layer, derivative_bound, disturbance_bound, disturbance_derivative_bound, disturbance_order, eps, friction, friction_sign, gamma, initial, interval, nominal, order, parameter_error, parameter_rate, q_exponent, reset, residue, residue_window, robust, sets"),
+ ("bad_reset", rep('reset = "recentre"', 'reset = "sometimes"'), "control.gains.reset: must be one of recentre, hold, restart, smooth, got 'sometimes'"),
+ ("bad_override", rep('friction_sign = "dq"', 'friction_sign = "dq"\nKvv = [1.0]'), "controllers.robust: unknown key 'Kvv' (did you mean 'Kv'?); allowed: Kv, Lambda, boundary_layer, derivative_bound, disturbance_bound, disturbance_derivative_bound, disturbance_order, eps, friction, friction_sign, gamma, initial, interval, lookahead, nominal, order, parameter_error, parameter_rate, q_exponent, reset, residue, residue_window, robust, sets"),
  ("zero_duration", rep("duration = 10.0", "duration = 0.0"), "loop.duration: must be > 0, got 0.0"),
 ]
 d = Path("tests/data/bad")

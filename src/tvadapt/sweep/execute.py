@@ -67,7 +67,8 @@ def flatten(metrics: dict, controlled, n: int) -> dict:
     for k, _ in LYAPUNOV:
         if "lyapunov" in metrics:
             row[f"lyapunov_{k}"] = metrics["lyapunov"][k]
-    row["estimate_excursion_max"] = metrics.get("estimate_excursion_max")
+    if metrics.get("estimate_excursion_max") is not None:  # none for a controller that adapts nothing
+        row["estimate_excursion_max"] = metrics["estimate_excursion_max"]
     for g, v in (metrics.get("estimate_excursion") or {}).items():
         row[f"estimate_excursion_{g}"] = v
     return row
