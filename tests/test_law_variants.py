@@ -194,6 +194,20 @@ def test_bias_rate_differs_from_taylor_r2_at_T_Ts_by_exactly_half_the_rate_incre
     np.testing.assert_allclose(nt.theta[base] - nb.theta[base], g1 * s * Ts**2 / 2, rtol=1e-6, atol=1e-11)
 
 
+def test_bias_rate_reads_the_shared_taylor_gains_with_the_equivalent_rate_gain():
+    """Without its own table, gamma.d1 = [G0, G1] of [control.gains] (taylor-adaptive's) gives the ablation
+    [G0, G1 T / 2] (B5): the built-in scenario's explicit table holds exactly those values; its own table wins."""
+    sc = single_link()
+    with_table = build_design(sc, "slotine-li-bias-rate")
+    without = build_design(with_settings(sc, {"controllers": {}}), "slotine-li-bias-rate")
+    g = sc.control.gains.gamma["d1"]
+    np.testing.assert_array_equal(without.gamma[-2:], [g[0], g[1] * sc.control.gains.interval / 2])
+    np.testing.assert_allclose(with_table.gamma[-2:], without.gamma[-2:], rtol=1e-15)
+    own = build_design(with_settings(sc, {"controllers": {"slotine-li-bias-rate": {"gamma": {"d1": [1.0, 2.0]}}}}),
+                       "slotine-li-bias-rate")
+    np.testing.assert_array_equal(own.gamma[-2:], [1.0, 2.0])
+
+
 def test_bias_rate_needs_its_two_gains_in_one_line():
     sc = with_settings(single_link(), {"controllers": {}, "control.gains.gamma.d1": [57600.0],
                                        "control.gains.disturbance_order": 1})  # valid: the scenario does not run it

@@ -22,8 +22,30 @@ def effective_gains(scenario: Scenario, name: str) -> Gains:
     """``[control.gains]`` with ``[controllers.NAME]`` merged on top, validated."""
     if name not in CONTROLLER_NAMES:
         raise ScenarioError(f"controller: unknown name {name!r}; allowed: {', '.join(CONTROLLER_NAMES)}")
-    raw = merge(to_dict(scenario.control.gains), scenario.controllers.get(name, {}))
+    shared = to_dict(scenario.control.gains)
+    override = scenario.controllers.get(name, {})
+    if name == "slotine-li-bias-rate":
+        shared = _rate_gains_from_taylor(shared, override)
+    raw = merge(shared, override)
     return from_dict(Gains, raw, f"controllers.{name}")
+
+
+def _rate_gains_from_taylor(shared: dict, override: dict) -> dict:
+    """The shared table as slotine-li-bias-rate reads it: a disturbance gain list ``dX = [G0, G1, ...]``
+    of ``[control.gains]`` is taylor-adaptive's (``dl1/dt = G1 tau_ s``), so where the controller's own
+    table gives no ``gamma.dX`` its rate gain is the equivalent ``gamma_1 = G1 T / 2`` (docs/method.md
+    (B5); T the shared interval, the mean of tau_ over an interval being T / 2). A gain of the
+    controller's own table is its own (``dl1/dt = gamma_1 s``) and is taken as it is."""
+    own = (override.get("gamma") or {}) if isinstance(override.get("gamma"), dict) else {}
+    gamma = shared.get("gamma") or {}
+    T = shared.get("interval")
+    if not isinstance(gamma, dict) or not isinstance(T, (int, float)):
+        return shared
+    conv = {}
+    for key, vals in gamma.items():
+        if key[:1] == "d" and key[1:].isdigit() and key not in own and isinstance(vals, (list, tuple)) and len(vals) >= 2:
+            conv[key] = [vals[0], vals[1] * T / 2.0]
+    return {**shared, "gamma": {**gamma, **conv}} if conv else shared
 
 
 def control_period(scenario: Scenario) -> float:
@@ -268,7 +290,8 @@ def _rate_entry(g: Gains, key: str, wk):
     """(gamma, centre, half_width, initial) of the rate state l1 of slotine-li-bias-rate: gamma.KEY[1], no set.
 
     The rate gain is the coefficient of ``dl1/dt = gamma_1 s`` (B1), not the paper's ``gamma_1 tau_ s``:
-    the gain equivalent to taylor-adaptive's with r = 2, T = Ts is ``gamma_1 Ts / 2`` (docs/method.md (B5)).
+    taken from the controller's own table as it is, or converted from the shared one by
+    :func:`_rate_gains_from_taylor` (docs/method.md (B5)).
     """
     gm = g.gamma.get(key)
     if gm is None or len(gm) < 2:
