@@ -83,6 +83,14 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change every case's scenario first")
     t.add_argument("--out", default="out/separation", help="folder (default out/separation)")
     t.add_argument("--no-figures", action="store_true", help="skip the figures")
+    st = sub.add_parser("study", help="the study of the interval T, the orders p and r and the boundary rule: sweeps, maps, summary",
+                        description="Run (or resume) the study's sweeps and draw its maps (see docs/recommendation.md).")
+    st.add_argument("--only", action="append", default=None, metavar="NAME,...",
+                    help="only these sub-studies: single-link, two-link, two-link-delay, filling-arm, or VARIANT__RULE (repeat or comma-separate)")
+    st.add_argument("--workers", type=int, default=None, help="local worker processes (default: 2 or the cores)")
+    st.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change every variant's scenario (e.g. loop.duration=5)")
+    st.add_argument("--out", default="out/study", help="the study's folder (default: out/study)")
+    st.add_argument("--no-figures", action="store_true", help="skip the maps")
     r = sub.add_parser("robustness", help="run the fault matrix (noise, quantisation, delay, dropouts, saturation, ...) per controller")
     r.add_argument("scenario")
     r.add_argument("--controller", action="append", default=None, help="a controller (repeatable; default: all)")
@@ -173,6 +181,11 @@ def _dispatch(args) -> int:
         separation(args.out, budget=args.budget, workers=args.workers, scheduler=args.scheduler, only=args.only, seed=args.seed,
                    population=args.population, settings=args.set, figures=not args.no_figures)
         return 0
+    if args.command == "study":
+        from .study import study
+        man = study(args.out, only=args.only, workers=args.workers, settings=args.set, figures=not args.no_figures)
+        return 0 if all(e["status"] == "done" and set(e.get("statuses", {})) <= {"ok"} for e in man["sweeps"]
+                        if e["status"] != "skipped") else 1
     if args.command == "robustness":
         from .robustness import robustness
         if args.workers is not None and args.workers < 1:

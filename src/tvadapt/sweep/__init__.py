@@ -14,12 +14,13 @@ from .spec import SweepSpec, make_axis, parse_grid, parse_random
 
 def sweep(scenario, grid: dict | None = None, random: dict | None = None, samples: int = 0, seed: int = 0,
           controllers=None, workers: int | None = None, scheduler: str | None = None, out="sweep",
-          settings=(), progress: bool | None = None, figures: bool = True, log=None):
+          settings=(), progress: bool | None = None, figures: bool = True, log=None, points=None):
     """Run (or resume) a sweep of ``scenario`` into the folder ``out``; return its table (a pandas DataFrame).
 
     ``grid``: ``{key: [values]}``, every combination; ``random``: ``{key: (lo, hi)}`` or
     ``(lo, hi, "log")``, ``samples`` Latin-hypercube points drawn with ``seed``; ``controllers``:
-    a name or a list (default: the scenario's). Keys are dotted scenario keys as for ``--set``
+    a name or a list (default: the scenario's); ``points``: a list of dicts that each set
+    several keys together (all with the same keys), crossed with the grid. Keys are dotted scenario keys as for ``--set``
     (``"control.gains.Kv": [[500.0], [800.0]]``). ``settings`` (``KEY=VALUE`` strings or a dict)
     change the base scenario first. ``workers`` local processes (default 2 or the cores), or
     ``scheduler``: the address of a running Dask scheduler. One row per run, in definition
@@ -51,13 +52,20 @@ def sweep(scenario, grid: dict | None = None, random: dict | None = None, sample
         raise ScenarioError("--grid controller: sweep controllers with --controller NAME1,NAME2 (the table's controller column)")
     if samples and not rnd:
         raise ScenarioError("--samples: needs at least one --random KEY=LO:HI axis")
+    pts = [dict(p) for p in (points or [])]
+    for i, p in enumerate(pts):
+        if not p or set(p) != set(pts[0]):
+            raise ScenarioError(f"points[{i}]: every point must set the same, non-empty keys ({', '.join(pts[0]) or 'none'})")
+        clash = set(p) & (set(g) | set(rnd))
+        if clash:
+            raise ScenarioError(f"points[{i}]: {', '.join(sorted(clash))} is also a grid or random key")
     dup = set(g) & set(rnd)
     if dup:
         raise ScenarioError(f"sweep: {', '.join(sorted(dup))} is both a grid and a random key")
     if workers is not None and workers < 1:
         raise ScenarioError(f"--workers: must be >= 1, got {workers}")
     spec = SweepSpec(base=to_dict(sc), grid=g, random=rnd, samples=int(samples or 0), seed=int(seed),
-                     controllers=tuple(controllers) if controllers else (None,))
+                     controllers=tuple(controllers) if controllers else (None,), points=pts)
     return run_sweep(spec, out, workers=workers, scheduler=scheduler, progress=progress, figures=figures,
                      log=log or sys.stderr)
 

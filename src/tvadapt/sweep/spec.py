@@ -58,10 +58,18 @@ class SweepSpec:
     samples: int = 0
     seed: int = 0
     controllers: tuple = (None,)  # None: the scenario's own (after the settings) controller
+    # points: designs that set several keys together (each a dict key -> value, all with the same
+    # keys), crossed with the grid and the random points; for keys that only make sense jointly,
+    # e.g. an interval T and the gains designed for it (``tvadapt study``)
+    points: list = field(default_factory=list)
+
+    @property
+    def point_keys(self) -> list[str]:
+        return list(self.points[0]) if self.points else []
 
     @property
     def keys(self) -> list[str]:
-        return list(self.grid) + list(self.random)
+        return list(self.grid) + self.point_keys + list(self.random)
 
     def definition(self) -> dict:
         """Plain JSON data; two sweeps with equal definitions have the same runs."""
@@ -69,7 +77,9 @@ class SweepSpec:
                 "grid": {k: list(v) for k, v in self.grid.items()},
                 "random": {k: {"lo": a.lo, "hi": a.hi, "log": a.log, "integer": a.integer} for k, a in self.random.items()},
                 "samples": self.samples, "seed": self.seed,
-                "controllers": [c or "(scenario)" for c in self.controllers]}
+                "controllers": [c or "(scenario)" for c in self.controllers],
+                # only when used, so that the definition (and the manifest) of a sweep without points is unchanged
+                **({"points": [dict(p) for p in self.points]} if self.points else {})}
 
 
 # ---------------------------------------------------------------------------------------
@@ -220,8 +230,8 @@ def expand(spec: SweepSpec) -> list[Run]:
     rnd = random_points(spec)
     runs, seen = [], set()
     for g in grid_points:
-        for r in rnd:
-            params = {**g, **r}
+        for pt, r in itertools.product(spec.points or [{}], rnd):
+            params = {**g, **pt, **r}
             try:
                 data = normalise(apply_settings(spec.base, params), "scenario")
             except ScenarioError as exc:
@@ -254,6 +264,8 @@ def check_values(spec: SweepSpec) -> None:
     for k, a in spec.random.items():
         lo, hi = (int(a.lo), int(a.hi)) if a.integer else (a.lo, a.hi)
         probes += [(k, "--random", lo), (k, "--random", hi)]
+    # a point's keys are checked together: its values are only meaningful jointly
+    probes += [(None, "--point", p) for p in spec.points]
     done = set()
     for key, flag, value in probes:
         tag = (key, json.dumps(value, sort_keys=True))
@@ -261,7 +273,7 @@ def check_values(spec: SweepSpec) -> None:
             continue
         done.add(tag)
         try:
-            sc = with_settings(base, {key: value})
+            sc = with_settings(base, value if key is None else {key: value})
             for c in spec.controllers:
                 if c is not None:
                     from ..controllers.factory import build_design
@@ -270,4 +282,5 @@ def check_values(spec: SweepSpec) -> None:
             msg = str(exc)
             for prefix in ("scenario: ", "--set: "):
                 msg = msg.removeprefix(prefix)
-            raise ScenarioError(f"{flag} {key}={json.dumps(value)}: {msg}") from None
+            what = _show(value) if key is None else f"{key}={json.dumps(value)}"
+            raise ScenarioError(f"{flag} {what}: {msg}") from None
