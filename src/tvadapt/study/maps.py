@@ -114,8 +114,7 @@ def _paint(ax, grid_vals, states, sat, norm, cmap, xlabels, ylabels):
     """One heat map: values where ok, black 'div' where not ok, grey 'n/d' where no design, '—' where not run."""
     ny, nx = grid_vals.shape
     show = np.where(states == "ok", grid_vals, np.nan)
-    cm = cmap.copy()
-    cm.set_bad("white")
+    cm = cmap.with_extremes(bad="white")
     im = ax.imshow(np.ma.masked_invalid(show), cmap=cm, norm=norm, aspect="auto", origin="upper")
     for i in range(ny):
         for j in range(nx):
