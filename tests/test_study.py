@@ -18,7 +18,6 @@ from tvadapt.study import Axes, study
 from tvadapt.study.design import VARIANTS, base_scenario, check_axes, parse_only, points, sub_studies
 from tvadapt.study.gains import NoDesign, disturbance_gains, parameter_gains
 
-
 # --- the gains rule ------------------------------------------------------------------------
 
 def _moment_by_quadrature(j, k, N, Ts):

@@ -58,9 +58,10 @@ VARIANTS = {
                               inertia=2.9, dist_half_width=(300.0, 10000.0, 150000.0),
                               derivative_bound={1: 5.0, 2: 200.0, 3: 8000.0}, disturbance_bound={1: 3000.0, 2: 6e4, 3: 1.2e6}),
     # no disturbance acts on the filling arm and its own rule already counts the parameter estimators in
-    # its poles (scenario comment), so r stays 0 and Kv is the scenario's; T from 1 ms to the scenario's 0.1 s
+    # its poles (scenario comment), so r stays 0 and Kv is the scenario's; T from 1 ms to 0.5 s (the scenario's is 0.1 s;
+    # the payload changes over 2-3 s)
     "filling-arm": Variant("filling-arm", {}, "m_p", (1.5, 0.0, 0.0), (2.5, 8.0, 10.0), w0=None,
-                           initial=(0.0, 0.0, 0.0), T_samples=(1, 5, 10, 20, 50, 100), dist_orders=(0,),
+                           initial=(0.0, 0.0, 0.0), T_samples=(1, 10, 20, 50, 100, 200, 500), dist_orders=(0,),
                            note="r = 0 only (no disturbance acts; the scenario's Kv and parameter gains)"),
 }
 

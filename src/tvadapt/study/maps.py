@@ -171,7 +171,7 @@ def draw_maps(tables, entries, variants, fig_dir: Path, log) -> list[str]:
             vals = [c.get(key, math.nan) for c in cv.values() if c["status"] == "ok"]
             norm = _norm(vals, log_scale)
             cmap = colormaps["viridis"]
-            fig = _new(1.2 + 3.1 * len(rs), 0.6 + (0.35 * len(rules) + 0.75) * len(ps))
+            fig = _new(max(6.4, 1.2 + 3.1 * len(rs)), 0.6 + (0.35 * len(rules) + 0.75) * len(ps))
             axes = fig.subplots(len(ps), len(rs), squeeze=False)
             im = None
             for a, p in enumerate(ps):
@@ -195,9 +195,8 @@ def draw_maps(tables, entries, variants, fig_dir: Path, log) -> list[str]:
             if im is not None:
                 cb = fig.colorbar(im, ax=axes, shrink=0.9)
                 cb.set_label(("estimates left P <= 1 (1) or not (0)" if fallback else clabel), fontsize=8)
-            fig.suptitle(f"{vname}: {clabel.split(';')[0]} over T x boundary rule, per (p, r); w0 = "
-                         f"{info['w0']:g} rad/s" if info["w0"] else f"{vname}: {clabel.split(';')[0]} over T x boundary rule, per p",
-                         fontsize=9)
+            fig.suptitle(f"{vname}: {clabel.split(';')[0]}\nover T x boundary rule, per (p, r); "
+                         + (f"w0 = {info['w0']:g} rad/s" if info["w0"] else "the scenario's Kv and gains"), fontsize=9)
             name = f"{vname}__{key}.png"
             _save(fig, fig_dir / name)
             made.append(name)

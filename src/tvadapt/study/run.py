@@ -77,9 +77,29 @@ def study(out="out/study", only=None, workers: int | None = None, settings=(), a
         entry.update(status="done", runs=len(frame), statuses=counts, seconds=round(time.monotonic() - t0, 2))
         entries.append(entry)
     seconds = round(time.monotonic() - t_all, 2)
+    # the maps and the summary cover every sub-study in the folder, not only those this call ran (--only)
+    ran = {e["name"] for e in entries}
+    for name, vname, rule in sub_studies(None, axes):
+        if name in ran:
+            continue
+        if not (out / name / "sweep.json").is_file():
+            entries.append({"name": name, "variant": vname, "rule": rule, "folder": name, "status": "not run",
+                            "note": "not selected (--only) in any call so far", "no_design": []})
+            continue
+        if vname not in prepared:
+            v = VARIANTS[vname]
+            sc = base_scenario(v, settings)
+            prepared[vname] = (sc, *points(v, sc, axes))
+        frame = _tables(out, [{"name": name, "folder": name, "status": "done"}])[name]
+        entries.append({"name": name, "variant": vname, "rule": rule, "folder": name, "status": "done", "runs": len(frame),
+                        "statuses": {str(k): int(c) for k, c in frame["status"].value_counts().items()},
+                        "no_design": prepared[vname][2], "note": "from an earlier call"})
+    order = {n: i for i, (n, _, _) in enumerate(sub_studies(None, axes))}
+    entries.sort(key=lambda e: order[e["name"]])
     from .maps import draw_maps, write_summary
     tables = _tables(out, entries)
-    variants = {v: _variant_json(VARIANTS[v], prepared[v][0], axes) for v in prepared}
+    variants = {v: _variant_json(VARIANTS[v], prepared[v][0], axes) for v in prepared
+                if any(e["variant"] == v and e["status"] == "done" for e in entries)}
     maps = draw_maps(tables, entries, variants, out / "figures", log) if figures else []
     manifest = {"tvadapt_study": 1, "tvadapt_version": __version__,
                 "variants": variants,
