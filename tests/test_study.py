@@ -6,6 +6,7 @@ import io
 import json
 import subprocess
 import sys
+import warnings
 from math import comb, factorial
 
 import numpy as np
@@ -80,6 +81,45 @@ def test_averaged_loop_has_its_poles_at_minus_w0(r, N):
     assert np.all(np.abs(roots + w0) < 3e-3 * w0), roots
 
 
+def _sampled_monodromy(inertia, kv, gam, N, Ts):
+    """The exact sampled linear loop over one interval, state (s, l_0 .. l_{r-1}): zero-order hold, the update
+    integrated over each sample, then the recentre Taylor shift at the boundary (written here, not taken from tvadapt)."""
+    r = len(gam)
+    M = np.eye(r + 1)
+    for n in range(N):
+        tn = n * Ts
+        A = np.eye(r + 1)
+        A[0, 0] -= Ts * kv / inertia  # I s' = -Kv s_n - sum l_j tau_n^j over the sample
+        for j in range(r):
+            A[0, 1 + j] -= Ts * tn ** j / inertia
+            A[1 + j, 0] += gam[j] * ((tn + Ts) ** (j + 1) - tn ** (j + 1)) / (j + 1)
+        M = A @ M
+    S = np.eye(r + 1)
+    for k in range(r):
+        for j in range(k, r):
+            S[1 + k, 1 + j] = comb(j, k) * (N * Ts) ** (j - k)
+    return S @ M
+
+
+@pytest.mark.parametrize("r", [1, 2, 3])
+@pytest.mark.parametrize("N", [1, 5])
+def test_sampled_loop_tends_to_the_design(r, N):
+    # the rule is the averaged (Ts -> 0 at fixed N) loop; the exact sampled loop's continuous equivalent
+    # logm(M)/T must approach (s + w0)^(r+1) at first order in w0 Ts (zero-order hold is a first-order scheme)
+    from scipy.linalg import logm
+    inertia, w0 = 2.9, 100.0
+    want = np.array([comb(r + 1, k) * w0 ** k for k in range(r + 2)])
+    errs = []
+    for Ts in (5e-4, 2.5e-4):
+        kv, gam = disturbance_gains(inertia, w0, r, N, Ts)
+        with warnings.catch_warnings():  # "logm result may be inaccurate, approximate err = 1e-11": far below the 1e-2 checked
+            warnings.simplefilter("ignore", RuntimeWarning)
+            L = logm(_sampled_monodromy(inertia, kv, gam, N, Ts)) / (N * Ts)
+        errs.append(np.max(np.abs(np.real(np.poly(L)) / want - 1)))
+    assert errs[1] < 4 * w0 * 2.5e-4, errs  # a first-order error, O(1) times w0 Ts = 0.025
+    assert 0.4 < errs[1] / errs[0] < 0.6, errs  # halving Ts halves it
+
+
 def test_no_design_when_the_interval_is_long():
     # w0 T = 10 with r = 3: solving the same triangular system directly needs a gain <= 0
     inertia, w0, Ts, N, r = 2.9, 100.0, 0.002, 50, 3
@@ -112,8 +152,9 @@ def test_designs_set_every_list_to_its_order():
             p, r = d["control.gains.order"][v.param], d["control.gains.disturbance_order"]
             assert len(d[f"control.gains.gamma.{v.param}"]) == p
             assert len(d[f"control.gains.sets.{v.param}"]["half_width"]) == p
-            if v.w0 is not None:
-                assert len(d["control.gains.gamma.d1"]) == r == len(d["control.gains.sets.d1"]["centre"])
+            for a in range(len(v.inertia)):
+                if r > 0:
+                    assert len(d[f"control.gains.gamma.d{a + 1}"]) == r == len(d[f"control.gains.sets.d{a + 1}"]["centre"])
             # and the factory accepts the design (one-line errors otherwise)
             from tvadapt.controllers.factory import build_design
             from tvadapt.scenarios.io import with_settings

@@ -29,9 +29,9 @@ class Variant:
     param: str  # the time-varying parameter whose order p is swept
     centre: tuple  # projection-set centre of k0..k2 of that parameter
     half_width: tuple  # half widths of k0..k2: about twice sup|phi^(i)| / i! of the truth
-    w0: float | None  # rad/s: where the averaged s-loop's poles go; None: the scenario's own Kv and r = 0
-    inertia: float = 0.0  # kg m^2, the design inertia of the rule (the scenario's nominal)
-    dist_half_width: tuple = ()  # half widths of l0..l2 of d1: about twice sup|d^(j)| / j!
+    w0: float  # rad/s: where the averaged s-loop's poles go
+    inertia: tuple = ()  # kg m^2, the design inertia of the rule per controlled joint (the scenario's)
+    dist_half_width: tuple = ()  # per controlled joint, half widths of l0..l2: about twice sup|d^(j)| / j!
     derivative_bound: dict = field(default_factory=dict)  # p -> c_p of the parameter (when the design model is not the plant's)
     disturbance_bound: dict = field(default_factory=dict)  # r -> c_r of the disturbance
     initial: tuple | None = None  # initial estimates of k0..k2 (None: the set centres)
@@ -39,6 +39,8 @@ class Variant:
     orders: tuple = (1, 2, 3)
     dist_orders: tuple = (1, 2, 3)
     note: str = ""
+    r0_own: bool = False  # r = 0 allowed: the scenario's own Kv (whose rule counts the parameter estimators as a pole)
+    sparse: tuple | None = None  # (T_samples, orders) where r > 0 is run (a cheaper grid for a slow scenario)
 
 
 # Sets: single link I = 3 + 1.5 sin(4 pi t): sup|I'| = 18.8, sup|I''|/2 = 118 -> 40, 250 (the scenario's
@@ -48,21 +50,27 @@ class Variant:
 # d ~ 140 sin(q2) -> c_r 3000, 6e4, 1.2e6 (the scenario's r = 3 value), sets as the scenario's.
 # Filling arm: m_p in [0, 3] kg with sup|m_p'| = 2.8 kg/s, sup|m_p''|/2 = 2.2 kg/s^2 -> sets 8, 10.
 VARIANTS = {
-    "single-link": Variant("paper-single-link", {}, "I", (3.0, 0.0, 0.0), (2.5, 40.0, 250.0), w0=80.0, inertia=3.0,
-                           dist_half_width=(250.0, 2500.0, 12000.0)),
-    "two-link": Variant("paper-two-link", {}, "I", (2.9, 0.0, 0.0), (1.0, 20.0, 200.0), w0=100.0, inertia=2.9,
-                        dist_half_width=(300.0, 10000.0, 150000.0),
+    "single-link": Variant("paper-single-link", {}, "I", (3.0, 0.0, 0.0), (2.5, 40.0, 250.0), w0=80.0, inertia=(3.0,),
+                           dist_half_width=((250.0, 2500.0, 12000.0),)),
+    "two-link": Variant("paper-two-link", {}, "I", (2.9, 0.0, 0.0), (1.0, 20.0, 200.0), w0=100.0, inertia=(2.9,),
+                        dist_half_width=((300.0, 10000.0, 150000.0),),
                         derivative_bound={1: 5.0, 2: 200.0, 3: 8000.0}, disturbance_bound={1: 3000.0, 2: 6e4, 3: 1.2e6}),
     # w0 = 50 rad/s with the delay: at the no-delay w0 = 100 the delayed loop saturates link 1 (docs/method.md)
     "two-link-delay": Variant("paper-two-link", {"loop.delay": 1}, "I", (2.9, 0.0, 0.0), (1.0, 20.0, 200.0), w0=50.0,
-                              inertia=2.9, dist_half_width=(300.0, 10000.0, 150000.0),
+                              inertia=(2.9,), dist_half_width=((300.0, 10000.0, 150000.0),),
                               derivative_bound={1: 5.0, 2: 200.0, 3: 8000.0}, disturbance_bound={1: 3000.0, 2: 6e4, 3: 1.2e6}),
-    # no disturbance acts on the filling arm and its own rule already counts the parameter estimators in
-    # its poles (scenario comment), so r stays 0 and Kv is the scenario's; T from 1 ms to 0.5 s (the scenario's is 0.1 s;
-    # the payload changes over 2-3 s)
-    "filling-arm": Variant("filling-arm", {}, "m_p", (1.5, 0.0, 0.0), (2.5, 8.0, 10.0), w0=None,
-                           initial=(0.0, 0.0, 0.0), T_samples=(1, 10, 20, 50, 100, 200, 500), dist_orders=(0,),
-                           note="r = 0 only (no disturbance acts; the scenario's Kv and parameter gains)"),
+    # No disturbance acts on the filling arm, and its own rule (scenario comment) counts the parameter
+    # estimators as the second pole: r = 0 keeps the scenario's Kv = 2 I_a w0. With r >= 1 the disturbance
+    # polynomial (which then absorbs the model error and the payload's effect) gets the rule's Kv and gains
+    # per joint, I_a the scenario's smallest joint inertias, the parameter gains unchanged. T from 1 ms to
+    # 0.5 s (the scenario's is 0.1 s; the payload changes over 2-3 s). Sets of l_j: about the scenario's l0 sets
+    # times (5 rad/s)^j / j!, the rate of the arm's ramps. r > 0 on a sparser grid: a run costs ~1 s.
+    "filling-arm": Variant("filling-arm", {}, "m_p", (1.5, 0.0, 0.0), (2.5, 8.0, 10.0), w0=100.0,
+                           inertia=(0.783, 0.0976, 0.00382),
+                           dist_half_width=((50.0, 250.0, 625.0), (30.0, 150.0, 375.0), (8.0, 40.0, 100.0)),
+                           initial=(0.0, 0.0, 0.0), T_samples=(1, 10, 20, 50, 100, 200, 500), dist_orders=(0, 1, 2, 3),
+                           r0_own=True, sparse=((1, 10, 100, 500), (1, 2)),
+                           note="r = 0 with the scenario's own Kv and gains; r >= 1 at T in 1, 10, 100, 500 samples and p in 1, 2"),
 }
 
 
@@ -132,9 +140,9 @@ def sub_studies(only=None, axes: Axes | None = None) -> list[tuple[str, str, str
 def variant_axes(v: Variant, axes: Axes) -> tuple[tuple, tuple, tuple]:
     T = axes.T_samples or v.T_samples
     p = axes.orders or v.orders
-    r = v.dist_orders if v.w0 is None else (axes.dist_orders or v.dist_orders)
-    if v.w0 is not None and 0 in r:
-        raise ScenarioError("study axes: dist_orders: r = 0 is only for a variant without a disturbance design (filling-arm)")
+    r = axes.dist_orders or v.dist_orders
+    if not v.r0_own and 0 in r:
+        raise ScenarioError("study axes: dist_orders: r = 0 is only for the filling arm (its own Kv counts the parameter estimators)")
     return tuple(T), tuple(p), tuple(r)
 
 
@@ -176,17 +184,26 @@ def points(v: Variant, sc, axes: Axes) -> tuple[list[dict], list[dict]]:
                     pt[f"control.gains.initial.{v.param}"] = list(v.initial[:p])
                 if v.derivative_bound:
                     pt[f"control.gains.derivative_bound.{v.param}"] = v.derivative_bound[p]
-                if v.w0 is not None:
+                if r > 0 and v.sparse and (N not in v.sparse[0] or p not in v.sparse[1]):
+                    continue
+                if r == 0:  # the scenario's own Kv and (unused) disturbance entries, so every point sets the same keys
+                    pt["control.gains.Kv"] = list(g.Kv)
+                    for a in range(len(v.inertia)):
+                        pt[f"control.gains.gamma.d{a + 1}"] = list(g.gamma[f"d{a + 1}"])
+                        st = g.sets[f"d{a + 1}"]
+                        pt[f"control.gains.sets.d{a + 1}"] = {"centre": list(st.centre), "half_width": list(st.half_width)}
+                else:
                     try:
-                        kv, gl = disturbance_gains(v.inertia, v.w0, r, N, Ts)
+                        designed = [disturbance_gains(ia, v.w0, r, N, Ts) for ia in v.inertia]
                     except NoDesign as exc:
                         none.append({"T_samples": N, "p": p, "r": r, "why": str(exc)})
                         continue
-                    pt["control.gains.Kv"] = [kv]
-                    pt["control.gains.gamma.d1"] = gl
-                    pt["control.gains.sets.d1"] = {"centre": [0.0] * r, "half_width": list(v.dist_half_width[:r])}
-                    if v.disturbance_bound:
-                        pt["control.gains.disturbance_derivative_bound"] = [v.disturbance_bound[r]]
+                    pt["control.gains.Kv"] = [kv for kv, _ in designed]
+                    for a, (_, gl) in enumerate(designed):
+                        pt[f"control.gains.gamma.d{a + 1}"] = gl
+                        pt[f"control.gains.sets.d{a + 1}"] = {"centre": [0.0] * r, "half_width": list(v.dist_half_width[a][:r])}
+                if v.disturbance_bound:
+                    pt["control.gains.disturbance_derivative_bound"] = [v.disturbance_bound[max(r, 1)]]
                 designs.append(pt)
     return designs, none
 

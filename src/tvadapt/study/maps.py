@@ -196,7 +196,7 @@ def draw_maps(tables, entries, variants, fig_dir: Path, log) -> list[str]:
                 cb = fig.colorbar(im, ax=axes, shrink=0.9)
                 cb.set_label(("estimates left P <= 1 (1) or not (0)" if fallback else clabel), fontsize=8)
             fig.suptitle(f"{vname}: {clabel.split(';')[0]}\nover T x boundary rule, per (p, r); "
-                         + (f"w0 = {info['w0']:g} rad/s" if info["w0"] else "the scenario's Kv and gains"), fontsize=9)
+                         + f"w0 = {info['w0']:g} rad/s", fontsize=9)
             name = f"{vname}__{key}.png"
             _save(fig, fig_dir / name)
             made.append(name)
@@ -265,7 +265,8 @@ def write_summary(path: Path, tables, entries, manifest) -> None:
         lines += ["", f"## {vname}", "",
                   f"Scenario `{v['scenario']}`" + (f" with {', '.join(f'`{k} = {x}`' for k, x in v['settings'].items())}" if v["settings"] else "")
                   + f"; Ts = {v['Ts'] * 1000:g} ms, duration {v['duration']:g} s, errors after {v['settle_time']:g} s; "
-                  + (f"w0 = {v['w0']:g} rad/s, design inertia {v['inertia']:g} kg m^2. " if v["w0"] else f"{v['note']}. ")
+                  + f"w0 = {v['w0']:g} rad/s, design inertia {', '.join(f'{x:g}' for x in v['inertia'])} kg m^2"
+                  + (f" ({v['note']}). " if v["note"] else ". ")
                   + f"Time-varying parameter `{v['parameter']}` at order p in {v['p']}, r in {v['r']}, T in {v['T_samples']} samples.", ""]
         rows = best_rows(cv)
         if rows:
