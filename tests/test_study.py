@@ -242,3 +242,22 @@ def test_tiny_study_end_to_end(tmp_path):
     study(out, only="single-link", workers=1, settings=settings, axes=axes, log=log2)
     assert "4 runs, 4 already done, 0 to run" in log2.getvalue()
     assert (out / "single-link__recentre" / "runs.csv").read_bytes() == before
+
+
+def test_sweep_points_expand_and_check():
+    from tvadapt.scenarios.schema import to_dict
+    from tvadapt.sweep.spec import SweepSpec, check_values, expand
+    base = to_dict(tvadapt.scenario("paper-single-link"))
+    assert "points" not in SweepSpec(base=base, grid={"loop.delay": [0, 1]}).definition()  # old manifests unchanged
+    pts = [{"control.gains.interval": 0.002, "control.gains.gamma.d1": [1.0, 2.0]},
+           {"control.gains.interval": 0.004, "control.gains.gamma.d1": [3.0, 4.0]}]
+    spec = SweepSpec(base=base, grid={"loop.delay": [0, 1]}, points=pts, controllers=("taylor-adaptive",))
+    assert spec.keys == ["loop.delay", "control.gains.interval", "control.gains.gamma.d1"]
+    runs = expand(spec)
+    assert [(r.params["loop.delay"], r.params["control.gains.interval"]) for r in runs] == [(0, 0.002), (0, 0.004), (1, 0.002), (1, 0.004)]
+    assert runs[3].data["control"]["gains"]["gamma"]["d1"] == [3.0, 4.0]
+    check_values(spec)
+    bad = SweepSpec(base=base, points=[{"control.gains.interval": 0.003}], controllers=("taylor-adaptive",))
+    with pytest.raises(ScenarioError, match=r"^--point control.gains.interval=0.003: .*interval.*whole number") as e:
+        check_values(bad)
+    assert "\n" not in str(e.value)

@@ -135,3 +135,33 @@ def regressor_moments(model, desired, duration: float, samples: int = 4001) -> d
     return {pn: (float(np.mean(np.sum(y1[:, :, c] ** 2, axis=1))), float(np.mean(np.sum(y1[:, :, c] * y2[:, :, c], axis=1))),
                  float(np.mean(np.sum(y2[:, :, c] ** 2, axis=1))))
             for c, pn in enumerate(model.parameter_names)}
+
+
+def sampled_poles(inertia: float, kv: float, gammas, N: int, Ts: float) -> np.ndarray:
+    """The continuous-equivalent poles (rad/s) of the exact sampled linear s-loop, logm(M) / T.
+
+    M maps the state (s, l_0 .. l_{r-1}) over one interval: at each sample the zero-order-hold torque
+    -Kv s_n - sum_j l_j tau_n^j, the update integrated over the sample, then the ``recentre`` Taylor
+    shift at the boundary. The rule places the poles of its Ts -> 0 limit; this shows how far the
+    sampled loop is from that at a given Ts (docs/recommendation.md).
+    """
+    from scipy.linalg import logm
+
+    r = len(gammas)
+    M = np.eye(r + 1)
+    for n in range(N):
+        tn = n * Ts
+        A = np.eye(r + 1)
+        A[0, 0] -= Ts * kv / inertia
+        for j in range(r):
+            A[0, 1 + j] -= Ts * tn ** j / inertia
+            A[1 + j, 0] += gammas[j] * ((tn + Ts) ** (j + 1) - tn ** (j + 1)) / (j + 1)
+        M = A @ M
+    S = np.eye(r + 1)
+    for k in range(r):
+        for j in range(k, r):
+            S[1 + k, 1 + j] = comb(j, k) * (N * Ts) ** (j - k)
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # logm's accuracy estimate (~1e-11 here)
+        return np.linalg.eigvals(logm(S @ M) / (N * Ts))
