@@ -95,7 +95,9 @@ def _norm(vals, log):
 def _fmt(x: float) -> str:
     if not np.isfinite(x):
         return ""
-    return f"{x:.2g}" if abs(x) < 1e3 else f"{x:.1e}".replace("e+0", "e").replace("e+", "e")
+    if 100 <= abs(x) < 1e5:
+        return f"{x:.0f}"  # torques and torque variations: whole N m, N m/s
+    return f"{x:.2g}" if abs(x) >= 1e-3 or x == 0 else f"{x:.1e}".replace("e-0", "e-")
 
 
 def _new(w, h):
@@ -163,7 +165,7 @@ def draw_maps(tables, entries, variants, fig_dir: Path, log) -> list[str]:
             continue
         Ns, ps, rs = info["T_samples"], info["p"], info["r"]
         ms = info["Ts"] * 1000
-        xlabels = [f"{n}\n{n * ms:g} ms" for n in Ns]
+        xlabels = [f"{n}\n{n * ms:g}" for n in Ns]
         for key, clabel, log_scale in METRICS:
             if key == "estimate_excursion" and not any(np.isfinite(c.get(key, math.nan)) for c in cv.values()):
                 continue
@@ -191,7 +193,7 @@ def draw_maps(tables, entries, variants, fig_dir: Path, log) -> list[str]:
                     im = _paint(ax, g, st, sat, norm, cmap, xlabels if a == len(ps) - 1 else [""] * len(Ns), rules)
                     ax.set_title(f"p = {p}, r = {r}", fontsize=8)
                     if a == len(ps) - 1:
-                        ax.set_xlabel("interval T (samples, ms)", fontsize=7)
+                        ax.set_xlabel("interval T (samples; ms below)", fontsize=7)
             if im is not None:
                 cb = fig.colorbar(im, ax=axes, shrink=0.9)
                 cb.set_label(("estimates left P <= 1 (1) or not (0)" if fallback else clabel), fontsize=8)
