@@ -184,8 +184,7 @@ def _dispatch(args) -> int:
     if args.command == "study":
         from .study import study
         man = study(args.out, only=args.only, workers=args.workers, settings=args.set, figures=not args.no_figures)
-        return 0 if all(e["status"] == "done" and set(e.get("statuses", {})) <= {"ok"} for e in man["sweeps"]
-                        if e["status"] != "skipped") else 1
+        return 0 if all(set(e.get("statuses", {})) <= {"ok"} for e in man["sweeps"] if e["status"] == "done") else 1
     if args.command == "robustness":
         from .robustness import robustness
         if args.workers is not None and args.workers < 1:

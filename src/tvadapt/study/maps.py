@@ -59,10 +59,10 @@ def cells(tables, entries, variants) -> dict:
     """{variant: {(rule, N, p, r): cell}}, a cell = {"status", metric values..., "saturated"}; no-design cells too."""
     out: dict = {}
     for e in entries:
-        v = VARIANTS[e["variant"]]
-        cv = out.setdefault(e["variant"], {})
         if e["status"] != "done":
             continue
+        v = VARIANTS[e["variant"]]
+        cv = out.setdefault(e["variant"], {})
         for nd in e.get("no_design", []):
             cv[(e["rule"], nd["T_samples"], nd["p"], nd["r"])] = {"status": "no design"}
         frame = tables[e["name"]]
