@@ -30,8 +30,11 @@ const imgs = [...document.images].map(i => ({complete: i.complete, width: i.natu
                                              src: i.getAttribute('src').slice(0, 22), alt: i.alt}));
 const toc = [...document.querySelectorAll('nav.toc a')].map(a => a.getAttribute('href'));
 const missing = toc.filter(h => !h.startsWith('#') || document.getElementById(decodeURIComponent(h.slice(1))) === null);
+const inner = [...document.querySelectorAll('a[href^="#"]')].map(a => a.getAttribute('href'));
+const inner_missing = inner.filter(h => document.getElementById(decodeURIComponent(h.slice(1))) === null);
 const fetched = performance.getEntriesByType('resource').map(r => r.name).filter(n => !n.startsWith('data:'));
-return {images: imgs, toc: toc, missing_targets: missing, fetched: fetched, scripts: document.scripts.length,
+return {images: imgs, toc: toc, missing_targets: missing, links: inner.length - toc.length, missing_link_targets: inner_missing,
+        fetched: fetched, scripts: document.scripts.length,
         text: document.body.innerText, ready: document.readyState, pwned: window.pwned === undefined ? null : window.pwned};
 """
 

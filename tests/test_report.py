@@ -184,6 +184,18 @@ def test_plain_folder_page(tmp_path):
     assert targets and set(targets) <= ids
 
 
+def test_links_to_sub_folders_go_to_their_sections(tmp_path):
+    d = plain_folder(tmp_path)
+    (d / "sub").mkdir()
+    (d / "sub" / "summary.md").write_text("# The sub-folder\n")
+    (d / "summary.md").write_text("# Top\n\n[the sub-folder](sub/), [its summary](sub/summary.md), [a file](notes.txt), "
+                                  "[missing](gone/)\n")
+    html, _ = build(d)
+    anchor = re.search(r'<h2 id="([^"]+)">Folder: sub</h2>', html).group(1)
+    assert html.count(f'<a href="#{anchor}">') == 2
+    assert '<a href="notes.txt">a file</a>' in html and '<a href="gone/">missing</a>' in html
+
+
 def test_report_writes_atomically_and_cli(tmp_path, capsys):
     d = plain_folder(tmp_path)
     assert main(["report", str(d)]) == 0
@@ -221,6 +233,19 @@ def test_tune_folder(tmp_path):
     assert ('<td>feasible trials</td><td>peak_error_settled_joint1</td><td class="num">3</td><td class="num">0.00024</td>'
             '<td class="num">0.00029</td><td class="num">0.00031</td>') in trials
     assert "list of 40 entries" in html  # the long history folds away
+
+
+def test_real_tune_folder(tmp_path):
+    """A folder `tvadapt.tune` wrote: the best trial's gains from tune.json and its trial count are on the page."""
+    from tvadapt.report.page import esc, fmt
+    from tvadapt.tuning import tune
+    m = tune("paper-single-link", "taylor-adaptive", budget=10, population=5, out=tmp_path / "t",
+             settings=[f"{k}={v}" for k, v in SHORT.items()], figures=False, log=io.StringIO())
+    html, _ = build(tmp_path / "t")
+    self_contained(html)
+    for name, value in m["best"]["values"].items():
+        assert f"<tr><th>values.{esc(name)}</th><td>{esc(fmt(value))}</td></tr>" in html, name
+    assert f"{m['trials']} trials in <code>trials.csv</code>" in html and "best.toml" in html
 
 
 def test_sweep_table_first_rows_and_statistics(tmp_path):

@@ -1,7 +1,7 @@
 """The report page in a real headless Chromium: every figure rendered, the contents' links resolve, no error, no fetch.
 
-The folder is real and small (two tiny sweeps of 100-sample runs, made here, a few seconds) plus a
-hand-written summary.md that references one of the figures and holds hostile text.
+The folder is real and small (two tiny sweeps and a tiny two-controller tune of 100-sample runs, made
+here, a few seconds) plus a hand-written summary.md that references one of the figures and holds hostile text.
 Without Chromium this skips with the reason (tools/ensure-chromium installs it); under CI it fails.
 """
 
@@ -26,6 +26,9 @@ def folder(tmp_path_factory):
                   settings=SHORT, out=root / "kv_lambda", workers=1, log=io.StringIO())
     tvadapt.sweep("paper-single-link", grid={"control.gains.interval": [0.002, 0.004]}, controllers=["taylor-adaptive", "slotine-li-bias"],
                   settings=SHORT, out=root / "interval", workers=1, log=io.StringIO())
+    from tvadapt.tuning import tune  # a real compare folder: two controllers tuned with the same (tiny) budget
+    tune("paper-single-link", "taylor-adaptive,slotine-li-bias", budget=10, population=5, out=root / "tuned",
+         settings=[f"{k}={v}" for k, v in SHORT.items()], log=io.StringIO())
     (root / "summary.md").write_text(
         "# Two sweeps\n\nThe scenario `" + HOSTILE + "` and " + HOSTILE + " are shown as text.\n\n"
         "- the first sweep: **Kv** against *Lambda*\n- the second: the interval\n\n"
@@ -36,7 +39,8 @@ def folder(tmp_path_factory):
 def test_every_figure_renders_in_chromium(folder, tmp_path):
     require_chromium()
     pngs = sorted(folder.rglob("*.png"))
-    assert len(pngs) == 4  # 3 (two keys: two against one key, one map) + 1 (one key)
+    # sweeps: 3 (two keys: two against one key, one map) + 1 (one key); tune: the comparison + a convergence per controller
+    assert len(pngs) == 4 + 1 + 2, pngs
     page = tvadapt.report(folder, log=io.StringIO())
     assert page == folder / "report.html"
     found = inspect(page, screenshot=tmp_path / "report.png")
@@ -49,12 +53,15 @@ def test_every_figure_renders_in_chromium(folder, tmp_path):
     # the table of contents: links to every section, each target present
     assert len(found["toc"]) >= 8, found["toc"]
     assert found["missing_targets"] == []
+    # the other in-page links (the tune comparison's links to each controller's folder, made into links to its section)
+    assert found["links"] >= 2 and found["missing_link_targets"] == []
     # no error or warning in the console, nothing fetched, no script on the page, the hostile text inert and shown
     assert [e for e in found["log"] if e["level"] in ("SEVERE", "WARNING")] == [], found["log"]
     assert found["fetched"] == []
     assert found["scripts"] == 0 and found["pwned"] is None
     assert found["text"].count("<script>window.pwned = 1</script>") == 2
-    assert "Sweep: kv_lambda" in found["text"] and "Sweep: interval" in found["text"]
+    for section in ("Sweep: kv_lambda", "Sweep: interval", "Tuning: tuned", "Tuning: tuned/taylor-adaptive", "Tuning: tuned/slotine-li-bias"):
+        assert section in found["text"], section
 
 
 def test_ci_without_chromium_fails(monkeypatch):

@@ -102,7 +102,7 @@ def section(page: Page, folder: Path, level: int, title: str | None) -> None:
     """Render ``folder`` at heading ``level`` (its title, if any, at that level and its parts one below)."""
     k = kind(folder)
     if title is not None:
-        page.heading(level, title)
+        page.folder_ids[folder.resolve()] = page.heading(level, title)
         level += 1
     if k == "sweep":
         manifest = read_json(folder / "sweep.json", "sweep manifest")

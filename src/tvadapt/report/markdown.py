@@ -56,8 +56,8 @@ def _safe_href(url: str) -> bool:
 class _Inline:
     """Inline markup of one block's text: code spans and escapes first, then HTML escaping, then markup."""
 
-    def __init__(self, image: Callable[[str, str], str]):
-        self.image = image
+    def __init__(self, image: Callable[[str, str], str], link: Callable[[str], str]):
+        self.image, self.link = image, link
 
     def __call__(self, text: str) -> str:
         saved: list[str] = []
@@ -113,7 +113,7 @@ class _Inline:
         url = html.unescape(self._restore(href, saved))
         if not _safe_href(url):
             return label
-        return f'<a href="{html.escape(url, quote=True)}">{label}</a>'
+        return f'<a href="{html.escape(self.link(url), quote=True)}">{label}</a>'
 
 
 def _cells(line: str) -> list[str]:
@@ -280,8 +280,9 @@ class _Blocks:
 
 
 def render(text: str, image: Callable[[str, str], str] | None = None,
-           heading: Callable[[int, str, str], str] | None = None, shift: int = 0) -> str:
-    """HTML of the Markdown ``text`` (the subset above); ``shift`` lowers every heading by that many levels."""
-    blocks = _Blocks(_Inline(image or _default_image), heading or _default_heading, shift)
+           heading: Callable[[int, str, str], str] | None = None, shift: int = 0, link: Callable[[str], str] | None = None) -> str:
+    """HTML of the Markdown ``text`` (the subset above); ``shift`` lowers every heading by that many levels;
+    ``link(url)`` may rewrite a (safe) link's target."""
+    blocks = _Blocks(_Inline(image or _default_image, link or (lambda url: url)), heading or _default_heading, shift)
     lines = text.replace("\r\n", "\n").replace("\r", "\n").replace("\t", "    ").split("\n")
     return "\n".join(blocks.render(lines))

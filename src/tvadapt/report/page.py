@@ -115,6 +115,8 @@ class Page:
         self.figures: list[Path] = []  # every image embedded, in order
         self.embedded: set[Path] = set()  # the same, resolved: a figure a summary shows is not shown again
         self.warnings: list[str] = []
+        self.folder_ids: dict[Path, str] = {root.resolve(): "top"}  # a folder rendered as a section -> its heading's id
+        self.folder_links: list[tuple[Path, str]] = []  # links to folders, resolved when the page is assembled
 
     # --- headings --------------------------------------------------------------------
     def anchor(self, text: str) -> str:
@@ -131,8 +133,10 @@ class Page:
             self.toc.append((level, text, a))
         return f'<h{level} id="{a}">{inner}</h{level}>'
 
-    def heading(self, level: int, text: str) -> None:
+    def heading(self, level: int, text: str) -> str:
+        """Append a heading; return its id."""
         self.parts.append(self.heading_html(level, esc(text), text))
+        return self.toc[-1][2] if level <= 4 else ""
 
     def add(self, fragment: str) -> None:
         self.parts.append(fragment)
@@ -163,7 +167,19 @@ class Page:
                 return f'<span class="warn">[missing image: {esc(src)}]</span>'
             return self.image_tag(p, alt or p.name)
 
-        out = markdown.render(text, image=image, heading=self.heading_html, shift=shift)
+        def link(url: str) -> str:
+            """A link to a folder of the page or its summary.md (``taylor-adaptive/``) goes to its section, so it works wherever the page is."""
+            if re.match(r"^[A-Za-z][A-Za-z0-9+.-]*:", url) or url.startswith(("#", "/")):
+                return url
+            p = (base / url.split("#", 1)[0]).resolve()
+            if p.name == "summary.md" and p.is_file():  # a folder's summary is rendered in the folder's section
+                p = p.parent
+            if not p.is_dir():
+                return url
+            self.folder_links.append((p, url))
+            return f"#tvadapt-folder-{len(self.folder_links) - 1}"
+
+        out = markdown.render(text, image=image, heading=self.heading_html, shift=shift, link=link)
         # an image alone in its paragraph is a figure: its alt text becomes the caption
         out = re.sub(r'<p>(<img src="data:[^"]*" alt="([^"]*)"[^>]*>)</p>', r"<figure>\1<figcaption>\2</figcaption></figure>", out)
         self.parts.append(out)
@@ -220,6 +236,12 @@ class Page:
 
     def render(self, title: str, subtitle: str, footer: str) -> str:
         body = "\n".join(self.parts)
+
+        def folder_link(m):
+            p, url = self.folder_links[int(m.group(1))]
+            return f'href="#{self.folder_ids[p]}"' if p in self.folder_ids else f'href="{esc(url)}"'
+
+        body = re.sub(r'href="#tvadapt-folder-(\d+)"', folder_link, body)
         return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
                 "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
                 "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src data:; style-src 'unsafe-inline'\">\n"
