@@ -192,7 +192,8 @@ def test_links_to_sub_folders_go_to_their_sections(tmp_path):
                                   "[missing](gone/)\n")
     html, _ = build(d)
     anchor = re.search(r'<h2 id="([^"]+)">Folder: sub</h2>', html).group(1)
-    assert html.count(f'<a href="#{anchor}">') == 2
+    body = html.split("</nav>", 1)[1]  # past the table of contents, which links to it too
+    assert body.count(f'<a href="#{anchor}">') == 2
     assert '<a href="notes.txt">a file</a>' in html and '<a href="gone/">missing</a>' in html
 
 
