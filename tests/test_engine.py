@@ -285,3 +285,24 @@ def test_realtime_step_allocates_nothing_in_steady_state():
     assert done == 1
     assert alloc == free
     assert alloc == empty
+
+
+@pytest.mark.parametrize("controller, settings", [
+    ("taylor-adaptive", {"control.gains.lookahead": 2, "control.gains.reset": "smooth", "control.gains.interval": 0.006}),
+    ("slotine-li-bias-rate", {"control.gains.lookahead": 1}),
+])
+def test_realtime_step_with_the_law_variants_is_law_step(controller, settings):
+    """The compiled real-time step with lookahead (the desired trajectory read k samples ahead), the
+    smooth boundary rule and the bias-rate ablation: bitwise law.step, across interval boundaries."""
+    from tvadapt.controllers.law import init_state, step
+    rng = np.random.default_rng(5)
+    ctrl = tvadapt.make_controller(with_settings(tvadapt.scenario("paper-two-link"), settings), controller)
+    assert ctrl.compiled
+    D = ctrl.design
+    st = init_state(D)
+    for k in range(60):
+        t = k * D.Ts
+        q, dq = rng.normal(size=2) * 0.3, rng.normal(size=2)
+        tau, st, _ = step(D, st, t, q, dq)
+        np.testing.assert_array_equal(ctrl.step(t, q, dq), tau)
+        np.testing.assert_array_equal(ctrl.state.theta, st.theta)
