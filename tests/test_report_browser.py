@@ -1,11 +1,12 @@
 """The report page in a real headless Chromium: every figure rendered, the contents' links resolve, no error, no fetch.
 
-The folder is real and small (two tiny sweeps and a tiny two-controller tune of 100-sample runs, made
-here, a few seconds) plus a hand-written summary.md that references one of the figures and holds hostile text.
+The folder is real and small (two tiny sweeps, a tiny two-controller tune and a one-run study, of
+100-sample runs, made here, a few seconds) plus a hand-written summary.md that references one of the figures and holds hostile text.
 Without Chromium this skips with the reason (tools/ensure-chromium installs it); under CI it fails.
 """
 
 import io
+import json
 
 import pytest
 
@@ -29,6 +30,10 @@ def folder(tmp_path_factory):
     from tvadapt.tuning import tune  # a real compare folder: two controllers tuned with the same (tiny) budget
     tune("paper-single-link", "taylor-adaptive,slotine-li-bias", budget=10, population=5, out=root / "tuned",
          settings=[f"{k}={v}" for k, v in SHORT.items()], log=io.StringIO())
+    from tvadapt.study import Axes, study  # a real study: one sub-study of one run, its maps
+    man = study(root / "study", only="single-link", workers=1, settings=SHORT, log=io.StringIO(),
+                axes=Axes(T_samples=(1,), orders=(2,), dist_orders=(1,), rules=("recentre",)))
+    (root / "maps.json").write_text(json.dumps(man["maps"]))
     (root / "summary.md").write_text(
         "# Two sweeps\n\nThe scenario `" + HOSTILE + "` and " + HOSTILE + " are shown as text.\n\n"
         "- the first sweep: **Kv** against *Lambda*\n- the second: the interval\n\n"
@@ -40,7 +45,8 @@ def test_every_figure_renders_in_chromium(folder, tmp_path):
     require_chromium()
     pngs = sorted(folder.rglob("*.png"))
     # sweeps: 3 (two keys: two against one key, one map) + 1 (one key); tune: the comparison + a convergence per controller
-    assert len(pngs) == 4 + 1 + 2, pngs
+    maps = json.loads((folder / "maps.json").read_text())
+    assert maps and len(pngs) == 4 + 1 + 2 + len(maps), pngs
     page = tvadapt.report(folder, log=io.StringIO())
     assert page == folder / "report.html"
     found = inspect(page, screenshot=tmp_path / "report.png")
@@ -60,7 +66,8 @@ def test_every_figure_renders_in_chromium(folder, tmp_path):
     assert found["fetched"] == []
     assert found["scripts"] == 0 and found["pwned"] is None
     assert found["text"].count("<script>window.pwned = 1</script>") == 2
-    for section in ("Sweep: kv_lambda", "Sweep: interval", "Tuning: tuned", "Tuning: tuned/taylor-adaptive", "Tuning: tuned/slotine-li-bias"):
+    for section in ("Sweep: kv_lambda", "Sweep: interval", "Tuning: tuned", "Tuning: tuned/taylor-adaptive", "Tuning: tuned/slotine-li-bias",
+                    "Study: study", "Sweep: study/single-link__recentre"):
         assert section in found["text"], section
 
 
