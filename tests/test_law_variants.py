@@ -208,6 +208,14 @@ def test_bias_rate_reads_the_shared_taylor_gains_with_the_equivalent_rate_gain()
     np.testing.assert_array_equal(own.gamma[-2:], [1.0, 2.0])
 
 
+def test_bias_rate_logs_its_own_disturbance_estimate():
+    """The logged d_hat of the re-expanded model is l0 (its polynomial at its own origin), not l0 + l1 (t - t0)."""
+    r = tvadapt.simulate(shortened("paper-single-link", duration=0.2, settle=0.1), "slotine-li-bias-rate", engine="python")
+    i = list(r.design.theta_names).index("l0[d1]")
+    np.testing.assert_array_equal(r.d_hat[:, 0], r.theta[:, i])
+    assert np.any(r.theta[:, i + 1] != 0.0)  # the rate adapts, and does not leak into the logged estimate
+
+
 def test_bias_rate_needs_its_two_gains_in_one_line():
     sc = with_settings(single_link(), {"controllers": {}, "control.gains.gamma.d1": [57600.0],
                                        "control.gains.disturbance_order": 1})  # valid: the scenario does not run it

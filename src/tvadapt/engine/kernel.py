@@ -166,7 +166,11 @@ def smooth_polynomial(D, owner, order, offset, which, p, old, new):
 
 
 def estimated_functions(D, theta, tau_, phi_hat, d_hat):
-    """phi_hat(t) and d_hat(t): the estimated polynomials (4), (8) at tau_ = t - t0, into the outputs."""
+    """phi_hat(t) and d_hat(t): the estimated polynomials (4), (8) at tau_ = t - t0, into the outputs.
+
+    A continuously re-expanded design (slotine-li-bias-rate) is always at its own origin: tau_ = 0 (B1)."""
+    if D.reexpand:
+        tau_ = 0.0
     phi_hat[:] = 0.0
     for e in range(D.coef_param.shape[0]):
         phi_hat[D.coef_param[e]] += theta[e] * power(tau_, D.coef_order[e])
