@@ -88,6 +88,7 @@ def separation(out="out/separation", budget: int = 200, workers: int = 1, schedu
         best = {c: (r["best"]["energy"] if r["feasible"] else None) for c, r in m["results"].items()}
         cmd = {c: r["best"]["metrics"].get(f"peak_torque_command_joint{_joint(r)}") for c, r in m["results"].items()}
         rows.append({"case": case.scenario, "what": case.what, "objective": m["objective_column"], "best": best,
+                     "trials": {c: r["trials"] for c, r in m["results"].items()},
                      "peak_torque_command": cmd, "ratio": {a: ratio(best.get(a), best[TAYLOR]) for a in names[1:]}})
     bar = 2.0
     wins = [r["case"] for r in rows if (r["ratio"].get("slotine-li-bias") or 0) >= bar]
@@ -111,8 +112,10 @@ def _f(x, fmt="{:.3g}") -> str:
 
 def _summary(rows, names, budget, wins, figures) -> str:
     abl = names[1:]
+    trials = sorted({n for r in rows for n in r["trials"].values()})
     lines = ["# Where the polynomial terms pay: the Taylor law against equally tuned ablations", "",
-             f"Each case: {', '.join(names)} tuned by `tvadapt tune` with the same budget ({budget} trials each), "
+             f"Each case: {', '.join(names)} tuned by `tvadapt tune` with the same budget (--budget {budget}: "
+             f"{', '.join(map(str, trials))} trials per controller, whole generations), "
              "objective, constraints (the command within the torque limit before saturation, the estimates in their "
              "sets, a finished run) and seed. Figures: the best feasible peak error after settling (rad); ratio = "
              "ablation / Taylor (above 1 the Taylor law wins; '-' where a controller had no feasible trial).", "",
@@ -160,8 +163,10 @@ def _figure(rows, names, folder: Path, log) -> list[str]:
     ax.axhline(2.0, color="tab:red", lw=0.8, ls="--", label="2x")
     ax.set_xticks(x, [r["case"] for r in rows], rotation=15, ha="right", fontsize=8)
     ax.set_ylabel("peak error ratio, ablation / Taylor")
-    if any(v is not None for r in rows for v in r["ratio"].values()):
+    got = [v for r in rows for v in r["ratio"].values() if v is not None]
+    if got:
         ax.set_yscale("log")
+        ax.set_ylim(min(min(got), 0.5) / 1.5, max(max(got), 2.0) * 1.5)  # 1x and 2x always in view
     ax.set_title("equally tuned: above 1 the Taylor law wins")
     ax.legend(fontsize=8)
     fig.tight_layout()

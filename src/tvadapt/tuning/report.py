@@ -132,13 +132,17 @@ def compare_figures(results: dict, column: str, folder: Path, log) -> list[str]:
     names = list(results)
     vals = [o.best.energy if o.best.feasible else np.nan for o in results.values()]
     a1.bar(range(len(names)), vals, color="tab:blue")  # an infeasible best (nan) draws no bar
-    low = np.nanmin(vals) / 3 if np.isfinite(vals).any() else 1.0
+    low = np.nanmin(vals) / 3 if np.isfinite(vals).any() else 0.5
     for i, v in enumerate(vals):
         a1.text(i, v if np.isfinite(v) else low, f"{v:.3g}" if np.isfinite(v) else "no feasible trial",
                 ha="center", va="bottom", fontsize=8)
     a1.set_xticks(range(len(names)), names, rotation=20, ha="right", fontsize=8)
-    if np.isfinite(vals).any():
+    fin = np.asarray(vals, float)[np.isfinite(vals)]
+    if fin.size and fin.max() / fin.min() > 20:  # decades apart: log, with the bars' feet well below the smallest
         a1.set_yscale("log")
+        a1.set_ylim(fin.min() / 5, fin.max() * 2)
+    elif fin.size:  # within a factor 20: bars from zero, so their heights compare
+        a1.set_ylim(0, fin.max() * 1.15)
     a1.set_ylabel(f"best feasible {column}")
     a1.set_title("tuned with the same budget")
     for name, o in results.items():
