@@ -129,7 +129,8 @@ def _summary(rows, names, budget, wins, figures) -> str:
         lines.append(f"The Taylor law beats the equally tuned constant-bias ablation by 2x or more in: {', '.join(wins)}.")
     else:
         lines.append("In no case did the Taylor law beat the equally tuned constant-bias ablation by 2x or more, within "
-                     f"these cases, this budget ({budget} trials per controller) and the search ranges of docs/tuning.md.")
+                     f"these cases, this budget ({', '.join(map(str, trials))} trials per controller) and the search ranges of "
+                     "docs/tuning.md.")
     lines += ["", "Each case's folder holds the comparison (`<case>/summary.md`), every trial and each controller's "
               "`best.toml`.", ""]
     for f in figures:
