@@ -220,3 +220,12 @@ def test_separation_reports_the_ratio_of_the_equally_tuned_bests(tmp_path):
     assert (tmp_path / "s" / "figures" / "ratios.png").exists()
     with pytest.raises(ScenarioError, match="unknown separation case"):
         separation(tmp_path / "s2", only="sep-nothing", log=io.StringIO())
+
+
+def test_sep_two_link_delay_is_paper_two_link_with_one_sample_of_delay():
+    """Issue 6's delay target is stated on paper-two-link with loop.delay = 1: the separation case is that scenario."""
+    a = to_dict(with_settings(tvadapt.scenario("paper-two-link"), {"loop.delay": 1}))
+    b = to_dict(tvadapt.scenario("sep-two-link-delay"))
+    for d in (a, b):
+        d.pop("name"), d.pop("description")
+    assert a == b
