@@ -229,3 +229,12 @@ def test_sep_two_link_delay_is_paper_two_link_with_one_sample_of_delay():
     for d in (a, b):
         d.pop("name"), d.pop("description")
     assert a == b
+
+
+def test_fix_keeps_variables_at_the_scenario_value():
+    sc = tvadapt.scenario("paper-two-link")
+    sp = space_for(sc, to_dict(sc), "taylor-adaptive", ["gamma.f*", "interval_samples"])
+    names = {v.name for v in sp.vars}
+    assert "Kv[0]" in names and not {"gamma.fv1[0]", "gamma.fc1[0]", "interval_samples"} & names
+    with pytest.raises(ScenarioError, match="--fix gamma.zz: matches no variable"):
+        space_for(sc, to_dict(sc), "taylor-adaptive", ["gamma.zz"])

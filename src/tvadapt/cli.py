@@ -69,6 +69,8 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the trials on this Dask scheduler instead")
     t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the base scenario first")
     t.add_argument("--seed", type=int, default=0, help="the optimiser's seed (default 0)")
+    t.add_argument("--fix", action="append", default=[], metavar="NAME",
+                   help="keep these variables (names or glob patterns, comma-separated) at the scenario's values, e.g. lookahead")
     t.add_argument("--out", required=True, help="folder: tune.json, trials.csv, best.toml, summary.md, figures/")
     t.add_argument("--no-figures", action="store_true", help="skip the figures")
     t = sub.add_parser("separation", help="where the polynomial terms pay: the Taylor law against equally tuned ablations, per case",
@@ -173,7 +175,7 @@ def _dispatch(args) -> int:
         controller = args.controller or [scenario(args.scenario).controller]
         m = tune(args.scenario, controller, objective=args.objective, budget=args.budget, workers=args.workers,
                  scheduler=args.scheduler, settings=args.set, seed=args.seed, population=args.population, out=args.out,
-                 figures=not args.no_figures)
+                 figures=not args.no_figures, fix=args.fix)
         best = [m["best"]] if "best" in m else [r["best"] for r in m["results"].values()]
         return 0 if all(b["feasible"] for b in best) else 1
     if args.command == "separation":

@@ -40,7 +40,7 @@ def controllers_of(spec) -> list[str]:
 
 def tune(scenario, controller="taylor-adaptive", objective: str = DEFAULT_OBJECTIVE, budget: int = 200,
          workers: int = 1, scheduler: str | None = None, settings=(), seed: int = 0, population: int | None = None,
-         out="tune", figures: bool = True, log=None) -> dict:
+         out="tune", figures: bool = True, fix=(), log=None) -> dict:
     """Tune ``controller`` (a name, a list, ``"a,b"`` or ``"all"``) on ``scenario``; return the manifest.
 
     Minimises ``objective`` (``peak_error_settled[0]``: link 1's peak error after settle_time)
@@ -50,7 +50,9 @@ def tune(scenario, controller="taylor-adaptive", objective: str = DEFAULT_OBJECT
     ``trials.csv``, ``best.toml``, ``summary.md``, ``figures/``). Several: each gets
     ``out/<name>/`` with the same budget and seed, and ``out`` holds the comparison
     (``tune.json`` with ``"compare"``, ``summary.md``, ``figures/compare.png``). Running the same
-    call again resumes from the trials already recorded.
+    call again resumes from the trials already recorded. ``fix``: variable names or glob
+    patterns kept at the scenario's values (e.g. ``["lookahead"]`` with ``control.gains.lookahead``
+    set for every controller alike); a pattern that matches none of a controller's variables is an error.
     """
     from ..result import write_text_atomic
     from ..scenarios import scenario as load_scenario
@@ -72,7 +74,8 @@ def tune(scenario, controller="taylor-adaptive", objective: str = DEFAULT_OBJECT
     from ..sweep.execute import joints_of
     controlled, n = joints_of(to_dict(sc))
     column = objective_column(objective, controlled, n)
-    spaces = [space_for(sc, to_dict(sc), c) for c in names]  # every space checked before anything runs
+    fix = [fix] if isinstance(fix, str) else [p.strip() for item in fix for p in item.split(",") if p.strip()]
+    spaces = [space_for(sc, to_dict(sc), c, fix) for c in names]  # every space checked before anything runs
     out = Path(out)
     results = {}
     with Evaluator(workers, scheduler) as ev:

@@ -125,8 +125,10 @@ def has_lookahead() -> bool:
     return any(f.name == "lookahead" for f in dataclasses.fields(Gains))
 
 
-def space_for(sc: Scenario, base: dict, controller: str) -> Space:
+def space_for(sc: Scenario, base: dict, controller: str, fix=()) -> Space:
     """The search space of ``controller`` on scenario ``sc`` (``base`` its plain dict): the table above.
+
+    ``fix``: variable names or glob patterns (``lookahead``, ``gamma.fv*``) kept at the scenario's value.
 
     Gains are written to ``controllers.NAME.*`` (the controller's own override table), so the
     best point is a scenario file whose other controllers keep their settings.
@@ -176,4 +178,11 @@ def space_for(sc: Scenario, base: dict, controller: str) -> Space:
                       base=sc.loop.velocity_cutoff if sc.loop.velocity_cutoff > 0 else VELOCITY_CUTOFF[1]))
     if sc.loop.delay > 0 and has_lookahead():
         vs.append(Var("lookahead", f"{pre}.lookahead", None, 0, sc.loop.delay + 1, "int", base=getattr(g, "lookahead", 0)))
+    if fix:
+        import fnmatch
+        names = [v.name for v in vs]
+        for pat in fix:
+            if not any(fnmatch.fnmatchcase(n, pat) for n in names):
+                raise ScenarioError(f"--fix {pat}: matches no variable of {controller}; its variables: {', '.join(names)}")
+        vs = [v for v in vs if not any(fnmatch.fnmatchcase(v.name, pat) for pat in fix)]
     return Space(controller, base, tuple(vs))
