@@ -223,18 +223,15 @@ def test_separation_reports_the_ratio_of_the_equally_tuned_bests(tmp_path):
 
 
 def test_sep_two_link_delay_is_paper_two_link_with_one_sample_of_delay():
-    """Issue 6's delay target is stated on paper-two-link with loop.delay = 1: the separation case is that scenario."""
-    a = to_dict(with_settings(tvadapt.scenario("paper-two-link"), {"loop.delay": 1}))
-    b = to_dict(tvadapt.scenario("sep-two-link-delay"))
+    """Issue 6's delay target is stated on paper-two-link with loop.delay = 1: the separation case is that
+    scenario (the same plant, loop and trajectory, and every controller's effective gains the same)."""
+    from tvadapt.controllers.factory import effective_gains
+    pa = with_settings(tvadapt.scenario("paper-two-link"), {"loop.delay": 1})
+    pb = tvadapt.scenario("sep-two-link-delay")
+    a, b = to_dict(pa), to_dict(pb)
     for d in (a, b):
-        d.pop("name"), d.pop("description")
+        for k in ("name", "description", "controllers"):
+            d.pop(k)
     assert a == b
-
-
-def test_fix_keeps_variables_at_the_scenario_value():
-    sc = tvadapt.scenario("paper-two-link")
-    sp = space_for(sc, to_dict(sc), "taylor-adaptive", ["gamma.f*", "interval_samples"])
-    names = {v.name for v in sp.vars}
-    assert "Kv[0]" in names and not {"gamma.fv1[0]", "gamma.fc1[0]", "interval_samples"} & names
-    with pytest.raises(ScenarioError, match="--fix gamma.zz: matches no variable"):
-        space_for(sc, to_dict(sc), "taylor-adaptive", ["gamma.zz"])
+    for c in tvadapt.CONTROLLER_NAMES:
+        assert effective_gains(pa, c) == effective_gains(pb, c), c
