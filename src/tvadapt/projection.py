@@ -79,11 +79,37 @@ _MU_ITERS = 200
 _SHRINK_ITERS = 64
 
 
+def qpower(x, q):
+    """``x ** q`` for ``x >= 0``: by repeated squaring when ``q`` is a whole number in 1..64, else ``pow``.
+
+    The exponents of (13) are whole numbers in practice (q = 8 in the paper's scenarios), and a
+    ``pow`` costs as much as the rest of the projection of a one-component group: the squarings
+    (three for q = 8) are the same IEEE multiplications compiled or run by Python, so the two paths
+    stay bitwise equal, and differ from ``pow`` by a few ulp. For ``x >= 1`` no intermediate exceeds
+    the result, so they overflow only where the power itself does.
+    """
+    if 1.0 <= q <= 64.0 and q == math.floor(q):
+        k = int(q)
+        r = 1.0
+        b = x
+        while True:
+            if k & 1:
+                r *= b
+            k >>= 1
+            if k == 0:
+                return r
+            b *= b
+    return x**q
+
+
 def projection_function(theta, centre, half_width, eps, q):
     """P(theta) of eq. (13) for one group.
 
     Evaluated as ``umax^q sum (|u_j|/umax)^q``; returns ``inf`` (without an
-    overflow) when ``umax^q`` exceeds the float64 range.
+    overflow) when ``umax^q`` exceeds the float64 range; the ``log`` of that
+    guard is taken only when ``umax > 1`` (below, ``umax^q < 1``), so an
+    estimate inside its set costs no transcendental function when q is a
+    whole number (:func:`qpower`).
     """
     m = theta.shape[0]
     umax = 0.0
@@ -91,12 +117,12 @@ def projection_function(theta, centre, half_width, eps, q):
         umax = max(umax, abs((theta[j] - centre[j]) / half_width[j]))
     if umax == 0.0:
         return (2.0 / eps) * (eps - 1.0)
-    if q * math.log(umax) > 700.0:
+    if umax > 1.0 and q * math.log(umax) > 700.0:
         return math.inf
     s = 0.0
     for j in range(m):
-        s += (abs((theta[j] - centre[j]) / half_width[j]) / umax) ** q
-    return (2.0 / eps) * (umax**q * s - 1.0 + eps)
+        s += qpower(abs((theta[j] - centre[j]) / half_width[j]) / umax, q)
+    return (2.0 / eps) * (qpower(umax, q) * s - 1.0 + eps)
 
 
 def projection_gradient(theta, centre, half_width, eps, q, out=None):
@@ -137,7 +163,7 @@ def smooth_projection_into(theta, y, gamma, centre, half_width, eps, q, out, wor
     g = work  # dP up to a positive factor
     for j in range(m):
         u = (theta[j] - centre[j]) / half_width[j]
-        g[j] = math.copysign((abs(u) / umax) ** (q - 1.0), u) / half_width[j]
+        g[j] = math.copysign(qpower(abs(u) / umax, q - 1.0), u) / half_width[j]
     gy = 0.0
     gGg = 0.0
     for j in range(m):
@@ -169,14 +195,14 @@ def _solve_scalar(b, lam, q):
     lo = min(0.5 * b, math.exp((lb - ll - math.log(2.0)) / (q - 1.0)))
     v = hi
     for _ in range(_NEWTON_ITERS):
-        g = v + lam * v ** (q - 1.0) - b
+        g = v + lam * qpower(v, q - 1.0) - b
         if g == 0.0:
             return v
         if g > 0.0:
             hi = v
         else:
             lo = v
-        dg = 1.0 + lam * (q - 1.0) * v ** (q - 2.0)
+        dg = 1.0 + lam * (q - 1.0) * qpower(v, q - 2.0)
         vn = v - g / dg
         if not (lo < vn < hi):
             vn = 0.5 * (lo + hi)
@@ -192,7 +218,7 @@ def _sum_at(mu, w, a, q, v):
     s = 0.0
     for j in range(w.shape[0]):
         v[j] = _solve_scalar(abs(w[j]), mu * q / (2.0 * a[j]), q)
-        s += v[j] ** q
+        s += qpower(v[j], q)
     return s
 
 
@@ -306,9 +332,31 @@ PROJECT_WORK_ROWS = 12
 
 def project_step_into(theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W):
     """:func:`project_step` into ``out`` (length N, not ``theta``) with ``W`` (PROJECT_WORK_ROWS, N)
-    as work space: no allocation (the compiled real-time step calls it with preallocated arrays)."""
-    for j in range(theta.shape[0]):
+    as work space: no allocation (the compiled real-time step calls it with preallocated arrays).
+
+    Groups stored contiguously in ``group`` order (as tvadapt's designs lay them out) are
+    projected on views of the arrays; any other layout is gathered into rows of ``W`` first.
+    The arithmetic is the same either way."""
+    N = theta.shape[0]
+    for j in range(N):
         out[j] = theta[j]
+    if _contiguous(group):
+        a = 0
+        for g in range(n_groups):
+            b = a
+            while b < N and group[b] == g:
+                b += 1
+            m = b - a
+            if m == 0:
+                continue
+            d, z, work = W[5, :m], W[6, :m], W[7, :m]
+            th, ga, ce, hw = theta[a:b], gamma[a:b], centre[a:b], half_width[a:b]
+            smooth_projection_into(th, step[a:b], ga, ce, hw, eps[g], q[g], d, work)
+            for i in range(m):
+                z[i] = th[i] + d[i]
+            metric_projection_into(z, ga, ce, hw, eps[g], q[g], out[a:b], W[8:12])
+            a = b
+        return out
     for g in range(n_groups):
         m = _group_size(group, g)
         if m == 0:
@@ -337,9 +385,21 @@ def clip_to_set(theta, gamma, centre, half_width, eps, q, group, n_groups):
 
 
 def clip_to_set_into(theta, gamma, centre, half_width, eps, q, group, n_groups, out, W):
-    """:func:`clip_to_set` into ``out`` (not ``theta``) with ``W`` (PROJECT_WORK_ROWS, N) as work space."""
-    for j in range(theta.shape[0]):
+    """:func:`clip_to_set` into ``out`` (not ``theta``) with ``W`` (PROJECT_WORK_ROWS, N) as work space
+    (contiguous groups on views, as in :func:`project_step_into`)."""
+    N = theta.shape[0]
+    for j in range(N):
         out[j] = theta[j]
+    if _contiguous(group):
+        a = 0
+        for g in range(n_groups):
+            b = a
+            while b < N and group[b] == g:
+                b += 1
+            if b > a:
+                metric_projection_into(theta[a:b], gamma[a:b], centre[a:b], half_width[a:b], eps[g], q[g], out[a:b], W[8:12])
+            a = b
+        return out
     for g in range(n_groups):
         m = _group_size(group, g)
         if m == 0:
@@ -352,6 +412,14 @@ def clip_to_set_into(theta, gamma, centre, half_width, eps, q, group, n_groups, 
         metric_projection_into(th, ga, ce, hw, eps[g], q[g], new, W[8:12])
         _scatter(group, g, new, out)
     return out
+
+
+def _contiguous(group):
+    """True if the group ids never decrease along the vector (each group one contiguous run, in order)."""
+    for j in range(1, group.shape[0]):
+        if group[j] < group[j - 1]:
+            return False
+    return True
 
 
 def _group_size(group, g):

@@ -575,6 +575,8 @@ def run_loop(D, L, out):
     theta = D.theta0.copy()
     count = 0
     t0 = 0.0
+    theta_new = np.empty(theta.shape[0])
+    Wc = np.empty(control_work_size(nc, theta.shape[0], D.order_phi.shape[0], D.pmax))
     q_meas = np.empty(n)
     dq_meas = np.empty(n)
     q_prev = np.empty(n)
@@ -621,8 +623,10 @@ def run_loop(D, L, out):
         for c in range(theta.shape[0]):
             out.theta[k, c] = theta[c]
         kd = k + D.lookahead  # the tables run lookahead samples past N (engine.pack.loop_arrays)
-        theta, count, t0 = control_step(D, theta, count, t0, L.qd_tab[kd], L.dqd_tab[kd], L.ddqd_tab[kd],
-                                        q_meas, dq_meas, tau_cmd, s, robust)
+        new, count, t0 = control_step_into(D, Wc, theta_new, theta, count, t0, L.qd_tab[kd], L.dqd_tab[kd], L.ddqd_tab[kd],
+                                           q_meas, dq_meas, tau_cmd, s, robust)
+        theta_new = theta
+        theta = new  # the new estimates; the old buffer takes the next sample's
         # --- actuator: delay, drop-out (hold the last applied torque), saturation, slew rate ---
         if L.delay > 0:
             for j in range(n):
