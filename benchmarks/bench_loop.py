@@ -262,6 +262,11 @@ def step_latency(ref=None, passes: int = 10):
         per, freed = res.stdout.split()
         print(f"  numba-runtime allocations per call: {float(per):.0f}, all freed within the call: {freed} (numba's dispatcher makes one "
               f"per array argument it unboxes, 7 here; tests/test_engine.py checks the step makes none beyond them)")
+    return p
+
+
+def met(ok: bool) -> str:
+    return "met" if ok else "NOT MET"
 
 
 def main():
@@ -286,7 +291,15 @@ def main():
     print(f"  paper-two-link: hand-written numba {1e3 * best['hand']:.1f} ms; tvadapt / hand-written = {best['two'] / best['hand']:.2f}"
           f" (target <= 1.5); python-control / tvadapt = {20 * pc['two'] / best['two']:.0f} (target >= 100)")
     print(f"  (the hand-written loop solves the same problem: its link-1 torques agree with tvadapt's to {agree:.1e} N m over the 10 s)")
-    step_latency(ref)
+    p = step_latency(ref)
+    ratio_hand, ratio_pc = best["two"] / best["hand"], 20 * pc["two"] / best["two"]
+    print("\ntargets (issue 4), measured above:")
+    print(f"  10 s paper-two-link, python-control / tvadapt >= 100: {ratio_pc:.0f}, {met(ratio_pc >= 100)}")
+    print(f"  10 s paper-two-link, tvadapt / hand-written numba <= 1.5: {ratio_hand:.2f}, {met(ratio_hand <= 1.5)}")
+    print(f"  step from Python, p99 <= 5 us: {p[1]:.2f} us, {met(p[1] <= 5.0)}")
+    print(f"  step from Python, p99.9 <= 20 us: {p[2]:.2f} us, {met(p[2] <= 20.0)}")
+    print(f"  (load average {os.getloadavg()[0]:.1f} at the end; the machine's other jobs move the wall times, benchmarks/instructions.py "
+          "counts instructions instead)")
     first, second, imp = compile_times()
     print(f"\nfresh process, empty caches, first 10 ms paper-two-link run (compiles the loop): {first:.1f} s; a second process "
           f"(loads numba's cache): {second:.2f} s; 'import tvadapt' alone: {imp:.2f} s")
@@ -295,6 +308,7 @@ def main():
 if __name__ == "__main__":
     if sys.argv[1:] == ["--step"]:  # the step latency alone
         print(f"tvadapt {tvadapt.__version__}, numba {numba.__version__}, {os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f}")
-        step_latency()
+        p = step_latency()
+        print(f"targets: step p99 <= 5 us: {p[1]:.2f} us, {met(p[1] <= 5.0)}; p99.9 <= 20 us: {p[2]:.2f} us, {met(p[2] <= 20.0)}")
     else:
         main()

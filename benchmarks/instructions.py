@@ -1,0 +1,101 @@
+"""Instruction counts of the benchmark's regions under callgrind: a measure the machine's load does not move.
+
+    .venv/bin/python benchmarks/instructions.py                 (about 15-25 min of valgrind on the 2-core machine)
+    .venv/bin/python benchmarks/instructions.py --only step     (one region)
+    PYTHONPATH=<other checkout>/src .venv/bin/python benchmarks/instructions.py   (the same regions on other code)
+
+Each region runs in its own ``valgrind --tool=callgrind`` process with instrumentation off until the
+region starts (a three-line C helper, compiled here with ``cc`` against valgrind's ``callgrind.h``,
+switches it on and off around the region, after a warm-up call so nothing is compiled inside it):
+
+* ``simulate``: one 10 s ``paper-two-link`` run, ``tvadapt.simulate`` (the compiled engine, warm);
+* ``hand``: the hand-written numba loop of ``bench_loop.py`` on the same problem;
+* ``step``: the 5000 measurements of that run replayed through ``make_controller(...).step`` from Python.
+
+Wall time also depends on how the instructions run (cache misses, reference-count atomics, branch
+mispredictions): these counts tell whether a change removed work, ``bench_loop.py`` what it costs.
+Needs valgrind (with its headers) and a C compiler; prints a note and exits otherwise.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HELPER = r"""
+#include <valgrind/callgrind.h>
+void cg_start(void) { CALLGRIND_ZERO_STATS; CALLGRIND_START_INSTRUMENTATION; CALLGRIND_TOGGLE_COLLECT; }
+void cg_stop(void) { CALLGRIND_TOGGLE_COLLECT; CALLGRIND_DUMP_STATS; CALLGRIND_STOP_INSTRUMENTATION; }
+"""
+REGIONS = ("simulate", "hand", "step")
+
+
+def child(region: str, helper: str) -> None:
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_loop as B
+
+    import tvadapt
+    lib = ctypes.CDLL(helper)
+    sc = B.ten_seconds("paper-two-link")
+    ref = tvadapt.simulate(sc)
+    if region == "simulate":
+        def f():
+            tvadapt.simulate(sc)
+    elif region == "hand":
+        args = B.handwritten_args(sc)
+
+        def f():
+            B.handwritten_two_link(*args)
+    else:
+        ctrl = tvadapt.make_controller("paper-two-link")
+        T, Q, DQ = ref.t, ref.q_meas, ref.dq_meas
+
+        def f():
+            ctrl.reset()
+            for k in range(T.shape[0]):
+                ctrl.step(T[k], Q[k], DQ[k])
+    f()
+    lib.cg_start()
+    f()
+    lib.cg_stop()
+
+
+def main() -> None:
+    if len(sys.argv) == 4 and sys.argv[1] == "--child":
+        child(sys.argv[2], sys.argv[3])
+        return
+    only = sys.argv[sys.argv.index("--only") + 1].split(",") if "--only" in sys.argv else list(REGIONS)
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if not (shutil.which("valgrind") and cc and Path("/usr/include/valgrind/callgrind.h").exists()):
+        print("instructions.py: needs valgrind (with /usr/include/valgrind/callgrind.h) and a C compiler; not run")
+        return
+    import tvadapt
+    print(f"tvadapt from {Path(tvadapt.__file__).parent}; regions: {', '.join(only)} (instructions executed, callgrind Ir)")
+    counts = {}
+    with tempfile.TemporaryDirectory() as d:
+        src = Path(d) / "cg.c"
+        src.write_text(HELPER)
+        helper = str(Path(d) / "libcg.so")
+        subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", helper, str(src)], check=True)
+        for region in only:
+            out = Path(d) / f"cg.{region}.out"
+            cmd = ["valgrind", "--tool=callgrind", "--instr-atstart=no", "--collect-atstart=no", f"--callgrind-out-file={out}",
+                   sys.executable, __file__, "--child", region, helper]
+            subprocess.run(cmd, env=dict(os.environ, PYTHONHASHSEED="0"), check=True, capture_output=True)
+            totals = [int(m.group(1)) for p in Path(d).glob(f"cg.{region}.out*")
+                      for m in re.finditer(r"^totals:\s+(\d+)", p.read_text(), re.M)]
+            counts[region] = max(totals)
+            per = " (per call: %.0f)" % (counts[region] / 5000) if region == "step" else " (per sample: %.0f)" % (counts[region] / 5000)
+            print(f"  {region}: {counts[region]:,} instructions{per}", flush=True)
+    if "simulate" in counts and "hand" in counts:
+        print(f"  simulate / hand-written = {counts['simulate'] / counts['hand']:.2f} in instructions")
+
+
+if __name__ == "__main__":
+    main()
