@@ -276,6 +276,13 @@ def metric_projection_into(z, gamma, centre, half_width, eps, q, out, W):
         for j in range(m):
             out[j] = z[j]
         return out
+    return _metric_projection_outside(z, gamma, centre, half_width, eps, q, out, W)
+
+
+def _metric_projection_outside(z, gamma, centre, half_width, eps, q, out, W):
+    """:func:`metric_projection_into` of a point outside the set (the rare path: a separate function, so that
+    the compiled kernel inlines only the test above)."""
+    m = z.shape[0]
     for j in range(m):
         if not math.isfinite(z[j]):  # an overflowed step: no projection exists (the bisection below would not end);
             for i in range(m):        # returned as is, so that the loop reports the divergence
@@ -357,6 +364,11 @@ def project_step_into(theta, step, gamma, centre, half_width, eps, q, group, n_g
             metric_projection_into(z, ga, ce, hw, eps[g], q[g], out[a:b], W[8:12])
             a = b
         return out
+    return _project_step_gathered(theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W)
+
+
+def _project_step_gathered(theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W):
+    """:func:`project_step_into` for groups not stored contiguously: each gathered into rows of ``W``."""
     for g in range(n_groups):
         m = _group_size(group, g)
         if m == 0:
@@ -400,6 +412,11 @@ def clip_to_set_into(theta, gamma, centre, half_width, eps, q, group, n_groups, 
                 metric_projection_into(theta[a:b], gamma[a:b], centre[a:b], half_width[a:b], eps[g], q[g], out[a:b], W[8:12])
             a = b
         return out
+    return _clip_to_set_gathered(theta, gamma, centre, half_width, eps, q, group, n_groups, out, W)
+
+
+def _clip_to_set_gathered(theta, gamma, centre, half_width, eps, q, group, n_groups, out, W):
+    """:func:`clip_to_set_into` for groups not stored contiguously: each gathered into rows of ``W``."""
     for g in range(n_groups):
         m = _group_size(group, g)
         if m == 0:

@@ -49,6 +49,15 @@ INLINE = ("realtime_step", "design_view", "state_view", "_fvec", "_fmat", "_ivec
           "control_step", "control_step_into", "interval_reset_into", "_take",
           "residues", "interval_reset", "estimated_functions", "rk4_substep", "plant_acceleration", "solve_small", "power",
           "reexpansion_drift", "smooth_polynomial")
+# the core modules' per-sample functions, inlined into the specialised kernel too: a compiled call costs a
+# reference-count update per array argument (the law and the projection pass many), which numba prunes once
+# inlined (measured: docs/engine.md). Their rare paths (a point outside its projection set, groups not stored
+# contiguously) stay calls to the shared functions, compiled once and cached.
+INLINE_CORE = ("basis", "basis_integral_into", "taylor_shift_into",
+               "qpower", "projection_function", "smooth_projection_into", "metric_projection_into", "project_step_into",
+               "clip_to_set_into", "_contiguous",
+               "tracking_errors_into", "design_regressor", "robust_gain", "switching", "law_torque_into", "law_increment_into",
+               "friction_regressor_into")
 MODEL_FUNCTIONS = ("mass_matrix", "coriolis_matrix", "gravity", "regressor", "inertia_regressor")
 ENTRIES = ("run_loop", "realtime_step", "realtime_step_flat", "control_step")
 
@@ -182,8 +191,16 @@ def _model_namespace(fns: dict, jit) -> dict:
             raise NotCompilable(f"model function {name}: no source") from None
         _exec_generated(_generated_file(f"into_{_safe(mod.__name__)}_{f.__name__}", src), ns)
         g = ns[f"{f.__name__}_into"]
-        out[name + "_into"] = ns[f"{f.__name__}_into"] = jit(g) if jit else g
+        # inlined into the RK4 stages and the law (numba IR): the generated forms are short and a call per stage
+        # costs a reference-count update per array argument (measured: docs/engine.md)
+        out[name + "_into"] = ns[f"{f.__name__}_into"] = numba_inline(g) if jit else g
     return out
+
+
+def numba_inline(f):
+    """``f`` compiled by numba and inlined into its compiled callers (numba IR)."""
+    import numba
+    return numba.njit(inline="always", fastmath=False, error_model="numpy")(f)
 
 
 def _into_wrapper(f):
@@ -251,6 +268,10 @@ def kernel_namespace(plant_model, design_model, compiled: bool) -> types.SimpleN
         import numba
         for name in INLINE:
             ns[name] = numba.njit(inline="always", fastmath=False, error_model="numpy")(ns[name].py_func)
+        for name in INLINE_CORE:  # re-cloned to resolve in ns: what they call is inlined too, or the shared (cached) function
+            f = ns[name].py_func
+            ns[name] = numba.njit(inline="always", fastmath=False, error_model="numpy")(
+                types.FunctionType(f.__code__, ns, name, f.__defaults__, f.__closure__))
     pm = _model_namespace(pf, jit)
     dm = _model_namespace(dfn, jit)
     ns.update(pm_mass_matrix=pm["mass_matrix"], pm_coriolis_matrix=pm["coriolis_matrix"], pm_gravity=pm["gravity"],
