@@ -19,7 +19,7 @@ reproduce: $(STAMP)
 test: $(STAMP)
 	@tools/ensure-chromium
 	$(BIN)/ruff check src tests
-	$(BIN)/python -m pytest -q -n auto --dist loadfile
+	$(BIN)/python -m pytest -q
 
 # every benchmark script (each prints its ratios against a baseline measured in the same run)
 bench: $(STAMP)

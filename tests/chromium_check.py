@@ -80,7 +80,11 @@ def inspect(page: Path, screenshot: Path | None = None) -> dict:
     driver = webdriver.Chrome(service=Service(driver_path), options=opts)
     try:
         driver.set_page_load_timeout(60)
-        driver.get(Path(page).resolve().as_uri())  # returns once the load event has fired (images decoded or failed)
+        driver.get(Path(page).resolve().as_uri())  # normally returns once the load event has fired
+        # but on a loaded machine it was seen to return at readyState "interactive" (a 4.6 MB page of data
+        # URIs still decoding): wait for "complete" explicitly, up to the same 60 s, before inspecting
+        from selenium.webdriver.support.ui import WebDriverWait
+        WebDriverWait(driver, 60, poll_frequency=0.1).until(lambda d: d.execute_script("return document.readyState") == "complete")
         found = driver.execute_script(INSPECT)
         found["log"] = driver.get_log("browser")
         if screenshot is not None:

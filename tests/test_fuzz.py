@@ -29,7 +29,8 @@ from tvadapt.scenarios.io import with_settings
 
 BAD = Path(__file__).parent / "data" / "bad"
 FUZZ = settings(max_examples=80, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
-ALARM_S = 30  # an example that takes longer has hung
+ALARM_S = 300  # an example that takes longer has hung: the first run of a model pair compiles the loop
+# (about 75 s of CPU on the 2-core machine, more under load), which 30 s did not allow under a parallel run
 
 
 @contextlib.contextmanager
