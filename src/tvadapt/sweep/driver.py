@@ -40,13 +40,14 @@ def columns(spec: SweepSpec, runs) -> list[tuple[str, str]]:
     return [c for c in cols if c not in tail] + tail
 
 
-def _lock(out: Path):
+def folder_lock(out: Path, command: str = "sweep"):
+    """An exclusive lock on ``out`` (held while the file handle lives): one writer per folder."""
     fh = open(out / ".lock", "w")
     try:
         fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         fh.close()
-        raise ScenarioError(f"--out {out}: another tvadapt sweep is writing to this folder") from None
+        raise ScenarioError(f"--out {out}: another tvadapt {command} is writing to this folder") from None
     return fh
 
 
@@ -105,7 +106,7 @@ def run_sweep(spec: SweepSpec, out, workers: int | None = None, scheduler: str |
     runs = expand(spec)
     cols = columns(spec, runs)
     out.mkdir(parents=True, exist_ok=True)
-    lock = _lock(out)
+    lock = folder_lock(out)
     try:
         _manifest(out, spec, runs, cols)
         table = RunTable(out / TABLE, cols)

@@ -15,7 +15,6 @@ lost with the killed process run again.
 
 from __future__ import annotations
 
-import fcntl
 import json
 import math
 import sys
@@ -28,6 +27,7 @@ from .. import __version__
 from ..errors import ScenarioError
 from ..result import write_text_atomic
 from ..sweep import execute
+from ..sweep.driver import folder_lock
 from ..sweep.spec import Run, _digest, apply_settings, latin_hypercube, normalise, run_id
 from ..sweep.table import RunTable
 from .objective import objective_column, score
@@ -61,16 +61,6 @@ class TuneOutcome:
     best: Trial | None = None
     best_row: dict | None = None
     manifest: dict | None = None
-
-
-def _lock(out: Path):
-    fh = open(out / ".lock", "w")
-    try:
-        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        fh.close()
-        raise ScenarioError(f"--out {out}: another tvadapt tune is writing to this folder") from None
-    return fh
 
 
 def generations(budget: int, population: int) -> int:
@@ -133,7 +123,7 @@ def tune_controller(space: Space, objective: str, budget: int, out, evaluator, s
     want = definition(space, objective, budget, population, seed)
     cols = columns(space, base_data)
     out.mkdir(parents=True, exist_ok=True)
-    lock = _lock(out)
+    lock = folder_lock(out, "tune")
     outcome = TuneOutcome(space.controller, out)
     try:
         _check_manifest(out, want)
