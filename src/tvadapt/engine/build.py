@@ -35,7 +35,7 @@ from .. import projection, reduction, taylor
 from ..cache import cache_root
 from ..controllers import core
 from ..models import base, two_link
-from . import faults, kernel, pack
+from . import borrow, faults, kernel, pack
 
 # model-independent modules, each calling only its own functions: compiled once, cached by numba
 # next to their own files (their time stamps key their caches)
@@ -213,7 +213,7 @@ def _into_wrapper(f):
 
 def _source_key(plant_fns: dict, design_fns: dict) -> str:
     h = hashlib.sha256()
-    mods = {m.__name__: m for m in CORE_MODULES + (pack, faults, sys.modules[__name__])}
+    mods = {m.__name__: m for m in CORE_MODULES + (pack, faults, borrow, sys.modules[__name__])}
     for f in list(plant_fns.values()) + list(design_fns.values()):
         mods[f.__module__] = sys.modules[f.__module__]
     for name in sorted(mods):
@@ -266,6 +266,7 @@ def kernel_namespace(plant_model, design_model, compiled: bool) -> types.SimpleN
         _clone_module(mod, ns, jit)
     if compiled:  # inlined into their callers (numba IR): no call boundary for the design/loop structs
         import numba
+        borrow.register()
         for name in INLINE:
             ns[name] = numba.njit(inline="always", fastmath=False, error_model="numpy")(ns[name].py_func)
         for name in INLINE_CORE:  # re-cloned to resolve in ns: what they call is inlined too, or the shared (cached) function

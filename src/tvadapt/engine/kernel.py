@@ -23,6 +23,7 @@ from ..models.base import friction_regressor_into
 from ..projection import PROJECT_WORK_ROWS, clip_to_set_into, project_step_into
 from ..reduction import reduced_link1
 from ..taylor import basis, basis_integral_into, taylor_shift_into
+from .borrow import borrowed, borrowed_fields, keep_alive
 from .pack import FLAT_HEADER, DesignArrays, RealtimeState
 
 # bound per model pair by tvadapt.engine.build (plant model: pm_, design model: dm_)
@@ -428,6 +429,9 @@ def realtime_step_flat(F, I, S, C, t, q, dq, tau_out):
     ``t``, ``q`` or ``dq`` is not finite, 2 when ``q``, ``dq`` or ``tau_out`` has not one entry
     per plant joint (checked here: the compiled code has no bounds checks).
     """
+    # the caller holds these for the call: their views need no reference counts (engine.borrow)
+    F, I, S, C = borrowed(F), borrowed(I), borrowed(S), borrowed(C)
+    q, dq, tau_out = borrowed(q), borrowed(dq), borrowed(tau_out)
     D = design_view(F, I)
     n = D.open_loop.shape[0]
     if q.shape[0] != n or dq.shape[0] != n or tau_out.shape[0] != n:
@@ -565,36 +569,56 @@ def run_loop(D, L, out):
     plant over Ts in ``L.nsub`` RK4 substeps, check the state. The state after the last
     integrated sample is left in ``out.q_end``, ``out.dq_end``.
     """
+    # the caller holds D, L and out for the call, and ``arena`` (every work array of the loop) is kept until the
+    # return: their views need no reference counts (engine.borrow)
+    D, L, out = borrowed_fields(D), borrowed_fields(L), borrowed_fields(out)
     n = L.q0.shape[0]
     nc = D.joints.shape[0]
+    N = D.theta0.shape[0]
     Tc = L.Tc
-    q = L.q0.copy()
-    dq = L.dq0.copy()
-    q_next = np.empty(n)
-    dq_next = np.empty(n)
-    theta = D.theta0.copy()
-    count = 0
-    t0 = 0.0
-    theta_new = np.empty(theta.shape[0])
-    Wc = np.empty(control_work_size(nc, theta.shape[0], D.order_phi.shape[0], D.pmax))
-    q_meas = np.empty(n)
-    dq_meas = np.empty(n)
-    q_prev = np.empty(n)
-    v_filt = dq.copy()
-    tau_cmd = np.empty(n)
-    tau_app = np.zeros(n)  # before the first sample the actuator holds 0
-    s = np.empty(nc)
-    robust = np.empty(nc)
-    phi_hat = np.empty(out.phi_hat.shape[1])
-    d_hat = np.empty(nc)
-    pending = np.zeros((max(L.delay, 1), n))
+    nw = control_work_size(nc, N, D.order_phi.shape[0], D.pmax)
+    nphi_hat = out.phi_hat.shape[1]
+    ndelay = max(L.delay, 1)
+    arena = np.zeros(10 * n + 2 * N + nw + 5 * nc + nphi_hat + ndelay * n + nc * nc + 11 * n + 3 * n * n)
+    A = borrowed(arena)
+    o = 0
+    q, o = _take(A, o, n)
+    dq, o = _take(A, o, n)
+    q_next, o = _take(A, o, n)
+    dq_next, o = _take(A, o, n)
+    theta, o = _take(A, o, N)
+    theta_new, o = _take(A, o, N)
+    Wc, o = _take(A, o, nw)
+    q_meas, o = _take(A, o, n)
+    dq_meas, o = _take(A, o, n)
+    q_prev, o = _take(A, o, n)
+    v_filt, o = _take(A, o, n)
+    tau_cmd, o = _take(A, o, n)
+    tau_app, o = _take(A, o, n)  # before the first sample the actuator holds 0
+    s, o = _take(A, o, nc)
+    robust, o = _take(A, o, nc)
+    phi_hat, o = _take(A, o, nphi_hat)
+    d_hat, o = _take(A, o, nc)
+    pending, o = _take(A, o, ndelay * n)
+    pending = pending.reshape((ndelay, n))
     head = 0
     nphi = out.phi_true.shape[1]
-    qc = np.empty(nc)
-    sv = np.empty(nc)
-    Mc = np.empty((nc, nc))
-    W = np.empty((11, n))
-    WM = np.empty((3, n, n))
+    qc, o = _take(A, o, nc)
+    sv, o = _take(A, o, nc)
+    Mc, o = _take(A, o, nc * nc)
+    Mc = Mc.reshape((nc, nc))
+    W, o = _take(A, o, 11 * n)
+    W = W.reshape((11, n))
+    WM, o = _take(A, o, 3 * n * n)
+    WM = WM.reshape((3, n, n))
+    for j in range(n):
+        q[j] = L.q0[j]
+        dq[j] = L.dq0[j]
+        v_filt[j] = L.dq0[j]
+    for c in range(N):
+        theta[c] = D.theta0[c]
+    count = 0
+    t0 = 0.0
     rate = L.dphi_step > 0 or np.any(L.dphi_tab != 0.0)
     status = OK
     done = L.N
@@ -728,4 +752,5 @@ def run_loop(D, L, out):
         if status != OK:
             done = k + 1
             break
+    keep_alive(arena)
     return done, status
