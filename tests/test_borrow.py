@@ -111,3 +111,27 @@ def test_borrowing_leaks_nothing():
     assert res.returncode == 0, res.stderr
     alloc, free = map(int, res.stdout.split())
     assert alloc == free == 100  # one arena per call, each freed
+
+
+def test_matrix_view_is_reshape():
+    from tvadapt.engine import borrow
+    from tvadapt.engine.borrow import matrix_view
+    borrow.register()
+
+    @numba.njit
+    def f(v, r, c):
+        M = matrix_view(v[1:1 + r * c], r, c)
+        M[r - 1, c - 1] = -1.0
+        return M.copy(), M.strides[0], M.strides[1]
+
+    @numba.njit
+    def g(v, r, c):
+        return matrix_view(v, r, c)
+
+    v = np.arange(13.0)
+    M, s0, s1 = f(v, 3, 4)
+    np.testing.assert_array_equal(M, np.r_[np.arange(1.0, 12.0), -1.0].reshape(3, 4))
+    assert (s0, s1) == (32, 8) and v[12] == -1.0
+    assert matrix_view(np.arange(6.0), 2, 3).shape == (2, 3)
+    with pytest.raises(ValueError, match="rows \\* cols"):
+        g(np.arange(5.0), 2, 3)

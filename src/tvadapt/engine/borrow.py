@@ -33,6 +33,14 @@ def borrowed_fields(t):
     return t
 
 
+def matrix_view(v, rows, cols):
+    """The C-contiguous vector ``v`` (of exactly ``rows * cols`` entries) seen as a (rows, cols) matrix: a view.
+
+    ``v.reshape((rows, cols))``, which compiled calls a C helper (``numba_attempt_nocopy_reshape``, about
+    25 ns) for what, on a contiguous vector, is two strides; compiled, this builds the view directly."""
+    return v.reshape((rows, cols))
+
+
 def keep_alive(a):
     """A use of ``a`` (nothing else): the owner of arrays borrowed from it lives at least until here."""
     return None
@@ -94,6 +102,34 @@ def register() -> None:
     def _borrowed_fields_impl(t):
         if isinstance(t, types.BaseTuple):
             return lambda t: _borrow_fields(t)
+
+    @intrinsic
+    def _matrix(typingctx, v, rows, cols):
+        if not (isinstance(v, types.Array) and v.ndim == 1 and v.layout == "C"):
+            return None
+        mat = types.Array(v.dtype, 2, "C")
+
+        def codegen(context, builder, sig, args):
+            from numba.np.arrayobj import populate_array
+            vec = context.make_array(sig.args[0])(context, builder, value=args[0])
+            r = context.cast(builder, args[1], sig.args[1], types.intp)
+            c = context.cast(builder, args[2], sig.args[2], types.intp)
+            out = context.make_array(mat)(context, builder)
+            item = vec.itemsize
+            populate_array(out, data=vec.data, shape=[r, c], strides=[builder.mul(c, item), item], itemsize=item,
+                           meminfo=vec.meminfo)
+            context.nrt.incref(builder, sig.args[0], args[0])  # the view shares v's owner (none when v is borrowed)
+            return out._getvalue()
+        return mat(v, rows, cols), codegen
+
+    @overload(matrix_view)
+    def _matrix_view_impl(v, rows, cols):
+        if isinstance(v, types.Array) and v.ndim == 1 and v.layout == "C":
+            def impl(v, rows, cols):
+                if rows < 0 or cols < 0 or rows * cols != v.shape[0]:
+                    raise ValueError("matrix_view: the vector has not rows * cols entries")
+                return _matrix(v, rows, cols)
+            return impl
 
     @overload(keep_alive)  # a real call (not inlined): the argument is used, so kept, until here
     def _keep_alive_impl(a):

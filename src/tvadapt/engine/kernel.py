@@ -23,7 +23,7 @@ from ..models.base import friction_regressor_into
 from ..projection import PROJECT_WORK_ROWS, clip_to_set_into, project_step_into
 from ..reduction import reduced_link1
 from ..taylor import basis, basis_integral_into, taylor_shift_into
-from .borrow import borrowed, borrowed_fields, keep_alive
+from .borrow import borrowed, borrowed_fields, keep_alive, matrix_view
 from .pack import FLAT_HEADER, DesignArrays, RealtimeState
 
 # bound per model pair by tvadapt.engine.build (plant model: pm_, design model: dm_)
@@ -262,21 +262,21 @@ def control_step_into(D, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_full, 
     sw, o = _take(W, o, nc)
     u, o = _take(W, o, nc)
     Y1, o = _take(W, o, nc * m)
-    Y1 = Y1.reshape((nc, m))
+    Y1 = matrix_view(Y1, nc, m)
     Y2, o = _take(W, o, nc * m)
-    Y2 = Y2.reshape((nc, m))
+    Y2 = matrix_view(Y2, nc, m)
     Yf, o = _take(W, o, 2 * nc * nc)
-    Yf = Yf.reshape((nc, 2 * nc))
+    Yf = matrix_view(Yf, nc, 2 * nc)
     Phi, o = _take(W, o, nc * N)
-    Phi = Phi.reshape((nc, N))
+    Phi = matrix_view(Phi, nc, N)
     wb, o = _take(W, o, D.pmax)
     wi, o = _take(W, o, D.pmax)
     delta, o = _take(W, o, N)
     stepped, o = _take(W, o, N)
     PW, o = _take(W, o, PROJECT_WORK_ROWS * N)
-    PW = PW.reshape((PROJECT_WORK_ROWS, N))
+    PW = matrix_view(PW, PROJECT_WORK_ROWS, N)
     RW, o = _take(W, o, (PROJECT_WORK_ROWS + 3) * N)
-    RW = RW.reshape((PROJECT_WORK_ROWS + 3, N))
+    RW = matrix_view(RW, PROJECT_WORK_ROWS + 3, N)
     for a in range(nc):
         q[a] = q_full[D.joints[a]]
         dq[a] = dq_full[D.joints[a]]
@@ -377,7 +377,7 @@ def _fmat(F, I, k):
     o = I[FLAT_HEADER * k]
     r = I[FLAT_HEADER * k + 1]
     c = I[FLAT_HEADER * k + 2]
-    return F[o:o + r * c].reshape((r, c))
+    return matrix_view(F[o:o + r * c], r, c)
 
 
 def _ivec(I, k):
