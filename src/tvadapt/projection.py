@@ -48,8 +48,8 @@ KKT: ``u_j = sign(w_j) v_j`` where ``v_j`` solves the monotone scalar
 equation ``v + lam_j v^(q-1) = |w_j|``, ``lam_j = mu q / (2 a_j)``; the
 multiplier ``mu >= 0`` makes ``sum_j v_j^q = r``.  The scalar equations are
 solved by safeguarded Newton (convex, started from the right end of a
-bracket tight to a factor 2), ``mu`` by bisection on ``[0, mu_hi]`` with an
-explicit feasible ``mu_hi``; the feasible end of the bracket is returned and
+bracket tight to a factor 2), ``mu`` by regula falsi (Illinois, on a
+transformed value) on ``[0, mu_hi]`` with an explicit feasible ``mu_hi``; the feasible end of the bracket is returned and
 then checked with :func:`projection_function` itself, so the result has
 ``P <= 1`` exactly as computed.
 
@@ -223,8 +223,17 @@ def _sum_at(mu, w, a, q, v):
 
 
 def _kkt_radii(w, a, q, r, v, v_hi):
-    """The KKT radii ``v_hi`` of the metric projection (module docstring): bisection on the multiplier mu,
-    the feasible end of the bracket (``sum v_hi^q <= r``); ``v`` is work space."""
+    """The KKT radii ``v_hi`` of the metric projection (module docstring): the multiplier mu by regula falsi
+    (Illinois) on a bracket ``[mu_lo, mu_hi]`` around the root of ``sum v(mu)^q = r``, returning the feasible end
+    (``sum v_hi^q <= r``); ``v`` is work space.
+
+    ``s(mu) = sum v(mu)^q`` is continuous and decreasing (each radius shrinks as mu grows), ``s(0) > r`` (the
+    point is outside) and ``s(mu_hi) <= r``. Which end a trial replaces is decided by ``s > r`` itself; the
+    secant interpolates ``g = r^e - s^e``, ``e = -(q - 1)/q``, which has the same sign and is nearly linear in
+    mu (for large mu each ``v ~ mu^(-1/(q-1))``, so ``s^e ~ mu``), where ``s`` itself is far from it. Every trial
+    stays inside the bracket, and the Illinois halving of the stale end's value makes it shrink from both
+    ends, to the relative width 1e-15 that bisection reached: about 9 evaluations of ``s`` instead of about 50
+    (tests/test_projection.py counts them)."""
     m = w.shape[0]
     # Feasible upper multiplier: with v_j <= (2 a_j |w_j| / (mu q))^(1/(q-1)),
     # sum v_j^q <= r once mu >= (2/q) (sum (a_j |w_j|)^p' / r)^(1/p'), p' = q/(q-1).
@@ -237,24 +246,64 @@ def _kkt_radii(w, a, q, r, v, v_hi):
         acc += (a[j] * abs(w[j]) / big) ** pc
     mu_hi = (2.0 / q) * big * (acc / r) ** (1.0 / pc) * (1.0 + 1e-12)
     mu_lo = 0.0
+    e = -1.0 / pc
+    re = r**e
+    # at mu = 0 every radius is |w_j| (the point, outside: s(0) > r); s(0)^e without forming s(0), which overflows
+    # for a far point and a large q: s(0)^e = umax^(-(q - 1)) (sum (|w_j| / umax)^q)^e
+    umax = 0.0
+    for j in range(m):
+        umax = max(umax, abs(w[j]))
+    t = 0.0
+    for j in range(m):
+        t += qpower(abs(w[j]) / umax, q)
+    g_lo = re - (1.0 / umax) ** (q - 1.0) * t**e
+    if not g_lo > 0.0:
+        g_lo = 1e-300
     s = _sum_at(mu_hi, w, a, q, v_hi)
     while s > r:  # guard against round-off in the bound (rarely, if ever, runs)
         mu_lo = mu_hi
+        g_lo = _secant_value(s, r, re, e)
         mu_hi *= 2.0
         s = _sum_at(mu_hi, w, a, q, v_hi)
+    g_hi = _secant_value(s, r, re, e)
+    side = 0
     for _ in range(_MU_ITERS):
-        mu = 0.5 * (mu_lo + mu_hi)
-        if not (mu_lo < mu < mu_hi):
+        if mu_hi - mu_lo <= 1e-15 * mu_hi or g_hi == 0.0:
             break
+        # the secant's root, as a fraction of the bracket (no overflow of mu * g): inside, as g_lo > 0 >= g_hi
+        mu = mu_lo + (mu_hi - mu_lo) * (g_lo / (g_lo - g_hi))
+        if not (mu_lo < mu < mu_hi):
+            mu = 0.5 * (mu_lo + mu_hi)
+            if not (mu_lo < mu < mu_hi):
+                break
         s = _sum_at(mu, w, a, q, v)
+        g = _secant_value(s, r, re, e)
         if s > r:
             mu_lo = mu
+            g_lo = g
+            if side == -1:  # the same end replaced twice running: halve the other end's value (Illinois)
+                g_hi *= 0.5
+            side = -1
         else:
             mu_hi = mu
+            g_hi = g
             for j in range(m):
                 v_hi[j] = v[j]
-        if mu_hi - mu_lo <= 1e-15 * mu_hi:
-            break
+            if side == 1:
+                g_lo *= 0.5
+            side = 1
+
+
+def _secant_value(s, r, re, e):
+    """``r^e - s^e`` (``re = r^e``, e < 0): the regula falsi's value, of the sign of ``s - r`` (forced, where
+    round-off in the powers would give the other; ``-inf`` for ``s = 0``, which sends the next trial to the
+    bracket's midpoint)."""
+    if s <= 0.0:
+        return -math.inf
+    g = re - s**e
+    if s > r:
+        return g if g > 0.0 else 1e-300
+    return g if g <= 0.0 else 0.0
 
 
 def metric_projection(z, gamma, centre, half_width, eps, q):
