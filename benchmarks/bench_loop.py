@@ -207,6 +207,7 @@ def step_latency(ref=None, passes: int = 10):
     if ref is None:
         ref = tvadapt.simulate(ten_seconds("paper-two-link"))
     load0 = os.getloadavg()[0]
+    probe0 = probe()
     ctrl = tvadapt.make_controller("paper-two-link")
     N = ref.t.shape[0]
     lat = np.empty((passes, N))
@@ -235,12 +236,16 @@ def step_latency(ref=None, passes: int = 10):
             empty(F, I, S, C, t, qk, dqk, tau)
             floor[k] = pcns() - t0
     pf = np.percentile(floor, [50, 99]) / 1e3
+    rate, gap = clock_gaps()
     print(f"\nstep from Python (paper-two-link, compiled = {ctrl.compiled}, the {N} samples of the 10 s run replayed "
           f"{passes - 1} times after a warm-up pass, {lat.shape[0]} calls timed): "
           f"median {p[0]:.2f} us, p99 {p[1]:.2f} us (target <= 5), p99.9 {p[2]:.2f} us (target <= 20), max {lat.max() / 1e3:.0f} us; "
-          f"the control period is {1e6 * ctrl.Ts:.0f} us; load average {load0:.1f} before, {os.getloadavg()[0]:.1f} after")
+          f"the control period is {1e6 * ctrl.Ts:.0f} us; load average {load0:.1f} before, {os.getloadavg()[0]:.1f} after; "
+          f"machine probe {probe0:.1f} ms before, {probe():.1f} ms after (a fixed loop of 2 M sines: lower is a faster phase)")
     if flat:
         print(f"  an empty compiled function with the same arguments (dispatch and unboxing alone): median {pf[0]:.2f} us, p99 {pf[1]:.2f} us")
+    print(f"  the machine itself: a loop reading the clock saw {rate:.0f} gaps > 20 us per second (median {gap:.0f} us); a call of "
+          f"{p[0]:.2f} us is hit by one with probability about {100 * rate * p[0] * 1e-6:.3f} % (p99.9 <= 20 us needs < 0.1 %)")
     ctrl.reset()
     q, dq = np.zeros(2), np.ones(2)  # a frozen arm: the estimates run into their sets' boundary
     for k in range(500):
@@ -265,13 +270,60 @@ def step_latency(ref=None, passes: int = 10):
     return p
 
 
+@numba.njit(cache=False)
+def _probe_loop(n):
+    s = 0.0
+    for i in range(n):
+        s += math.sin(i * 1e-3)
+    return s
+
+
+def probe() -> float:
+    """The machine's speed now: a fixed compiled loop (2 M sines), best of 5, in ms.
+
+    The development machine is a virtual one whose speed moves by itself: in one session this
+    loop took 18-28 ms, from one process to the next, on an otherwise idle machine, and the step's
+    median moved with it (2.3 against 3.6-4.3 us, docs/engine.md). Printed beside the timings so
+    that a slow phase shows as one."""
+    _probe_loop(10)
+    best = math.inf
+    for _ in range(5):
+        t = time.perf_counter()
+        _probe_loop(2_000_000)
+        best = min(best, time.perf_counter() - t)
+    return 1e3 * best
+
+
+def clock_gaps(seconds: float = 0.5, threshold_ns: int = 20_000):
+    """The machine's own interruptions: a Python loop doing nothing but read the clock for ``seconds``;
+    returns (gaps longer than ``threshold_ns`` per second, their median length in us).
+
+    Any code is delayed by them (the kernel's timer tick, CONFIG_HZ = 250 on the development machine,
+    other vCPUs' interrupts, the host preempting the virtual machine): a call lasting d seconds is hit
+    by one with probability about rate * d, so a p99.9 below the threshold needs rate * d < 0.1 %."""
+    pc = time.perf_counter_ns
+    n = 1 << 20
+    ts = np.empty(n, dtype=np.int64)
+    end = pc() + int(seconds * 1e9)
+    k = 0
+    while k < n:
+        ts[k] = pc()
+        if ts[k] > end:
+            break
+        k += 1
+    d = np.diff(ts[:k])
+    dur = (ts[k - 1] - ts[0]) / 1e9
+    big = d[d > threshold_ns]
+    return big.size / dur, (float(np.median(big)) / 1e3 if big.size else 0.0)
+
+
 def met(ok: bool) -> str:
     return "met" if ok else "NOT MET"
 
 
 def main():
     print(f"tvadapt {tvadapt.__version__}, numba {numba.__version__}, numpy {np.__version__}, {os.cpu_count()} cores; "
-          f"load average {os.getloadavg()[0]:.1f}\n")
+          f"load average {os.getloadavg()[0]:.1f}; machine probe {probe():.1f} ms (a fixed loop of 2 M sines)\n")
     two, one = ten_seconds("paper-two-link"), ten_seconds("paper-single-link")
     args = handwritten_args(two)
     ref = tvadapt.simulate(two)
