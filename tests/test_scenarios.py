@@ -129,3 +129,18 @@ def test_a_scenario_built_in_python_is_validated_like_a_file():
     with pytest.raises(ScenarioError, match=r"^scenario: control.desired\[0\]: the argument of sqrt must be > 0"):
         tvadapt.make_controller(bad)
     assert tvadapt.make_controller(sc).Ts == 0.002
+
+
+def test_validate_only_designs_the_controllers_named():
+    """validate(..., only=(name,)) (a sweep's run, which runs one controller) skips the others' designs and
+    still checks the named one; the full check finds a bad gain in any controller's table."""
+    from tvadapt.scenarios.schema import Scenario, from_dict, to_dict
+    from tvadapt.scenarios.validate import validate
+    d = to_dict(tvadapt.scenario("paper-two-link"))
+    d["controllers"]["robust"]["Kv"] = [-1.0]
+    sc = from_dict(Scenario, d, "scenario")
+    validate(sc, only=(sc.controller,))
+    with pytest.raises(ScenarioError, match=r"^scenario: controllers\.robust\.Kv: every entry must be > 0"):
+        validate(sc)
+    with pytest.raises(ScenarioError, match=r"^scenario: controllers\.robust\.Kv"):
+        validate(sc, only=("robust",))

@@ -11,8 +11,11 @@ from ..models import MODELS, get_model
 from .schema import CONTROLLER_NAMES, Scenario
 
 
-def validate(sc: Scenario, where: str = "scenario") -> None:
-    """Raise ScenarioError (one line, naming the key) on the first problem found."""
+def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None = None) -> None:
+    """Raise ScenarioError (one line, naming the key) on the first problem found.
+
+    ``only``: design just these controllers (a sweep's run, which runs one), not every controller the
+    scenario can run; everything else is checked the same."""
     from ..controllers.factory import build_design
     from ..plant import Plant
     from ..simulate import check_loop
@@ -73,7 +76,7 @@ def validate(sc: Scenario, where: str = "scenario") -> None:
         _check_signals(sc)
         plant = Plant.from_spec(p)
         _check_inertia(plant, sc.loop.duration, where)
-        for name in CONTROLLER_NAMES:
+        for name in CONTROLLER_NAMES if only is None else only:
             if name in NEEDS_OWN_GAINS and name != sc.controller and name not in sc.controllers:
                 continue  # checked when it runs: a scenario written before it need not carry its gains
             D = build_design(sc, name, plant)
@@ -128,12 +131,15 @@ def _check_inertia(plant, duration: float, where: str) -> None:
     rng = np.random.default_rng(0)
     ts = np.linspace(0.0, duration, 2001)
     phis = plant.phi.values(ts)
-    for k in range(0, ts.shape[0], 7):
-        q = rng.uniform(-np.pi, np.pi, plant.n)
-        M = plant.model.mass_matrix(q, phis[k])
-        if np.linalg.eigvalsh(0.5 * (M + M.T)).min() <= 0:
-            raise ScenarioError(f"{where}: plant.parameters: the mass matrix is not positive definite at "
-                                f"t = {ts[k]:.3g} s (inertias must be positive)")
+    ks = range(0, ts.shape[0], 7)
+    Ms = np.empty((len(ks), plant.n, plant.n))
+    for i, k in enumerate(ks):
+        Ms[i] = plant.model.mass_matrix(rng.uniform(-np.pi, np.pi, plant.n), phis[k])
+    low = np.linalg.eigvalsh(0.5 * (Ms + Ms.transpose(0, 2, 1))).min(axis=1)  # one batched LAPACK call, not 286
+    bad = np.flatnonzero(~(low > 0))
+    if bad.size:
+        raise ScenarioError(f"{where}: plant.parameters: the mass matrix is not positive definite at "
+                            f"t = {ts[ks[bad[0]]]:.3g} s (inertias must be positive)")
 
 
 def _warn_outside_sets(D, plant, sc) -> None:

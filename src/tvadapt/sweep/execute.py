@@ -89,7 +89,7 @@ def run_one(run_id: str, data: dict, controller: str) -> tuple[str, dict]:
         warnings.simplefilter("always")
         try:
             sc = from_dict(Scenario, data, "scenario")
-            validate(sc, "scenario")
+            validate(sc, "scenario", only=(controller or sc.controller,))  # the one controller this run runs
             result = simulate(sc, controller, progress=False)
             controlled, n = [int(j) for j in result.design.joints], result.q.shape[1]
             row = flatten(result.metrics(), controlled, n)
