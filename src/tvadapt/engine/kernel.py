@@ -611,6 +611,8 @@ def run_loop(D, L, out):
     W = W.reshape((11, n))
     WM, o = _take(A, o, 3 * n * n)
     WM = WM.reshape((3, n, n))
+    if o != arena.shape[0]:  # the layout above and the arena's size must agree (compiled code has no bounds checks)
+        raise RuntimeError("run_loop: the work arena's layout does not match its size")
     for j in range(n):
         q[j] = L.q0[j]
         dq[j] = L.dq0[j]
