@@ -37,6 +37,7 @@ class Controller:
             if numba_available() and pure_sines(design.desired):
                 try:
                     self._K = kernel_namespace(None, design.model, compiled=True)
+                    self._K.check(design_arrays(design))
                 except NotCompilable:
                     self._K = None
             if self._K is not None:
@@ -49,11 +50,16 @@ class Controller:
     def _warm_up(self) -> None:
         """Compile (or load from numba's cache) the step for float64 vectors on copies of the state, then
         forbid further compiles: an argument of another type (a strided view, an int time) then raises
-        TypeError in the dispatcher, and :meth:`step` converts it instead of compiling a new version."""
-        f = self._K.realtime_step_flat
+        TypeError in the dispatcher, and :meth:`step` converts it instead of compiling a new version.
+
+        The step is the generic kernel's entry (one compiled function for every model); the model's
+        functions are the tuple of C addresses ``self._fns`` passed with each call."""
+        K = self._K
         n = self._n
-        f(self._F, self._I, self._S.copy(), self._C.copy(), 0.0, np.zeros(n), np.zeros(n), np.empty(n))
-        f.disable_compile()
+        K.realtime_step_flat(self._F, self._I, self._S.copy(), self._C.copy(), 0.0, np.zeros(n), np.zeros(n), np.empty(n))
+        self._step = K.kernel.realtime_step_flat
+        self._fns = K.fns
+        self._step.disable_compile()
 
     @property
     def Ts(self) -> float:
@@ -96,7 +102,7 @@ class Controller:
         if K is not None and type(q) is _NDARRAY and type(dq) is _NDARRAY:
             tau = np.empty(self._n)
             try:
-                done = K.realtime_step_flat(self._F, self._I, self._S, self._C, t, q, dq, tau)
+                done = self._step(self._F, self._I, self._S, self._C, t, q, dq, tau, self._fns)
             except TypeError:  # not float64 vectors, or t not a float: converted below
                 done = 0
             if done == 1:
@@ -110,7 +116,7 @@ class Controller:
             raise ValueError(f"t, q and dq must be finite, got t = {t}, q = {q}, dq = {dq}")
         if K is not None:
             tau = np.empty(n)
-            if K.realtime_step_flat(self._F, self._I, self._S, self._C, float(t), q, dq, tau) == 1:
+            if self._step(self._F, self._I, self._S, self._C, float(t), q, dq, tau, self._fns) == 1:
                 return tau
         tau, self._state, _ = step(self.design, self._state, float(t), q, dq)
         return tau

@@ -50,14 +50,12 @@ import numpy as np
 from .assets import asset_path
 from .controllers.factory import build_design
 from .controllers.law import ControllerState, estimated_functions, init_state
-from .engine.faults import fault_tables
 from .errors import ScenarioError
 from .lyapunov import lyapunov_function
 from .plant import Plant
 from .reduction import design_view
 from .result import Result
 from .scenarios.schema import Scenario, Signal
-from .sensing import lowpass_coefficient, quantise, saturate, velocity_estimate
 from .signals import SineBank
 
 
@@ -225,8 +223,9 @@ def simulate_mujoco(scenario: Scenario, controller: str | None = None, progress:
 
 
 def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result:
-    from .engine.pack import design_arrays
-    from .simulate import check_loop, kernel_for
+    from .engine import kernel
+    from .engine.pack import design_arrays, loop_arrays
+    from .simulate import check_loop, kernel_for, state_message
 
     nsub = check_loop(scenario)
     L = scenario.loop
@@ -239,16 +238,14 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
     if L.torque_limit and len(L.torque_limit) != n:
         raise ScenarioError(f"loop.torque_limit: needs {n} entries (one per plant joint)")
     limit = np.asarray(L.torque_limit, float) if L.torque_limit else None
-    continuous = L.mode == "continuous"
     N = int(round(L.duration / Tc))
     view = design_view(plant, D)
-    alpha = lowpass_coefficient(L.velocity_cutoff, Tc)
-    cpr = 0 if continuous else L.counts_per_rev
-    diff_vel = (L.velocity == "difference") and not continuous
-    delay = 0 if continuous else L.delay
-    # the [loop] faults: validated and drawn by the engine's own function (same streams, same draws)
-    faults = fault_tables(scenario, N, n, continuous)
-    rate = faults.rate_limit * Tc if faults.rate_limit.size else None
+    # the sampled-data chain's stages (sensing, actuation, the state checks) are the engine's own functions
+    # (tvadapt.engine.kernel.sense / actuate / state_status, run by Python here) on the engine's loop arrays:
+    # the same settings, fault draws and desired trajectory as the built-in loop, stage for stage
+    LA = loop_arrays(scenario, plant, D, nsub, limit)
+    if LA.N != N or LA.Tc != Tc:  # pragma: no cover - both are the controller's period
+        raise RuntimeError("simulate_mujoco: the engine's loop arrays disagree with the MuJoCo loop's period")
 
     log = {k: np.full((N, w), np.nan) for k, w in dict(
         q=n, dq=n, q_meas=n, dq_meas=n, qd=nc, dqd=nc, tau=n, tau_cmd=n, robust=nc, s=nc,
@@ -259,30 +256,20 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
     t0_log = np.zeros(N)
     K = kernel_for(plant.model, D.model, engine)
     A = design_arrays(D)
-    grid = np.arange(N + D.lookahead) * Tc  # lookahead: the law reads the desired trajectory k samples ahead
-    qd_tab, dqd_tab, ddqd_tab = (np.ascontiguousarray(D.desired.values(grid, o)) for o in (0, 1, 2))
+    qd_tab, dqd_tab, ddqd_tab = LA.qd_tab, LA.dqd_tab, LA.ddqd_tab
     tau_cmd_buf, s_buf, robust_buf = np.empty(n), np.empty(nc), np.empty(nc)
     mj.reset(plant.q0, plant.dq0)
     mj.tabulate(0.0, N * nsub)
     q, dq = plant.q0.copy(), plant.dq0.copy()
     state = init_state(D)
-    q_prev = quantise(q, cpr)
-    v_filt = dq.copy()
-    pending = [np.zeros(n)] * delay
+    q_meas, dq_meas, q_prev, v_filt = np.empty(n), np.empty(n), np.empty(n), dq.copy()
+    pending, head = np.zeros((max(LA.delay, 1), n)), 0
     tau_app = np.zeros(n)  # before the first sample the actuator holds 0
     status, message, done = "ok", "", N
     t_wall = time.monotonic()
     for k in range(N):
         t = k * Tc
-        q_meas = quantise(q, cpr)
-        if faults.position_faults:
-            q_meas = q_meas + faults.noise[k] + faults.spikes[k]
-        if diff_vel:
-            dq_meas = velocity_estimate(q_meas, q_prev, v_filt, Tc, alpha) if k > 0 else v_filt
-            v_filt = dq_meas
-        else:
-            dq_meas = dq.copy()
-        q_prev = q_meas
+        kernel.sense(LA, k, q, dq, q_meas, dq_meas, q_prev, v_filt)
         phi_hat, d_hat = estimated_functions(D, state.theta, state.count * Tc)
         theta_before, t0_before = state.theta, state.t0
         kd = k + D.lookahead
@@ -290,24 +277,13 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
                                                q_meas, dq_meas, tau_cmd_buf, s_buf, robust_buf)
         state = ControllerState(theta, int(count), float(t_start))
         tau_cmd = tau_cmd_buf.copy()
-        # actuator: delay, drop-out (the last applied torque held), saturation, slew rate (as tvadapt.engine.kernel)
-        if delay:
-            pending.append(tau_cmd)
-            late = pending.pop(0)
-        else:
-            late = tau_cmd
-        prev = tau_app
-        if not faults.dropout[k]:
-            tau_app = late
-        tau_app = saturate(tau_app, limit)
-        if rate is not None:
-            tau_app = np.clip(tau_app, prev - rate, prev + rate)
+        head = kernel.actuate(LA, k, tau_cmd, pending, head, tau_app)
         if not (np.all(np.isfinite(tau_app)) and np.all(np.isfinite(state.theta))):
             status, message, done = "diverged", f"non-finite torque or estimate at t = {t:.6g} s: tau = {tau_app}", k + 1
-            received = tau_app
+            received = tau_app.copy()
             q_next = dq_next = None
         else:
-            q_next, dq_next, received = mj.advance(k, tau_app, nsub)
+            q_next, dq_next, received = mj.advance(k, tau_app.copy(), nsub)
         row = dict(q=q, dq=dq, q_meas=q_meas, dq_meas=dq_meas, qd=qd_tab[k], dqd=dqd_tab[k], tau=received,
                    tau_cmd=tau_cmd, robust=robust_buf, s=s_buf, theta=theta_before, phi_hat=phi_hat, d_hat=d_hat)
         if view is not None:
@@ -318,16 +294,10 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
         if status != "ok":
             break
         q, dq = q_next, dq_next
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
-            status, message, done = "diverged", f"non-finite state at t = {t + Tc:.6g} s: q = {q}, dq = {dq}", k + 1
-            break
-        if faults.position_limit.size and np.any(np.abs(q) > faults.position_limit):
-            status, done = "diverged", k + 1
-            message = f"position beyond loop.position_limit = {faults.position_limit} rad at t = {t + Tc:.6g} s: q = {q}"
-            break
-        if faults.velocity_limit.size and np.any(np.abs(dq) > faults.velocity_limit):
-            status, done = "diverged", k + 1
-            message = f"velocity beyond loop.velocity_limit = {faults.velocity_limit} rad/s at t = {t + Tc:.6g} s: dq = {dq}"
+        code = kernel.state_status(LA, q, dq)
+        if code != kernel.OK:
+            done = k + 1
+            status, message = "diverged", state_message(code, done, Tc, q, dq, LA)
             break
     times = np.arange(done) * Tc
     log = {k: v[:done] for k, v in log.items()}

@@ -134,14 +134,19 @@ def _status(code: int, done: int, Tc: float, out, LA) -> tuple[str, str]:
     if code == kernel.OK:
         return "ok", ""
     t = (done - 1) * Tc
-    q, dq = out.q_end, out.dq_end
     if code == kernel.NONFINITE_TORQUE:
         return "diverged", f"non-finite torque or estimate at t = {t:.6g} s: tau = {out.tau[done - 1]}"
+    return "diverged", state_message(code, done, Tc, out.q_end, out.dq_end, LA)
+
+
+def state_message(code: int, done: int, Tc: float, q, dq, LA) -> str:
+    """Why the state after sample ``done - 1`` ended the run (a ``kernel.state_status`` code), with the time and values."""
+    t = done * Tc
     if code == kernel.NONFINITE_STATE:
-        return "diverged", f"non-finite state at t = {t + Tc:.6g} s: q = {q}, dq = {dq}"
+        return f"non-finite state at t = {t:.6g} s: q = {q}, dq = {dq}"
     if code == kernel.POSITION_LIMIT:
-        return "diverged", f"position beyond loop.position_limit = {LA.position_limit} rad at t = {t + Tc:.6g} s: q = {q}"
-    return "diverged", f"velocity beyond loop.velocity_limit = {LA.velocity_limit} rad/s at t = {t + Tc:.6g} s: dq = {dq}"
+        return f"position beyond loop.position_limit = {LA.position_limit} rad at t = {t:.6g} s: q = {q}"
+    return f"velocity beyond loop.velocity_limit = {LA.velocity_limit} rad/s at t = {t:.6g} s: dq = {dq}"
 
 
 def _progress(frac: float, elapsed: float, end: bool = False) -> None:

@@ -1,31 +1,29 @@
-"""Specialise the kernel on a model pair, compiled by numba (cached on disk) or run by Python.
+"""The generic kernel, compiled once per installation, and the engine for a model pair.
 
-numba binds the globals of a compiled function when it compiles it, so the kernel is specialised
-on a (plant model, design model) pair by executing its functions in a namespace of their own:
-every plain function of the core modules (Taylor basis, projection, law, friction regressor,
-reduction, kernel) is cloned with that namespace as its globals, ``pm_*``/``dm_*`` bound to the
-models' own functions (themselves cloned with the rest of their module), and, when compiling,
-each clone wrapped in ``numba.njit``. Run by Python, the very same clones are the uncompiled
-path: one numerical core.
+The kernel (:mod:`tvadapt.engine.kernel` with the core modules it calls: the law, the projection,
+the Taylor basis, the friction regressor, the two-link reduction) takes the model functions as
+an argument (:mod:`tvadapt.engine.fnptr`), so it is compiled once, whatever the model, and cached
+on disk; each model is compiled on its own (:mod:`tvadapt.engine.models`, about a second).
+
+numba compiles a function's globals when it compiles the function, so the compiled kernel is the
+core modules' plain functions cloned into one namespace and each clone wrapped in ``numba.njit``.
+Run by Python, the kernel is those very functions, unwrapped: one numerical core.
 
 On-disk cache: numba caches a function next to the file its code comes from, keyed by that
 file's time stamp, and does not notice a change in the functions it calls. The entry points
-are therefore defined in a small generated file per model pair,
-``<cache>/engine/loop_<plant>__<design>_<key>.py``, whose name carries a hash of the sources of
-every module involved (kernel, core, models) and of the numba, NumPy and Python versions; any
-change gives a new file and a fresh compile, an unchanged one loads in a fraction of a second
-in a new process. ``<cache>`` is :func:`tvadapt.cache.cache_root`.
+are therefore defined in a small generated file ``<cache>/engine/kernel_<key>.py`` whose name
+carries a hash of the sources of every module compiled into the kernel and of the numba, NumPy
+and Python versions: any change gives a new file and a fresh compile, an unchanged one loads in a
+fraction of a second in a new process. ``<cache>`` is :func:`tvadapt.cache.cache_root`.
 """
 
 from __future__ import annotations
 
-import ast
 import hashlib
 import inspect
 import os
 import platform
 import sys
-import textwrap
 import types
 from pathlib import Path
 
@@ -35,37 +33,20 @@ from .. import projection, reduction, taylor
 from ..cache import cache_root
 from ..controllers import core
 from ..models import base, two_link
-from . import borrow, faults, kernel, pack
+from . import borrow, faults, fnptr, kernel, models, notice, pack
+from .models import NotCompilable, model_functions
 
-# model-independent modules, each calling only its own functions: compiled once, cached by numba
-# next to their own files (their time stamps key their caches)
-SHARED_MODULES = (taylor, projection, core, base)
-# per model pair: the loop, the reduction (which calls the two-link model's link-1 functions)
-CORE_MODULES = SHARED_MODULES + (two_link, reduction, kernel)
-_SHARED: dict = {}
-# kernel functions that take the Design or loop struct: passing a struct of ~40 arrays to a compiled call costs a
-# reference-count update per array, so these are inlined into their callers (measured: docs/engine.md)
-INLINE = ("realtime_step", "design_view", "state_view", "_fvec", "_fmat", "_ivec", "_fsc", "_isc",
-          "control_step", "control_step_into", "interval_reset_into", "_take",
-          "residues", "interval_reset", "estimated_functions", "rk4_substep", "plant_acceleration", "solve_small", "power",
-          "reexpansion_drift", "smooth_polynomial")
-# the core modules' per-sample functions, inlined into the specialised kernel too: a compiled call costs a
-# reference-count update per array argument (the law and the projection pass many), which numba prunes once
-# inlined (measured: docs/engine.md). Their rare paths (a point outside its projection set, groups not stored
-# contiguously) stay calls to the shared functions, compiled once and cached.
-INLINE_CORE = ("basis", "basis_integral_into", "taylor_shift_into",
-               "qpower", "projection_function", "smooth_projection_into", "metric_projection_into", "project_step_into",
-               "clip_to_set_into", "_contiguous",
-               "tracking_errors_into", "design_regressor", "robust_gain", "switching", "law_torque_into", "law_increment_into",
-               "friction_regressor_into")
-MODEL_FUNCTIONS = ("mass_matrix", "coriolis_matrix", "gravity", "regressor", "inertia_regressor")
-ENTRIES = ("run_loop", "realtime_step", "realtime_step_flat", "control_step")
+# every module compiled into the kernel, in the order their functions are cloned
+KERNEL_MODULES = (taylor, projection, core, base, two_link, reduction, kernel)
+# kernel functions that take the Design or loop struct, inlined into their callers (numba IR): a call passing a struct
+# of ~40 arrays costs a reference-count test per array (docs/engine.md measures what it saves and costs)
+INLINE = ("design_view", "state_view", "_fvec", "_fmat", "_ivec", "_fsc", "_isc", "_take")
+ENTRIES = ("run_loop", "realtime_step_flat", "control_step", "interval_reset")
 
-_NAMESPACES: dict = {}
+_KERNELS: dict = {}
+_ENGINES: dict = {}
 
-
-class NotCompilable(Exception):
-    """The model's functions are not plain functions numba can compile (e.g. they call a C++ library)."""
+__all__ = ["NotCompilable", "cache_dir", "engine_for", "generic_kernel", "kernel_namespace", "numba_available"]
 
 
 def numba_available() -> bool:
@@ -82,19 +63,6 @@ def cache_dir() -> Path:
     return cache_root() / "engine"
 
 
-def model_functions(model, compiled: bool = True) -> dict:
-    """The model's five functions; to compile, they must be plain Python functions (the model contract)."""
-    fns = {}
-    for name in MODEL_FUNCTIONS:
-        f = getattr(model, name, None)
-        if compiled and not inspect.isfunction(f):
-            raise NotCompilable(f"model {model.name!r}: {name} is not a plain function, so it cannot be compiled")
-        if not callable(f):
-            raise TypeError(f"model {model.name!r}: {name} is not callable")
-        fns[name] = f
-    return fns
-
-
 def _clone_module(mod, ns: dict, jit) -> None:
     """Copy ``mod``'s globals into ``ns``, its plain functions cloned to resolve their globals in ``ns``."""
     for name, v in vars(mod).items():
@@ -105,138 +73,31 @@ def _clone_module(mod, ns: dict, jit) -> None:
             f.__kwdefaults__ = v.__kwdefaults__
             f.__qualname__ = v.__qualname__
             f.__doc__ = v.__doc__
-            ns[name] = jit(f) if jit else f
+            ns[name] = jit(f, name) if jit else f
         elif name not in ns:
             ns[name] = v
 
 
-def _shared_namespace(mod, compiled: bool) -> dict:
-    """A model-independent module's functions, compiled with numba's on-disk cache (or plain)."""
-    key = (mod.__name__, compiled)
-    if key not in _SHARED:
-        jit = None
-        if compiled:
-            import numba
-            jit = numba.njit(cache=True, fastmath=False, error_model="numpy")
-        module = _module(f"tvadapt.engine._shared_{_safe(mod.__name__)}_{'compiled' if compiled else 'python'}")
-        _clone_module(mod, module.__dict__, jit)
-        _SHARED[key] = {k: v for k, v in module.__dict__.items() if not k.startswith("__")}
-    return _SHARED[key]
-
-
-def _alloc_kind(node):
-    """'empty' or 'zeros' for a call ``np.empty(...)``/``np.zeros(...)``, else None."""
-    if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr in ("empty", "zeros")
-            and isinstance(node.func.value, ast.Name) and node.func.value.id in ("np", "numpy")):
-        return node.func.attr
-    return None
-
-
-def into_source(f) -> str:
-    """Source of ``<f>_into(*args, _out)``: ``f`` writing its result into ``_out`` instead of allocating it.
-
-    The model contract's functions allocate their result (``X = np.empty(shape)``, fill it, ``return
-    X``; or ``return np.zeros(shape)``); a compiled allocation costs about as much as the arithmetic of
-    a 2x2 model, so the loop calls this form with preallocated arrays. The rewrite is mechanical (the
-    allocation becomes ``X = _out``, plus ``_out.fill(0.0)`` for ``zeros``) and keeps every other
-    statement; a function of any other form gets a wrapper that copies its result into ``_out``.
-    """
-    src = textwrap.dedent(inspect.getsource(f))
-    fn = ast.parse(src).body[0]
-    args = ", ".join(a.arg for a in fn.args.args)
-    wrapper = f"def {f.__name__}_into({args}, _out):\n    _out[:] = {f.__name__}({args})\n    return _out\n"
-    if not isinstance(fn, ast.FunctionDef) or fn.decorator_list or fn.args.vararg or fn.args.kwarg or fn.args.kwonlyargs:
-        return wrapper
-    body, ret = fn.body, fn.body[-1]
-    if not isinstance(ret, ast.Return) or ret.value is None or sum(isinstance(n, ast.Return) for n in ast.walk(fn)) != 1:
-        return wrapper
-    if _alloc_kind(ret.value) == "zeros":
-        fn.body = body[:-1] + ast.parse("_out.fill(0.0)\nreturn _out").body
-    elif isinstance(ret.value, ast.Name):
-        name = ret.value.id
-        binds = [n for n in ast.walk(fn) if isinstance(n, ast.Name) and n.id == name and isinstance(n.ctx, ast.Store)]
-        top = [i for i, st in enumerate(body) if isinstance(st, ast.Assign) and len(st.targets) == 1
-               and isinstance(st.targets[0], ast.Name) and st.targets[0].id == name and _alloc_kind(st.value)]
-        if len(binds) != 1 or len(top) != 1:
-            return wrapper
-        i = top[0]
-        kind = _alloc_kind(body[i].value)
-        fn.body = body[:i] + ast.parse(f"{name} = _out" + ("\n_out.fill(0.0)" if kind == "zeros" else "")).body + body[i + 1:]
-    else:
-        return wrapper
-    fn.name = f"{f.__name__}_into"
-    fn.args.args.append(ast.arg(arg="_out"))
-    return ast.unparse(ast.fix_missing_locations(fn)) + "\n"
-
-
-def _model_namespace(fns: dict, jit) -> dict:
-    """The five model functions (and their ``_into`` forms), each resolving its module's globals
-    (helpers included) in a clone of the module."""
-    out = {}
-    for name, f in fns.items():
-        if not inspect.isfunction(f):  # a method or other callable: run by Python as it is
-            out[name] = f
-            out[name + "_into"] = _into_wrapper(f)
-            continue
-        mod = sys.modules[f.__module__]
-        module = _module(f"tvadapt.engine._model_{_safe(mod.__name__)}_{'compiled' if jit else 'python'}")
-        ns = module.__dict__
-        _clone_module(mod, ns, jit)
-        if f.__name__ not in ns:
-            raise NotCompilable(f"model function {name} is not a module-level function of {mod.__name__}")
-        out[name] = ns[f.__name__]
-        try:
-            src = into_source(f)
-        except (OSError, TypeError, SyntaxError):
-            raise NotCompilable(f"model function {name}: no source") from None
-        _exec_generated(_generated_file(f"into_{_safe(mod.__name__)}_{f.__name__}", src), ns)
-        g = ns[f"{f.__name__}_into"]
-        # inlined into the RK4 stages and the law (numba IR): the generated forms are short and a call per stage
-        # costs a reference-count update per array argument (measured: docs/engine.md)
-        out[name + "_into"] = ns[f"{f.__name__}_into"] = numba_inline(g) if jit else g
-    return out
-
-
-def numba_inline(f):
-    """``f`` compiled by numba and inlined into its compiled callers (numba IR)."""
+def kernel_key() -> str:
+    """A hash of every source compiled into the kernel and of the compiler's versions."""
     import numba
-    return numba.njit(inline="always", fastmath=False, error_model="numpy")(f)
-
-
-def _into_wrapper(f):
-    def into(*args):
-        out = args[-1]
-        out[:] = f(*args[:-1])
-        return out
-    return into
-
-
-def _source_key(plant_fns: dict, design_fns: dict) -> str:
     h = hashlib.sha256()
-    mods = {m.__name__: m for m in CORE_MODULES + (pack, faults, borrow, sys.modules[__name__])}
-    for f in list(plant_fns.values()) + list(design_fns.values()):
-        mods[f.__module__] = sys.modules[f.__module__]
-    for name in sorted(mods):
-        try:
-            src = inspect.getsource(mods[name])
-        except (OSError, TypeError):
-            raise NotCompilable(f"module {name}: no source to key the compiled cache on") from None
-        h.update(name.encode())
-        h.update(src.encode())
-    import numba
+    for mod in sorted(KERNEL_MODULES + (pack, faults, borrow, fnptr, sys.modules[__name__]), key=lambda m: m.__name__):
+        h.update(mod.__name__.encode())
+        h.update(Path(inspect.getfile(mod)).read_bytes())
     h.update(f"{numba.__version__} {np.__version__} {sys.version} {platform.machine()}".encode())
     return h.hexdigest()[:16]
 
 
-def _entry_file(label: str, key: str, params: dict) -> Path:
+def _entry_file(key: str, params: dict) -> Path:
     """The generated file that hosts the cached entry points (written once, atomically)."""
     d = cache_dir()
     d.mkdir(parents=True, exist_ok=True)
-    path = d / f"loop_{label}_{key}.py"
+    path = d / f"kernel_{key}.py"
     if path.exists():
         return path
-    lines = [f'"""Generated by tvadapt.engine.build: the compiled loop for {label}; key {key}.',
-             "", "Executed in the namespace of the specialised kernel (whose functions these call); do not edit.", '"""', ""]
+    lines = [f'"""Generated by tvadapt.engine.build: the entry points of the compiled kernel; key {key}.',
+             "", "Executed in the namespace of the kernel (whose functions these call); do not edit.", '"""', ""]
     for name, args in params.items():
         lines += [f"def entry_{name}({args}):", f"    return {name}({args})", "", ""]
     from ..result import write_text_atomic
@@ -244,69 +105,126 @@ def _entry_file(label: str, key: str, params: dict) -> Path:
     return path
 
 
-def kernel_namespace(plant_model, design_model, compiled: bool) -> types.SimpleNamespace:
-    """The kernel's entry points specialised on the two models: compiled (cached) or Python."""
-    plant_model = plant_model or design_model
-    key = (type(plant_model), plant_model.name, type(design_model), design_model.name, compiled)
-    got = _NAMESPACES.get(key)
+def generic_kernel(compiled: bool) -> types.SimpleNamespace:
+    """The kernel's entry points (:data:`ENTRIES`), compiled by numba (cached on disk) or the plain functions.
+
+    Each entry takes ``fns`` (the model functions) as an argument, so this is one object for every model."""
+    got = _KERNELS.get(compiled)
     if got is not None:
         return got
-    pf = model_functions(plant_model, compiled)
-    dfn = model_functions(design_model, compiled)
-    jit = None
-    if compiled:
-        import numba
-        jit = numba.njit(cache=False, fastmath=False, error_model="numpy")
-    label = f"{_safe(plant_model.name)}__{_safe(design_model.name)}"
+    if not compiled:
+        out = types.SimpleNamespace(compiled=False, **{name: getattr(kernel, name) for name in ENTRIES})
+        out.estimated_functions = kernel.estimated_functions
+        _KERNELS[compiled] = out
+        return out
+    import numba
+    borrow.register()
+    fnptr.register()
+    opts = dict(fastmath=False, error_model="numpy")
+
+    def jit(f, name):
+        return numba.njit(inline="always", **opts)(f) if name in INLINE else numba.njit(**opts)(f)
+
     # the namespace is a registered module's dict: numba's cache re-imports it by name on loading
-    ns = _module(f"tvadapt.engine._specialised_{label}_{'compiled' if compiled else 'python'}").__dict__
-    for mod in SHARED_MODULES:
-        ns.update(_shared_namespace(mod, compiled))
-    for mod in (two_link, reduction, kernel):
+    ns = _module("tvadapt.engine._kernel_compiled").__dict__
+    for mod in KERNEL_MODULES:
         _clone_module(mod, ns, jit)
-    if compiled:  # inlined into their callers (numba IR): no call boundary for the design/loop structs
-        import numba
-        borrow.register()
-        for name in INLINE:
-            ns[name] = numba.njit(inline="always", fastmath=False, error_model="numpy")(ns[name].py_func)
-        for name in INLINE_CORE:  # re-cloned to resolve in ns: what they call is inlined too, or the shared (cached) function
-            f = ns[name].py_func
-            ns[name] = numba.njit(inline="always", fastmath=False, error_model="numpy")(
-                types.FunctionType(f.__code__, ns, name, f.__defaults__, f.__closure__))
-    pm = _model_namespace(pf, jit)
-    dm = _model_namespace(dfn, jit)
-    ns.update(pm_mass_matrix=pm["mass_matrix"], pm_coriolis_matrix=pm["coriolis_matrix"], pm_gravity=pm["gravity"],
-              dm_mass_matrix=dm["mass_matrix"], dm_regressor=dm["regressor"], dm_inertia_regressor=dm["inertia_regressor"],
-              pm_mass_matrix_into=pm["mass_matrix_into"], pm_coriolis_matrix_into=pm["coriolis_matrix_into"],
-              pm_gravity_into=pm["gravity_into"], dm_mass_matrix_into=dm["mass_matrix_into"], dm_regressor_into=dm["regressor_into"],
-              dm_inertia_regressor_into=dm["inertia_regressor_into"])
-    entries = {}
-    if compiled:
-        import numba
-        params = {name: ", ".join(inspect.signature(getattr(kernel, name)).parameters) for name in ENTRIES}
-        path = _entry_file(label, _source_key(pf, dfn), params)
-        _exec_generated(path, ns)
-        for name in ENTRIES:
-            entries[name] = numba.njit(cache=True, fastmath=False, error_model="numpy")(ns[f"entry_{name}"])
-    else:
-        entries = {name: ns[name] for name in ENTRIES + ("interval_reset", "estimated_functions")}
-    out = types.SimpleNamespace(compiled=compiled, **entries)
-    _NAMESPACES[key] = out
+    key = kernel_key()
+    params = {name: ", ".join(inspect.signature(getattr(kernel, name)).parameters) for name in ENTRIES}
+    path = _entry_file(key, params)
+    exec(compile(path.read_text(), str(path), "exec"), ns)
+    entries = {name: numba.njit(cache=True, **opts)(ns[f"entry_{name}"]) for name in ENTRIES}
+    out = types.SimpleNamespace(compiled=True, path=path, key=key, **entries)
+    out.estimated_functions = kernel.estimated_functions
+    _KERNELS[compiled] = out
     return out
 
 
-def _generated_file(stem: str, src: str) -> Path:
-    """``src`` (generated here from a model's own source, never from scenario text) in the cache, named by its hash."""
-    from ..result import write_text_atomic
-    path = cache_dir() / f"{stem}_{hashlib.sha256(src.encode()).hexdigest()[:16]}.py"
-    if not path.exists():
-        write_text_atomic(path, src)
-    return path
+def kernel_is_cached(K) -> bool:
+    """True if numba's cache holds a compiled entry point of ``K`` (a first run then only loads it)."""
+    return any((K.path.parent / "__pycache__").glob(f"{K.path.stem}.entry_*.nbi"))
 
 
-def _exec_generated(path: Path, ns: dict) -> None:
-    """Execute a file this module generated (the kernel's entry points, a model's ``_into`` forms) into ``ns``."""
-    exec(compile(path.read_text(), str(path), "exec"), ns)
+class Engine:
+    """The kernel and a (plant model, design model) pair's functions: what a loop or a controller runs.
+
+    ``run_loop``, ``control_step``, ``interval_reset`` and ``realtime_step_flat`` are the kernel's
+    entries with the pair's functions (``fns``) passed. A first call of a compiled entry compiles it
+    (once per installation) or loads it from numba's cache, with a line on stderr when that takes
+    longer than a second (:mod:`tvadapt.engine.notice`)."""
+
+    def __init__(self, K, fns: tuple, plant: models.ModelFunctions, design: models.ModelFunctions):
+        self.kernel = K
+        self.fns = fns
+        self.plant = plant
+        self.design = design
+        self.compiled = K.compiled
+        self._warm: set = set()
+
+    def _entry(self, name: str):
+        f = getattr(self.kernel, name)
+        if not self.compiled or name in self._warm:
+            return f
+        self._warm.add(name)
+        return _Announced(f, name, self.kernel)
+
+    def check(self, D, L=None) -> None:
+        """The arrays' shapes against the models' (the compiled model functions have their shapes built in)."""
+        nc, m = D.joints.shape[0], D.order_phi.shape[0]
+        if (nc, m) != (self.design.n, self.design.m):
+            raise ValueError(f"design model {self.design.name!r}: has n = {self.design.n}, m = {self.design.m}; "
+                             f"the design has {nc} controlled joints and {m} parameters")
+        if L is not None and (L.q0.shape[0], L.phi_tab.shape[1]) != (self.plant.n, self.plant.m):
+            raise ValueError(f"plant model {self.plant.name!r}: has n = {self.plant.n}, m = {self.plant.m}; "
+                             f"the loop has {L.q0.shape[0]} joints and {L.phi_tab.shape[1]} parameters")
+
+    def run_loop(self, D, L, out):
+        self.check(D, L)
+        return self._entry("run_loop")(D, L, out, self.fns)
+
+    def control_step(self, D, *args):
+        return self._entry("control_step")(D, self.fns, *args)
+
+    def interval_reset(self, D, theta):
+        return self._entry("interval_reset")(D, theta)
+
+    def realtime_step_flat(self, F, I, S, C, t, q, dq, tau_out):
+        return self._entry("realtime_step_flat")(F, I, S, C, t, q, dq, tau_out, self.fns)
+
+    def estimated_functions(self, D, theta, tau_, phi_hat, d_hat):
+        return kernel.estimated_functions(D, theta, tau_, phi_hat, d_hat)
+
+
+class _Announced:
+    """A compiled entry's first call, inside :func:`tvadapt.engine.notice.compiling` (a compile says so)."""
+
+    def __init__(self, f, name, K):
+        self.f, self.name, self.K = f, name, K
+
+    def __call__(self, *args):
+        if self.f.signatures:  # already compiled or loaded in this process for some types
+            return self.f(*args)
+        with notice.compiling(f"tvadapt's kernel ({self.name}, once per installation)", self.K.path.parent,
+                              not kernel_is_cached(self.K)):
+            return self.f(*args)
+
+
+def engine_for(plant_model, design_model, compiled: bool) -> Engine:
+    """The engine for a model pair (``plant_model`` None: the design model's own plant), compiled or run by Python.
+
+    Raises :class:`NotCompilable` when ``compiled`` and a model's functions cannot be compiled."""
+    plant_model = plant_model or design_model
+    pm = model_functions(plant_model, compiled)
+    dm = pm if design_model is plant_model else model_functions(design_model, compiled)
+    got = _ENGINES.get((pm, dm))
+    if got is None:
+        fns = (pm.mass_matrix, pm.coriolis_matrix, pm.gravity, dm.mass_matrix, dm.regressor, dm.inertia_regressor)
+        got = _ENGINES[(pm, dm)] = Engine(generic_kernel(compiled), fns, pm, dm)
+    return got
+
+
+# the name the rest of tvadapt has used for the engine of a pair
+kernel_namespace = engine_for
 
 
 def _module(name: str) -> types.ModuleType:
@@ -316,7 +234,3 @@ def _module(name: str) -> types.ModuleType:
         module = types.ModuleType(name)
         sys.modules[name] = module
     return module
-
-
-def _safe(name: str) -> str:
-    return "".join(c if c.isalnum() else "_" for c in name)

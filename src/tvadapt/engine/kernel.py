@@ -6,12 +6,14 @@ only the loop around them (plant RK4 substeps with the Coulomb sign frozen per s
 sensing, delay, saturation, faults, interval resets, logging). ``tvadapt.controllers.law.step``
 is :func:`control_step` run by Python.
 
-The model functions are *not* imported here: :mod:`tvadapt.engine.build` executes these
-functions in a namespace that binds ``pm_*`` (the plant's model) and ``dm_*`` (the design
-model) to the model's own plain functions, numba-compiled or not. The placeholders below only
-name them. Rules that keep the compiled and the Python runs bitwise identical: scalar loops in a
-fixed order (no BLAS ``@``), float exponents in ``**`` (numba turns an integer exponent into
-repeated multiplication, Python calls ``pow``), ``np.rint`` for rounding, no ``fastmath``.
+The model functions are *not* imported here: every function that needs them takes ``fns``, the
+tuple of the plant model's and the design model's functions (:data:`tvadapt.engine.fnptr.MODEL_SLOTS`),
+and calls them through :mod:`tvadapt.engine.fnptr`: C addresses compiled, the functions themselves
+run by Python. The kernel is therefore one compiled function for every model.
+
+Rules that keep the compiled and the Python runs bitwise identical: scalar loops in a fixed order
+(no BLAS ``@``), float exponents in ``**`` (numba turns an integer exponent into repeated
+multiplication, Python calls ``pow``), ``np.rint`` for rounding, no ``fastmath``.
 """
 
 import math
@@ -24,19 +26,15 @@ from ..projection import PROJECT_WORK_ROWS, clip_to_set_into, project_step_into
 from ..reduction import reduced_link1
 from ..taylor import basis, basis_integral_into, taylor_shift_into
 from .borrow import borrowed, borrowed_fields, keep_alive, matrix_view
+from .fnptr import DM_INERTIA, DM_MASS, DM_REGRESSOR, PM_CORIOLIS, PM_GRAVITY, PM_MASS, call3, call4, call5
 from .pack import FLAT_HEADER, DesignArrays, RealtimeState
-
-# bound per model pair by tvadapt.engine.build (plant model: pm_, design model: dm_)
-pm_mass_matrix = pm_coriolis_matrix = pm_gravity = None
-dm_mass_matrix = dm_regressor = dm_inertia_regressor = None
-# the same functions writing into a preallocated last argument (engine.build.into_source)
-pm_mass_matrix_into = pm_coriolis_matrix_into = pm_gravity_into = None
-dm_mass_matrix_into = dm_regressor_into = dm_inertia_regressor_into = None
 
 # status codes of run_loop
 OK, NONFINITE_TORQUE, NONFINITE_STATE, POSITION_LIMIT, VELOCITY_LIMIT = 0, 1, 2, 3, 4
 # reset codes (Design.reset)
 RECENTRE, HOLD, RESTART, SMOOTH = 0, 1, 2, 3
+# (*) numba types a constant argument as a literal and compiles the callee for it: a heavy function called once
+# with a constant and once with a variable compiles twice (seconds each), so such arguments are computed
 
 
 # --------------------------------------------------------------------------------------------
@@ -109,7 +107,7 @@ def interval_reset_into(D, theta, out, W):
                     c[D.coef_order[e]] = tmp[e]
             sh = taylor_shift_into(c, D.interval, W[PROJECT_WORK_ROWS + 2, :p])
             if D.reset == SMOOTH:
-                smooth_polynomial(D, D.coef_param, D.coef_order, 0, j, p, c, sh)
+                smooth_polynomial(D, D.coef_param, D.coef_order, base - base, j, p, c, sh)  # not the literal 0 (*)
             for e in range(ncoef):
                 if D.coef_param[e] == j:
                     tmp[e] = sh[D.coef_order[e]]
@@ -220,7 +218,7 @@ def reexpansion_drift(D, theta, delta):
         delta[base + e] += v
 
 
-def control_step(D, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out, robust_out):
+def control_step(D, fns, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out, robust_out):
     """One sample of law (10) and the exact-ZOH update of (15)-(17).
 
     Fills ``tau_out`` (all plant joints), ``s_out`` and ``robust_out`` (controlled joints);
@@ -229,7 +227,8 @@ def control_step(D, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s
     """
     N = D.theta0.shape[0]
     W = np.empty(control_work_size(D.joints.shape[0], N, D.order_phi.shape[0], D.pmax))
-    return control_step_into(D, W, np.empty(N), theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out, robust_out)
+    return control_step_into(D, fns, W, np.empty(N), theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out,
+                             robust_out)
 
 
 def control_work_size(nc, N, m, p):
@@ -243,9 +242,11 @@ def _take(W, o, k):
     return W[o:o + k], o + k
 
 
-def control_step_into(D, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out, robust_out):
+def control_step_into(D, fns, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out, robust_out):
     """:func:`control_step` with its work space ``W`` (length :func:`control_work_size`) and the new estimates written
-    into ``theta_out`` (not ``theta``): no allocation when the residue window is off."""
+    into ``theta_out`` (not ``theta``): no allocation when the residue window is off.
+
+    ``fns``: the model functions (:data:`tvadapt.engine.fnptr.MODEL_SLOTS`); the law calls the design model's."""
     nc = D.joints.shape[0]
     N = D.theta0.shape[0]
     m = D.order_phi.shape[0]
@@ -290,14 +291,14 @@ def control_step_into(D, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_full, 
     # a continuously re-expanded design is always at its own origin (docs/method.md (B1))
     tau_ = (0.0 if D.reexpand else count * D.Ts) + D.lookahead * D.Ts
     if D.feedforward:
-        dm_regressor_into(qd, dqd, dqd, ddqd, Y1)
+        call5(fns[DM_REGRESSOR], qd, dqd, dqd, ddqd, Y1)
         Y2.fill(0.0)
         friction_regressor_into(dqd, dqd, Yf)
     else:
-        dm_regressor_into(q, dq, dqr, ddqr, Y1)
+        call5(fns[DM_REGRESSOR], q, dq, dqr, ddqr, Y1)
         for a in range(nc):
             x[a] = dq[a] + dqr[a]
-        dm_inertia_regressor_into(q, x, Y2)
+        call3(fns[DM_INERTIA], q, x, Y2)
         friction_regressor_into(dq, dqr if D.friction_sign_dqr else dq, Yf)
     dphi, ddphi, dd = residues(D, tau_)
     law_torque_into(s, Y1, Y2, Yf, theta, basis(tau_, D.pmax, wb), D.Kv, D.coef_param, D.coef_order, D.fric_col,
@@ -342,7 +343,7 @@ def sine_values(offset, A, w, ph, t, order, out):
         out[a] = v + offset[a] if order == 0 else v
 
 
-def realtime_step(D, R, t, q, dq, tau_out):
+def realtime_step(D, R, fns, t, q, dq, tau_out):
     """``Controller.step`` compiled: the desired trajectory at ``t`` from its sines, then the law.
 
     ``R`` holds the state (``theta``, ``count``, ``t0``) and the work arrays; returns False
@@ -357,7 +358,7 @@ def realtime_step(D, R, t, q, dq, tau_out):
     sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 0, R.qd)
     sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 1, R.dqd)
     sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 2, R.ddqd)
-    theta, count, t0 = control_step_into(D, R.work, R.theta_new, R.theta, R.count[0], R.t0[0], R.qd, R.dqd, R.ddqd, q, dq,
+    theta, count, t0 = control_step_into(D, fns, R.work, R.theta_new, R.theta, R.count[0], R.t0[0], R.qd, R.dqd, R.ddqd, q, dq,
                                          tau_out, R.s, R.robust)
     for c in range(theta.shape[0]):
         R.theta[c] = theta[c]
@@ -422,7 +423,7 @@ def state_view(S, C, D):
                          S[o + 3 * nc:o + 4 * nc], S[o + 4 * nc:o + 5 * nc], S[w:w + N], S[w + N:w + N + nw])
 
 
-def realtime_step_flat(F, I, S, C, t, q, dq, tau_out):
+def realtime_step_flat(F, I, S, C, t, q, dq, tau_out, fns):
     """:func:`realtime_step` on the flat buffers of ``engine.pack.flat_design`` / ``flat_state``.
 
     Seven arrays to unbox per call instead of ~47. Returns 1 after a step, 0 (state left) when
@@ -437,7 +438,7 @@ def realtime_step_flat(F, I, S, C, t, q, dq, tau_out):
     if q.shape[0] != n or dq.shape[0] != n or tau_out.shape[0] != n:
         return 2
     R = state_view(S, C, D)
-    return 1 if realtime_step(D, R, t, q, dq, tau_out) else 0
+    return 1 if realtime_step(D, R, fns, t, q, dq, tau_out) else 0
 
 
 # --------------------------------------------------------------------------------------------
@@ -487,23 +488,23 @@ def solve_small(M, b, out):
             out[i] = v / L[i, i]
 
 
-def plant_acceleration(q, dq, tau, sg, phi, dphi, rate, dist, friction, rhs, g, M, C, F, out):
+def plant_acceleration(fns, q, dq, tau, sg, phi, dphi, rate, dist, friction, rhs, g, M, C, F, out):
     """ddq of (1): ``M ddq = tau + d - C dq - M(q, dphi) dq - g - fv dq - fc sgn(sg)``.
 
     ``rate``: False when dphi/dt is zero throughout (the term ``M(q, dphi) dq`` is then skipped);
     ``rhs``, ``g``, ``M``, ``C``, ``F``: work arrays.
     """
     n = q.shape[0]
-    pm_mass_matrix_into(q, phi, M)
-    pm_coriolis_matrix_into(q, dq, phi, C)
-    pm_gravity_into(q, phi, g)
+    call3(fns[PM_MASS], q, phi, M)
+    call4(fns[PM_CORIOLIS], q, dq, phi, C)
+    call3(fns[PM_GRAVITY], q, phi, g)
     for a in range(n):
         cd = 0.0
         for b in range(n):
             cd += C[a, b] * dq[b]
         rhs[a] = tau[a] + dist[a] - cd
     if rate:
-        pm_mass_matrix_into(q, dphi, F)
+        call3(fns[PM_MASS], q, dphi, F)
         for a in range(n):
             fd = 0.0
             for b in range(n):
@@ -516,7 +517,7 @@ def plant_acceleration(q, dq, tau, sg, phi, dphi, rate, dist, friction, rhs, g, 
     solve_small(M, rhs, out)
 
 
-def rk4_substep(q, dq, tau, h, phi_tab, phi_step, dphi_tab, dphi_step, rate, dist_tab, dist_step, friction, row,
+def rk4_substep(fns, q, dq, tau, h, phi_tab, phi_step, dphi_tab, dphi_step, rate, dist_tab, dist_step, friction, row,
                 q_new, dq_new, W, WM):
     """Advance (q, dq) by h under a held motor torque; Coulomb sign frozen at the substep's start.
 
@@ -531,19 +532,19 @@ def rk4_substep(q, dq, tau, h, phi_tab, phi_step, dphi_tab, dphi_step, rate, dis
     M, C, F = WM[0], WM[1], WM[2]
     for a in range(n):
         sg[a] = dq[a]
-    plant_acceleration(q, dq, tau, sg, phi_tab[r0], dphi_tab[s0], rate, dist_tab[d0], friction, rhs, g, M, C, F, a1)
+    plant_acceleration(fns, q, dq, tau, sg, phi_tab[r0], dphi_tab[s0], rate, dist_tab[d0], friction, rhs, g, M, C, F, a1)
     for a in range(n):
         v2[a] = dq[a] + 0.5 * h * a1[a]
         x[a] = q[a] + 0.5 * h * dq[a]
-    plant_acceleration(x, v2, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, g, M, C, F, a2)
+    plant_acceleration(fns, x, v2, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, g, M, C, F, a2)
     for a in range(n):
         v3[a] = dq[a] + 0.5 * h * a2[a]
         x[a] = q[a] + 0.5 * h * v2[a]
-    plant_acceleration(x, v3, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, g, M, C, F, a3)
+    plant_acceleration(fns, x, v3, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, g, M, C, F, a3)
     for a in range(n):
         v4[a] = dq[a] + h * a3[a]
         x[a] = q[a] + h * v3[a]
-    plant_acceleration(x, v4, tau, sg, phi_tab[r2], dphi_tab[s2], rate, dist_tab[d2], friction, rhs, g, M, C, F, a4)
+    plant_acceleration(fns, x, v4, tau, sg, phi_tab[r2], dphi_tab[s2], rate, dist_tab[d2], friction, rhs, g, M, C, F, a4)
     for a in range(n):
         q_new[a] = q[a] + (h / 6.0) * (dq[a] + 2.0 * v2[a] + 2.0 * v3[a] + v4[a])
         dq_new[a] = dq[a] + (h / 6.0) * (a1[a] + 2.0 * a2[a] + 2.0 * a3[a] + a4[a])
@@ -561,7 +562,83 @@ def quantise_value(x, cpr):
     return np.rint(x / lsb) * lsb
 
 
-def run_loop(D, L, out):
+def sense(L, k, q, dq, q_meas, dq_meas, q_prev, v_filt):
+    """Sample k's measurement of the state (q, dq): quantised position with the position faults (noise,
+    spikes), and the measured or the differenced and low-pass filtered velocity. ``q_prev`` (the last
+    measured position) and ``v_filt`` (the filter's state) are updated. A stage of the sampled-data
+    chain: the compiled loop and the MuJoCo loop both run it."""
+    n = q.shape[0]
+    Tc = L.Tc
+    for j in range(n):
+        x = quantise_value(q[j], L.cpr)
+        if L.position_faults:
+            x = x + L.noise[k, j] + L.spikes[k, j]
+        q_meas[j] = x
+    if L.diff_vel:
+        if k > 0:
+            for j in range(n):
+                raw = (q_meas[j] - q_prev[j]) / Tc
+                v_filt[j] = L.alpha * v_filt[j] + (1.0 - L.alpha) * raw
+        for j in range(n):
+            dq_meas[j] = v_filt[j]
+    else:
+        for j in range(n):
+            dq_meas[j] = dq[j]
+    for j in range(n):
+        q_prev[j] = q_meas[j]
+
+
+def actuate(L, k, tau_cmd, pending, head, tau_app):
+    """Sample k's command ``tau_cmd`` to the torque applied over the next period, in place on ``tau_app`` (which
+    holds the torque applied over the last one): delay by ``L.delay`` samples (``pending``, a ring of rows with
+    its ``head``; the new head is returned), drop-out (the last applied torque held), saturation, slew rate.
+    A stage of the sampled-data chain: the compiled loop and the MuJoCo loop both run it."""
+    n = tau_cmd.shape[0]
+    drop = L.dropout[k]
+    for j in range(n):
+        prev = tau_app[j]  # applied over the last period (0 before the first sample)
+        if L.delay > 0:
+            late = pending[head, j]
+            pending[head, j] = tau_cmd[j]
+        else:
+            late = tau_cmd[j]
+        v = prev if drop else late
+        if L.limit.shape[0] > 0:
+            lim = L.limit[j]
+            if v < -lim:
+                v = -lim
+            elif v > lim:
+                v = lim
+        if L.rate_limit.shape[0] > 0:
+            dmax = L.rate_limit[j] * L.Tc
+            if v - prev > dmax:
+                v = prev + dmax
+            elif v - prev < -dmax:
+                v = prev - dmax
+        tau_app[j] = v
+    if L.delay > 0:
+        head = (head + 1) % L.delay
+    return head
+
+
+def state_status(L, q, dq):
+    """OK, or why the state after a period ends the run: not finite, beyond the position or the velocity limit."""
+    n = q.shape[0]
+    for j in range(n):
+        if not (math.isfinite(q[j]) and math.isfinite(dq[j])):
+            return NONFINITE_STATE
+    if L.position_limit.shape[0] > 0:
+        for j in range(n):
+            if abs(q[j]) > L.position_limit[j]:
+                return POSITION_LIMIT
+    if L.velocity_limit.shape[0] > 0:
+        for j in range(n):
+            if abs(dq[j]) > L.velocity_limit[j]:
+                return VELOCITY_LIMIT
+    return OK
+
+
+def run_loop(D, L, out, fns):
     """The closed loop over ``L.N`` samples, logging into ``out``; returns (samples done, status).
 
     Per sample k (t = k Ts): sense (quantise, faults on the reading, differenced/filtered
@@ -619,68 +696,26 @@ def run_loop(D, L, out):
         v_filt[j] = L.dq0[j]
     for c in range(N):
         theta[c] = D.theta0[c]
-    count = 0
+    count = 0 * L.N  # an int64: the literal 0 would compile control_step_into a second time, for Literal[int](0) (*)
     t0 = 0.0
     rate = L.dphi_step > 0 or np.any(L.dphi_tab != 0.0)
     status = OK
     done = L.N
     for k in range(L.N):
         # --- sensing (t = k Tc) ---
-        for j in range(n):
-            x = quantise_value(q[j], L.cpr)
-            if L.position_faults:
-                x = x + L.noise[k, j] + L.spikes[k, j]
-            q_meas[j] = x
-        if L.diff_vel:
-            if k > 0:
-                for j in range(n):
-                    raw = (q_meas[j] - q_prev[j]) / Tc
-                    v_filt[j] = L.alpha * v_filt[j] + (1.0 - L.alpha) * raw
-            for j in range(n):
-                dq_meas[j] = v_filt[j]
-        else:
-            for j in range(n):
-                dq_meas[j] = dq[j]
-        for j in range(n):
-            q_prev[j] = q_meas[j]
+        sense(L, k, q, dq, q_meas, dq_meas, q_prev, v_filt)
         # --- controller ---
         estimated_functions(D, theta, count * Tc, phi_hat, d_hat)
         t0_before = t0
         for c in range(theta.shape[0]):
             out.theta[k, c] = theta[c]
         kd = k + D.lookahead  # the tables run lookahead samples past N (engine.pack.loop_arrays)
-        new, count, t0 = control_step_into(D, Wc, theta_new, theta, count, t0, L.qd_tab[kd], L.dqd_tab[kd], L.ddqd_tab[kd],
+        new, count, t0 = control_step_into(D, fns, Wc, theta_new, theta, count, t0, L.qd_tab[kd], L.dqd_tab[kd], L.ddqd_tab[kd],
                                            q_meas, dq_meas, tau_cmd, s, robust)
         theta_new = theta
         theta = new  # the new estimates; the old buffer takes the next sample's
         # --- actuator: delay, drop-out (hold the last applied torque), saturation, slew rate ---
-        if L.delay > 0:
-            for j in range(n):
-                held = pending[head, j]
-                pending[head, j] = tau_cmd[j]
-                tau_cmd_late = held
-                if not L.dropout[k]:
-                    tau_app[j] = tau_cmd_late
-            head = (head + 1) % L.delay
-        elif not L.dropout[k]:
-            for j in range(n):
-                tau_app[j] = tau_cmd[j]
-        for j in range(n):
-            v = tau_app[j]
-            if L.limit.shape[0] > 0:
-                lim = L.limit[j]
-                if v < -lim:
-                    v = -lim
-                elif v > lim:
-                    v = lim
-            if L.rate_limit.shape[0] > 0:
-                dmax = L.rate_limit[j] * Tc
-                prev = out.tau[k - 1, j] if k > 0 else 0.0
-                if v - prev > dmax:
-                    v = prev + dmax
-                elif v - prev < -dmax:
-                    v = prev - dmax
-            tau_app[j] = v
+        head = actuate(L, k, tau_cmd, pending, head, tau_app)
         # --- log the sample ---
         for j in range(n):
             out.q[k, j] = q[j]
@@ -713,7 +748,8 @@ def run_loop(D, L, out):
                 qc[a] = q[D.joints[a]]
                 e = qc[a] - L.qd_tab[k, a]
                 sv[a] = (dq[D.joints[a]] - L.dqd_tab[k, a]) + D.lam[a] * e
-            M = dm_mass_matrix_into(qc, out.phi_true[k], Mc)
+            call3(fns[DM_MASS], qc, out.phi_true[k], Mc)
+            M = Mc
             V = 0.0
             for b in range(nc):
                 w = 0.0
@@ -732,7 +768,7 @@ def run_loop(D, L, out):
             break
         # --- the plant over one sample ---
         for i in range(L.nsub):
-            rk4_substep(q, dq, tau_app, L.h, L.phi_tab, L.phi_step, L.dphi_tab, L.dphi_step, rate, L.dist_tab, L.dist_step,
+            rk4_substep(fns, q, dq, tau_app, L.h, L.phi_tab, L.phi_step, L.dphi_tab, L.dphi_step, rate, L.dist_tab, L.dist_step,
                         L.friction, 3 * (k * L.nsub + i), q_next, dq_next, W, WM)
             for j in range(n):
                 q[j] = q_next[j]
@@ -740,17 +776,7 @@ def run_loop(D, L, out):
         for j in range(n):
             out.q_end[j] = q[j]
             out.dq_end[j] = dq[j]
-        for j in range(n):
-            if not (math.isfinite(q[j]) and math.isfinite(dq[j])):
-                status = NONFINITE_STATE
-        if status == OK and L.position_limit.shape[0] > 0:
-            for j in range(n):
-                if abs(q[j]) > L.position_limit[j]:
-                    status = POSITION_LIMIT
-        if status == OK and L.velocity_limit.shape[0] > 0:
-            for j in range(n):
-                if abs(dq[j]) > L.velocity_limit[j]:
-                    status = VELOCITY_LIMIT
+        status = state_status(L, q, dq)
         if status != OK:
             done = k + 1
             break

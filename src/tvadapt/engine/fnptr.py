@@ -1,0 +1,111 @@
+"""Model functions as first-class arguments of the kernel: a C function address compiled, the function itself in Python.
+
+The generic kernel (:mod:`tvadapt.engine.kernel`) is compiled once per installation, whatever the
+model. It reaches a model's functions through a tuple of handles (:data:`MODEL_SLOTS`), and calls
+each through :func:`call3`, :func:`call4` or :func:`call5`:
+
+* run by Python, a handle is the model's ``_into`` function itself, and ``callK(f, a, ...)`` is
+  ``f(a, ...)``;
+* compiled, a handle is the address (an int64) of a C function ``void f(double *, ..., double *)``
+  that :mod:`tvadapt.engine.models` compiled for that model (a numba ``cfunc`` over ``carray``
+  views), and ``callK`` is one indirect call with the arrays' data pointers. The kernel's type is
+  therefore the same for every model (a tuple of six int64), so numba compiles it once; the
+  explicit C signature is what keeps numba from re-specialising on the function (numba issues
+  6972 and 6251: a plain dispatcher passed as an argument is a new type per function).
+
+Only C-contiguous float64 arrays can be passed compiled (checked when the kernel is typed): every
+array the kernel passes is a contiguous row, slice or :func:`tvadapt.engine.borrow.matrix_view`.
+The callee knows the shapes (they are compiled into it), so the kernel checks the model's ``n`` and
+``m`` against its arrays before the loop (:func:`tvadapt.engine.build.engine_for`).
+"""
+
+from __future__ import annotations
+
+# the handles' order in the tuple the kernel receives (pm: the plant's model, dm: the design model)
+MODEL_SLOTS = ("pm_mass_matrix", "pm_coriolis_matrix", "pm_gravity", "dm_mass_matrix", "dm_regressor", "dm_inertia_regressor")
+PM_MASS, PM_CORIOLIS, PM_GRAVITY, DM_MASS, DM_REGRESSOR, DM_INERTIA = range(6)
+
+
+def call3(f, a, b, out):
+    """``f(a, b, out)``: a model function of two inputs writing into ``out``."""
+    f(a, b, out)
+
+
+def call4(f, a, b, c, out):
+    """``f(a, b, c, out)``: a model function of three inputs writing into ``out``."""
+    f(a, b, c, out)
+
+
+def call5(f, a, b, c, d, out):
+    """``f(a, b, c, d, out)``: a model function of four inputs writing into ``out``."""
+    f(a, b, c, d, out)
+
+
+_registered = False
+
+
+def register() -> None:
+    """Teach numba the compiled forms of :func:`call3`, :func:`call4` and :func:`call5` (an indirect call)."""
+    global _registered
+    if _registered:
+        return
+    from llvmlite import ir
+    from numba.core import types
+    from numba.extending import intrinsic, overload
+
+    def _contiguous(x):
+        return isinstance(x, types.Array) and x.dtype == types.float64 and x.layout == "C"
+
+    def _typed(addr, arrays):
+        if not isinstance(addr, types.Integer) or not all(_contiguous(a) for a in arrays):
+            return None
+        return types.void(addr, *arrays)
+
+    def _codegen(context, builder, sig, args):
+        """``((void (*)(double *, ...)) addr)(a.data, ...)``"""
+        dp = ir.PointerType(ir.DoubleType())
+        ptrs = [builder.bitcast(context.make_array(ty)(context, builder, value=v).data, dp)
+                for ty, v in zip(sig.args[1:], args[1:], strict=True)]
+        fnty = ir.FunctionType(ir.VoidType(), [dp] * len(ptrs))
+        builder.call(builder.inttoptr(args[0], fnty.as_pointer()), ptrs)
+        return context.get_dummy_value()
+
+    @intrinsic
+    def icall3(typingctx, addr, a, b, out):
+        sig = _typed(addr, (a, b, out))
+        return None if sig is None else (sig, _codegen)
+
+    @intrinsic
+    def icall4(typingctx, addr, a, b, c, out):
+        sig = _typed(addr, (a, b, c, out))
+        return None if sig is None else (sig, _codegen)
+
+    @intrinsic
+    def icall5(typingctx, addr, a, b, c, d, out):
+        sig = _typed(addr, (a, b, c, d, out))
+        return None if sig is None else (sig, _codegen)
+
+    def _reject(arrays):
+        bad = [a for a in arrays if not _contiguous(a)]
+        if bad:
+            raise TypeError(f"tvadapt.engine.fnptr: a model function takes C-contiguous float64 arrays, got {bad[0]}")
+
+    @overload(call3)
+    def _call3(f, a, b, out):
+        if isinstance(f, types.Integer):
+            _reject((a, b, out))
+            return lambda f, a, b, out: icall3(f, a, b, out)
+
+    @overload(call4)
+    def _call4(f, a, b, c, out):
+        if isinstance(f, types.Integer):
+            _reject((a, b, c, out))
+            return lambda f, a, b, c, out: icall4(f, a, b, c, out)
+
+    @overload(call5)
+    def _call5(f, a, b, c, d, out):
+        if isinstance(f, types.Integer):
+            _reject((a, b, c, d, out))
+            return lambda f, a, b, c, d, out: icall5(f, a, b, c, d, out)
+
+    _registered = True
