@@ -188,3 +188,59 @@ def test_compiled_and_python_controller_give_the_same_run_bit_for_bit():
     a, b = simulate_mujoco(sc, engine="python"), simulate_mujoco(sc, engine="compiled")
     for k in ("q", "dq", "q_meas", "dq_meas", "tau", "tau_cmd", "theta", "s", "robust", "phi_hat", "d_hat"):
         assert np.array_equal(getattr(a, k), getattr(b, k), equal_nan=True), k
+
+
+def test_the_mujoco_loop_is_the_builtin_loop_stage_for_stage(monkeypatch):
+    """Issue 7 (one staged chain): with MuJoCo replaced by the built-in plant's own RK4 substeps, the MuJoCo loop gives
+    the built-in loop's Result bit for bit: the same sensing (quantiser, differenced and filtered velocity, noise,
+    spikes), the same controller step, the same actuation (delay, drop-out, saturation, slew rate) and the same
+    divergence checks, stage for stage. Exact equality, not a tolerance: both run the kernel's own stage functions
+    (engine="python" on both sides; compiled and uncompiled are bitwise equal, tests/test_engine.py)."""
+    import tvadapt.mujoco_plant as mp
+    from tvadapt.controllers.factory import build_design
+    from tvadapt.engine import kernel
+    from tvadapt.engine.build import engine_for
+    from tvadapt.engine.pack import loop_arrays
+    from tvadapt.plant import Plant
+
+    faults = {"loop.delay": 1, "loop.position_noise": 1e-4, "loop.spike_probability": 0.05, "loop.spike_size": 0.01,
+              "loop.dropout_probability": 0.2, "loop.rate_limit": [20000.0, 5000.0], "loop.duration": 0.3,
+              "loop.settle_time": 0.1}
+    sc = with_settings(tvadapt.scenario("paper-two-link"), faults)
+
+    class BuiltinPlantAsMujoco:
+        """MujocoPlant's interface over the built-in plant: the kernel's RK4 substeps on the engine's signal tables."""
+
+        def __init__(self, spec, n, h, dist):
+            plant = Plant.from_spec(sc.plant_spec)
+            D = build_design(sc, None, plant)
+            lim = np.asarray(sc.loop.torque_limit, float)
+            self.LA = loop_arrays(sc, plant, D, int(round(sc.loop.Ts / sc.loop.substep)), lim)
+            self.fns = engine_for(plant.model, D.model, False).fns
+            self.friction = plant.friction
+            self.model = SimpleNamespace(opt=SimpleNamespace(integrator=1, timestep=h))
+
+        def reset(self, q0, dq0):
+            self.q, self.dq = np.array(q0, float), np.array(dq0, float)
+
+        def tabulate(self, t0, count):
+            pass
+
+        def advance(self, k, tau, nsub):
+            L, n = self.LA, self.q.shape[0]
+            rate = L.dphi_step > 0 or np.any(L.dphi_tab != 0.0)
+            qn, dqn, W, WM = np.empty(n), np.empty(n), np.empty((11, n)), np.empty((3, n, n))
+            for i in range(nsub):
+                kernel.rk4_substep(self.fns, self.q, self.dq, tau, L.h, L.phi_tab, L.phi_step, L.dphi_tab, L.dphi_step, rate,
+                                   L.dist_tab, L.dist_step, L.friction, 3 * (k * nsub + i), qn, dqn, W, WM)
+                self.q, self.dq = qn.copy(), dqn.copy()
+            return self.q.copy(), self.dq.copy(), tau.copy()
+
+    monkeypatch.setattr(mp, "MujocoPlant", BuiltinPlantAsMujoco)
+    builtin = tvadapt.simulate(sc, engine="python")
+    staged = tvadapt.simulate(with_settings(sc, MJ), engine="python")
+    assert staged.extra["simulator"] == "mujoco" and builtin.status == staged.status == "ok"
+    assert np.any(builtin.tau[1:, 0] == builtin.tau[:-1, 0])  # drop-outs held the torque: the faults are in play
+    for k in ("t", "t0", "q", "dq", "q_meas", "dq_meas", "qd", "dqd", "tau", "tau_cmd", "robust", "s", "theta", "phi_hat",
+              "d_hat"):
+        np.testing.assert_array_equal(getattr(staged, k), getattr(builtin, k), err_msg=k)

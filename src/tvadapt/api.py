@@ -9,6 +9,7 @@ from .controllers.law import ControllerState, init_state, step
 from .scenarios import scenario as load_scenario
 
 _NDARRAY = np.ndarray
+NO_DESIRED = np.empty((0, 0))  # the step evaluates the desired trajectory from its sines
 
 
 class Controller:
@@ -102,7 +103,7 @@ class Controller:
         if K is not None and type(q) is _NDARRAY and type(dq) is _NDARRAY:
             tau = np.empty(self._n)
             try:
-                done = self._step(self._F, self._I, self._S, self._C, t, q, dq, tau, self._fns)
+                done = self._step(self._F, self._I, self._S, self._C, t, q, dq, tau, self._fns, NO_DESIRED)
             except TypeError:  # not float64 vectors, or t not a float: converted below
                 done = 0
             if done == 1:
@@ -116,7 +117,7 @@ class Controller:
             raise ValueError(f"t, q and dq must be finite, got t = {t}, q = {q}, dq = {dq}")
         if K is not None:
             tau = np.empty(n)
-            if self._step(self._F, self._I, self._S, self._C, float(t), q, dq, tau, self._fns) == 1:
+            if self._step(self._F, self._I, self._S, self._C, float(t), q, dq, tau, self._fns, NO_DESIRED) == 1:
                 return tau
         tau, self._state, _ = step(self.design, self._state, float(t), q, dq)
         return tau

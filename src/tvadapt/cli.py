@@ -106,6 +106,7 @@ def _parser() -> argparse.ArgumentParser:
     v = sub.add_parser("verify", help="check result files: readable, checksum matches; print what made them")
     v.add_argument("files", nargs="+", metavar="RESULT.nc")
     sub.add_parser("list", help="list built-in scenarios and controllers")
+    sub.add_parser("compile", help="compile tvadapt's kernel and the built-in models into the cache now (else on first use)")
     s = sub.add_parser("scenario", help="scenario files")
     ss = s.add_subparsers(dest="action", required=True)
     sh = ss.add_parser("show", help="print a built-in scenario as TOML")
@@ -142,6 +143,11 @@ def _dispatch(args) -> int:
         if args.workers is not None and args.workers < 1:
             raise ScenarioError(f"--workers: must be an integer >= 1, got {args.workers}")
         reproduce(args.out, args.workers, settings=args.set, only=args.only)
+        return 0
+    if args.command == "compile":
+        from .warm import warm
+        for what, sec in warm().items():
+            print(f"  {what}: {sec:.1f} s")
         return 0
     if args.command == "list":
         from .scenarios import CONTROLLER_NAMES, builtin_names, scenario

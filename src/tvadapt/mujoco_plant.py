@@ -6,7 +6,8 @@ follows that parameter's signal (``[plant] physical``) and its inertia scales wi
 
 What the loop does, per control period ``Ts`` (the same loop as :mod:`tvadapt.simulate`, with the
 same sensing functions of :mod:`tvadapt.sensing` and the same controller: the engine's
-``control_step``, which :func:`tvadapt.controllers.law.step` runs, compiled when numba is there):
+flat step, ``realtime_step_flat``, compiled when numba is there; its sensing and actuation are the
+engine's own stages, ``kernel.sense`` and ``kernel.actuate``):
 quantise the position, difference and filter the velocity,
 run the law, delay and saturate the command, hold it (zero-order hold) over ``Ts / substep``
 MuJoCo steps of ``substep`` seconds with the MJCF's integrator (the shipped assets use RK4).
@@ -49,7 +50,7 @@ import numpy as np
 
 from .assets import asset_path
 from .controllers.factory import build_design
-from .controllers.law import ControllerState, estimated_functions, init_state
+from .controllers.law import estimated_functions
 from .errors import ScenarioError
 from .lyapunov import lyapunov_function
 from .plant import Plant
@@ -213,8 +214,8 @@ def simulate_mujoco(scenario: Scenario, controller: str | None = None, progress:
                     engine: str = "auto") -> Result:
     """:func:`tvadapt.simulate.simulate` with MuJoCo integrating the plant (``[plant] simulator = "mujoco"``).
 
-    The controller is the engine's ``control_step`` (the function :func:`tvadapt.controllers.law.step`
-    runs), compiled when ``engine`` allows it (as for the built-in plant), else run by Python.
+    The controller is the engine's flat step (the real-time controller's, bitwise equal to
+    :func:`tvadapt.controllers.law.step`), compiled when ``engine`` allows it, else run by Python.
     """
     if engine not in ("auto", "compiled", "python"):
         raise ValueError(f"engine must be 'auto', 'compiled' or 'python', got {engine!r}")
@@ -224,7 +225,7 @@ def simulate_mujoco(scenario: Scenario, controller: str | None = None, progress:
 
 def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result:
     from .engine import kernel
-    from .engine.pack import design_arrays, loop_arrays
+    from .engine.pack import design_arrays, flat_design, flat_state, loop_arrays
     from .simulate import check_loop, kernel_for, state_message
 
     nsub = check_loop(scenario)
@@ -255,13 +256,15 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
         log["d_true"] = np.full((N, nc), np.nan)
     t0_log = np.zeros(N)
     K = kernel_for(plant.model, D.model, engine)
-    A = design_arrays(D)
+    # the controller is the kernel's one flat step (the real-time controller's), fed the desired rows of the loop's table
+    F, I = flat_design(design_arrays(D))
+    S, C, R = flat_state(D)
+    desired = np.empty((3, nc))
     qd_tab, dqd_tab, ddqd_tab = LA.qd_tab, LA.dqd_tab, LA.ddqd_tab
-    tau_cmd_buf, s_buf, robust_buf = np.empty(n), np.empty(nc), np.empty(nc)
+    tau_cmd = np.empty(n)
     mj.reset(plant.q0, plant.dq0)
     mj.tabulate(0.0, N * nsub)
     q, dq = plant.q0.copy(), plant.dq0.copy()
-    state = init_state(D)
     q_meas, dq_meas, q_prev, v_filt = np.empty(n), np.empty(n), np.empty(n), dq.copy()
     pending, head = np.zeros((max(LA.delay, 1), n)), 0
     tau_app = np.zeros(n)  # before the first sample the actuator holds 0
@@ -270,22 +273,22 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
     for k in range(N):
         t = k * Tc
         kernel.sense(LA, k, q, dq, q_meas, dq_meas, q_prev, v_filt)
-        phi_hat, d_hat = estimated_functions(D, state.theta, state.count * Tc)
-        theta_before, t0_before = state.theta, state.t0
+        phi_hat, d_hat = estimated_functions(D, R.theta, int(R.count[0]) * Tc)
+        theta_before, t0_before = R.theta.copy(), float(R.t0[0])
         kd = k + D.lookahead
-        theta, count, t_start = K.control_step(A, state.theta, state.count, state.t0, qd_tab[kd], dqd_tab[kd], ddqd_tab[kd],
-                                               q_meas, dq_meas, tau_cmd_buf, s_buf, robust_buf)
-        state = ControllerState(theta, int(count), float(t_start))
-        tau_cmd = tau_cmd_buf.copy()
+        desired[0], desired[1], desired[2] = qd_tab[kd], dqd_tab[kd], ddqd_tab[kd]
+        if K.realtime_step_flat(F, I, S, C, t, q_meas, dq_meas, tau_cmd, desired) != 1:
+            status, message, done = "diverged", f"non-finite measurement at t = {t:.6g} s: q = {q_meas}, dq = {dq_meas}", k + 1
+            break
         head = kernel.actuate(LA, k, tau_cmd, pending, head, tau_app)
-        if not (np.all(np.isfinite(tau_app)) and np.all(np.isfinite(state.theta))):
+        if not (np.all(np.isfinite(tau_app)) and np.all(np.isfinite(R.theta))):
             status, message, done = "diverged", f"non-finite torque or estimate at t = {t:.6g} s: tau = {tau_app}", k + 1
             received = tau_app.copy()
             q_next = dq_next = None
         else:
             q_next, dq_next, received = mj.advance(k, tau_app.copy(), nsub)
         row = dict(q=q, dq=dq, q_meas=q_meas, dq_meas=dq_meas, qd=qd_tab[k], dqd=dqd_tab[k], tau=received,
-                   tau_cmd=tau_cmd, robust=robust_buf, s=s_buf, theta=theta_before, phi_hat=phi_hat, d_hat=d_hat)
+                   tau_cmd=tau_cmd, robust=R.robust, s=R.s, theta=theta_before, phi_hat=phi_hat, d_hat=d_hat)
         if view is not None:
             row["phi_true"], row["d_true"] = view(t, q, dq, received)
         for key, v in row.items():

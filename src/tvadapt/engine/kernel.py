@@ -343,21 +343,28 @@ def sine_values(offset, A, w, ph, t, order, out):
         out[a] = v + offset[a] if order == 0 else v
 
 
-def realtime_step(D, R, fns, t, q, dq, tau_out):
-    """``Controller.step`` compiled: the desired trajectory at ``t`` from its sines, then the law.
+def realtime_step(D, R, fns, t, q, dq, tau_out, desired):
+    """``Controller.step`` compiled: the desired trajectory at ``t``, then the law.
 
-    ``R`` holds the state (``theta``, ``count``, ``t0``) and the work arrays; returns False
-    (and leaves the state) when ``t``, ``q`` or ``dq`` is not finite.
+    ``desired``: the rows qd, dqd, ddqd at ``t + lookahead Ts`` (3, nc), or an empty array: then the
+    trajectory is evaluated here from its sines. ``R`` holds the state (``theta``, ``count``, ``t0``)
+    and the work arrays; returns False (and leaves the state) when ``t``, ``q`` or ``dq`` is not finite.
     """
     ok = math.isfinite(t)
     for a in range(q.shape[0]):
         ok = ok and math.isfinite(q[a]) and math.isfinite(dq[a])
     if not ok:
         return False
-    td = t + D.lookahead * D.Ts  # the desired trajectory when the torque applies (lookahead, (L1))
-    sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 0, R.qd)
-    sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 1, R.dqd)
-    sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 2, R.ddqd)
+    if desired.shape[0] == 0:
+        td = t + D.lookahead * D.Ts  # the desired trajectory when the torque applies (lookahead, (L1))
+        sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 0, R.qd)
+        sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 1, R.dqd)
+        sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 2, R.ddqd)
+    else:
+        for a in range(R.qd.shape[0]):
+            R.qd[a] = desired[0, a]
+            R.dqd[a] = desired[1, a]
+            R.ddqd[a] = desired[2, a]
     theta, count, t0 = control_step_into(D, fns, R.work, R.theta_new, R.theta, R.count[0], R.t0[0], R.qd, R.dqd, R.ddqd, q, dq,
                                          tau_out, R.s, R.robust)
     for c in range(theta.shape[0]):
@@ -423,22 +430,26 @@ def state_view(S, C, D):
                          S[o + 3 * nc:o + 4 * nc], S[o + 4 * nc:o + 5 * nc], S[w:w + N], S[w + N:w + N + nw])
 
 
-def realtime_step_flat(F, I, S, C, t, q, dq, tau_out, fns):
+def realtime_step_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
     """:func:`realtime_step` on the flat buffers of ``engine.pack.flat_design`` / ``flat_state``.
 
-    Seven arrays to unbox per call instead of ~47. Returns 1 after a step, 0 (state left) when
-    ``t``, ``q`` or ``dq`` is not finite, 2 when ``q``, ``dq`` or ``tau_out`` has not one entry
-    per plant joint (checked here: the compiled code has no bounds checks).
+    Eight arrays to unbox per call instead of ~47. ``desired``: (3, nc) rows qd, dqd, ddqd, or
+    (0, 0): from the design's sines. Returns 1 after a step, 0 (state left) when ``t``, ``q`` or
+    ``dq`` is not finite, 2 when ``q``, ``dq``, ``tau_out`` or ``desired`` has the wrong shape
+    (checked here: the compiled code has no bounds checks). The one compiled step: the
+    real-time controller and the MuJoCo loop both run it.
     """
     # the caller holds these for the call: their views need no reference counts (engine.borrow)
     F, I, S, C = borrowed(F), borrowed(I), borrowed(S), borrowed(C)
-    q, dq, tau_out = borrowed(q), borrowed(dq), borrowed(tau_out)
+    q, dq, tau_out, desired = borrowed(q), borrowed(dq), borrowed(tau_out), borrowed(desired)
     D = design_view(F, I)
     n = D.open_loop.shape[0]
     if q.shape[0] != n or dq.shape[0] != n or tau_out.shape[0] != n:
         return 2
+    if desired.shape[0] != 0 and (desired.shape[0] != 3 or desired.shape[1] != D.joints.shape[0]):
+        return 2
     R = state_view(S, C, D)
-    return 1 if realtime_step(D, R, fns, t, q, dq, tau_out) else 0
+    return 1 if realtime_step(D, R, fns, t, q, dq, tau_out, desired) else 0
 
 
 # --------------------------------------------------------------------------------------------
