@@ -3,13 +3,14 @@
     make bench            (or: .venv/bin/python benchmarks/bench_loop.py)
     .venv/bin/python benchmarks/bench_loop.py --step      (the step latency alone)
 
-Compares tvadapt's 10 s runs (compiled engine, warm cache) with (a) the same loop written with
-python-control (a discrete-time ``nlsys`` plant doing the RK4 substeps, the only sampled-data
-form it accepts, closed with a discrete-time ``nlsys`` controller that calls tvadapt's law),
-(b) a hand-written numba loop of the same problem (paper-two-link: the plant, the sensing and
-the paper's law with scalar arithmetic; the projection is tvadapt's, compiled), (c) the
-uncompiled path (the same kernel run by Python). Then the step latency from Python and the
-compile / second-process start times (subprocesses with fresh caches). Nothing here is asserted.
+Compares tvadapt's runs (compiled engine, warm cache) with (a) ``independent_loop.py``: the 20 s
+paper-two-link-ideal closed loop written in numba without any tvadapt code (the plant, RK4 at the
+scenario's substep, the Taylor law with its estimator, projection, resets and robust term, about
+20 logged values per sample), (b) the same loop written with python-control (a discrete-time
+``nlsys`` plant doing the RK4 substeps, the only sampled-data form it accepts, closed with a
+discrete-time ``nlsys`` controller that calls tvadapt's law), (c) the uncompiled path (the same
+kernel run by Python). Then the step latency from Python. The first-run (compile) times are
+``bench_coldstart.py``'s. Nothing here is asserted.
 """
 
 from __future__ import annotations
@@ -18,15 +19,16 @@ import math
 import os
 import subprocess
 import sys
-import tempfile
 import time
 
 import numba
 import numpy as np
 
 import tvadapt
-from tvadapt import projection
-from tvadapt.engine.build import _shared_namespace
+from tvadapt.engine import build
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import independent_loop  # noqa: E402 - this folder's baseline, written without any tvadapt code
 
 
 def best_of(f, repeat=5):
@@ -36,93 +38,6 @@ def best_of(f, repeat=5):
         f()
         times.append(time.perf_counter() - t)
     return min(times)
-
-
-# ------------------------------------------------------------------------------------------
-# (b) hand-written numba loop of paper-two-link (link 1 on the single-link design, T = Ts)
-# ------------------------------------------------------------------------------------------
-_P = _shared_namespace(projection, compiled=True)  # tvadapt's projection (12)-(14), compiled: the same algorithm
-proj_step, clip = _P["project_step"], _P["clip_to_set"]
-
-
-@numba.njit(cache=False)
-def _acc(q, dq, tau, sg, p1, p2, p3, fv, fc, out):
-    c2, s2 = math.cos(q[1]), math.sin(q[1])
-    M00, M01, M11 = p1 + 2 * p3 * c2, p2 + p3 * c2, p2
-    r0 = tau[0] - (-p3 * dq[1] * s2 * dq[0] - p3 * (dq[0] + dq[1]) * s2 * dq[1]) - fv[0] * dq[0] - fc[0] * np.sign(sg[0])
-    r1 = tau[1] - (p3 * dq[0] * s2 * dq[0]) - fv[1] * dq[1] - fc[1] * np.sign(sg[1])
-    det = M00 * M11 - M01 * M01
-    out[0] = (M11 * r0 - M01 * r1) / det
-    out[1] = (M00 * r1 - M01 * r0) / det
-
-
-@numba.njit(cache=False)
-def handwritten_two_link(N, Ts, nsub, cpr, lim, fv, fc, Kv, lam, gamma, centre, hw, group, eps, qx, rho_I, rho_d, qd_tab, theta0):
-    h = Ts / nsub
-    q = np.array([0.0, 0.0])
-    dq = np.array([0.5 * math.pi, 0.0])
-    lsb = 2 * math.pi / cpr
-    th = theta0.copy()
-    qprev = 0.0
-    v = dq[0]
-    tau = np.zeros(2)
-    W = np.empty((8, 2))
-    a1, a2, a3, a4, x, v2, v3, v4 = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7]
-    out = np.empty(N)
-    for k in range(N):
-        qm = np.rint(q[0] / lsb) * lsb
-        if k > 0:
-            v = (qm - qprev) / Ts
-        qprev = qm
-        qd, dqd, ddqd = qd_tab[k, 0], qd_tab[k, 1], qd_tab[k, 2]
-        e = qm - qd
-        s = (v - dqd) + lam * e
-        dqr = dqd - lam * e
-        ddqr = ddqd - lam * (v - dqd)
-        sg = 1.0 if dqr > 0 else (-1.0 if dqr < 0 else 0.0)
-        rho = abs(ddqr) * rho_I[0] + 0.5 * abs(v + dqr) * rho_I[1] + rho_d
-        sw = 1.0 if s > 0 else (-1.0 if s < 0 else 0.0)
-        u = -Kv * s + ddqr * th[0] + 0.5 * (v + dqr) * th[1] + v * th[2] + sg * th[3] - th[4] - rho * sw
-        w0, w1, w2 = Ts, Ts * Ts / 2, Ts * Ts * Ts / 3  # integrals of 1, tau, tau^2 over the sample
-        col = np.array([w0 * ddqr, w1 * ddqr + 0.5 * w0 * (v + dqr), w0 * v, w0 * sg, -w0, -w1, -w2])
-        th = proj_step(th, -gamma * col * s, gamma, centre, hw, eps, qx, group, 6)
-        # recentre (T = Ts): shift k0 + k1 tau and l0 + l1 tau + l2 tau^2 by T, back into the sets
-        th[0] = th[0] + th[1] * Ts
-        th[4], th[5] = th[4] + th[5] * Ts + th[6] * Ts * Ts, th[5] + 2 * th[6] * Ts
-        th = clip(th, gamma, centre, hw, eps, qx, group, 6)
-        tau[0] = min(max(u, -lim[0]), lim[0])
-        tau[1] = min(max(4.0, -lim[1]), lim[1])
-        out[k] = tau[0]
-        for _i in range(nsub):
-            sgp = dq.copy()
-            _acc(q, dq, tau, sgp, 3.4, 0.4, 0.3, fv, fc, a1)
-            for j in range(2):
-                v2[j] = dq[j] + 0.5 * h * a1[j]
-                x[j] = q[j] + 0.5 * h * dq[j]
-            _acc(x, v2, tau, sgp, 3.4, 0.4, 0.3, fv, fc, a2)
-            for j in range(2):
-                v3[j] = dq[j] + 0.5 * h * a2[j]
-                x[j] = q[j] + 0.5 * h * v2[j]
-            _acc(x, v3, tau, sgp, 3.4, 0.4, 0.3, fv, fc, a3)
-            for j in range(2):
-                v4[j] = dq[j] + h * a3[j]
-                x[j] = q[j] + h * v3[j]
-            _acc(x, v4, tau, sgp, 3.4, 0.4, 0.3, fv, fc, a4)
-            for j in range(2):
-                q[j] = q[j] + (h / 6) * (dq[j] + 2 * v2[j] + 2 * v3[j] + v4[j])
-                dq[j] = dq[j] + (h / 6) * (a1[j] + 2 * a2[j] + 2 * a3[j] + a4[j])
-    return out
-
-
-def handwritten_args(sc):
-    D = tvadapt.controllers.factory.build_design(sc)
-    L = sc.loop
-    N = int(round(L.duration / L.Ts))
-    g = np.arange(N) * L.Ts
-    qd = np.stack([D.desired.values(g, o)[:, 0] for o in range(3)], axis=1)
-    return (N, L.Ts, int(round(L.Ts / L.substep)), L.counts_per_rev, np.array(L.torque_limit), sc.plant.friction[:2],
-            sc.plant.friction[2:], D.Kv[0], D.lam[0], D.gamma, D.centre, D.half_width, D.group, D.eps, D.q_exp,
-            np.array([D.dphi[0], D.ddphi[0]]), D.dd[0], qd, D.theta0)
 
 
 # ------------------------------------------------------------------------------------------
@@ -169,19 +84,6 @@ def python_control_run(sc, duration):
 
 
 # ------------------------------------------------------------------------------------------
-def compile_times():
-    code = ("import time; t = time.perf_counter(); import tvadapt; sc = tvadapt.scenario('paper-two-link'); "
-            "import dataclasses; sc = dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=0.01)); "
-            "tvadapt.simulate(sc); print(time.perf_counter() - t)")
-    with tempfile.TemporaryDirectory() as d:
-        env = dict(os.environ, TVADAPT_CACHE_DIR=d, NUMBA_CACHE_DIR=d)
-        first = float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout)
-        second = float(subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout)
-    plain = ("import time; t = time.perf_counter(); import tvadapt; print(time.perf_counter() - t)")
-    imp = float(subprocess.run([sys.executable, "-c", plain], capture_output=True, text=True, check=True).stdout)
-    return first, second, imp
-
-
 def interleaved(fns: dict, repeat: int = 10) -> dict:
     """Best time of each function, the calls alternating (a shared, loaded machine drifts; this keeps ratios honest)."""
     best = {k: math.inf for k in fns}
@@ -321,40 +223,72 @@ def met(ok: bool) -> str:
     return "met" if ok else "NOT MET"
 
 
+def twenty_seconds_against_the_independent_loop(repeat: int = 10):
+    """20 s of paper-two-link-ideal: tvadapt's ``simulate`` (fixed costs included) against the independent numba loop
+    (its Python wrapper included), best of ``repeat`` interleaved; and where each spends its time."""
+    sc = tvadapt.scenario("paper-two-link-ideal")
+    ref = tvadapt.simulate(sc)
+    ind = independent_loop.run(sc.loop.duration)
+    err_t = float(ref.metrics()["peak_error_settled"][0])
+    err_i = independent_loop.peak_error_link1_after(sc.loop.settle_time, ind)
+    agree = float(np.abs(ind["tau"][:, 0] - ref.tau[:, 0]).max())
+    # tvadapt's kernel alone: the same call simulate makes, timed around it
+    E = next(iter(build._ENGINES.values()))
+    kernel_time = []
+    orig = E.kernel.run_loop
+
+    def timed(*args):
+        t = time.perf_counter()
+        r = orig(*args)
+        kernel_time.append(time.perf_counter() - t)
+        return r
+    best = interleaved({"tvadapt": lambda: tvadapt.simulate(sc), "independent": lambda: independent_loop.run(sc.loop.duration)},
+                       repeat)
+    E.kernel.run_loop = timed
+    try:
+        for _ in range(repeat):
+            tvadapt.simulate(sc)
+    finally:
+        E.kernel.run_loop = orig
+    st = independent_loop.stage_times(sc.loop.duration, reps=repeat)
+    N = ref.t.shape[0]
+    k = min(kernel_time)
+    print(f"20 s paper-two-link-ideal ({N} samples, 4 RK4 substeps each), best of {repeat} interleaved:")
+    print(f"  tvadapt.simulate {1e3 * best['tvadapt']:.1f} ms = its compiled loop {1e3 * k:.1f} ms ({1e6 * k / N:.2f} us per sample) "
+          f"+ {1e3 * (best['tvadapt'] - k):.1f} ms in Python around it (design, signal tables, result, V)")
+    print(f"  independent numba loop {1e3 * best['independent']:.1f} ms (run() with its wrapper) = its loop {1e3 * st['loop_s']:.1f} ms "
+          f"({st['loop_per_sample_us']:.2f} us per sample): plant RK4 alone {st['plant_per_sample_us']:.2f} us, "
+          f"law alone {st['law_per_sample_us']:.2f} us per sample")
+    print(f"  the same problem: link-1 peak error after 10 s {err_t:.3e} (tvadapt) and {err_i:.3e} rad (independent); "
+          f"link-1 torques agree to {agree:.1e} N m")
+    return best["tvadapt"] / best["independent"]
+
+
 def main():
     print(f"tvadapt {tvadapt.__version__}, numba {numba.__version__}, numpy {np.__version__}, {os.cpu_count()} cores; "
           f"load average {os.getloadavg()[0]:.1f}; machine probe {probe():.1f} ms (a fixed loop of 2 M sines)\n")
+    ratio = twenty_seconds_against_the_independent_loop()
     two, one = ten_seconds("paper-two-link"), ten_seconds("paper-single-link")
-    args = handwritten_args(two)
     ref = tvadapt.simulate(two)
     tvadapt.simulate(one)
-    hw = handwritten_two_link(*args)
-    agree = np.abs(hw - ref.tau[:, 0]).max()
-    best = interleaved({"two": lambda: tvadapt.simulate(two), "hand": lambda: handwritten_two_link(*args),
-                        "one": lambda: tvadapt.simulate(one)})
+    best = interleaved({"two": lambda: tvadapt.simulate(two), "one": lambda: tvadapt.simulate(one)})
     py = interleaved({"two": lambda: tvadapt.simulate(two, engine="python"), "one": lambda: tvadapt.simulate(one, engine="python")}, 1)
     pc = interleaved({"two": lambda: python_control_run(two, 0.5), "one": lambda: python_control_run(one, 0.5)}, 1)
-    print("10 s runs: tvadapt (compiled, warm; best of 10 interleaved) against the same loop in python-control (a 0.5 s run, x 20),")
-    print("a hand-written numba loop (paper-two-link) and tvadapt's uncompiled path (one run)")
+    print("\n10 s runs: tvadapt (compiled, warm; best of 10 interleaved) against the same loop in python-control (a 0.5 s run, x 20)")
+    print("and tvadapt's uncompiled path (one run)")
     for key, name in (("two", "paper-two-link"), ("one", "paper-single-link")):
         t = best[key]
         print(f"  {name}: tvadapt {1e3 * t:.1f} ms | python-control {20 * pc[key]:.2f} s = {20 * pc[key] / t:.0f}x slower"
               f" | uncompiled {py[key]:.2f} s = {py[key] / t:.0f}x slower")
-    print(f"  paper-two-link: hand-written numba {1e3 * best['hand']:.1f} ms; tvadapt / hand-written = {best['two'] / best['hand']:.2f}"
-          f" (target <= 1.5); python-control / tvadapt = {20 * pc['two'] / best['two']:.0f} (target >= 100)")
-    print(f"  (the hand-written loop solves the same problem: its link-1 torques agree with tvadapt's to {agree:.1e} N m over the 10 s)")
     p = step_latency(ref)
-    ratio_hand, ratio_pc = best["two"] / best["hand"], 20 * pc["two"] / best["two"]
-    print("\ntargets (issue 4), measured above:")
+    ratio_pc = 20 * pc["two"] / best["two"]
+    print("\ntargets, measured above:")
+    print(f"  20 s paper-two-link-ideal, tvadapt / independent numba loop <= 1.5: {ratio:.2f}, {met(ratio <= 1.5)}")
     print(f"  10 s paper-two-link, python-control / tvadapt >= 100: {ratio_pc:.0f}, {met(ratio_pc >= 100)}")
-    print(f"  10 s paper-two-link, tvadapt / hand-written numba <= 1.5: {ratio_hand:.2f}, {met(ratio_hand <= 1.5)}")
     print(f"  step from Python, p99 <= 5 us: {p[1]:.2f} us, {met(p[1] <= 5.0)}")
     print(f"  step from Python, p99.9 <= 20 us: {p[2]:.2f} us, {met(p[2] <= 20.0)}")
     print(f"  (load average {os.getloadavg()[0]:.1f} at the end; the machine's other jobs move the wall times, benchmarks/instructions.py "
           "counts instructions instead)")
-    first, second, imp = compile_times()
-    print(f"\nfresh process, empty caches, first 10 ms paper-two-link run (compiles the loop): {first:.1f} s; a second process "
-          f"(loads numba's cache): {second:.2f} s; 'import tvadapt' alone: {imp:.2f} s")
 
 
 if __name__ == "__main__":

@@ -8,8 +8,8 @@ Each region runs in its own ``valgrind --tool=callgrind`` process with instrumen
 region starts (a three-line C helper, compiled here with ``cc`` against valgrind's ``callgrind.h``,
 switches it on and off around the region, after a warm-up call so nothing is compiled inside it):
 
-* ``simulate``: one 10 s ``paper-two-link`` run, ``tvadapt.simulate`` (the compiled engine, warm);
-* ``hand``: the hand-written numba loop of ``bench_loop.py`` on the same problem;
+* ``simulate``: one 20 s ``paper-two-link-ideal`` run, ``tvadapt.simulate`` (the compiled engine, warm);
+* ``hand``: the independent numba loop (``independent_loop.py``, no tvadapt code) on the same problem;
 * ``step``: the 5000 measurements of that run replayed through ``make_controller(...).step`` from Python.
 
 Wall time also depends on how the instructions run (cache misses, reference-count atomics, branch
@@ -45,13 +45,13 @@ def child(region: str, helper: str) -> None:
     sc = B.ten_seconds("paper-two-link")
     ref = tvadapt.simulate(sc)
     if region == "simulate":
-        def f():
-            tvadapt.simulate(sc)
-    elif region == "hand":
-        args = B.handwritten_args(sc)
+        sc = tvadapt.scenario("paper-two-link-ideal")  # 20 s, the independent loop's problem
 
         def f():
-            B.handwritten_two_link(*args)
+            tvadapt.simulate(sc)
+    elif region == "hand":  # the independent numba loop (benchmarks/independent_loop.py, no tvadapt code)
+        def f():
+            B.independent_loop.run(20.0)
     else:
         ctrl = tvadapt.make_controller("paper-two-link")
         T, Q, DQ = ref.t, ref.q_meas, ref.dq_meas

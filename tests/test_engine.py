@@ -265,20 +265,20 @@ def test_realtime_step_takes_any_array_like_and_rejects_bad_input_in_one_line():
 def test_realtime_step_allocates_nothing_in_steady_state():
     """numba-runtime allocations (NUMBA_NRT_STATS, in a subprocess since numba reads it at start-up) over 1000
     steady-state calls (estimates at their sets' boundary, interval resets at every sample): the compiled step
-    allocates exactly what an empty compiled function taking the same eight arguments does (numba's dispatcher
+    allocates exactly what an empty compiled function taking the same ten arguments does (numba's dispatcher
     wraps each array argument in one runtime record when it unboxes it), so nothing inside; all of it freed."""
     import os
     import subprocess
     import sys
     code = ("import numpy as np, numba, tvadapt; from numba.core.runtime import rtsys; c = tvadapt.make_controller('paper-two-link'); "
-            "empty = numba.njit(lambda F, I, S, C, t, q, dq, tau: 1); "
-            "q, dq, tau = np.array([0.01, 0.0]), np.array([1.5, 0.0]), np.empty(2); "
-            "f = c._K.realtime_step_flat; [f(c._F, c._I, c._S, c._C, k * c.Ts, q, dq, tau) for k in range(100)]; "
-            "empty(c._F, c._I, c._S, c._C, 0.0, q, dq, tau); "
-            "a = rtsys.get_allocation_stats(); [f(c._F, c._I, c._S, c._C, k * c.Ts, q, dq, tau) for k in range(1000)]; "
-            "b = rtsys.get_allocation_stats(); [empty(c._F, c._I, c._S, c._C, k * c.Ts, q, dq, tau) for k in range(1000)]; "
+            "empty = numba.njit(lambda F, I, S, C, t, q, dq, tau, fns, des: 1); "
+            "q, dq, tau, des = np.array([0.01, 0.0]), np.array([1.5, 0.0]), np.empty(2), np.empty((0, 0)); "
+            "f = c._step; [f(c._F, c._I, c._S, c._C, k * c.Ts, q, dq, tau, c._fns, des) for k in range(100)]; "
+            "empty(c._F, c._I, c._S, c._C, 0.0, q, dq, tau, c._fns, des); "
+            "a = rtsys.get_allocation_stats(); [f(c._F, c._I, c._S, c._C, k * c.Ts, q, dq, tau, c._fns, des) for k in range(1000)]; "
+            "b = rtsys.get_allocation_stats(); [empty(c._F, c._I, c._S, c._C, k * c.Ts, q, dq, tau, c._fns, des) for k in range(1000)]; "
             "e = rtsys.get_allocation_stats(); "
-            "print(b.alloc - a.alloc, b.free - a.free, e.alloc - b.alloc, c._K.realtime_step_flat(c._F, c._I, c._S, c._C, 1.0, q, dq, tau))")
+            "print(b.alloc - a.alloc, b.free - a.free, e.alloc - b.alloc, f(c._F, c._I, c._S, c._C, 1.0, q, dq, tau, c._fns, des))")
     res = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, NUMBA_NRT_STATS="1"), capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     alloc, free, empty, done = map(int, res.stdout.split())
