@@ -14,6 +14,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from . import claims as claims_mod
+from .paths import check_out, component, inside
 from .result import write_text_atomic
 from .scenarios import CONTROLLER_NAMES
 from .scenarios import scenario as load_scenario
@@ -50,7 +51,10 @@ def have_mujoco() -> bool:
 
 
 def run_dir(out: Path, scenario_name: str, controller: str) -> Path:
-    return Path(out) / "runs" / f"{scenario_name}__{controller}"
+    """``OUT/runs/<name>__<controller>``: the name a checked file-name segment, the folder inside ``out``."""
+    component(scenario_name, "name")
+    component(controller, "controller")
+    return inside(out, "runs", f"{scenario_name}__{controller}")
 
 
 def saved_run(sc, controller: str, out: Path):
@@ -91,13 +95,19 @@ def run_and_save(sc, controller: str, out: Path):
     return result, metrics, seconds
 
 
-def _job(args):
-    name, settings, controller, out, common = args
+def _scenario_of(args):
+    name, settings, _controller, _out, common = args
     sc = load_scenario(name)
     if common:
         sc = with_settings(sc, common)
     if settings:
         sc = with_settings(sc, {tuple(k.split(".")): v for k, v in settings.items()})
+    return sc
+
+
+def _job(args):
+    controller, out = args[2], args[3]
+    sc = _scenario_of(args)
     done = saved_run(sc, controller, Path(out))
     if done is not None:  # resumed: this run is already saved whole
         return (sc.name, controller), (*done, None)
@@ -141,7 +151,7 @@ def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()
     ``only`` (scenario or variant names) runs a subset and writes ``summary.md`` only (no
     claims, no figures: they need every run); for quick checks and the kill test.
     """
-    out = Path(out)
+    out = check_out(out)
     out.mkdir(parents=True, exist_ok=True)
     _remove_stale_temporaries(out)
     workers = workers or min(2, os.cpu_count() or 1)
@@ -156,6 +166,16 @@ def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()
     for name in BEYOND_SCENARIOS:  # derive (or load) the models once, before the workers need them
         if only is None or name in only:
             get_model(load_scenario(name).plant_spec.model)
+    # every run's scenario and folder checked before any runs: a bad --set (a name that would leave
+    # OUT, say) is one error now, not a failure in a worker after other runs were written
+    folders = {}
+    for job in todo:
+        d = run_dir(out, _scenario_of(job).name, job[2])
+        if d in folders and folders[d] != job:
+            from .errors import ScenarioError
+            raise ScenarioError(f"--set: two runs would share the folder {d} (a name given for every scenario); "
+                                f"leave 'name' out of --set")
+        folders[d] = job
     runs, seconds = {}, {}
     t_start = time.monotonic()
     log.write(f"tvadapt reproduce: {len(todo)} runs on {workers} worker(s) into {out}/\n")
@@ -168,14 +188,14 @@ def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()
             log.write(f"  [{i:2d}/{len(todo)}] {key[0]:<24} {key[1]:<16} peak|e| settled {pe[0]:.2e} rad, "
                       f"{metrics['status']}, {when}\n")
     if only is not None:
-        write_text_atomic(out / "summary.md", summary(runs, seconds, [], [], time.monotonic() - t_start))
+        write_text_atomic(inside(out, "summary.md"), summary(runs, seconds, [], [], time.monotonic() - t_start))
         log.write(f"done in {time.monotonic() - t_start:.0f} s (subset: no claims, no figures): {out}/summary.md\n")
         return runs
     table = claims_mod.evaluate(runs)
-    write_text_atomic(out / "claims.json", json.dumps(table, indent=2, allow_nan=False) + "\n")
-    write_text_atomic(out / "claims.md", claims_mod.to_markdown(table))
-    figures = make_figures(runs, out / "figures", log)
-    write_text_atomic(out / "summary.md", summary(runs, seconds, table, figures, time.monotonic() - t_start))
+    write_text_atomic(inside(out, "claims.json"), json.dumps(table, indent=2, allow_nan=False) + "\n")
+    write_text_atomic(inside(out, "claims.md"), claims_mod.to_markdown(table))
+    figures = make_figures(runs, inside(out, "figures"), log)
+    write_text_atomic(inside(out, "summary.md"), summary(runs, seconds, table, figures, time.monotonic() - t_start))
     for c in table:
         log.write(f"  claim: {c['verdict']:<15} {c['claim']}\n")
     write_report(out, log)
@@ -205,7 +225,7 @@ def make_figures(runs, fig_dir: Path, log) -> list[str]:
     made = []
 
     def save(name, fn, *a, **k):
-        path = fig_dir / name
+        path = inside(fig_dir, name)
         fn(*a, path=path, **k)
         made.append(name)
 

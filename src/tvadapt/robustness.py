@@ -20,11 +20,11 @@ import math
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 import numpy as np
 
 from .errors import ScenarioError
+from .paths import check_out, component, inside
 from .result import write_text_atomic
 from .scenarios import CONTROLLER_NAMES
 from .scenarios import scenario as load_scenario
@@ -182,6 +182,9 @@ def robustness(scenario, controllers=None, out="robustness", workers: int | None
     for c in controllers:
         if c not in CONTROLLER_NAMES:
             raise ScenarioError(f"--controller: unknown controller {c!r}; allowed: {', '.join(CONTROLLER_NAMES)}")
+    out = check_out(out)
+    component(sc.name, "name")  # the report's file names, checked before anything runs
+    json_path, md_path = inside(out, f"{sc.name}.json"), inside(out, f"{sc.name}.md")
     faults = [f for f in FAULTS if available(f)]
     skipped = [f for f in FAULTS if not available(f)]
     env = envelope(sc)
@@ -220,9 +223,8 @@ def robustness(scenario, controllers=None, out="robustness", workers: int | None
     report["all_finite"] = all(r["finite"] for r in report["runs"])
     report["all_ok"] = all(r["status"] == "ok" and r["complete"] for r in report["runs"])
     report["diverged"] = [f"{r['fault']} / {r['controller']}" for r in report["runs"] if r["status"] != "ok"]
-    out = Path(out)
-    write_text_atomic(out / f"{sc.name}.json", json.dumps(_clean(report), indent=2, allow_nan=False) + "\n")
-    write_text_atomic(out / f"{sc.name}.md", to_markdown(report))
+    write_text_atomic(json_path, json.dumps(_clean(report), indent=2, allow_nan=False) + "\n")
+    write_text_atomic(md_path, to_markdown(report))
     log.write(f"  every estimate in its set: {report['all_within_sets']}; nothing non-finite: {report['all_finite']}; "
               f"all runs ok: {report['all_ok']} -> {out}/{sc.name}.md, {out}/{sc.name}.json\n")
     return report

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import ScenarioError
+from .paths import inside
 from .result import write_text_atomic
 
 TAYLOR = "taylor-adaptive"
@@ -84,7 +85,7 @@ def separation(out="out/separation", budget: int = 200, workers: int = 1, schedu
     for case in cases_of(only):
         log.write(f"tvadapt separation: {case.scenario} ({case.what}), {', '.join(names)}, budget {budget} each\n")
         m = tune(case.scenario, names, objective=case.objective, budget=budget, workers=workers, scheduler=scheduler,
-                 seed=seed, population=population, settings=settings, out=out / case.scenario, figures=figures, log=log)
+                 seed=seed, population=population, settings=settings, out=inside(out, case.scenario, field="--only"), figures=figures, log=log)
         best = {c: (r["best"]["energy"] if r["feasible"] else None) for c, r in m["results"].items()}
         cmd = {c: r["best"]["metrics"].get(f"peak_torque_command_joint{_joint(r)}") for c, r in m["results"].items()}
         rows.append({"case": case.scenario, "what": case.what, "objective": m["objective_column"], "best": best,
@@ -94,9 +95,9 @@ def separation(out="out/separation", budget: int = 200, workers: int = 1, schedu
     wins = [r["case"] for r in rows if (r["ratio"].get("slotine-li-bias") or 0) >= bar]
     manifest = {"tvadapt_separation": 1, "budget": budget, "seed": seed, "settings": list(settings), "controllers": names, "cases": rows,
                 "taylor_wins_2x_over_bias": wins}
-    write_text_atomic(out / "separation.json", json.dumps(manifest, indent=2, allow_nan=False) + "\n")
-    made = _figure(rows, names, out / "figures", log) if figures else []
-    write_text_atomic(out / "summary.md", _summary(rows, names, budget, wins, made))
+    write_text_atomic(inside(out, "separation.json"), json.dumps(manifest, indent=2, allow_nan=False) + "\n")
+    made = _figure(rows, names, inside(out, "figures"), log) if figures else []
+    write_text_atomic(inside(out, "summary.md"), _summary(rows, names, budget, wins, made))
     return manifest
 
 
@@ -171,7 +172,7 @@ def _figure(rows, names, folder: Path, log) -> list[str]:
     ax.set_title("equally tuned: above 1 the Taylor law wins")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    path = folder / "ratios.png"
+    path = inside(folder, "ratios.png")
     write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
     plt.close(fig)
     return [str(path)]

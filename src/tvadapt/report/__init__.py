@@ -47,10 +47,14 @@ def report(folder, out=None, log=sys.stderr) -> Path:
     found in it and its sub-folders. A missing, empty or damaged folder is a one-line
     :class:`~tvadapt.ScenarioError` naming the path and what was expected.
     """
+    from ..paths import inside
     from ..result import write_text_atomic
 
+    if out is not None and Path(out).is_dir():
+        raise ScenarioError(f"--out {out}: is a folder; give the page's file name (e.g. {Path(out) / 'report.html'})")
     text, page = build(folder)
-    path = Path(out) if out is not None else Path(folder) / "report.html"
+    # the default page stays in DIR (DIR/report.html a link to elsewhere is refused); --out is the user's own choice
+    path = Path(out) if out is not None else inside(folder, "report.html", field="report")
     write_text_atomic(path, text)
     for w in page.warnings:
         log.write(f"tvadapt report: warning: {w}\n")

@@ -78,8 +78,12 @@ def read_json(path: Path, what: str):
 
 
 def figures_of(folder: Path) -> list[Path]:
+    """The folder's ``figures/*.png``; a link that leads outside the folder is not followed (nor embedded)."""
     d = folder / "figures"
-    return sorted(p for p in d.glob("*.png") if p.is_file()) if d.is_dir() else []
+    if not d.is_dir():
+        return []
+    real = folder.resolve()
+    return sorted(p for p in d.glob("*.png") if p.is_file() and p.resolve().is_relative_to(real))
 
 
 def has_content(folder: Path) -> bool:

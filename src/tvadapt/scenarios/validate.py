@@ -17,9 +17,13 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
     ``only``: design just these controllers (a sweep's run, which runs one), not every controller the
     scenario can run; everything else is checked the same."""
     from ..controllers.factory import build_design
+    from ..paths import component
     from ..plant import Plant
     from ..simulate import check_loop
-
+    try:
+        component(sc.name, "name")  # it names the folders and files of the run: one safe file-name segment
+    except ScenarioError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
     if sc.controller not in CONTROLLER_NAMES:
         raise ScenarioError(f"{where}: controller: unknown name {sc.controller!r}; allowed: {', '.join(CONTROLLER_NAMES)}")
     for name in sc.controllers:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..paths import inside
 from ..result import write_atomic, write_text_atomic
 from .design import RULES, VARIANTS, label
 
@@ -200,7 +201,7 @@ def draw_maps(tables, entries, variants, fig_dir: Path, log) -> list[str]:
             fig.suptitle(f"{vname}: {clabel.split(';')[0]}\nover T x boundary rule, per (p, r); "
                          + f"w0 = {info['w0']:g} rad/s", fontsize=9)
             name = f"{vname}__{key}.png"
-            _save(fig, fig_dir / name)
+            _save(fig, inside(fig_dir, name, field="variant"))
             made.append(name)
         # p x r at the best T (smallest peak settled error among the ok runs), per rule
         fig = _new(0.8 + 2.6 * len(rules), 0.9 + 0.55 * len(ps))
@@ -234,7 +235,7 @@ def draw_maps(tables, entries, variants, fig_dir: Path, log) -> list[str]:
             cb.set_label("peak |e| after settling (rad)\nat the best T (samples)", fontsize=7)
         fig.suptitle(f"{vname}: p x r at the best interval T, per boundary rule", fontsize=9)
         name = f"{vname}__p_r_best_T.png"
-        _save(fig, fig_dir / name)
+        _save(fig, inside(fig_dir, name, field="variant"))
         made.append(name)
     return made
 

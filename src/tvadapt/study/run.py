@@ -17,6 +17,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import ScenarioError
+from ..paths import check_out, inside
 from ..result import write_text_atomic
 from .design import VARIANTS, Axes, base_scenario, points, sub_studies, variant_axes
 
@@ -53,6 +54,7 @@ def study(out="out/study", only=None, workers: int | None = None, settings=(), a
         sc = base_scenario(v, settings)
         designs, none = points(v, sc, axes)
         prepared[vname] = (sc, designs, none)
+    check_out(out)
     out.mkdir(parents=True, exist_ok=True)
     entries = []
     t_all = time.monotonic()
@@ -72,7 +74,7 @@ def study(out="out/study", only=None, workers: int | None = None, settings=(), a
         log.write(f"tvadapt study: {name}: {len(designs)} designs ({len(none)} (T, p, r) without a design)\n")
         t0 = time.monotonic()
         frame = sweep(sc, grid={"control.gains.reset": [rule]}, points=designs, controllers=["taylor-adaptive"],
-                      workers=workers, out=out / name, figures=False, log=log)
+                      workers=workers, out=inside(out, name, field="--only"), figures=False, log=log)
         counts = {str(k): int(c) for k, c in frame["status"].value_counts().items()}
         entry.update(status="done", runs=len(frame), statuses=counts, seconds=round(time.monotonic() - t0, 2))
         entries.append(entry)
@@ -82,7 +84,7 @@ def study(out="out/study", only=None, workers: int | None = None, settings=(), a
     for name, vname, rule in sub_studies(None, axes):
         if name in ran:
             continue
-        if not (out / name / "sweep.json").is_file():
+        if not (inside(out, name, new=False) / "sweep.json").is_file():
             entries.append({"name": name, "variant": vname, "rule": rule, "folder": name, "status": "not run",
                             "note": "not selected (--only) in any call so far", "no_design": []})
             continue
@@ -100,15 +102,15 @@ def study(out="out/study", only=None, workers: int | None = None, settings=(), a
     tables = _tables(out, entries)
     variants = {v: _variant_json(VARIANTS[v], prepared[v][0], axes) for v in prepared
                 if any(e["variant"] == v and e["status"] == "done" for e in entries)}
-    maps = draw_maps(tables, entries, variants, out / "figures", log) if figures else []
+    maps = draw_maps(tables, entries, variants, inside(out, "figures"), log) if figures else []
     manifest = {"tvadapt_study": 1, "tvadapt_version": __version__,
                 "variants": variants,
                 "axes": {"rules": list(axes.rules), "T_samples": axes.T_samples, "orders": axes.orders,
                          "dist_orders": axes.dist_orders},
                 "settings": settings if isinstance(settings, dict) else list(settings),
                 "sweeps": entries, "maps": maps, "seconds_this_call": seconds}
-    write_summary(out / "summary.md", tables, entries, manifest)
-    write_text_atomic(out / MANIFEST, json.dumps(manifest, indent=2, allow_nan=False, default=_plain) + "\n")
+    write_summary(inside(out, "summary.md"), tables, entries, manifest)
+    write_text_atomic(inside(out, MANIFEST), json.dumps(manifest, indent=2, allow_nan=False, default=_plain) + "\n")
     log.write(f"tvadapt study: {len(entries)} sub-studies in {out} ({seconds:.1f} s this call); "
               f"{out / 'summary.md'}, {len(maps)} map(s) in {out / 'figures'}\n")
     return manifest
@@ -132,4 +134,4 @@ def _variant_json(v, sc, axes) -> dict:
 def _tables(out: Path, entries) -> dict:
     """{sub-study name: its sweep table (DataFrame)} for the sub-studies that ran."""
     from ..sweep.driver import read_table
-    return {e["name"]: read_table(out / e["folder"]) for e in entries if e["status"] == "done"}
+    return {e["name"]: read_table(inside(out, e["folder"], field="folder", new=False)) for e in entries if e["status"] == "done"}

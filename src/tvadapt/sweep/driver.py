@@ -17,6 +17,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import ScenarioError
+from ..paths import check_out, inside
 from ..result import write_text_atomic
 from . import execute
 from .spec import SweepSpec, check_values, expand
@@ -42,7 +43,7 @@ def columns(spec: SweepSpec, runs) -> list[tuple[str, str]]:
 
 def folder_lock(out: Path, command: str = "sweep"):
     """An exclusive lock on ``out`` (held while the file handle lives): one writer per folder."""
-    fh = open(out / ".lock", "w")
+    fh = open(inside(out, ".lock"), "w")
     try:
         fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
@@ -54,7 +55,7 @@ def folder_lock(out: Path, command: str = "sweep"):
 def _manifest(out: Path, spec: SweepSpec, runs, cols) -> None:
     want = {"tvadapt_sweep": 1, "definition": spec.definition(), "runs": len(runs),
             "columns": [list(c) for c in cols]}
-    path = out / MANIFEST
+    path = inside(out, MANIFEST)
     if path.exists():
         try:
             have = json.loads(path.read_text(encoding="utf-8"))
@@ -105,11 +106,12 @@ def run_sweep(spec: SweepSpec, out, workers: int | None = None, scheduler: str |
     check_values(spec)
     runs = expand(spec)
     cols = columns(spec, runs)
+    check_out(out)
     out.mkdir(parents=True, exist_ok=True)
     lock = folder_lock(out)
     try:
         _manifest(out, spec, runs, cols)
-        table = RunTable(out / TABLE, cols)
+        table = RunTable(inside(out, TABLE), cols)
         if table.dropped:
             log.write(f"tvadapt sweep: dropped a partial last line ({table.dropped} bytes) of {out / TABLE} "
                       f"left by an interrupted sweep\n")
@@ -141,8 +143,8 @@ def run_sweep(spec: SweepSpec, out, workers: int | None = None, scheduler: str |
     from .report import figures as draw
     from .report import summary
     text = summary(frame, spec)
-    write_text_atomic(out / "summary.md", text)
-    made = draw(frame, spec, out / "figures", log) if figures else []
+    write_text_atomic(inside(out, "summary.md"), text)
+    made = draw(frame, spec, inside(out, "figures"), log) if figures else []
     bad = frame[~frame["status"].isin(["ok"])]
     log.write(f"tvadapt sweep: {len(frame)} runs in {out / TABLE}: {int((frame['status'] == 'ok').sum())} ok"
               + (f", {len(bad)} not ok ({', '.join(f'{k} {v}' for k, v in bad['status'].value_counts().items())})" if len(bad) else "")

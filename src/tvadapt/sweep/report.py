@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..paths import inside
 from ..result import write_atomic
 
 # the figures of merit a sweep is usually chosen on (per controlled joint), smaller is better
@@ -172,7 +173,7 @@ def figures(frame, spec, fig_dir: Path, log) -> list[str]:
         axes[-1].set_xlabel(key)
         axes[0].set_title(f"{frame.attrs.get('title', 'sweep')}: {len(frame)} runs against {key}", fontsize=10)
         name = f"vs_{_slug(key)}.png"
-        _save(fig, fig_dir / name)
+        _save(fig, inside(fig_dir, name, field="--grid"))
         made.append(name)
 
     # --- two keys: a heat map of the first figure metric ----------------------------------
@@ -236,7 +237,7 @@ def figures(frame, spec, fig_dir: Path, log) -> list[str]:
         if mappable is not None:
             fig.colorbar(mappable, ax=list(axes), label=f"{LABELS[metrics[0]]}, {j}")
         name = f"heatmap_{_slug(k1)}__{_slug(k2)}.png"
-        _save(fig, fig_dir / name)
+        _save(fig, inside(fig_dir, name, field="--grid"))
         made.append(name)
     return made
 

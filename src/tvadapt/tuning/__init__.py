@@ -54,6 +54,7 @@ def tune(scenario, controller="taylor-adaptive", objective: str = DEFAULT_OBJECT
     patterns kept at the scenario's values (e.g. ``["lookahead"]`` with ``control.gains.lookahead``
     set for every controller alike); a pattern that matches none of a controller's variables is an error.
     """
+    from ..paths import inside
     from ..result import write_text_atomic
     from ..scenarios import scenario as load_scenario
     from ..scenarios.io import with_settings
@@ -80,7 +81,7 @@ def tune(scenario, controller="taylor-adaptive", objective: str = DEFAULT_OBJECT
     results = {}
     with Evaluator(workers, scheduler) as ev:
         for sp in spaces:
-            folder = out if len(names) == 1 else out / sp.controller
+            folder = out if len(names) == 1 else inside(out, sp.controller, field="--controller")
             results[sp.controller] = tune_controller(sp, objective, budget, folder, ev, seed=seed, population=population,
                                                      log=log, figures=figures)
     if len(names) == 1:
@@ -91,9 +92,9 @@ def tune(scenario, controller="taylor-adaptive", objective: str = DEFAULT_OBJECT
                 "results": {c: {"folder": c, "best_energy": o.best.energy, "feasible": o.best.feasible,
                                 "infeasible": o.best.why, "objective": o.best_row.get(column),
                                 "trials": o.manifest["trials"], "best": o.manifest["best"]} for c, o in results.items()}}
-    write_text_atomic(out / "tune.json", json.dumps(manifest, indent=2, allow_nan=False) + "\n")
-    made = compare_figures(results, column, out / "figures", log) if figures else []
-    write_text_atomic(out / "summary.md", compare_summary(results, sc.name, column, objective, budget, made))
+    write_text_atomic(inside(out, "tune.json"), json.dumps(manifest, indent=2, allow_nan=False) + "\n")
+    made = compare_figures(results, column, inside(out, "figures"), log) if figures else []
+    write_text_atomic(inside(out, "summary.md"), compare_summary(results, sc.name, column, objective, budget, made))
     return manifest
 
 

@@ -25,6 +25,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import ScenarioError
+from ..paths import check_out, inside
 from ..result import write_text_atomic
 from ..sweep import execute
 from ..sweep.driver import folder_lock
@@ -83,7 +84,7 @@ def definition(space: Space, objective: str, budget: int, population: int, seed:
 
 
 def _check_manifest(out: Path, want: dict) -> None:
-    path = out / MANIFEST
+    path = inside(out, MANIFEST)
     if path.exists():
         try:
             have = json.loads(path.read_text(encoding="utf-8"))
@@ -95,7 +96,7 @@ def _check_manifest(out: Path, want: dict) -> None:
             diff = ["the base scenario (its file or --set)" if k == "base_scenario_sha256" else k for k in diff]
             raise ScenarioError(f"--out {out}: holds a different tune (differs in: {', '.join(diff) or 'kind'}); "
                                 f"use another --out, or delete the folder to start again")
-    elif (out / TABLE).exists():
+    elif inside(out, TABLE).exists():
         raise ScenarioError(f"--out {out}: has a {TABLE} but no {MANIFEST}; use another --out")
 
 
@@ -122,15 +123,16 @@ def tune_controller(space: Space, objective: str, budget: int, out, evaluator, s
     gens = generations(budget, population)
     want = definition(space, objective, budget, population, seed)
     cols = columns(space, base_data)
+    check_out(out)
     out.mkdir(parents=True, exist_ok=True)
     lock = folder_lock(out, "tune")
     outcome = TuneOutcome(space.controller, out)
     try:
         _check_manifest(out, want)
-        if not (out / MANIFEST).exists():
-            write_text_atomic(out / MANIFEST, json.dumps({"tvadapt_tune": 1, "definition": want, "state": "running",
+        if not inside(out, MANIFEST).exists():
+            write_text_atomic(inside(out, MANIFEST), json.dumps({"tvadapt_tune": 1, "definition": want, "state": "running",
                                                           "tvadapt_version": __version__}, indent=2) + "\n")
-        table = RunTable(out / TABLE, cols)
+        table = RunTable(inside(out, TABLE), cols)
         if table.dropped:
             log.write(f"tvadapt tune: dropped a partial last line ({table.dropped} bytes) of {out / TABLE}\n")
         rows = {r["run_id"]: r for r in table.rows}
@@ -191,7 +193,7 @@ def tune_controller(space: Space, objective: str, budget: int, out, evaluator, s
         best_data = normalise(apply_settings(space.base, best_settings), "scenario")
         if run_id(best_data, space.controller) != outcome.best.run_id:  # pragma: no cover - the same point, the same id
             raise AssertionError("the best trial's scenario does not rebuild to the same run")
-        write_best(out / "best.toml", best_data, space, objective, outcome)
+        write_best(inside(out, "best.toml"), best_data, space, objective, outcome)
         outcome.manifest = {"tvadapt_tune": 1, "definition": want, "state": "done", "tvadapt_version": __version__,
                             "objective_column": column, "generations": gens, "trials": len(outcome.trials),
                             "distinct_runs": len(rows), "feasible_trials": sum(t.feasible for t in outcome.trials),
@@ -200,12 +202,12 @@ def tune_controller(space: Space, objective: str, budget: int, out, evaluator, s
                                      "values": outcome.best.values, "settings": best_settings,
                                      "metrics": {k: v for k, v in outcome.best_row.items() if k not in ("run_id",)}},
                             "history": [[t.index, t.generation, t.energy, t.feasible] for t in outcome.trials]}
-        write_text_atomic(out / MANIFEST, json.dumps(outcome.manifest, indent=2, allow_nan=False) + "\n")
+        write_text_atomic(inside(out, MANIFEST), json.dumps(outcome.manifest, indent=2, allow_nan=False) + "\n")
     finally:
         lock.close()
     from .report import single_figures, single_summary
-    made = single_figures(outcome, space, column, out / "figures", log) if figures else []
-    write_text_atomic(out / "summary.md", single_summary(outcome, space, column, made))
+    made = single_figures(outcome, space, column, inside(out, "figures"), log) if figures else []
+    write_text_atomic(inside(out, "summary.md"), single_summary(outcome, space, column, made))
     b = outcome.best
     log.write(f"tvadapt tune {space.controller}: best {column} = {b.energy:.4g}{'' if b.feasible else ' (INFEASIBLE: ' + b.why + ')'} "
               f"at trial {b.index} of {len(outcome.trials)}; {out / 'best.toml'}\n")

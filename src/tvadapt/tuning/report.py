@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..paths import inside
 from .objective import PENALTY
 
 
@@ -71,7 +72,7 @@ def single_figures(outcome, space, column: str, folder: Path, log) -> list[str]:
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="lower left", fontsize=8)
     fig.tight_layout()
-    path = folder / "convergence.png"
+    path = inside(folder, "convergence.png")
     write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
     plt.close(fig)
     return [str(path)]
@@ -152,7 +153,7 @@ def compare_figures(results: dict, column: str, folder: Path, log) -> list[str]:
     if a2.get_legend_handles_labels()[0]:
         a2.legend(fontsize=7)
     fig.tight_layout()
-    path = folder / "compare.png"
+    path = inside(folder, "compare.png")
     write_atomic(path, lambda tmp: fig.savefig(tmp, format="png", dpi=110))
     plt.close(fig)
     return [str(path)]
