@@ -144,3 +144,66 @@ def test_validate_only_designs_the_controllers_named():
         validate(sc)
     with pytest.raises(ScenarioError, match=r"^scenario: controllers\.robust\.Kv"):
         validate(sc, only=("robust",))
+
+
+# ---------------------------------------------------------------------------------------
+# per-coefficient tables accept exactly the design model's names (generated: every table, both places)
+# ---------------------------------------------------------------------------------------
+
+def _coefficient_cases():
+    import tomllib
+
+    from tvadapt.controllers.factory import coefficient_names
+    from tvadapt.models import get_model
+    for name in builtin_names():
+        sc = tvadapt.scenario(name)
+        model = get_model(sc.control.design_model or sc.plant_spec.model)
+        n = len(sc.control.joints or range(sc.plant.n))
+        for table, allowed in coefficient_names(model, n).items():
+            for place in ("control.gains", f"controllers.{sc.controller}"):
+                yield pytest.param(tomllib.loads(builtin_text(name)), table, allowed, place, id=f"{name}-{place}-{table}")
+
+
+def _value_for(table, allowed):
+    return {"sets": {"centre": [0.0], "half_width": [1.0]}, "order": 1, "residue": [0.0]}.get(
+        table, [1.0] if table in ("gamma", "initial") else 1.0)
+
+
+@pytest.mark.parametrize("data, table, allowed, place", list(_coefficient_cases()))
+def test_coefficient_tables_refuse_unknown_names(data, table, allowed, place):
+    """A typo of a valid key (``fc1_typo``; ``i`` for ``I``) and a coefficient that does not exist (``fc7``) are
+    errors naming the table where they were written and the nearest valid key; no such key is ever ignored."""
+    import copy
+
+    import tomli_w
+    first = allowed[0]
+    for bad, near in ((f"{first}_typo", first), (first.swapcase() if first.swapcase() != first else first + "x", first),
+                      ("fc7" if table in ("gamma", "sets", "initial") else "zz9", None)):
+        d = copy.deepcopy(data)
+        node = d
+        for p in place.split(".") + [table]:
+            node = node.setdefault(p, {})
+        node[bad] = _value_for(table, allowed)
+        with pytest.raises(ScenarioError) as e:
+            loads(tomli_w.dumps(d), "f.toml")
+        msg = str(e.value)
+        assert msg.startswith(f"f.toml: {place}.{table}: unknown key {bad!r}"), msg
+        assert "\n" not in msg and f"allowed: {', '.join(allowed)}" in msg
+        if near is not None:
+            assert f"(did you mean {near!r}?)" in msg, msg
+
+
+def test_the_issue_cases_of_coefficient_tables():
+    text = builtin_text("paper-two-link")
+    for edit, msg in [
+        (("[control.gains.gamma]", "[control.gains.gamma]\nfc1_typo = [1.0]"),
+         "control.gains.gamma: unknown key 'fc1_typo' (did you mean 'fc1'?); allowed: I, fv1, fc1, d1"),
+        (("[control.gains.sets]", "[control.gains.sets]\nfc7 = { centre = [2.0], half_width = [4.0] }"),
+         "control.gains.sets: unknown key 'fc7' (did you mean 'fc1'?); allowed: I, fv1, fc1, d1"),
+        (("order = { I = 2 }", "order = { I = 2, p1 = 2 }"),  # a plant parameter, not one of the design model's
+         "control.gains.order: unknown key 'p1'; allowed: I"),
+        (("[controllers.slotine-li-bias-rate.gamma]", "[controllers.slotine-li-bias-rate.gamma]\nd2 = [1.0, 1.0]"),
+         "controllers.slotine-li-bias-rate.gamma: unknown key 'd2' (did you mean 'd1'?); allowed: I, fv1, fc1, d1"),
+    ]:
+        with pytest.raises(ScenarioError, match="^f.toml: " + __import__("re").escape(msg)):
+            loads(text.replace(*edit), "f.toml")

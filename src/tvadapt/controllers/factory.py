@@ -87,10 +87,8 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
     pnames = model.parameter_names
     m = len(pnames)
     adaptive = name in ("taylor-adaptive", "slotine-li", "slotine-li-bias", "slotine-li-bias-rate")
+    _check_coefficient_tables(scenario, name, g, model, n)
     if name == "taylor-adaptive":
-        for k in g.order:
-            if k not in pnames:
-                raise ScenarioError(f"{wk('order')}: unknown parameter {k!r}; allowed: {', '.join(pnames)}")
         order = np.array([g.order.get(k, 1) for k in pnames], dtype=np.int64)
         r = g.disturbance_order
     else:
@@ -250,6 +248,35 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         feedforward_desired=(name == "pd-ff"), theta_names=tuple(names), c_phi=c_phi, c_d=c_d,
         lookahead=int(g.lookahead), reexpand=(name == "slotine-li-bias-rate"),
     )
+
+
+# the per-coefficient tables of [control.gains] and [controllers.NAME]: which names each accepts
+PARAMETER_TABLES = ("order", "derivative_bound", "nominal", "parameter_error", "parameter_rate")
+COEFFICIENT_TABLES = ("gamma", "sets", "initial")  # also the friction and disturbance estimates
+RESIDUE_KEYS = ("phi", "phi_rate", "d")
+
+
+def coefficient_names(model, n: int | None = None) -> dict[str, tuple[str, ...]]:
+    """{table: the keys it accepts} on design model ``model`` (``n`` controlled joints, default the model's)."""
+    n = model.n if n is None else n
+    params = tuple(model.parameter_names)
+    every = params + tuple(model.friction_names) + tuple(f"d{a + 1}" for a in range(n))
+    return {**{t: params for t in PARAMETER_TABLES}, **{t: every for t in COEFFICIENT_TABLES}, "residue": RESIDUE_KEYS}
+
+
+def _check_coefficient_tables(scenario: Scenario, name: str, g: Gains, model, n: int) -> None:
+    """Every key of a per-coefficient table is one of the design model's names: a misspelt gain or a set for a
+    coefficient that does not exist is an error naming the nearest valid key, never silently left out."""
+    from ..scenarios.schema import _suggest
+    own = scenario.controllers.get(name, {})
+    for table, allowed in coefficient_names(model, n).items():
+        for key in getattr(g, table):
+            if key in allowed:
+                continue
+            mine = isinstance(own.get(table), dict) and key in own[table]
+            where = f"controllers.{name}.{table}" if mine else f"control.gains.{table}"
+            what = "keys" if table == "residue" else f"coefficients of the {model.name} design model"
+            raise ScenarioError(f"{where}: unknown key {key!r}{_suggest(key, allowed)}; allowed: {', '.join(allowed)} ({what})")
 
 
 def _per_joint(values, n, where):

@@ -186,8 +186,33 @@ class Scenario:
 # ---------------------------------------------------------------------------------------
 
 def _suggest(key: str, allowed) -> str:
-    near = difflib.get_close_matches(key, list(allowed), n=1)
-    return f" (did you mean {near[0]!r}?)" if near else ""
+    """`` (did you mean 'X'?)`` with X the nearest allowed key, or "" when none is near."""
+    near = nearest(key, allowed)
+    return f" (did you mean {near!r}?)" if near else ""
+
+
+def nearest(key: str, allowed) -> str | None:
+    """The allowed key nearest ``key``: the same but for case; else the longest allowed key ``key`` starts with
+    (``fc1_typo`` -> ``fc1``); else difflib's closest; else another index of the same
+    name (``d2`` -> ``d1``); else the shortest one that starts with ``key``; else None."""
+    allowed = [str(a) for a in allowed]
+    key = str(key)
+    same = [a for a in allowed if a.casefold() == key.casefold()]
+    if same:
+        return same[0]
+    # a valid key with something appended (one letter only when a separator follows: I_typo, not Ix)
+    longer = [a for a in allowed if key.startswith(a) and len(key) > len(a) and (len(a) >= 2 or not key[len(a)].isalnum())]
+    if longer:
+        return max(longer, key=len)
+    near = difflib.get_close_matches(key, allowed, n=1)
+    if near:
+        return near[0]
+    stem = key.rstrip("0123456789")  # another index of the same name: d2 -> d1 (one controlled joint)
+    same_stem = [a for a in allowed if stem and stem != key and a.rstrip("0123456789") == stem]
+    if same_stem:
+        return same_stem[0]
+    shorter = [a for a in allowed if len(key) >= 2 and a.startswith(key)]  # a valid key cut short
+    return min(shorter, key=len) if shorter else None
 
 
 def _short(value) -> str:
