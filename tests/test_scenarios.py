@@ -37,7 +37,7 @@ def test_scenario_plant_is_the_simulated_plant():
     ({"loop.durationx": 1.0}, r"unknown key 'durationx' \(did you mean 'duration'\?\)"),
     ({"control.gains.eps": 1.5}, r"eps: must satisfy 0 < eps < 1"),
     ({"control.gains.q_exponent": 1.0}, r"q_exponent: must be >= 2"),
-    ({"control.gains.Kv": [-1.0]}, r"Kv: every entry must be > 0"),
+    ({"control.gains.Kv": [-1.0]}, r"Kv\[0\]: must be > 0 \(a positive definite diagonal gain\), got -1.0"),
     ({"control.gains.interval": 0.003}, r"interval: T must be a whole number"),
     ({"loop.substep": 0.0003}, r"loop.substep: Ts/substep must be a whole number"),
     ({"control.gains.reset": "sometimes"}, r"reset: must be one of recentre, hold, restart"),
@@ -45,7 +45,7 @@ def test_scenario_plant_is_the_simulated_plant():
     ({"loop.Ts": "fast"}, r"loop.Ts: must be a number"),
     ({"plant.parameters.I": {"offset": -1.0}}, r"not positive definite"),
     ({"control.gains.initial": {"I": [9.0]}}, r"initial: the initial estimates of group k0 lie outside"),
-    ({"control.gains.sets.I": {"centre": [3.0, 0.0], "half_width": [2.5, -1.0]}}, r"half_width: every entry must be > 0"),
+    ({"control.gains.sets.I": {"centre": [3.0, 0.0], "half_width": [2.5, -1.0]}}, r"half_width\[1\]: must be > 0, got -1.0"),
 ])
 def test_bad_values_name_the_key(settings, match):
     with pytest.raises(ScenarioError, match=match):
@@ -140,7 +140,7 @@ def test_validate_only_designs_the_controllers_named():
     d["controllers"]["robust"]["Kv"] = [-1.0]
     sc = from_dict(Scenario, d, "scenario")
     validate(sc, only=(sc.controller,))
-    with pytest.raises(ScenarioError, match=r"^scenario: controllers\.robust\.Kv: every entry must be > 0"):
+    with pytest.raises(ScenarioError, match=r"^scenario: controllers\.robust\.Kv\[0\]: must be > 0"):
         validate(sc)
     with pytest.raises(ScenarioError, match=r"^scenario: controllers\.robust\.Kv"):
         validate(sc, only=("robust",))

@@ -15,6 +15,7 @@ from ..signals import SineBank
 from ..taylor import residue_bound, residue_rate_bound
 from .law import RESETS, Design
 
+MAX_INTERVAL = 50_000_000  # samples in an interval T: the longest run's (scenarios.validate.MAX_SAMPLES)
 WIDE = 1e12  # half-width of the "set" of an entry that never adapts (never active)
 
 
@@ -187,6 +188,8 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         k = round(ratio)
         if k < 1 or abs(ratio - k) > 1e-6 * max(1.0, ratio):
             raise ScenarioError(f"{wk('interval')}: T must be a whole number (>= 1) of control periods {Ts:g} s, got {g.interval:g} s")
+        if k > MAX_INTERVAL:
+            raise ScenarioError(f"{wk('interval')}: T = {g.interval:g} s is {k:.3g} control periods; at most {MAX_INTERVAL:.0e}")
         interval_samples = int(k)
         T = k * Ts
     else:
@@ -203,6 +206,14 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
     if g.boundary_layer < 0:
         raise ScenarioError(f"{wk('boundary_layer')}: must be >= 0 (0 = sgn), got {g.boundary_layer}")
     H = scenario.loop.duration  # expression signals are bounded over the run [0, duration]
+    phi_bounds: dict[int, np.ndarray] = {}
+
+    def phi_bound(p: int, j: int) -> float:
+        """sup |d^p phi_j / dt^p| over the run; the whole vector computed once per order p, not once per j."""
+        if p not in phi_bounds:
+            phi_bounds[p] = plant.phi.derivative_bound(p, H)
+        return phi_bounds[p][j]
+
     dist_bank = SineBank([plant.dist.signals[j] for j in joints]) if same_model else None
     if robust_mode == "off":
         dphi, ddphi, dd = np.zeros(m), np.zeros(m), np.zeros(n)
@@ -213,7 +224,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
     elif name == "robust":
         dphi = np.array([_known(g.parameter_error, pn, lambda j=j: _sup_error(plant, j, g.nominal[pnames[j]], H),
                                 same_model, f"{wk('parameter_error')}") for j, pn in enumerate(pnames)])
-        ddphi = np.array([_known(g.parameter_rate, pn, lambda j=j: plant.phi.derivative_bound(1, H)[j],
+        ddphi = np.array([_known(g.parameter_rate, pn, lambda j=j: phi_bound(1, j),
                                  same_model, f"{wk('parameter_rate')}") for j, pn in enumerate(pnames)])
         if g.disturbance_bound:
             dd = _vec(g.disturbance_bound, n, f"{wk('disturbance_bound')}")
@@ -222,7 +233,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         else:
             raise ScenarioError(f"{wk('disturbance_bound')}: needed (the true disturbance is not a known signal of the design model)")
     else:
-        c_phi = np.array([_known(g.derivative_bound, pn, lambda j=j: plant.phi.derivative_bound(int(order[j]), H)[j],
+        c_phi = np.array([_known(g.derivative_bound, pn, lambda j=j: phi_bound(int(order[j]), j),
                                  same_model, f"{wk('derivative_bound')}") for j, pn in enumerate(pnames)])
         if g.disturbance_derivative_bound:
             c_d = _vec(g.disturbance_derivative_bound, n, f"{wk('disturbance_derivative_bound')}")

@@ -17,14 +17,55 @@ from ..errors import ScenarioError
 
 CONTROLLER_NAMES = ("taylor-adaptive", "robust", "slotine-li", "slotine-li-bias", "pd-ff", "slotine-li-bias-rate")
 
+BIG = 1e12  # the bound of a physical value without a narrower one (SI units): far beyond any arm, far below overflow
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The range of a numeric field (of each number in it, for lists and tables), checked as the file is read,
+    before any arithmetic: a bound is inclusive unless ``lo_open``/``hi_open``. ``text`` replaces the
+    message's "must be ..." part; ``why`` is added to it."""
+
+    lo: float
+    hi: float
+    lo_open: bool = False
+    hi_open: bool = False
+    why: str = ""
+    text: str = ""
+
+    def check(self, v, where: str, integer: bool) -> None:
+        low = v <= self.lo if self.lo_open else v < self.lo
+        high = v >= self.hi if self.hi_open else v > self.hi
+        if not (low or high):
+            return
+        if self.text:
+            what = self.text
+        else:
+            op = (">" if self.lo_open else ">=") if low else ("<" if self.hi_open else "<=")
+            what = f"must be {'an integer ' if integer else ''}{op} {_bound(self.lo if low else self.hi)}"
+        why = f" ({self.why})" if self.why else ""
+        raise ScenarioError(f"{where}: {what}{why}, got {_short(v)}")
+
+
+def _bound(x) -> str:
+    if x == 2**63 - 1:
+        return "2**63 - 1"
+    return f"{x:.3g}" if isinstance(x, int) and abs(x) >= 10**7 else f"{x:g}"
+
+
+def limits(lo, hi, lo_open=False, hi_open=False, why="", text="") -> dict:
+    """Field metadata: the range of a numeric field (see :class:`Limits`)."""
+    return {"limits": Limits(lo, hi, lo_open, hi_open, why, text)}
+
+
 
 @dataclass(frozen=True)
 class Ramp:
     """A smooth step of ``change`` from ``start`` over ``duration`` s (quintic smootherstep); duration 0 is a jump."""
 
-    start: float = 0.0
-    duration: float = 0.0
-    change: float = 0.0
+    start: float = field(default=0.0, metadata=limits(-1e9, 1e9))
+    duration: float = field(default=0.0, metadata=limits(0.0, 1e9))
+    change: float = field(default=0.0, metadata=limits(-BIG, BIG))
 
 
 @dataclass(frozen=True)
@@ -39,10 +80,10 @@ class Signal:
     parsed against an allow-list, never evaluated as code; ``expression`` adds one to the rest.
     """
 
-    offset: float = 0.0
-    amplitude: tuple[float, ...] = ()
-    frequency: tuple[float, ...] = ()
-    phase: tuple[float, ...] = ()
+    offset: float = field(default=0.0, metadata=limits(-BIG, BIG))
+    amplitude: tuple[float, ...] = field(default=(), metadata=limits(-BIG, BIG))
+    frequency: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e6))
+    phase: tuple[float, ...] = field(default=(), metadata=limits(-1e6, 1e6))
     ramps: tuple[Ramp, ...] = ()
     expression: str = ""  # added to the sines; "" = none
 
@@ -64,8 +105,8 @@ class Signal:
 class ProjectionSet:
     """Per-coefficient centre rho and half-width sigma of the projection set (12); index = order i."""
 
-    centre: tuple[float, ...] = ()
-    half_width: tuple[float, ...] = ()
+    centre: tuple[float, ...] = field(default=(), metadata=limits(-1e15, 1e15))
+    half_width: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e15, lo_open=True))
 
     def check(self, where: str) -> None:
         if len(self.centre) != len(self.half_width):
@@ -82,10 +123,10 @@ class Plant:
     mujoco_bodies: dict[str, str] = field(default_factory=dict)  # MJCF body -> physical parameter (plant.physical) that is its mass
     parameters: dict[str, Signal] = field(default_factory=dict)
     disturbance: tuple[Signal, ...] = ()
-    viscous: tuple[float, ...] = ()
-    coulomb: tuple[float, ...] = ()
-    q0: tuple[float, ...] = ()
-    dq0: tuple[float, ...] = ()
+    viscous: tuple[float, ...] = field(default=(), metadata=limits(0.0, BIG))
+    coulomb: tuple[float, ...] = field(default=(), metadata=limits(0.0, BIG))
+    q0: tuple[float, ...] = field(default=(), metadata=limits(-1e6, 1e6))
+    dq0: tuple[float, ...] = field(default=(), metadata=limits(-1e6, 1e6))
     # physical time-varying quantities by name (e.g. a payload mass m_p), for a derived model that
     # declares them: its phi(t) = phi0 + B p(t) is affine in them (tvadapt.symbolic); then
     # ``parameters`` stays empty
@@ -96,24 +137,24 @@ class Plant:
 class Loop:
     """The sampled-data loop (docs/method.md): ``Ts`` control period, RK4 ``substep``."""
 
-    duration: float = 10.0
-    Ts: float = 0.002
-    substep: float = 0.0001
+    duration: float = field(default=10.0, metadata=limits(0.0, 1e12, lo_open=True))
+    Ts: float = field(default=0.002, metadata=limits(0.0, 1e3, lo_open=True))
+    substep: float = field(default=0.0001, metadata=limits(0.0, 1e3, lo_open=True))
     mode: str = "sampled"  # or "continuous": controller at every substep, ideal sensing
-    delay: int = 0  # samples of computation delay (0 or more)
-    torque_limit: tuple[float, ...] = ()  # per plant joint, empty = none
-    counts_per_rev: int = 0  # position quantisation, 0 = ideal
+    delay: int = field(default=0, metadata=limits(0, 10**6))  # samples of computation delay (0 or more)
+    torque_limit: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e300, lo_open=True))  # per plant joint, empty = none
+    counts_per_rev: int = field(default=0, metadata=limits(0, 2**48))  # position quantisation, 0 = ideal
     velocity: str = "measured"  # or "difference": backward difference of the measured position
-    velocity_cutoff: float = 0.0  # Hz, first-order low-pass on the differenced velocity, 0 = none
-    settle_time: float = 1.0  # metrics "after settling" start here
+    velocity_cutoff: float = field(default=0.0, metadata=limits(0.0, 1e9))  # Hz, first-order low-pass on the differenced velocity, 0 = none
+    settle_time: float = field(default=1.0, metadata=limits(0.0, 1e12))  # metrics "after settling" start here
     # faults (docs/scenarios.md), all off by default; random ones drawn from the scenario's seed
-    position_noise: float = 0.0  # rad, std of white Gaussian noise on each measured position
-    spike_probability: float = 0.0  # per sample and joint: an outlier of +-spike_size on the reading
-    spike_size: float = 0.0  # rad
-    dropout_probability: float = 0.0  # per sample: the new command is lost, the last applied torque held
-    rate_limit: tuple[float, ...] = ()  # N m/s per joint, slew limit on the applied torque
-    position_limit: tuple[float, ...] = ()  # rad per joint: leaving it stops the run ("diverged")
-    velocity_limit: tuple[float, ...] = ()  # rad/s per joint: leaving it stops the run ("diverged")
+    position_noise: float = field(default=0.0, metadata=limits(0.0, 1e6))  # rad, std of white Gaussian noise on each measured position
+    spike_probability: float = field(default=0.0, metadata=limits(0.0, 1.0))  # per sample and joint: an outlier of +-spike_size on the reading
+    spike_size: float = field(default=0.0, metadata=limits(0.0, 1e6))  # rad
+    dropout_probability: float = field(default=0.0, metadata=limits(0.0, 1.0))  # per sample: the new command is lost, the last applied torque held
+    rate_limit: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e300, lo_open=True))  # N m/s per joint, slew limit on the applied torque
+    position_limit: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e300, lo_open=True))  # rad per joint: leaving it stops the run
+    velocity_limit: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e300, lo_open=True))  # rad/s per joint: leaving it stops the run
 
 
 @dataclass(frozen=True)
@@ -126,30 +167,30 @@ class Gains:
     disturbance names ``d1..`` (one per controlled joint).
     """
 
-    Kv: tuple[float, ...] = ()
-    Lambda: tuple[float, ...] = ()
-    interval: float = 0.002  # T, a whole number of samples
-    order: dict[str, int] = field(default_factory=dict)  # p per parameter (1 = constant)
-    disturbance_order: int = 2  # r
+    Kv: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e15, lo_open=True, why="a positive definite diagonal gain"))
+    Lambda: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e15, lo_open=True, why="a positive definite diagonal gain"))
+    interval: float = field(default=0.002, metadata=limits(0.0, 1e6, lo_open=True))  # T, a whole number of samples
+    order: dict[str, int] = field(default_factory=dict, metadata=limits(1, 20))  # p per parameter (1 = constant)
+    disturbance_order: int = field(default=2, metadata=limits(0, 20))  # r
     reset: str = "recentre"  # or "hold", "restart", "smooth" (docs/method.md (S1)-(S4))
     robust: str = "bounds"  # or "given", "off"
     residue_window: str = "interval"  # or "elapsed": bound with (t - t0) instead of T
-    derivative_bound: dict[str, float] = field(default_factory=dict)  # c_p per parameter
-    disturbance_derivative_bound: tuple[float, ...] = ()  # c_r per controlled joint
-    residue: dict[str, tuple[float, ...]] = field(default_factory=dict)  # robust = "given"
-    boundary_layer: float = 0.0  # 0 = sgn
+    derivative_bound: dict[str, float] = field(default_factory=dict, metadata=limits(0.0, 1e30))  # c_p per parameter
+    disturbance_derivative_bound: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e30))  # c_r per controlled joint
+    residue: dict[str, tuple[float, ...]] = field(default_factory=dict, metadata=limits(0.0, 1e30))  # robust = "given"
+    boundary_layer: float = field(default=0.0, metadata=limits(0.0, BIG))  # 0 = sgn
     friction: str = "estimate"  # or "known", "none"
     friction_sign: str = "dqr"  # controller's Coulomb column sgn(dqr) (paper) or sgn(dq)
-    gamma: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    gamma: dict[str, tuple[float, ...]] = field(default_factory=dict, metadata=limits(0.0, 1e30))
     sets: dict[str, ProjectionSet] = field(default_factory=dict)
-    initial: dict[str, tuple[float, ...]] = field(default_factory=dict)
-    eps: float = 0.1
-    q_exponent: float = 8.0
-    nominal: dict[str, float] = field(default_factory=dict)  # robust, pd-ff
-    parameter_error: dict[str, float] = field(default_factory=dict)  # robust: sup|phi_hat - phi|
-    parameter_rate: dict[str, float] = field(default_factory=dict)  # robust: sup|dphi/dt|
-    disturbance_bound: tuple[float, ...] = ()  # robust: sup|d| per controlled joint
-    lookahead: int = 0  # samples: the law computed for t + lookahead Ts (set it to loop.delay), every controller
+    initial: dict[str, tuple[float, ...]] = field(default_factory=dict, metadata=limits(-1e15, 1e15))
+    eps: float = field(default=0.1, metadata=limits(0.0, 1.0, lo_open=True, hi_open=True, text="must satisfy 0 < eps < 1"))
+    q_exponent: float = field(default=8.0, metadata=limits(2.0, 64.0))
+    nominal: dict[str, float] = field(default_factory=dict, metadata=limits(-BIG, BIG))  # robust, pd-ff
+    parameter_error: dict[str, float] = field(default_factory=dict, metadata=limits(0.0, BIG))  # robust: sup|phi_hat - phi|
+    parameter_rate: dict[str, float] = field(default_factory=dict, metadata=limits(0.0, BIG))  # robust: sup|dphi/dt|
+    disturbance_bound: tuple[float, ...] = field(default=(), metadata=limits(0.0, BIG))  # robust: sup|d| per controlled joint
+    lookahead: int = field(default=0, metadata=limits(0, 10**6))  # samples: the law for t + lookahead Ts (= loop.delay)
 
 
 @dataclass(frozen=True)
@@ -157,8 +198,8 @@ class Control:
     """Which joints the controller closes, on which design model, and with what trajectory."""
 
     design_model: str = ""  # default: the plant's model
-    joints: tuple[int, ...] = ()  # controlled plant joints (0-based), default all
-    open_loop_torque: tuple[float, ...] = ()  # torque on the joints not controlled
+    joints: tuple[int, ...] = field(default=(), metadata=limits(0, 1000))  # controlled plant joints (0-based), default all
+    open_loop_torque: tuple[float, ...] = field(default=(), metadata=limits(-BIG, BIG))  # torque on the joints not controlled
     desired: tuple[Signal, ...] = ()  # q_d per controlled joint
     gains: Gains = field(default_factory=Gains)
 
@@ -167,7 +208,7 @@ class Control:
 class Scenario:
     name: str = "custom"
     description: str = ""
-    seed: int = 0
+    seed: int = field(default=0, metadata=limits(0, 2**63 - 1))
     controller: str = "taylor-adaptive"
     plant_spec: Plant = field(default_factory=Plant, metadata={"key": "plant"})
     loop: Loop = field(default_factory=Loop)
@@ -225,7 +266,8 @@ def _key(where: str, key) -> str:
     return f"{where}.{key}" if where else str(key)
 
 
-def _convert(value, tp, where: str):
+def _convert(value, tp, where: str, lim: Limits | None = None):
+    """``value`` as type ``tp``; every number in it checked against ``lim`` (the field's range) on the way."""
     origin = typing.get_origin(tp)
     if tp is dict:  # a raw table, validated where it is used (per-controller overrides)
         if not isinstance(value, dict):
@@ -233,7 +275,9 @@ def _convert(value, tp, where: str):
         return _plain(value)
     if dataclasses.is_dataclass(tp):
         if tp is Signal and isinstance(value, (int, float)) and not isinstance(value, bool):
-            return Signal(offset=_number(value, where))
+            v = _number(value, where)
+            _field_limits(Signal, "offset").check(v, where, False)
+            return Signal(offset=v)
         if tp is Signal and isinstance(value, str):
             from ..expr import parse
             parse(value, where)  # refused here, with the key, if it is not an allowed expression
@@ -245,21 +289,26 @@ def _convert(value, tp, where: str):
         ktp, vtp = typing.get_args(tp)
         if not isinstance(value, dict):
             raise ScenarioError(f"{where}: must be a table, got {type(value).__name__}")
-        return {str(k): _convert(v, vtp, _key(where, k)) for k, v in value.items()}
+        return {str(k): _convert(v, vtp, _key(where, k), lim) for k, v in value.items()}
     if origin is tuple:
         (etp, _) = typing.get_args(tp)
         if isinstance(value, (int, float)) and not isinstance(value, bool) and etp in (float, int):
             value = [value]
         if not isinstance(value, (list, tuple)):
             raise ScenarioError(f"{where}: must be a list, got {type(value).__name__}")
-        return tuple(_convert(v, etp, f"{where}[{i}]") for i, v in enumerate(value))
+        return tuple(_convert(v, etp, f"{where}[{i}]", lim) for i, v in enumerate(value))
     if tp is float:
-        return _number(value, where)
+        v = _number(value, where)
+        if lim is not None:
+            lim.check(v, where, False)
+        return v
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            if isinstance(value, float) and value.is_integer():
-                return int(value)
-            raise ScenarioError(f"{where}: must be an integer, got {_short(value)}")
+            if not (isinstance(value, float) and value.is_integer()):
+                raise ScenarioError(f"{where}: must be an integer, got {_short(value)}")
+            value = int(value)
+        if lim is not None:
+            lim.check(value, where, True)
         return value
     if tp is str:
         if not isinstance(value, str):
@@ -282,6 +331,11 @@ def _number(value, where: str) -> float:
 
 
 @functools.cache
+def _field_limits(cls, name: str) -> Limits:
+    return next(f.metadata["limits"] for f in dataclasses.fields(cls) if f.name == name)
+
+
+@functools.cache
 def _type_hints(cls) -> dict:
     """``typing.get_type_hints`` once per class: it compiles every string annotation on each call
     (about 20 ms per scenario read, a third of a compiled 10 s run; see benchmarks/bench_sweep.py)."""
@@ -294,13 +348,15 @@ def from_dict(cls, data: dict, where: str = ""):
     ``where`` is the dotted key path of ``data`` ("" at the top); messages start with it.
     """
     hints = _type_hints(cls)
-    keys = {f.metadata.get("key", f.name): f.name for f in dataclasses.fields(cls)}
+    fields = {f.metadata.get("key", f.name): f for f in dataclasses.fields(cls)}
+    keys = {k: f.name for k, f in fields.items()}
     kwargs = {}
     for key, value in data.items():
         if key not in keys:
             at = f"{where}: " if where else ""
             raise ScenarioError(f"{at}unknown key {key!r}{_suggest(key, keys)}; allowed: {', '.join(sorted(keys))}")
-        kwargs[keys[key]] = _convert(value, hints[keys[key]], _key(where, key))
+        f = fields[key]
+        kwargs[f.name] = _convert(value, hints[f.name], _key(where, key), f.metadata.get("limits"))
     return cls(**kwargs)
 
 

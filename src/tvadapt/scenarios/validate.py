@@ -63,6 +63,8 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
         v = getattr(p, key)
         if v and len(v) != model.n:
             raise ScenarioError(f"{where}: plant.{key}: needs {model.n} entries (one per joint), got {len(v)}")
+    if sc.loop.torque_limit and len(sc.loop.torque_limit) != model.n:  # the run refuses it too: say so now
+        raise ScenarioError(f"{where}: loop.torque_limit: needs {model.n} entries (one per plant joint), got {len(sc.loop.torque_limit)}")
     if p.simulator not in ("builtin", "mujoco"):
         raise ScenarioError(f"{where}: plant.simulator: must be 'builtin' or 'mujoco', got {p.simulator!r}")
     if p.simulator == "mujoco" and not p.mjcf:
@@ -94,6 +96,8 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
 # means dl1/dt = gamma_1 s, not taylor-adaptive's gamma_1 tau_ s): validated only when the scenario runs
 # them by default or has their [controllers.NAME] table
 NEEDS_OWN_GAINS = ("slotine-li-bias-rate",)
+MIN_INERTIA = 1e-12  # the mass matrix's smallest eigenvalue, relative to its largest (and absolute, kg m^2)
+MAX_SUBSTEPS = 1_000_000  # RK4 substeps per control period: more is hours per simulated second
 MAX_SAMPLES = 50_000_000  # a run's record is a few float64 arrays of this length: beyond it, memory runs out
 
 
@@ -107,6 +111,9 @@ def _check_run_length(sc: Scenario) -> None:
         raise ScenarioError(f"loop.duration: {L.duration:g} s is {L.duration / Tc:.3g} control periods; at most {MAX_SAMPLES:.0e}")
     if L.substep > L.Ts:
         raise ScenarioError(f"loop.substep: must be <= loop.Ts ({L.Ts:g} s), got {L.substep:g}")
+    if L.mode != "continuous" and L.Ts / L.substep > MAX_SUBSTEPS:
+        raise ScenarioError(f"loop.substep: {L.substep:g} s is {L.Ts / L.substep:.3g} RK4 substeps per control period; "
+                            f"at most {MAX_SUBSTEPS:.0e}")
     if not L.settle_time >= 0:
         raise ScenarioError(f"loop.settle_time: must be >= 0, got {L.settle_time:g}")
 
@@ -139,11 +146,18 @@ def _check_inertia(plant, duration: float, where: str) -> None:
     Ms = np.empty((len(ks), plant.n, plant.n))
     for i, k in enumerate(ks):
         Ms[i] = plant.model.mass_matrix(rng.uniform(-np.pi, np.pi, plant.n), phis[k])
-    low = np.linalg.eigvalsh(0.5 * (Ms + Ms.transpose(0, 2, 1))).min(axis=1)  # one batched LAPACK call, not 286
+    eig = np.linalg.eigvalsh(0.5 * (Ms + Ms.transpose(0, 2, 1)))  # one batched LAPACK call, not 286
+    low, high = eig.min(axis=1), eig.max(axis=1)
     bad = np.flatnonzero(~(low > 0))
     if bad.size:
         raise ScenarioError(f"{where}: plant.parameters: the mass matrix is not positive definite at "
                             f"t = {ts[ks[bad[0]]]:.3g} s (inertias must be positive)")
+    # positive but so small that M^-1 tau overflows (an inertia of 1e-300 kg m^2): no arm, and no finite run
+    bad = np.flatnonzero(low < MIN_INERTIA * np.maximum(high, 1.0))
+    if bad.size:
+        k = bad[0]
+        raise ScenarioError(f"{where}: plant.parameters: the mass matrix is nearly singular at t = {ts[ks[k]]:.3g} s "
+                            f"(smallest eigenvalue {low[k]:.3g}; at least {MIN_INERTIA:g} times the largest, and {MIN_INERTIA:g})")
 
 
 def _warn_outside_sets(D, plant, sc) -> None:

@@ -1,0 +1,222 @@
+"""Every numeric key of every built-in scenario, fed every extreme value: a one-line error or a run that is ok.
+
+The values: -1e308, -1, 0, 1e-300, 1e308, nan, inf, -inf, true, "x", [], {} (nan and the infinities are not
+TOML, so they go in as a Python dict through the same conversion a file takes). Each goes in for the
+whole key and, for a list, for its first entry. Whatever comes in: a :class:`ScenarioError` of one line
+starting with the file and the key (the CLI prints it as one line and exits 2; see
+test_cli_gives_one_line below) or a scenario that validates (every controller's design built) and
+runs, shortened to two control periods on the uncompiled loop, with status ok and finite records;
+never another exception. The range check comes before any arithmetic, so ``interval = -1e308`` is
+``control.gains.interval: must be > 0``, not an OverflowError.
+"""
+
+import copy
+import dataclasses
+import math
+import time
+import tomllib
+import warnings
+
+import numpy as np
+import pytest
+
+import tvadapt
+from tvadapt.errors import ScenarioError
+from tvadapt.scenarios import builtin_names, builtin_text
+from tvadapt.scenarios.io import _from_dict
+from tvadapt.scenarios.validate import validate
+
+VALUES = [-1e308, -1, 0, 1e-300, 1e308, math.nan, math.inf, -math.inf, True, "x", [], {}]
+
+
+def _numeric(v):
+    return (isinstance(v, (int, float)) and not isinstance(v, bool)) or (
+        isinstance(v, list) and bool(v) and all(_numeric(x) for x in v))
+
+
+def numeric_leaves(d, prefix=()):
+    """(path, value) of every numeric key or numeric list of a TOML table, arrays of tables included."""
+    for k, v in d.items():
+        p = prefix + (k,)
+        if isinstance(v, dict):
+            yield from numeric_leaves(v, p)
+        elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
+            for i, x in enumerate(v):
+                yield from numeric_leaves(x, p + (i,))
+        elif _numeric(v):
+            yield p, v
+
+
+def _set(data, path, value):
+    node = data
+    for p in path[:-1]:
+        node = node[p]
+    node[path[-1]] = value
+
+
+def label(path):
+    return ".".join(f"[{p}]" if isinstance(p, int) else p for p in path).replace(".[", "[")
+
+
+def cases(data):
+    """(path, value): each value for the whole key and, for a list, for its first entry; a case that gives the
+    same file as one before (a number for a one-entry list is that list) is not repeated."""
+    import json
+    seen = set()
+    for path, old in numeric_leaves(data):
+        for v in VALUES:
+            for p in (path, path + (0,)) if isinstance(old, list) else (path,):
+                d = copy.deepcopy(data)
+                _set(d, p, copy.deepcopy(v))
+                if isinstance(old, list) and p == path and isinstance(v, (int, float)) and not isinstance(v, bool):
+                    _set(d, p, [v])  # what the schema makes of a bare number for a list
+                key = json.dumps(d, sort_keys=True, default=repr)
+                if key not in seen:
+                    seen.add(key)
+                    yield p, v
+
+
+def check(name, data, path, value) -> str | None:
+    """None when the case behaves; else what went wrong (one line)."""
+    d = copy.deepcopy(data)
+    _set(d, path, copy.deepcopy(value))
+    where = f"{name}.toml"
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sc = _from_dict(d, where)
+            validate(sc, where)
+    except ScenarioError as exc:
+        msg = str(exc)
+        if "\n" in msg or not msg.startswith(f"{where}: ") or len(msg) > 400:
+            return f"not a one-line error naming the file: {msg!r}"
+        return None
+    except Exception as exc:  # noqa: BLE001 - the point: no other exception
+        return f"{type(exc).__name__}: {str(exc)[:200]}"
+    return _short_run(sc)
+
+
+def _short_run(sc) -> str | None:
+    from tvadapt.controllers.factory import control_period
+    Tc = control_period(sc)
+    short = dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=min(sc.loop.duration, 2 * Tc)))
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            r = tvadapt.simulate(short, progress=False, engine="python")
+    except ScenarioError as exc:
+        return f"valid, but the run refused it: {exc}"
+    except Exception as exc:  # noqa: BLE001
+        return f"valid, but the run raised {type(exc).__name__}: {str(exc)[:200]}"
+    if r.status != "ok":
+        return f"valid, but the run is {r.status}: {r.message[:200]}"
+    if not all(np.all(np.isfinite(a)) for a in (r.q, r.dq, r.tau, r.theta)):
+        return "valid, but the record is not finite"
+    return None
+
+
+COUNTS = {}
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_every_numeric_key_with_every_extreme_value(name):
+    if name.startswith("sep-filling") or name == "filling-arm":
+        pytest.importorskip("sympy")
+    data = tomllib.loads(builtin_text(name))
+    t0 = time.monotonic()
+    bad, n = [], 0
+    for path, value in cases(data):
+        n += 1
+        why = check(name, data, path, value)
+        if why is not None:
+            bad.append(f"{label(path)} = {value!r}: {why}")
+    COUNTS[name] = (n, time.monotonic() - t0)
+    assert n > 100
+    assert not bad, f"{len(bad)} of {n} cases misbehave:\n" + "\n".join(bad[:40])
+
+
+def test_the_issue_case_interval(capsys, tmp_path):
+    """interval = -1e308: the one-line error of the CLI (exit 2), not an OverflowError traceback."""
+    from tvadapt.cli import main
+    f = tmp_path / "s.toml"
+    f.write_text(builtin_text("paper-single-link").replace("interval = 0.002", "interval = -1e308"))
+    assert main(["run", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert err == f"tvadapt: error: {f}: control.gains.interval: must be > 0, got -1e+308\n"
+
+
+def test_cli_gives_one_line(capsys, tmp_path):
+    """The same path through the command line: a few of the values, each a one-line error and exit 2."""
+    from tvadapt.cli import main
+    for raw in ("-1e308", "1e308", "nan", "inf", "true", '"x"', "[]", "{}"):
+        code = main(["run", "paper-two-link", "--set", f"control.gains.Kv={raw}", "--set", "loop.duration=0.004"])
+        err = capsys.readouterr().err
+        assert code == 2 and err.count("\n") == 1 and err.startswith("tvadapt: error: --set: control.gains.Kv"), (raw, err)
+
+
+def _schema_classes():
+    from tvadapt.scenarios import schema
+    seen, todo = [], [schema.Scenario]
+    while todo:
+        cls = todo.pop()
+        if cls in seen:
+            continue
+        seen.append(cls)
+        for tp in schema._type_hints(cls).values():
+            todo += [a for a in _leaf_types(tp) if dataclasses.is_dataclass(a)]
+    return seen
+
+
+def _leaf_types(tp):
+    import typing
+    args = typing.get_args(tp)
+    if not args:
+        return [tp]
+    return [x for a in args if a is not Ellipsis for x in _leaf_types(a)]
+
+
+def test_every_numeric_field_of_the_schema_has_a_range():
+    """The class closed, not the case: a numeric key added to the schema without a range fails here, and every
+    default lies in its range. (The range is what the file is checked against before any arithmetic.)"""
+    from tvadapt.scenarios import schema
+    classes = _schema_classes()
+    assert {c.__name__ for c in classes} >= {"Scenario", "Plant", "Loop", "Control", "Gains", "Signal", "Ramp", "ProjectionSet"}
+    checked = 0
+    for cls in classes:
+        hints = schema._type_hints(cls)
+        for f in dataclasses.fields(cls):
+            numeric = [t for t in _leaf_types(hints[f.name]) if t in (int, float)]
+            if not numeric:  # strings, tables of strings, the raw [controllers.NAME] tables (checked as Gains)
+                continue
+            lim = f.metadata.get("limits")
+            assert isinstance(lim, schema.Limits), f"{cls.__name__}.{f.name}: a numeric field without limits(...)"
+            assert lim.lo < lim.hi and math.isfinite(lim.lo) and math.isfinite(lim.hi)
+            default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+            for v in _numbers(default):
+                lim.check(v, f"{cls.__name__}.{f.name}", isinstance(v, int))
+            checked += 1
+    assert checked >= 45
+
+
+def _numbers(v):
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        yield v
+    elif isinstance(v, (list, tuple)):
+        for x in v:
+            yield from _numbers(x)
+    elif isinstance(v, dict):
+        for x in v.values():
+            yield from _numbers(x)
+
+
+def test_limits_messages():
+    from tvadapt.scenarios.schema import Limits
+    with pytest.raises(ScenarioError, match=r"^k: must be an integer >= 1, got 0$"):
+        Limits(1, 20).check(0, "k", True)
+    with pytest.raises(ScenarioError, match=r"^k: must be <= 1e\+06, got 1e\+308$"):
+        Limits(0.0, 1e6).check(1e308, "k", False)
+    with pytest.raises(ScenarioError, match=r"^k: must be > 0 \(why\), got -1$"):
+        Limits(0.0, 1.0, lo_open=True, why="why").check(-1, "k", False)
+    with pytest.raises(ScenarioError, match=r"^k: must satisfy 0 < eps < 1, got 1.0$"):
+        Limits(0.0, 1.0, True, True, text="must satisfy 0 < eps < 1").check(1.0, "k", False)
+    Limits(0.0, 1.0).check(1.0, "k", False)  # inclusive
