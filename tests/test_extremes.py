@@ -15,16 +15,12 @@ import dataclasses
 import math
 import time
 import tomllib
-import warnings
 
-import numpy as np
 import pytest
 
-import tvadapt
+from schemafuzz import check, label, set_path
 from tvadapt.errors import ScenarioError
 from tvadapt.scenarios import builtin_names, builtin_text
-from tvadapt.scenarios.io import _from_dict
-from tvadapt.scenarios.validate import validate
 
 VALUES = [-1e308, -1, 0, 1e-300, 1e308, math.nan, math.inf, -math.inf, True, "x", [], {}]
 
@@ -47,17 +43,6 @@ def numeric_leaves(d, prefix=()):
             yield p, v
 
 
-def _set(data, path, value):
-    node = data
-    for p in path[:-1]:
-        node = node[p]
-    node[path[-1]] = value
-
-
-def label(path):
-    return ".".join(f"[{p}]" if isinstance(p, int) else p for p in path).replace(".[", "[")
-
-
 def cases(data):
     """(path, value): each value for the whole key and, for a list, for its first entry; a case that gives the
     same file as one before (a number for a one-entry list is that list) is not repeated."""
@@ -67,52 +52,13 @@ def cases(data):
         for v in VALUES:
             for p in (path, path + (0,)) if isinstance(old, list) else (path,):
                 d = copy.deepcopy(data)
-                _set(d, p, copy.deepcopy(v))
+                set_path(d, p, copy.deepcopy(v))
                 if isinstance(old, list) and p == path and isinstance(v, (int, float)) and not isinstance(v, bool):
-                    _set(d, p, [v])  # what the schema makes of a bare number for a list
+                    set_path(d, p, [v])  # what the schema makes of a bare number for a list
                 key = json.dumps(d, sort_keys=True, default=repr)
                 if key not in seen:
                     seen.add(key)
                     yield p, v
-
-
-def check(name, data, path, value) -> str | None:
-    """None when the case behaves; else what went wrong (one line)."""
-    d = copy.deepcopy(data)
-    _set(d, path, copy.deepcopy(value))
-    where = f"{name}.toml"
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            sc = _from_dict(d, where)
-            validate(sc, where)
-    except ScenarioError as exc:
-        msg = str(exc)
-        if "\n" in msg or not msg.startswith(f"{where}: ") or len(msg) > 400:
-            return f"not a one-line error naming the file: {msg!r}"
-        return None
-    except Exception as exc:  # noqa: BLE001 - the point: no other exception
-        return f"{type(exc).__name__}: {str(exc)[:200]}"
-    return _short_run(sc)
-
-
-def _short_run(sc) -> str | None:
-    from tvadapt.controllers.factory import control_period
-    Tc = control_period(sc)
-    short = dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=min(sc.loop.duration, 2 * Tc)))
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            r = tvadapt.simulate(short, progress=False, engine="python")
-    except ScenarioError as exc:
-        return f"valid, but the run refused it: {exc}"
-    except Exception as exc:  # noqa: BLE001
-        return f"valid, but the run raised {type(exc).__name__}: {str(exc)[:200]}"
-    if r.status != "ok":
-        return f"valid, but the run is {r.status}: {r.message[:200]}"
-    if not all(np.all(np.isfinite(a)) for a in (r.q, r.dq, r.tau, r.theta)):
-        return "valid, but the record is not finite"
-    return None
 
 
 COUNTS = {}
@@ -127,7 +73,7 @@ def test_every_numeric_key_with_every_extreme_value(name):
     bad, n = [], 0
     for path, value in cases(data):
         n += 1
-        why = check(name, data, path, value)
+        why = check(name, data, path, value, allow_diverged=False)
         if why is not None:
             bad.append(f"{label(path)} = {value!r}: {why}")
     COUNTS[name] = (n, time.monotonic() - t0)

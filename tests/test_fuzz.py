@@ -204,3 +204,87 @@ def test_generated_command_lines(argv, tmp_path_factory):
     if code == 0 and argv and argv[0] == "run":
         m = json.loads(out.getvalue())
         assert m["status"] == "ok"
+
+
+# ---------------------------------------------------------------------------------------
+# generated from the schema: every table, every key, every kind of value (tests/schemafuzz.py)
+# ---------------------------------------------------------------------------------------
+
+SCHEMA_BASES = ("paper-single-link", "paper-two-link", "filling-arm")  # filling-arm: plant.physical (a derived model)
+
+
+def _model_names(name):
+    from tvadapt.controllers.factory import coefficient_names
+    from tvadapt.models import get_model
+    sc = tvadapt.scenario(name)
+    design = get_model(sc.control.design_model or sc.plant_spec.model)
+    plant = get_model(sc.plant_spec.model)
+    names = dict(coefficient_names(design, len(sc.control.joints or range(plant.n))))
+    names["parameters"] = tuple(plant.parameter_names)
+    names["physical"] = tuple(getattr(plant, "physical_names", ()))
+    names["mujoco_bodies"] = ("payload",)
+    return names
+
+
+def schema_classes():
+    """{(base, path, kind): values}: every key the schema has on each base, with every kind of value."""
+    from schemafuzz import KINDS, schema_keys
+    out = {}
+    for base in SCHEMA_BASES:
+        data = __import__("tomllib").loads(builtin_text(base))
+        for path, _tp, owner in schema_keys(data, _model_names(base)):
+            if base == "filling-arm" and path[:2] != ("plant", "physical"):
+                continue  # the rest of the schema is covered on the two fast bases
+            for kind, vals in KINDS.items():
+                out[(base, path, kind, owner)] = vals
+    return out
+
+
+SCHEMA_COUNTS = {}
+
+
+def test_schema_fuzz_covers_every_field_of_the_schema():
+    """A key added to the schema is fuzzed without anyone writing a case: every Class.field is reached."""
+    from tvadapt.scenarios import schema
+    reached = {owner for (_b, _p, _k, owner) in schema_classes()}
+    every = set()
+    todo, seen = [schema.Scenario], set()
+    while todo:
+        cls = todo.pop()
+        if cls in seen:
+            continue
+        seen.add(cls)
+        for f in __import__("dataclasses").fields(cls):
+            every.add(f"{cls.__name__}.{f.name}")
+            tp = schema._type_hints(cls)[f.name]
+            todo += [a for a in (tp, *__import__("typing").get_args(tp), *[x for a in __import__("typing").get_args(tp)
+                                                                            for x in __import__("typing").get_args(a)])
+                     if __import__("dataclasses").is_dataclass(a)]
+    missing = every - reached
+    assert not missing, f"schema fields the fuzz never reaches: {sorted(missing)}"
+    assert len(every) >= 60
+
+
+@pytest.mark.parametrize("base", SCHEMA_BASES)
+def test_schema_fuzz(base, capsys):
+    """Each (key, kind of value) class of the base, every value of the kind: a one-line error naming the file
+    and the key, or a scenario that validates and runs (ok, or diverged with its message)."""
+    import time
+    import tomllib
+
+    from schemafuzz import check, label
+    data = tomllib.loads(builtin_text(base))
+    classes = {k: v for k, v in schema_classes().items() if k[0] == base}
+    t0 = time.monotonic()
+    bad, cases = [], 0
+    for (_b, path, kind, _owner), vals in classes.items():
+        for v in vals:
+            cases += 1
+            why = check(base, data, path, v, allow_diverged=True)
+            if why is not None:
+                bad.append(f"{label(path)} = {v!r} ({kind}): {why}")
+    SCHEMA_COUNTS[base] = (len(classes), cases, len(bad), time.monotonic() - t0)
+    with capsys.disabled():
+        print(f"\nschema fuzz {base}: {len(classes)} classes, {cases} cases, {len(bad)} failures, "
+              f"{time.monotonic() - t0:.1f} s")
+    assert not bad, f"{len(bad)} of {cases} cases misbehave:\n" + "\n".join(bad[:40])

@@ -151,7 +151,7 @@ class Loop:
     position_noise: float = field(default=0.0, metadata=limits(0.0, 1e6))  # rad, std of white Gaussian noise on each measured position
     spike_probability: float = field(default=0.0, metadata=limits(0.0, 1.0))  # per sample and joint: an outlier of +-spike_size on the reading
     spike_size: float = field(default=0.0, metadata=limits(0.0, 1e6))  # rad
-    dropout_probability: float = field(default=0.0, metadata=limits(0.0, 1.0))  # per sample: the new command is lost, the last applied torque held
+    dropout_probability: float = field(default=0.0, metadata=limits(0.0, 1.0, hi_open=True))  # per sample: the new command is lost, the last one held
     rate_limit: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e300, lo_open=True))  # N m/s per joint, slew limit on the applied torque
     position_limit: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e300, lo_open=True))  # rad per joint: leaving it stops the run
     velocity_limit: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e300, lo_open=True))  # rad/s per joint: leaving it stops the run

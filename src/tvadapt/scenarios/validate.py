@@ -17,6 +17,7 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
     ``only``: design just these controllers (a sweep's run, which runs one), not every controller the
     scenario can run; everything else is checked the same."""
     from ..controllers.factory import build_design
+    from ..engine.faults import check_faults
     from ..paths import component
     from ..plant import Plant
     from ..simulate import check_loop
@@ -63,6 +64,11 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
         v = getattr(p, key)
         if v and len(v) != model.n:
             raise ScenarioError(f"{where}: plant.{key}: needs {model.n} entries (one per joint), got {len(v)}")
+    dm = sc.control.design_model
+    if dm and dm not in MODELS:
+        from .schema import _suggest
+        raise ScenarioError(f"{where}: control.design_model: unknown model {dm!r}{_suggest(dm, MODELS)}; "
+                            f"allowed: {', '.join(sorted(MODELS))} (empty: the plant's)")
     if sc.loop.torque_limit and len(sc.loop.torque_limit) != model.n:  # the run refuses it too: say so now
         raise ScenarioError(f"{where}: loop.torque_limit: needs {model.n} entries (one per plant joint), got {len(sc.loop.torque_limit)}")
     if p.simulator not in ("builtin", "mujoco"):
@@ -79,6 +85,7 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
     try:
         check_loop(sc)
         _check_run_length(sc)
+        check_faults(sc.loop, model.n)  # noise, spikes, dropouts, slew and state limits: now, not when the run starts
         _check_signals(sc)
         plant = Plant.from_spec(p)
         _check_inertia(plant, sc.loop.duration, where)
