@@ -149,13 +149,13 @@ def test_non_finite_state_diverges_in_both_engines():
     ("loop.spike_probability", 0.1, "spike_size: must be > 0"),
     ("loop.dropout_probability", 1.0, "dropout_probability: must be a probability per sample, 0 <= p < 1"),
     ("loop.rate_limit", [1.0, 2.0, 3.0], "rate_limit: needs one value > 0"),
-    ("loop.position_limit", [-1.0], "position_limit: needs one value > 0"),
-    ("loop.velocity_limit", [0.0], "velocity_limit: needs one value > 0"),
+    ("loop.position_limit", [-1.0], "position_limit[0]: must be > 0"),
+    ("loop.velocity_limit", [0.0], "velocity_limit[0]: must be > 0"),
 ])
 def test_bad_fault_settings_are_one_line_errors(key, value, words):
-    sc = with_settings(shortened("paper-single-link", duration=0.01), {key: value})
+    """Refused as the scenario is read (scenarios.validate checks the fault keys), before any run."""
     with pytest.raises(ScenarioError) as exc:
-        tvadapt.simulate(sc)
+        with_settings(shortened("paper-single-link", duration=0.01), {key: value})
     assert words in str(exc.value) and "\n" not in str(exc.value)
 
 

@@ -17,6 +17,7 @@ from ..errors import ScenarioError
 
 CONTROLLER_NAMES = ("taylor-adaptive", "robust", "slotine-li", "slotine-li-bias", "pd-ff", "slotine-li-bias-rate")
 
+PROBABILITY, PROBABILITY_BELOW_1 = "must be a probability per sample, 0 <= p <= 1", "must be a probability per sample, 0 <= p < 1"
 BIG = 1e12  # the bound of a physical value without a narrower one (SI units): far beyond any arm, far below overflow
 
 
@@ -149,9 +150,9 @@ class Loop:
     settle_time: float = field(default=1.0, metadata=limits(0.0, 1e12))  # metrics "after settling" start here
     # faults (docs/scenarios.md), all off by default; random ones drawn from the scenario's seed
     position_noise: float = field(default=0.0, metadata=limits(0.0, 1e6))  # rad, std of white Gaussian noise on each measured position
-    spike_probability: float = field(default=0.0, metadata=limits(0.0, 1.0))  # per sample and joint: an outlier of +-spike_size on the reading
+    spike_probability: float = field(default=0.0, metadata=limits(0.0, 1.0, text=PROBABILITY))  # per sample and joint: +-spike_size
     spike_size: float = field(default=0.0, metadata=limits(0.0, 1e6))  # rad
-    dropout_probability: float = field(default=0.0, metadata=limits(0.0, 1.0, hi_open=True))  # per sample: the new command is lost, the last one held
+    dropout_probability: float = field(default=0.0, metadata=limits(0.0, 1.0, hi_open=True, text=PROBABILITY_BELOW_1))  # command lost
     rate_limit: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e300, lo_open=True))  # N m/s per joint, slew limit on the applied torque
     position_limit: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e300, lo_open=True))  # rad per joint: leaving it stops the run
     velocity_limit: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e300, lo_open=True))  # rad/s per joint: leaving it stops the run
