@@ -15,6 +15,7 @@ from ..signals import SineBank
 from ..taylor import residue_bound, residue_rate_bound
 from .law import RESETS, Design
 
+MAX_INTERVAL = 50_000_000  # samples in an interval T: the longest run's (scenarios.validate.MAX_SAMPLES)
 WIDE = 1e12  # half-width of the "set" of an entry that never adapts (never active)
 
 
@@ -87,10 +88,8 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
     pnames = model.parameter_names
     m = len(pnames)
     adaptive = name in ("taylor-adaptive", "slotine-li", "slotine-li-bias", "slotine-li-bias-rate")
+    _check_coefficient_tables(scenario, name, g, model, n)
     if name == "taylor-adaptive":
-        for k in g.order:
-            if k not in pnames:
-                raise ScenarioError(f"{wk('order')}: unknown parameter {k!r}; allowed: {', '.join(pnames)}")
         order = np.array([g.order.get(k, 1) for k in pnames], dtype=np.int64)
         r = g.disturbance_order
     else:
@@ -189,6 +188,8 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         k = round(ratio)
         if k < 1 or abs(ratio - k) > 1e-6 * max(1.0, ratio):
             raise ScenarioError(f"{wk('interval')}: T must be a whole number (>= 1) of control periods {Ts:g} s, got {g.interval:g} s")
+        if k > MAX_INTERVAL:
+            raise ScenarioError(f"{wk('interval')}: T = {g.interval:g} s is {k:.3g} control periods; at most {MAX_INTERVAL:.0e}")
         interval_samples = int(k)
         T = k * Ts
     else:
@@ -205,6 +206,14 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
     if g.boundary_layer < 0:
         raise ScenarioError(f"{wk('boundary_layer')}: must be >= 0 (0 = sgn), got {g.boundary_layer}")
     H = scenario.loop.duration  # expression signals are bounded over the run [0, duration]
+    phi_bounds: dict[int, np.ndarray] = {}
+
+    def phi_bound(p: int, j: int) -> float:
+        """sup |d^p phi_j / dt^p| over the run; the whole vector computed once per order p, not once per j."""
+        if p not in phi_bounds:
+            phi_bounds[p] = plant.phi.derivative_bound(p, H)
+        return phi_bounds[p][j]
+
     dist_bank = SineBank([plant.dist.signals[j] for j in joints]) if same_model else None
     if robust_mode == "off":
         dphi, ddphi, dd = np.zeros(m), np.zeros(m), np.zeros(n)
@@ -215,7 +224,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
     elif name == "robust":
         dphi = np.array([_known(g.parameter_error, pn, lambda j=j: _sup_error(plant, j, g.nominal[pnames[j]], H),
                                 same_model, f"{wk('parameter_error')}") for j, pn in enumerate(pnames)])
-        ddphi = np.array([_known(g.parameter_rate, pn, lambda j=j: plant.phi.derivative_bound(1, H)[j],
+        ddphi = np.array([_known(g.parameter_rate, pn, lambda j=j: phi_bound(1, j),
                                  same_model, f"{wk('parameter_rate')}") for j, pn in enumerate(pnames)])
         if g.disturbance_bound:
             dd = _vec(g.disturbance_bound, n, f"{wk('disturbance_bound')}")
@@ -224,7 +233,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         else:
             raise ScenarioError(f"{wk('disturbance_bound')}: needed (the true disturbance is not a known signal of the design model)")
     else:
-        c_phi = np.array([_known(g.derivative_bound, pn, lambda j=j: plant.phi.derivative_bound(int(order[j]), H)[j],
+        c_phi = np.array([_known(g.derivative_bound, pn, lambda j=j: phi_bound(int(order[j]), j),
                                  same_model, f"{wk('derivative_bound')}") for j, pn in enumerate(pnames)])
         if g.disturbance_derivative_bound:
             c_d = _vec(g.disturbance_derivative_bound, n, f"{wk('disturbance_derivative_bound')}")
@@ -250,6 +259,35 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         feedforward_desired=(name == "pd-ff"), theta_names=tuple(names), c_phi=c_phi, c_d=c_d,
         lookahead=int(g.lookahead), reexpand=(name == "slotine-li-bias-rate"),
     )
+
+
+# the per-coefficient tables of [control.gains] and [controllers.NAME]: which names each accepts
+PARAMETER_TABLES = ("order", "derivative_bound", "nominal", "parameter_error", "parameter_rate")
+COEFFICIENT_TABLES = ("gamma", "sets", "initial")  # also the friction and disturbance estimates
+RESIDUE_KEYS = ("phi", "phi_rate", "d")
+
+
+def coefficient_names(model, n: int | None = None) -> dict[str, tuple[str, ...]]:
+    """{table: the keys it accepts} on design model ``model`` (``n`` controlled joints, default the model's)."""
+    n = model.n if n is None else n
+    params = tuple(model.parameter_names)
+    every = params + tuple(model.friction_names) + tuple(f"d{a + 1}" for a in range(n))
+    return {**{t: params for t in PARAMETER_TABLES}, **{t: every for t in COEFFICIENT_TABLES}, "residue": RESIDUE_KEYS}
+
+
+def _check_coefficient_tables(scenario: Scenario, name: str, g: Gains, model, n: int) -> None:
+    """Every key of a per-coefficient table is one of the design model's names: a misspelt gain or a set for a
+    coefficient that does not exist is an error naming the nearest valid key, never silently left out."""
+    from ..scenarios.schema import _suggest
+    own = scenario.controllers.get(name, {})
+    for table, allowed in coefficient_names(model, n).items():
+        for key in getattr(g, table):
+            if key in allowed:
+                continue
+            mine = isinstance(own.get(table), dict) and key in own[table]
+            where = f"controllers.{name}.{table}" if mine else f"control.gains.{table}"
+            what = "keys" if table == "residue" else f"coefficients of the {model.name} design model"
+            raise ScenarioError(f"{where}: unknown key {key!r}{_suggest(key, allowed)}; allowed: {', '.join(allowed)} ({what})")
 
 
 def _per_joint(values, n, where):
