@@ -11,6 +11,8 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[all]"
+	@# tvadapt's kernel and the built-in models compiled into the cache once, here (about 30 s), not in the first run
+	$(BIN)/tvadapt compile
 	touch $(STAMP)
 
 reproduce: $(STAMP)
