@@ -265,7 +265,7 @@ def test_realtime_step_takes_any_array_like_and_rejects_bad_input_in_one_line():
 def test_realtime_step_allocates_nothing_in_steady_state():
     """numba-runtime allocations (NUMBA_NRT_STATS, in a subprocess since numba reads it at start-up) over 1000
     steady-state calls (estimates at their sets' boundary, interval resets at every sample): the compiled step
-    allocates exactly what an empty compiled function taking the same ten arguments does (numba's dispatcher
+    allocates exactly what an empty compiled function taking the same ten arguments does (nine arrays) (numba's dispatcher
     wraps each array argument in one runtime record when it unboxes it), so nothing inside; all of it freed."""
     import os
     import subprocess

@@ -38,11 +38,18 @@ from .models import NotCompilable, model_functions
 
 # every module compiled into the kernel, in the order their functions are cloned
 KERNEL_MODULES = (taylor, projection, core, base, two_link, reduction, kernel)
-# kernel functions that take the Design or loop struct, inlined into their callers (numba IR): a call passing a struct
-# of ~40 arrays costs a reference-count test per array (docs/engine.md measures what it saves and costs)
-INLINE = ("design_view", "state_view", "_fvec", "_fmat", "_ivec", "_fsc", "_isc")
+# kernel functions that take the Design or loop struct, inlined into their callers (numba IR): numba passes a struct
+# of ~40 arrays as some 300 machine words, with a reference-count test per array, at every call; the core's functions
+# of arrays stay calls (inlining them too runs 2x faster and compiles 2.5x longer: docs/engine.md)
+INLINE = ("design_view", "state_view", "_fvec", "_fmat", "_ivec", "_fsc", "_isc",
+          "realtime_step", "control_step_into", "interval_reset_into", "residues", "estimated_functions", "reexpansion_drift",
+          "smooth_polynomial", "sense", "actuate", "state_status")
 # the compiled entry points: the loop, and the one flat step (the real-time controller and the MuJoCo loop)
 ENTRIES = ("run_loop", "realtime_step_flat")
+FORCEINLINE = ("power", "qpower", "basis", "basis_integral_into", "switching", "_contiguous", "projection_function",
+               "smooth_projection_into", "tracking_errors_into", "design_regressor", "robust_gain", "friction_regressor_into",
+               "quantise_value", "solve_small", "plant_acceleration", "factorial_f", "taylor_shift_into", "rk4_substep",
+               "law_torque_into", "law_increment_into", "project_step_into", "clip_to_set_into")
 
 _KERNELS: dict = {}
 NO_DESIRED = np.empty((0, 0))  # realtime_step_flat's desired rows when the trajectory is evaluated from its sines
@@ -136,7 +143,9 @@ def generic_kernel(compiled: bool) -> types.SimpleNamespace:
     opts = dict(fastmath=False, error_model="numpy")
 
     def jit(f, name):
-        return numba.njit(inline="always", **opts)(f) if name in INLINE else numba.njit(**opts)(f)
+        if name in INLINE:
+            return numba.njit(inline="always", **opts)(f)
+        return numba.njit(forceinline=name in FORCEINLINE, **opts)(f)
 
     # the namespace is a registered module's dict: numba's cache re-imports it by name on loading
     ns = _module("tvadapt.engine._kernel_compiled").__dict__
@@ -277,6 +286,8 @@ def engine_for(plant_model, design_model, compiled: bool) -> Engine:
     got = _ENGINES.get((pm, dm))
     if got is None:
         fns = (pm.mass_matrix, pm.coriolis_matrix, pm.gravity, dm.mass_matrix, dm.regressor, dm.inertia_regressor)
+        if compiled:  # the addresses as one int64 array: numba unboxes it from Python in ~0.1 us, a tuple of six in ~0.4
+            fns = np.array(fns, dtype=np.int64)
         got = _ENGINES[(pm, dm)] = Engine(generic_kernel(compiled), fns, pm, dm)
     return got
 

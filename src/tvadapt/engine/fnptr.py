@@ -9,9 +9,10 @@ each through :func:`call3`, :func:`call4` or :func:`call5`:
 * compiled, a handle is the address (an int64) of a C function ``void f(double *, ..., double *)``
   that :mod:`tvadapt.engine.models` compiled for that model (a numba ``cfunc`` over ``carray``
   views), and ``callK`` is one indirect call with the arrays' data pointers. The kernel's type is
-  therefore the same for every model (a tuple of six int64), so numba compiles it once; the
+  therefore the same for every model (six int64), so numba compiles it once; the
   explicit C signature is what keeps numba from re-specialising on the function (numba issues
-  6972 and 6251: a plain dispatcher passed as an argument is a new type per function).
+  6972 and 6251: a plain dispatcher passed as an argument is a new type per function). Compiled, the
+  handles travel as one int64 array (numba unboxes an array faster than a tuple of six ints).
 
 Only C-contiguous float64 arrays can be passed compiled (checked when the kernel is typed): every
 array the kernel passes is a contiguous row, slice or :func:`tvadapt.engine.borrow.matrix_view`.
