@@ -162,6 +162,8 @@ def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()
                 from .errors import ScenarioError
                 raise ScenarioError(f"--only {name!r}: not a reproduce scenario; allowed: {', '.join(sorted(known))}")
     todo = list(jobs(out, settings, only))
+    log.write(f"tvadapt reproduce: {len(todo)} runs on {workers} worker(s) into {out}/\n")
+    log.flush()
     from .models import get_model
     for name in BEYOND_SCENARIOS:  # derive (or load) the models once, before the workers need them
         if only is None or name in only:
@@ -178,7 +180,6 @@ def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()
         folders[d] = job
     runs, seconds = {}, {}
     t_start = time.monotonic()
-    log.write(f"tvadapt reproduce: {len(todo)} runs on {workers} worker(s) into {out}/\n")
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for i, (key, (result, metrics, sec)) in enumerate(pool.map(_job, todo), 1):
             runs[key] = (result, metrics)
@@ -187,6 +188,7 @@ def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()
             when = "already saved, skipped" if sec is None else f"{sec:.1f} s"
             log.write(f"  [{i:2d}/{len(todo)}] {key[0]:<24} {key[1]:<16} peak|e| settled {pe[0]:.2e} rad, "
                       f"{metrics['status']}, {when}\n")
+            log.flush()
     if only is not None:
         write_text_atomic(inside(out, "summary.md"), summary(runs, seconds, [], [], time.monotonic() - t_start))
         log.write(f"done in {time.monotonic() - t_start:.0f} s (subset: no claims, no figures): {out}/summary.md\n")

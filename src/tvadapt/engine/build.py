@@ -19,6 +19,7 @@ fraction of a second in a new process. ``<cache>`` is :func:`tvadapt.cache.cache
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import inspect
 import os
@@ -172,6 +173,28 @@ def kernel_is_cached(K, entry: str = "*") -> bool:
 _BESIDE: list = []  # the second compile process of this process, if it started one
 
 
+@contextlib.contextmanager
+def _compile_lock(K, entry: str):
+    """An exclusive lock on the cache's file for ``entry`` (``fcntl.flock``; none where there is no fcntl): the first
+    process compiles, the others wait for it and then load numba's cache instead of compiling the same code again."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: each process compiles (numba writes its cache atomically)
+        yield
+        return
+    path = K.path.with_name(f"{K.path.stem}.{entry}.lock")
+    with open(path, "a") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            with notice.compiling(f"tvadapt's kernel ({entry}) in another process; waiting for it", K.path.parent, True):
+                fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
 def compile_beside(K, entry: str) -> bool:
     """Before this process compiles ``entry`` with an empty cache: the kernel's other entry points compiled at the same
     time by a second process (``python -m tvadapt.warm``) on the machine's second core, waited for at exit. So the
@@ -268,12 +291,17 @@ class _Announced:
     def __call__(self, *args):
         if self.f.signatures:  # already compiled or loaded in this process for some types
             return self.f(*args)
-        fresh = not kernel_is_cached(self.K, self.name)
-        beside = fresh and compile_beside(self.K, self.name)
-        what = (f"tvadapt's kernel, once per installation ({self.name}"
-                f"{' here, the other entry points in a second process' if beside else ''})")
-        with notice.compiling(what, self.K.path.parent, fresh):
-            return self.f(*args)
+        if kernel_is_cached(self.K, self.name):
+            with notice.compiling(f"tvadapt's kernel ({self.name}, loading it)", self.K.path.parent, False):
+                return self.f(*args)
+        # one process compiles an entry point; others (a sweep's workers, parallel tests) wait, then load it
+        with _compile_lock(self.K, self.name):
+            fresh = not kernel_is_cached(self.K, self.name)
+            beside = fresh and compile_beside(self.K, self.name)
+            what = (f"tvadapt's kernel, once per installation ({self.name}"
+                    f"{' here, the other entry points in a second process' if beside else ''})")
+            with notice.compiling(what, self.K.path.parent, fresh):
+                return self.f(*args)
 
 
 def engine_for(plant_model, design_model, compiled: bool) -> Engine:
