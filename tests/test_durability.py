@@ -106,10 +106,11 @@ def test_every_writer_is_atomic():
     import re
     src = pathlib.Path(tvadapt.__file__).parent
     pattern = re.compile(r"\.write_text\(|\.write_bytes\(|open\([^)]*[\"'][wa]b?[\"']|savefig\(|(?<!result)\.to_netcdf\(")
-    # the two writers that are durable another way: the sweep's table is an append-only log (one
+    # the writers that are durable another way: the sweep's table is an append-only log (one
     # whole line per run, flush + fsync, a CRC per line, a torn last line dropped on open), and
-    # its .lock file is empty (held with flock, never read)
-    other_durable = {("table.py", 'open(self.path, "a", encoding="utf-8", newline="")'), ("driver.py", 'open(out / ".lock", "w")')}
+    # its .lock file and the engine's compile locks are empty (held with flock, never read)
+    other_durable = {("table.py", 'open(self.path, "a", encoding="utf-8", newline="")'), ("driver.py", 'open(out / ".lock", "w")'),
+                     ("build.py", 'with open(path, "a") as fh:')}
     hits = []
     for p in src.rglob("*.py"):
         for i, line in enumerate(p.read_text().splitlines(), 1):
