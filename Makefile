@@ -11,17 +11,20 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[all]"
-	@# tvadapt's kernel and the built-in models compiled into the cache once, here (about 30 s), not in the first run
-	$(BIN)/tvadapt compile
 	touch $(STAMP)
 
+# `tvadapt compile`: tvadapt's kernel and the built-in models into the cache (about 30 s once per installation,
+# a second or two when they are there), so that the first run does not wait for numba
 reproduce: $(STAMP)
+	$(BIN)/tvadapt compile
 	$(BIN)/tvadapt reproduce --out out
 
+# the browser for the report's test installed while the kernel compiles; the suite on every core (pytest-xdist, one
+# file's tests on one worker: measured 120 s against 190 s in one process on 2 cores, the compiled kernel shared)
 test: $(STAMP)
-	@tools/ensure-chromium
+	@tools/ensure-chromium & pid=$$!; $(BIN)/tvadapt compile || exit 1; wait $$pid
 	$(BIN)/ruff check src tests
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
 # every benchmark script (each prints its ratios against a baseline measured in the same run)
 bench: $(STAMP)
