@@ -168,7 +168,7 @@ def step_latency(ref=None, passes: int = 10):
     if res.returncode == 0:
         per, freed = res.stdout.split()
         print(f"  numba-runtime allocations per call: {float(per):.0f}, all freed within the call: {freed} (numba's dispatcher makes one "
-              f"per array argument it unboxes, 7 here; tests/test_engine.py checks the step makes none beyond them)")
+              f"per array argument it unboxes, 9 here; tests/test_engine.py checks the step makes none beyond them)")
     return p
 
 
