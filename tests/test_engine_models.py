@@ -1,0 +1,155 @@
+"""The generic kernel: one compiled function for every model; the models' ``_into`` forms and C functions; the notice.
+
+Equality here is exact (``assert_array_equal``), not a tolerance: an ``_into`` form is the function's own
+statements writing into a given array, and the compiled C function is the same source compiled with
+fastmath off (numba and NumPy call the same libm for sin and cos on this platform, which the bitwise
+compiled/uncompiled tests of tests/test_engine.py rely on too).
+"""
+
+import io
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+import tvadapt
+from conftest import shortened
+from tvadapt.engine import models, notice
+from tvadapt.models import SingleLink, TwoLink, get_model
+
+numba = pytest.importorskip("numba")
+
+
+def _inputs(model, rng):
+    n, m = model.n, model.m
+    return {"q": rng.uniform(-3, 3, n), "dq": rng.uniform(-5, 5, n), "dqr": rng.uniform(-5, 5, n),
+            "ddqr": rng.uniform(-50, 50, n), "x": rng.uniform(-5, 5, n), "phi": rng.uniform(0.1, 3.0, m)}
+
+
+ARGS = {"mass_matrix": ("q", "phi"), "coriolis_matrix": ("q", "dq", "phi"), "gravity": ("q", "phi"),
+        "regressor": ("q", "dq", "dqr", "ddqr"), "inertia_regressor": ("q", "x")}
+
+
+@pytest.mark.parametrize("make", [SingleLink, TwoLink, lambda: get_model("filling-arm")], ids=["single", "two", "filling"])
+def test_into_forms_and_c_functions_equal_the_model_functions(make, rng):
+    """Each of the five functions: its Python ``_into`` form and its compiled C function (called through its
+    address, as the kernel calls it) write exactly what the function returns, on random states."""
+    from tvadapt.engine import fnptr
+    model = make()
+    py = models.model_functions(model, compiled=False)
+    c = models.model_functions(model, compiled=True)
+    fnptr.register()
+
+    @numba.njit
+    def through(addr, a, b, c_, d, out, arity):
+        if arity == 3:
+            fnptr.call3(addr, a, b, out)
+        elif arity == 4:
+            fnptr.call4(addr, a, b, c_, out)
+        else:
+            fnptr.call5(addr, a, b, c_, d, out)
+
+    for _ in range(5):
+        x = _inputs(model, rng)
+        for name, args in ARGS.items():
+            want = np.asarray(getattr(model, name)(*(x[a] for a in args)), float)
+            out = np.full(want.shape, np.nan)
+            getattr(py, name)(*(x[a] for a in args), out)
+            np.testing.assert_array_equal(out, want, err_msg=f"{model.name}.{name} (Python _into)")
+            ins = [x[a] for a in args] + [np.empty(0)] * (4 - len(args))
+            out_c = np.full(want.shape, np.nan)
+            through(getattr(c, name), ins[0], ins[1], ins[2], ins[3], out_c, len(args) + 1)
+            np.testing.assert_array_equal(out_c, want, err_msg=f"{model.name}.{name} (C function)")
+
+
+def test_into_source_rewrites_the_allocation_and_wraps_other_forms(tmp_path):
+    import importlib.util
+    path = tmp_path / "shapes_of_model_functions.py"
+    path.write_text(textwrap.dedent("""
+        import numpy as np
+
+        def f(q, phi):
+            M = np.empty((1, 1))
+            M[0, 0] = phi[0] * q[0]
+            return M
+
+        def z(q, phi):
+            return np.zeros(2)
+
+        def two_returns(q, phi):
+            if q[0] > 0:
+                return np.ones(2)
+            return np.zeros(2)
+    """))
+    spec = importlib.util.spec_from_file_location("shapes_of_model_functions", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    src = {name: models.into_source(getattr(mod, name)) for name in ("f", "z", "two_returns")}
+    assert "M = _out" in src["f"] and "np.empty" not in src["f"] and "return" not in src["f"]
+    assert "_out.fill(0.0)" in src["z"] and "np.zeros" not in src["z"]
+    assert "_out[:] = two_returns(q, phi)" in src["two_returns"]  # another form: the wrapper copies its result
+    q, phi = np.array([2.0]), np.array([3.0])
+    for name, want in (("f", np.array([[6.0]])), ("z", np.zeros(2)), ("two_returns", np.ones(2))):
+        ns = dict(vars(mod))
+        exec(compile(src[name], f"<into {name}>", "exec"), ns)
+        out = np.full(want.shape, np.nan)
+        ns[f"{name}_into"](q, phi, out)
+        np.testing.assert_array_equal(out, want)
+
+
+def test_one_compiled_kernel_serves_every_model():
+    """Issue 7: the kernel is not re-specialised per model. After compiled runs of every built-in scenario (five
+    plant/design model pairs), each entry point has exactly one compiled signature, and every pair's engine holds
+    the same kernel object."""
+    from tvadapt.engine.build import _ENGINES, generic_kernel
+    K = generic_kernel(True)
+    for name in tvadapt.builtin_names():
+        sc = shortened(name, duration=0.02, settle=0.0)
+        if sc.plant_spec.simulator != "builtin":
+            continue
+        tvadapt.simulate(sc, engine="compiled")
+        c = tvadapt.make_controller(sc)
+        if c.compiled:
+            n = c.design.open_loop.shape[0]
+            c.step(0.0, np.zeros(n), np.zeros(n))
+    assert len({(E.plant.name, E.design.name) for E in _ENGINES.values() if E.compiled}) >= 3
+    assert all(E.kernel is K for E in _ENGINES.values() if E.compiled)
+    assert len(K.run_loop.signatures) == 1, K.run_loop.signatures
+    assert len(K.realtime_step_flat.signatures) == 1, K.realtime_step_flat.signatures
+
+
+def test_the_engine_refuses_arrays_of_another_models_shapes():
+    from tvadapt.controllers.factory import build_design
+    from tvadapt.engine.build import engine_for
+    from tvadapt.engine.pack import design_arrays
+    sc = tvadapt.scenario("paper-two-link")  # link 1 designed on the single-link model
+    D = build_design(sc)
+    E = engine_for(TwoLink(), TwoLink(), False)  # a design model of n = 2, m = 3
+    with pytest.raises(ValueError, match="design model 'two-link': has n = 2, m = 3"):
+        E.check(design_arrays(D))
+
+
+def test_a_long_compile_says_what_and_where_and_a_short_one_is_silent(monkeypatch, capsys):
+    monkeypatch.setattr(notice, "AFTER", 0.05)
+    monkeypatch.delenv("TVADAPT_QUIET", raising=False)
+    with notice.compiling("the model 'x'", "/some/cache", True):
+        time.sleep(0.3)
+    err = capsys.readouterr().err
+    assert err.startswith("tvadapt: compiling the model 'x' (first use; cached in /some/cache) ...") and err.endswith(" s\n")
+    assert err.count("\n") == 1  # one line
+    with notice.compiling("the model 'y'", "/some/cache", True):
+        pass
+    assert capsys.readouterr().err == ""
+    monkeypatch.setenv("TVADAPT_QUIET", "1")
+    with notice.compiling("the model 'z'", "/some/cache", True):
+        time.sleep(0.2)
+    assert capsys.readouterr().err == ""
+
+
+def test_tvadapt_compile_reports_each_part(monkeypatch):
+    from tvadapt.warm import warm
+    log = io.StringIO()
+    took = warm(log=log)  # the session's cache is warm: this loads
+    assert set(took) >= {"run_loop", "realtime_step_flat"} and any(k.startswith("models: ") for k in took)
+    assert all(v >= 0 for v in took.values())
