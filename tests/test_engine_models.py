@@ -151,5 +151,5 @@ def test_tvadapt_compile_reports_each_part(monkeypatch):
     from tvadapt.warm import warm
     log = io.StringIO()
     took = warm(log=log)  # the session's cache is warm: this loads
-    assert set(took) >= {"run_loop", "realtime_step_flat"} and any(k.startswith("models: ") for k in took)
+    assert list(took) == ["tvadapt's kernel (run_loop, realtime_step_flat)", "models: filling-arm, single-link, two-link"]
     assert all(v >= 0 for v in took.values())

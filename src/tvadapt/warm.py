@@ -62,16 +62,17 @@ def compile_models(log=sys.stderr) -> list[str]:
 
 
 def warm(entries=ENTRIES, models: bool = True, log=sys.stderr) -> dict:
-    """Compile ``entries`` and (``models``) the built-in models; returns the seconds each took."""
+    """Compile ``entries`` and (``models``) the built-in models; returns the seconds the kernel and the models took."""
     if not numba_available():
         log.write("tvadapt compile: numba is not installed (the 'fast' extra) or TVADAPT_NO_COMPILE is set: nothing to compile\n")
         return {}
     took = {}
+    t = time.monotonic()
     for name in entries:
-        t = time.monotonic()
         compile_entry(name)
         wait_beside()  # a first compile may have started the other entry points in a second process: load, not redo
-        took[name] = time.monotonic() - t
+    if entries:  # one figure: the entry points compile at the same time, in two processes
+        took["tvadapt's kernel (" + ", ".join(entries) + ")"] = time.monotonic() - t
     if models:
         t = time.monotonic()
         names = compile_models(log)
