@@ -232,24 +232,25 @@ def twenty_seconds_against_the_independent_loop(repeat: int = 10):
     err_t = float(ref.metrics()["peak_error_settled"][0])
     err_i = independent_loop.peak_error_link1_after(sc.loop.settle_time, ind)
     agree = float(np.abs(ind["tau"][:, 0] - ref.tau[:, 0]).max())
-    # tvadapt's kernel alone: the same call simulate makes, timed around it
-    E = next(iter(build._ENGINES.values()))
-    kernel_time = []
-    orig = E.kernel.run_loop
-
-    def timed(*args):
-        t = time.perf_counter()
-        r = orig(*args)
-        kernel_time.append(time.perf_counter() - t)
-        return r
     best = interleaved({"tvadapt": lambda: tvadapt.simulate(sc), "independent": lambda: independent_loop.run(sc.loop.duration)},
                        repeat)
-    E.kernel.run_loop = timed
-    try:
-        for _ in range(repeat):
-            tvadapt.simulate(sc)
-    finally:
-        E.kernel.run_loop = orig
+    # tvadapt's compiled loop alone: the call simulate makes, on the same arrays
+    from tvadapt.controllers.factory import build_design
+    from tvadapt.engine.pack import design_arrays, flat_design, flat_state, log_arrays, loop_arrays
+    from tvadapt.plant import Plant
+    plant = Plant.from_spec(sc.plant_spec)
+    D = build_design(sc, None, plant)
+    LA = loop_arrays(sc, plant, D, int(round(sc.loop.Ts / sc.loop.substep)), np.asarray(sc.loop.torque_limit, float))
+    DA = design_arrays(D)
+    E = build.engine_for(plant.model, D.model, True)
+    F, I = flat_design(DA)
+    kernel_time = []
+    for _ in range(repeat):
+        out = log_arrays(LA.N, plant.n, D.joints.shape[0], D.n_theta, D.model.m)
+        S, C, _ = flat_state(DA)
+        t = time.perf_counter()
+        E.kernel.run_loop(DA, LA, out, E.fns, F, I, S, C)
+        kernel_time.append(time.perf_counter() - t)
     st = independent_loop.stage_times(sc.loop.duration, reps=repeat)
     N = ref.t.shape[0]
     k = min(kernel_time)

@@ -151,5 +151,5 @@ def test_tvadapt_compile_reports_each_part(monkeypatch):
     from tvadapt.warm import warm
     log = io.StringIO()
     took = warm(log=log)  # the session's cache is warm: this loads
-    assert list(took) == ["tvadapt's kernel (run_loop, realtime_step_flat)", "models: filling-arm, single-link, two-link"]
+    assert list(took) == ["tvadapt's kernel (run_loop, realtime_step_flat, law_c)", "models: filling-arm, single-link, two-link"]
     assert all(v >= 0 for v in took.values())

@@ -35,6 +35,9 @@ def compile_entry(name: str) -> None:
     if name == "run_loop":
         sc = dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=2 * sc.loop.Ts, settle_time=0.0))
         simulate(sc, engine="compiled")
+    elif name == "law_c":
+        from .engine.build import generic_kernel
+        generic_kernel(True).law_address()
     elif name == "realtime_step_flat":
         c = make_controller(sc)
         n = c.design.open_loop.shape[0]

@@ -42,11 +42,12 @@ KERNEL_MODULES = (taylor, projection, core, base, two_link, reduction, kernel)
 # kernel functions that take the Design or loop struct, inlined into their callers (numba IR): numba passes a struct
 # of ~40 arrays as some 300 machine words, with a reference-count test per array, at every call; the core's functions
 # of arrays stay calls (inlining them too runs 2x faster and compiles 2.5x longer: docs/engine.md)
-INLINE = ("design_view", "state_view", "_fvec", "_fmat", "_ivec", "_fsc", "_isc",
+INLINE = ("design_view", "state_view", "_fvec", "_fmat", "_ivec", "_fsc", "_isc", "law_flat",
           "realtime_step", "control_step_into", "interval_reset_into", "residues", "estimated_functions", "reexpansion_drift",
           "smooth_polynomial", "sense", "actuate", "state_status")
-# the compiled entry points: the loop, and the one flat step (the real-time controller and the MuJoCo loop)
-ENTRIES = ("run_loop", "realtime_step_flat")
+# the compiled entry points: the loop, and the one flat step (the real-time controller's and the MuJoCo loop's); both
+# call the law, compiled apart as a C function (law_c) by address, so that the loop and the law compile at the same time
+ENTRIES = ("run_loop", "realtime_step_flat", "law_c")
 FORCEINLINE = ("power", "qpower", "basis", "basis_integral_into", "switching", "_contiguous", "projection_function",
                "smooth_projection_into", "tracking_errors_into", "design_regressor", "robust_gain", "friction_regressor_into",
                "quantise_value", "solve_small", "plant_acceleration", "factorial_f", "taylor_shift_into", "rk4_substep",
@@ -135,7 +136,7 @@ def generic_kernel(compiled: bool) -> types.SimpleNamespace:
     if got is not None:
         return got
     if not compiled:
-        out = types.SimpleNamespace(compiled=False, **{name: getattr(kernel, name) for name in ENTRIES})
+        out = types.SimpleNamespace(compiled=False, **{name: getattr(kernel, name) for name in ENTRIES if name != "law_c"})
         _KERNELS[compiled] = out
         return out
     import numba
@@ -156,10 +157,26 @@ def generic_kernel(compiled: bool) -> types.SimpleNamespace:
     path = _entry_file(key)
     # the entry points are the clones themselves (no wrapper: a wrapper's library would link and optimise the whole
     # kernel once more, about 4 s per entry), their code naming the generated file that keys the cache
-    entries = {name: numba.njit(cache=True, **opts)(_as_entry(ns[name].py_func, path)) for name in ENTRIES}
+    entries = {name: numba.njit(cache=True, **opts)(_as_entry(ns[name].py_func, path)) for name in ENTRIES if name != "law_c"}
     for name, f in entries.items():
-        ns[name] = f  # calls between entries (none today) go to the cached ones
-    out = types.SimpleNamespace(compiled=True, path=path, key=key, **entries)
+        ns[name] = f  # run_loop calls realtime_step_flat: the cached entry point, compiled apart (it is small)
+    ns["carray"] = numba.carray
+    law_c = types.FunctionType(_law_c.__code__, ns, "law_c")
+    law_c.__qualname__ = "law_c"
+    law_box: list = []
+
+    def law_address() -> int:
+        """The address of the law's C function: loaded from numba's cache or compiled (about 25 s, once per
+        installation, one process at a time)."""
+        if not law_box:
+            with _compile_lock(out, "law_c"):
+                fresh = not kernel_is_cached(out, "law_c")
+                with notice.compiling("tvadapt's kernel, once per installation (the law, law_c)" if fresh else
+                                      "tvadapt's kernel (the law, loading it)", path.parent, fresh):
+                    law_box.append(numba.cfunc(fnptr.law_signature(), cache=True, **opts)(_as_entry(law_c, path)))
+        return law_box[0].address
+
+    out = types.SimpleNamespace(compiled=True, path=path, key=key, law_address=law_address, **entries)
     _KERNELS[compiled] = out
     return out
 
@@ -202,7 +219,8 @@ def compile_beside(K, entry: str) -> bool:
     in that second process itself, with ``TVADAPT_COMPILE_BESIDE=0``, or when the others are cached."""
     if any(p.poll() is None for p, _ in _BESIDE) or os.environ.get("TVADAPT_COMPILE_BESIDE", "1") == "0" or (os.cpu_count() or 1) < 2:
         return False
-    others = [e for e in ENTRIES if e != entry and not kernel_is_cached(K, e)]
+    # the law first: it is the longest compile (about 25 s), and the loop needs it only when it runs
+    others = sorted((e for e in ENTRIES if e != entry and not kernel_is_cached(K, e)), key=lambda e: e != "law_c")
     if not others:
         return False
     import atexit
@@ -230,25 +248,29 @@ def wait_beside() -> None:
 class Engine:
     """The kernel and a (plant model, design model) pair's functions: what a loop or a controller runs.
 
-    ``run_loop``, ``control_step``, ``interval_reset`` and ``realtime_step_flat`` are the kernel's
-    entries with the pair's functions (``fns``) passed. A first call of a compiled entry compiles it
-    (once per installation) or loads it from numba's cache, with a line on stderr when that takes
-    longer than a second (:mod:`tvadapt.engine.notice`)."""
+    ``run_loop`` and ``realtime_step_flat`` are the kernel's entry points with the pair's functions and the
+    law (``fns``) passed. A compiled entry point is compiled (once per installation) or loaded from numba's
+    cache before its first call, and the law's C function when ``fns`` is first needed, each with a line on
+    stderr when that takes longer than a second (:mod:`tvadapt.engine.notice`)."""
 
-    def __init__(self, K, fns: tuple, plant: models.ModelFunctions, design: models.ModelFunctions):
+    def __init__(self, K, models6: tuple, plant: models.ModelFunctions, design: models.ModelFunctions):
         self.kernel = K
-        self.fns = fns
+        self._models = models6
+        self._fns = None
         self.plant = plant
         self.design = design
         self.compiled = K.compiled
-        self._warm: set = set()
 
-    def _entry(self, name: str):
-        f = getattr(self.kernel, name)
-        if not self.compiled or name in self._warm:
-            return f
-        self._warm.add(name)
-        return _Announced(f, name, self.kernel)
+    @property
+    def fns(self):
+        """The six model handles and the law's (:data:`tvadapt.engine.fnptr.SLOTS`): an int64 array of C addresses
+        compiled (numba unboxes it from Python in ~0.1 us, a tuple of seven in ~0.4), the functions in Python."""
+        if self._fns is None:
+            if self.compiled:
+                self._fns = np.array(tuple(self._models) + (self.kernel.law_address(),), dtype=np.int64)
+            else:
+                self._fns = tuple(self._models) + (kernel.law_flat,)
+        return self._fns
 
     def check(self, D, L=None) -> None:
         """The arrays' shapes against the models' (the compiled model functions have their shapes built in)."""
@@ -262,12 +284,18 @@ class Engine:
 
     def run_loop(self, D, L, out):
         self.check(D, L)
-        return self._entry("run_loop")(D, L, out, self.fns)
+        F, I = pack.flat_design(D)
+        S, C, _ = pack.flat_state(D)
+        if self.compiled:  # compiled before the law is needed: with an empty cache the law compiles beside it
+            prepare(self.kernel, "run_loop", (D, L, out, _FNS_TYPE_ONLY, F, I, S, C))
+        return self.kernel.run_loop(D, L, out, self.fns, F, I, S, C)
 
     def realtime_step_flat(self, F, I, S, C, t, q, dq, tau_out, desired=None):
         if desired is None:
             desired = NO_DESIRED
-        return self._entry("realtime_step_flat")(F, I, S, C, t, q, dq, tau_out, self.fns, desired)
+        if self.compiled:
+            prepare(self.kernel, "realtime_step_flat", (F, I, S, C, t, q, dq, tau_out, _FNS_TYPE_ONLY, desired))
+        return self.kernel.realtime_step_flat(F, I, S, C, t, q, dq, tau_out, self.fns, desired)
 
     # run by Python only (tvadapt.controllers.law: the reference the compiled step is tested against)
     def control_step(self, D, *args):
@@ -282,26 +310,35 @@ class Engine:
         return kernel.estimated_functions(D, theta, tau_, phi_hat, d_hat)
 
 
-class _Announced:
-    """A compiled entry's first call, inside :func:`tvadapt.engine.notice.compiling` (a compile says so)."""
+_FNS_TYPE_ONLY = np.zeros(7, dtype=np.int64)  # the type of ``fns``, to compile an entry point before the law exists
 
-    def __init__(self, f, name, K):
-        self.f, self.name, self.K = f, name, K
 
-    def __call__(self, *args):
-        if self.f.signatures:  # already compiled or loaded in this process for some types
-            return self.f(*args)
-        if kernel_is_cached(self.K, self.name):
-            with notice.compiling(f"tvadapt's kernel ({self.name}, loading it)", self.K.path.parent, False):
-                return self.f(*args)
-        # one process compiles an entry point; others (a sweep's workers, parallel tests) wait, then load it
-        with _compile_lock(self.K, self.name):
-            fresh = not kernel_is_cached(self.K, self.name)
-            beside = fresh and compile_beside(self.K, self.name)
-            what = (f"tvadapt's kernel, once per installation ({self.name}"
-                    f"{' here, the other entry points in a second process' if beside else ''})")
-            with notice.compiling(what, self.K.path.parent, fresh):
-                return self.f(*args)
+def prepare(K, name: str, args) -> None:
+    """The compiled entry point ``name`` of ``K`` ready for ``args``' types: loaded from numba's cache, or compiled
+    (one process at a time: a lock file; the first compile into an empty cache starts the others beside it)."""
+    f = getattr(K, name)
+    if f.signatures:  # compiled or loaded in this process already
+        return
+    import numba
+    sig = tuple(numba.typeof(a) for a in args)
+    if kernel_is_cached(K, name):
+        with notice.compiling(f"tvadapt's kernel ({name}, loading it)", K.path.parent, False):
+            f.compile(sig)
+        return
+    with _compile_lock(K, name):
+        fresh = not kernel_is_cached(K, name)
+        beside = fresh and (compile_beside(K, name) or any(p.poll() is None for p, _ in _BESIDE))
+        what = (f"tvadapt's kernel, once per installation ({name}"
+                f"{' here, the rest in a second process' if beside else ''})")
+        with notice.compiling(what, K.path.parent, fresh):
+            f.compile(sig)
+
+
+def _law_c(F, nF, I, nI, S, nS, C, nC, t, q, nq, dq, ndq, tau, ntau, fns, nfns, desired, rows, cols):
+    """The law's C function (``fnptr.law_signature``): :func:`tvadapt.engine.kernel.law_flat` on ``carray`` views."""
+    return law_flat(carray(F, (nF,)), carray(I, (nI,)), carray(S, (nS,)), carray(C, (nC,)), t,  # noqa: F821
+                    carray(q, (nq,)), carray(dq, (ndq,)), carray(tau, (ntau,)), carray(fns, (nfns,)),  # noqa: F821
+                    carray(desired, (rows, cols)))  # noqa: F821
 
 
 def engine_for(plant_model, design_model, compiled: bool) -> Engine:
@@ -309,13 +346,15 @@ def engine_for(plant_model, design_model, compiled: bool) -> Engine:
 
     Raises :class:`NotCompilable` when ``compiled`` and a model's functions cannot be compiled."""
     plant_model = plant_model or design_model
+    if compiled and numba_available():
+        K = generic_kernel(True)
+        if not kernel_is_cached(K, "law_c"):  # an empty cache: the law compiles in a second process from now on
+            compile_beside(K, "run_loop")
     pm = model_functions(plant_model, compiled)
     dm = pm if design_model is plant_model else model_functions(design_model, compiled)
     got = _ENGINES.get((pm, dm))
     if got is None:
         fns = (pm.mass_matrix, pm.coriolis_matrix, pm.gravity, dm.mass_matrix, dm.regressor, dm.inertia_regressor)
-        if compiled:  # the addresses as one int64 array: numba unboxes it from Python in ~0.1 us, a tuple of six in ~0.4
-            fns = np.array(fns, dtype=np.int64)
         got = _ENGINES[(pm, dm)] = Engine(generic_kernel(compiled), fns, pm, dm)
     return got
 

@@ -23,8 +23,10 @@ The callee knows the shapes (they are compiled into it), so the kernel checks th
 from __future__ import annotations
 
 # the handles' order in the tuple the kernel receives (pm: the plant's model, dm: the design model)
+# and, last, the law: the controller's flat step (kernel.law_flat), compiled on its own as a C function too
 MODEL_SLOTS = ("pm_mass_matrix", "pm_coriolis_matrix", "pm_gravity", "dm_mass_matrix", "dm_regressor", "dm_inertia_regressor")
-PM_MASS, PM_CORIOLIS, PM_GRAVITY, DM_MASS, DM_REGRESSOR, DM_INERTIA = range(6)
+SLOTS = MODEL_SLOTS + ("law",)
+PM_MASS, PM_CORIOLIS, PM_GRAVITY, DM_MASS, DM_REGRESSOR, DM_INERTIA, LAW = range(7)
 
 
 def call3(f, a, b, out):
@@ -40,6 +42,23 @@ def call4(f, a, b, c, out):
 def call5(f, a, b, c, d, out):
     """``f(a, b, c, d, out)``: a model function of four inputs writing into ``out``."""
     f(a, b, c, d, out)
+
+
+def call_law(f, F, I, S, C, t, q, dq, tau_out, fns, desired):
+    """``f(F, I, S, C, t, q, dq, tau_out, fns, desired)``: the law's flat step (kernel.law_flat); its return code."""
+    return f(F, I, S, C, t, q, dq, tau_out, fns, desired)
+
+
+# the C signature of the law's function: each array as (data pointer, length), ``desired`` as (pointer, rows, cols)
+LAW_C_ARGS = ("F", "nF", "I", "nI", "S", "nS", "C", "nC", "t", "q", "nq", "dq", "ndq", "tau", "ntau", "fns", "nfns",
+              "desired", "rows", "cols")
+
+
+def law_signature():
+    """numba's signature of the law's C function: ``int64 law(double *F, int64 nF, int64 *I, int64 nI, ...)``."""
+    from numba.core import types
+    d, i, n = types.CPointer(types.float64), types.CPointer(types.int64), types.int64
+    return types.int64(d, n, i, n, d, n, i, n, types.float64, d, n, d, n, d, n, i, n, d, n, n)
 
 
 _registered = False
@@ -90,6 +109,44 @@ def register() -> None:
         bad = [a for a in arrays if not _contiguous(a)]
         if bad:
             raise TypeError(f"tvadapt.engine.fnptr: a model function takes C-contiguous float64 arrays, got {bad[0]}")
+
+    def _lawcodegen(context, builder, sig, args):
+        """``((int64 (*)(...)) addr)(F.data, len(F), ..., desired.data, rows, cols)``"""
+        i64 = ir.IntType(64)
+        vals, tys = [], []
+        for ty, v in zip(sig.args[1:], args[1:], strict=True):
+            if isinstance(ty, types.Array):
+                ary = context.make_array(ty)(context, builder, value=v)
+                elem = context.get_data_type(ty.dtype)
+                vals.append(builder.bitcast(ary.data, ir.PointerType(elem)))
+                tys.append(ir.PointerType(elem))
+                for k in range(ty.ndim):
+                    vals.append(builder.extract_value(ary.shape, k))
+                    tys.append(i64)
+            else:
+                vals.append(context.cast(builder, v, ty, types.float64))
+                tys.append(ir.DoubleType())
+        fnty = ir.FunctionType(i64, tys)
+        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), vals)
+
+    def _law_array(x, dtype, ndim):
+        return isinstance(x, types.Array) and x.dtype == dtype and x.ndim == ndim and x.layout == "C"
+
+    @intrinsic
+    def icall_law(typingctx, addr, F, I, S, C, t, q, dq, tau, fns, desired):
+        f8, i8 = types.float64, types.int64
+        ok = (isinstance(addr, types.Integer) and _law_array(F, f8, 1) and _law_array(I, i8, 1) and _law_array(S, f8, 1)
+              and _law_array(C, i8, 1) and isinstance(t, (types.Float, types.Integer)) and _law_array(q, f8, 1)
+              and _law_array(dq, f8, 1) and _law_array(tau, f8, 1) and _law_array(fns, i8, 1) and _law_array(desired, f8, 2))
+        if not ok:
+            return None
+        return types.int64(addr, F, I, S, C, t, q, dq, tau, fns, desired), _lawcodegen
+
+    @overload(call_law)
+    def _call_law(f, F, I, S, C, t, q, dq, tau_out, fns, desired):
+        if isinstance(f, types.Integer):
+            return lambda f, F, I, S, C, t, q, dq, tau_out, fns, desired: icall_law(f, F, I, S, C, t, q, dq, tau_out, fns,
+                                                                                   desired)
 
     @overload(call3)
     def _call3(f, a, b, out):

@@ -26,7 +26,7 @@ from ..projection import PROJECT_WORK_ROWS, clip_to_set_into, project_step_into
 from ..reduction import reduced_link1
 from ..taylor import basis, basis_integral_into, taylor_shift_into
 from .borrow import borrowed, borrowed_fields, keep_alive, matrix_view
-from .fnptr import DM_INERTIA, DM_MASS, DM_REGRESSOR, PM_CORIOLIS, PM_GRAVITY, PM_MASS, call3, call4, call5
+from .fnptr import DM_INERTIA, DM_MASS, DM_REGRESSOR, LAW, PM_CORIOLIS, PM_GRAVITY, PM_MASS, call3, call4, call5, call_law
 from .pack import FLAT_HEADER, DesignArrays, RealtimeState
 
 # status codes of run_loop
@@ -431,14 +431,20 @@ def state_view(S, C, D):
 
 
 def realtime_step_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
-    """:func:`realtime_step` on the flat buffers of ``engine.pack.flat_design`` / ``flat_state``.
+    """The controller's step on the flat buffers of ``engine.pack.flat_design`` / ``flat_state``: :func:`law_flat`,
+    called through its handle ``fns[LAW]`` (compiled: the address of the law's C function, compiled once on its own).
 
     Eight arrays to unbox per call instead of ~47. ``desired``: (3, nc) rows qd, dqd, ddqd, or
     (0, 0): from the design's sines. Returns 1 after a step, 0 (state left) when ``t``, ``q`` or
     ``dq`` is not finite, 2 when ``q``, ``dq``, ``tau_out`` or ``desired`` has the wrong shape
-    (checked here: the compiled code has no bounds checks). The one compiled step: the
-    real-time controller and the MuJoCo loop both run it.
+    (checked here: the compiled code has no bounds checks). The one step: the real-time
+    controller, the MuJoCo loop and the compiled loop all run it.
     """
+    return call_law(fns[LAW], F, I, S, C, t, q, dq, tau_out, fns, desired)
+
+
+def law_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
+    """:func:`realtime_step` on the flat buffers (what :func:`realtime_step_flat` calls; see there)."""
     # the caller holds these for the call: their views need no reference counts (engine.borrow)
     F, I, S, C = borrowed(F), borrowed(I), borrowed(S), borrowed(C)
     q, dq, tau_out, desired = borrowed(q), borrowed(dq), borrowed(tau_out), borrowed(desired)
@@ -649,42 +655,46 @@ def state_status(L, q, dq):
     return OK
 
 
-def run_loop(D, L, out, fns):
+def run_loop(D, L, out, fns, F, I, S, C):
     """The closed loop over ``L.N`` samples, logging into ``out``; returns (samples done, status).
 
     Per sample k (t = k Ts): sense (quantise, faults on the reading, differenced/filtered
     velocity), step the controller, delay, drop-out, saturate, rate-limit, log, integrate the
     plant over Ts in ``L.nsub`` RK4 substeps, check the state. The state after the last
     integrated sample is left in ``out.q_end``, ``out.dq_end``.
+
+    The controller is :func:`realtime_step_flat` on ``F, I`` (the design ``D`` flat,
+    ``engine.pack.flat_design``) and ``S, C`` (its state, ``engine.pack.flat_state``, updated in
+    place): compiled, one indirect call per sample of the law's own C function, so that the loop and
+    the law compile apart (and at the same time, in two processes: docs/engine.md).
     """
-    # the caller holds D, L and out for the call, and ``arena`` (every work array of the loop) is kept until the
-    # return: their views need no reference counts (engine.borrow)
+    # the caller holds D, L, out and the flat buffers for the call, and ``arena`` (every work array of the loop) is
+    # kept until the return: their views need no reference counts (engine.borrow)
     D, L, out = borrowed_fields(D), borrowed_fields(L), borrowed_fields(out)
+    F, I, S, C = borrowed(F), borrowed(I), borrowed(S), borrowed(C)
     n = L.q0.shape[0]
     nc = D.joints.shape[0]
     N = D.theta0.shape[0]
     Tc = L.Tc
-    nw = control_work_size(nc, N, D.order_phi.shape[0], D.pmax)
     nphi_hat = out.phi_hat.shape[1]
     ndelay = max(L.delay, 1)
-    arena = np.zeros(10 * n + 2 * N + nw + 5 * nc + nphi_hat + ndelay * n + nc * nc + 11 * n + 3 * n * n)
+    arena = np.zeros(10 * n + 6 * nc + nphi_hat + ndelay * n + nc * nc + 11 * n + 3 * n * n)
     A = borrowed(arena)
+    R = state_view(S, C, D)  # the law's state: estimates, interval count and start, s, robust term (updated by the law)
+    theta = R.theta
     o = 0
     q, o = _take(A, o, n)
     dq, o = _take(A, o, n)
     q_next, o = _take(A, o, n)
     dq_next, o = _take(A, o, n)
-    theta, o = _take(A, o, N)
-    theta_new, o = _take(A, o, N)
-    Wc, o = _take(A, o, nw)
+    desired, o = _take(A, o, 3 * nc)
+    desired = matrix_view(desired, 3, nc)
     q_meas, o = _take(A, o, n)
     dq_meas, o = _take(A, o, n)
     q_prev, o = _take(A, o, n)
     v_filt, o = _take(A, o, n)
     tau_cmd, o = _take(A, o, n)
     tau_app, o = _take(A, o, n)  # before the first sample the actuator holds 0
-    s, o = _take(A, o, nc)
-    robust, o = _take(A, o, nc)
     phi_hat, o = _take(A, o, nphi_hat)
     d_hat, o = _take(A, o, nc)
     pending, o = _take(A, o, ndelay * n)
@@ -707,8 +717,8 @@ def run_loop(D, L, out, fns):
         v_filt[j] = L.dq0[j]
     for c in range(N):
         theta[c] = D.theta0[c]
-    count = 0 * L.N  # an int64: the literal 0 would compile control_step_into a second time, for Literal[int](0) (*)
-    t0 = 0.0
+    R.count[0] = 0
+    R.t0[0] = 0.0
     rate = L.dphi_step > 0 or np.any(L.dphi_tab != 0.0)
     status = OK
     done = L.N
@@ -716,15 +726,18 @@ def run_loop(D, L, out, fns):
         # --- sensing (t = k Tc) ---
         sense(L, k, q, dq, q_meas, dq_meas, q_prev, v_filt)
         # --- controller ---
-        estimated_functions(D, theta, count * Tc, phi_hat, d_hat)
-        t0_before = t0
+        estimated_functions(D, theta, R.count[0] * Tc, phi_hat, d_hat)
+        t0_before = R.t0[0]
         for c in range(theta.shape[0]):
             out.theta[k, c] = theta[c]
         kd = k + D.lookahead  # the tables run lookahead samples past N (engine.pack.loop_arrays)
-        new, count, t0 = control_step_into(D, fns, Wc, theta_new, theta, count, t0, L.qd_tab[kd], L.dqd_tab[kd], L.ddqd_tab[kd],
-                                           q_meas, dq_meas, tau_cmd, s, robust)
-        theta_new = theta
-        theta = new  # the new estimates; the old buffer takes the next sample's
+        for a in range(nc):
+            desired[0, a] = L.qd_tab[kd, a]
+            desired[1, a] = L.dqd_tab[kd, a]
+            desired[2, a] = L.ddqd_tab[kd, a]
+        if realtime_step_flat(F, I, S, C, k * Tc, q_meas, dq_meas, tau_cmd, fns, desired) != 1:
+            for j in range(n):  # a measurement the law refuses (not finite): reported as a non-finite torque below
+                tau_cmd[j] = math.nan
         # --- actuator: delay, drop-out (hold the last applied torque), saturation, slew rate ---
         head = actuate(L, k, tau_cmd, pending, head, tau_app)
         # --- log the sample ---
@@ -736,8 +749,8 @@ def run_loop(D, L, out, fns):
             out.tau[k, j] = tau_app[j]
             out.tau_cmd[k, j] = tau_cmd[j]
         for a in range(nc):
-            out.s[k, a] = s[a]
-            out.robust[k, a] = robust[a]
+            out.s[k, a] = R.s[a]
+            out.robust[k, a] = R.robust[a]
             out.d_hat[k, a] = d_hat[a]
         for i in range(phi_hat.shape[0]):
             out.phi_hat[k, i] = phi_hat[i]
