@@ -99,6 +99,13 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default="robustness", help="folder for SCENARIO.md and SCENARIO.json (default: robustness)")
     r.add_argument("--workers", type=int, default=None, help="parallel runs (default: 2 or the cores)")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key, e.g. loop.duration=5")
+    r.add_argument("--margins", nargs="?", const="8", default=None, metavar="MAX_DELAY",
+                   help="instead of the fault matrix: the largest delay (0..MAX_DELAY samples, default 8) and the slowest slew "
+                        "limit each controller survives, with its own design, lookahead and lower gains (SCENARIO-margins.md)")
+    r.add_argument("--gain-factors", default=None, metavar="F,...",
+                   help="with --margins: bandwidth factors 0 < f <= 1 of the lower-gain designs (default 0.5,0.25,0.125)")
+    r.add_argument("--tolerance", default=None, metavar="RAD",
+                   help="with --margins: a run survives only if its peak tracking error after settling is at most RAD too")
     rp = sub.add_parser("report", help="a reproduce, sweep, tune or study folder as one self-contained HTML page",
                         description="Render DIR (recognised by its manifest) as one HTML page with every figure embedded (docs/report.md).")
     rp.add_argument("folder", metavar="DIR")
@@ -197,8 +204,17 @@ def _dispatch(args) -> int:
         from .robustness import robustness
         if args.workers is not None and args.workers < 1:
             raise ScenarioError(f"--workers: must be an integer >= 1, got {args.workers}")
-        report = robustness(args.scenario, args.controller, args.out, args.workers, settings=args.set)
-        return 0 if report["all_finite"] else 1
+        if args.margins is None:
+            if args.gain_factors is not None or args.tolerance is not None:
+                raise ScenarioError("--gain-factors, --tolerance: only with --margins")
+            report = robustness(args.scenario, args.controller, args.out, args.workers, settings=args.set)
+            return 0 if report["all_finite"] else 1
+        from .margins import FACTORS, margins
+        max_delay = _integer(args.margins, "--margins")
+        tolerance = None if args.tolerance is None else _number(args.tolerance, "--tolerance")
+        margins(args.scenario, args.controller, max_delay, FACTORS if args.gain_factors is None else args.gain_factors,
+                settings=args.set, out=args.out, tolerance=tolerance)
+        return 0
     if args.command == "report":
         from .report import report
         report(args.folder, args.out)
@@ -211,6 +227,20 @@ def _dispatch(args) -> int:
                   f"data sha256 {a.get('data_sha256', '?')[:16]}, tvadapt {a['tvadapt_version']}, numpy {a.get('numpy_version', '?')}")
         return 0
     raise AssertionError(args.command)  # pragma: no cover
+
+
+def _integer(text: str, flag: str) -> int:
+    try:
+        return int(text.strip())
+    except ValueError:
+        raise ScenarioError(f"{flag}: must be an integer number of samples, got {text!r}") from None
+
+
+def _number(text: str, flag: str) -> float:
+    try:
+        return float(text.strip())
+    except ValueError:
+        raise ScenarioError(f"{flag}: must be a number, got {text!r}") from None
 
 
 def _run(args) -> int:
