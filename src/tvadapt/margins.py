@@ -209,8 +209,9 @@ def slew_margin(runner: Runner, factor: float, lo: float = SLEW_LO, hi: float = 
 
 
 def margins(scenario, controllers=None, max_delay: int = MAX_DELAY, factors=FACTORS, settings=(), out=None,
-            tolerance: float | None = None, log=sys.stderr) -> dict:
+            tolerance: float | None = None, log=None) -> dict:
     """The delay and slew margins of each controller (module docstring); written to ``out/<name>-margins.{json,md}`` if ``out``."""
+    log = log or sys.stderr
     max_delay = check_max_delay(max_delay)
     factors = parse_factors(factors)
     tolerance = check_tolerance(tolerance)
