@@ -60,17 +60,17 @@ def test_largest_delay_survives_and_one_more_fails(report):
                 assert d["first_failing_delay"] == m + 1
                 assert not _run(row["controller"], _design(row["controller"], m + 1, d["lookahead"], d["factor"])), (row["controller"], d)
             checked += 1
-    assert checked == 5
+    assert checked == 6
 
 
 def test_the_single_link_finding(report):
     """What docs/reliability.md says: taylor-adaptive leaves the envelope at 2 samples of delay with its own design and with
-    lookahead; lookahead with the loop re-tuned for omega_0 / 2 holds it (3 samples)."""
+    lookahead; the loop re-tuned for omega_0 / 2 holds it (3 samples), with or without lookahead."""
     _, r = report
     ta = next(row for row in r["controllers"] if row["controller"] == "taylor-adaptive")
-    own, look, half = ta["delay"]
-    assert (own["largest_delay"], look["largest_delay"], half["largest_delay"]) == (1, 1, 3)
-    assert half["lookahead"] is True and half["factor"] == 0.5
+    own, look, half, look_half = ta["delay"]
+    assert (own["largest_delay"], look["largest_delay"], half["largest_delay"], look_half["largest_delay"]) == (1, 1, 3, 3)
+    assert half["lookahead"] is False and look_half["lookahead"] is True and half["factor"] == look_half["factor"] == 0.5
 
 
 def test_slew_bisection_ends_and_monotone_sense(report):
@@ -108,7 +108,7 @@ def test_report_files(report):
     stored = json.loads((out / f"{SINGLE}-margins.json").read_text())
     assert stored["scenario"] == SINGLE and stored["max_delay"] == 4 and stored["factors"] == [0.5]
     assert [row["controller"] for row in stored["controllers"]] == ["taylor-adaptive", "pd-ff"]
-    assert "| taylor-adaptive | 1 (" in md and "| pd-ff |" in md and "lookahead, gains x0.5" in md
+    assert "| taylor-adaptive | 1 (" in md and "| pd-ff |" in md and "| gains x0.5 | lookahead, gains x0.5 |" in md
     assert sorted(p.name for p in out.iterdir()) == [f"{SINGLE}-margins.json", f"{SINGLE}-margins.md"]
 
 

@@ -12,7 +12,7 @@ Designs searched, per controller (docs/reliability.md, "Margins"):
 - ``own``: the scenario's gains, ``lookahead = 0``;
 - ``lookahead``: the same gains, ``control.gains.lookahead = delay`` (every controller has it,
   docs/method.md (L1)-(L3));
-- ``lookahead, gains x f``: lookahead as above and the loop re-tuned for a lower bandwidth,
+- ``gains x f`` and ``lookahead, gains x f``: without and with lookahead, the loop re-tuned for a lower bandwidth,
   ``omega_0 -> f omega_0``: ``Kv`` and ``Lambda`` times ``f`` and the disturbance gains
   ``gamma.dX[j]`` times ``f^(j+2)`` (the pole placement of the built-in scenarios: ``Kv ~ omega_0``,
   ``G_l0 ~ omega_0^2``, ``G_l1 ~ omega_0^3``, ...), for each ``f`` of ``factors``.
@@ -235,11 +235,13 @@ def margins(scenario, controllers=None, max_delay: int = MAX_DELAY, factors=FACT
         r = Runner(sc, c, tolerance)
         env = r.envelope
         delays = [delay_margin(r, max_delay, False, 1.0), delay_margin(r, max_delay, True, 1.0)]
-        delays += [delay_margin(r, max_delay, True, f) for f in factors if f != 1.0]
+        for f in factors:
+            if f != 1.0:
+                delays += [delay_margin(r, max_delay, False, f), delay_margin(r, max_delay, True, f)]
         slews = [slew_margin(r, 1.0)] + [slew_margin(r, f) for f in factors if f != 1.0]
         rows.append({"controller": c, "delay": delays, "slew": slews, "runs": r.runs})
         log.write(f"  {c:<22} largest delay: own {_d(delays[0])}, lookahead {_d(delays[1])}"
-                  + "".join(f", x{d['factor']:g} {_d(d)}" for d in delays[2:])
+                  + "".join(f", {'lookahead ' if d['lookahead'] else ''}x{d['factor']:g} {_d(d)}" for d in delays[2:])
                   + f"; slowest slew (x p99 rate): own {_x(slews[0]['smallest_surviving'])}"
                   + "".join(f", x{s['factor']:g} {_x(s['smallest_surviving'])}" for s in slews[1:])
                   + f" ({r.runs} runs)\n")
@@ -269,14 +271,14 @@ def _e(v) -> str:
 
 def to_markdown(report: dict) -> str:
     fs = [f for f in report["factors"] if f != 1.0]
-    head = "| controller | own | lookahead | " + " | ".join(f"lookahead, gains x{f:g}" for f in fs) + " |"
+    head = "| controller | own | lookahead | " + " | ".join(f"gains x{f:g} | lookahead, gains x{f:g}" for f in fs) + " |"
     lines = [f"# Margins: {report['scenario']}", "",
              f"{report['duration']:g} s runs, Ts = {report['Ts']:g} s, seed {report['seed']}. A run survives when it completes "
              "with status ok (inside the robustness envelope) and nothing is non-finite"
              + (f", and its peak tracking error after settling is at most {report['tolerance']:g} rad" if report.get("tolerance") else "")
              + "; the peak tracking error after settling at the margin is in brackets (rad).", "",
              f"## Largest delay survived (samples, 0..{report['max_delay']} searched; every smaller delay survives too)", "",
-             head, "|---|---|---|" + "---|" * len(fs)]
+             head, "|---|---|---|" + "---|---|" * len(fs)]
     for row in report["controllers"]:
         lines.append(f"| {row['controller']} | " + " | ".join(f"{_d(d)} ({_e(d['error_at_margin'])})" for d in row["delay"]) + " |")
     lines += ["", "## Slowest slew limit survived (x the controller's fault-free 99th percentile torque rate; N m/s per joint)", "",
