@@ -158,3 +158,11 @@ def test_cli_writes_the_margins(capsys, tmp_path):
     assert stored["duration"] == 2.0 and stored["max_delay"] == 2
     assert all(math.isfinite(x) for x in stored["controllers"][0]["slew"][0]["rate_limit"])
     assert "largest delay: own >= 2" in capsys.readouterr().err
+
+
+def test_margins_refuse_a_name_leaving_out(tmp_path):
+    """The margins' report files are named after the scenario: a name that leaves --out is refused before anything runs."""
+    from tvadapt.errors import ScenarioError
+    with pytest.raises(ScenarioError, match="name"):
+        margins(SINGLE, ["pd-ff"], max_delay=1, settings=["name=../../x"], out=tmp_path / "o", log=io.StringIO())
+    assert list(tmp_path.iterdir()) == []
