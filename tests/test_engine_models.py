@@ -153,3 +153,51 @@ def test_tvadapt_compile_reports_each_part(monkeypatch):
     took = warm(log=log)  # the session's cache is warm: this loads
     assert list(took) == ["tvadapt's kernel (run_loop, realtime_step_flat, law_c)", "models: filling-arm, single-link, two-link"]
     assert all(v >= 0 for v in took.values())
+
+
+def test_a_second_process_waits_for_the_first_ones_compile_and_says_so(tmp_path, monkeypatch, capsys):
+    """The compile lock (one lock file per entry point): while another process holds it, a process that wants the
+    same entry point waits, with the one-line notice, and goes on once it is released."""
+    import subprocess
+    import sys
+    from types import SimpleNamespace
+
+    from tvadapt.engine import build
+    K = SimpleNamespace(path=tmp_path / "kernel_test.py")
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import fcntl, sys, time; fh = open(sys.argv[1], 'a'); fcntl.flock(fh, fcntl.LOCK_EX); print('held', flush=True); "
+        "time.sleep(1.5)"), str(tmp_path / "kernel_test.run_loop.lock")], stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "held"
+    monkeypatch.setattr(notice, "AFTER", 0.2)
+    monkeypatch.delenv("TVADAPT_QUIET", raising=False)
+    t = time.monotonic()
+    with build._compile_lock(K, "run_loop"):
+        waited = time.monotonic() - t
+    holder.wait(timeout=30)
+    holder.stdout.close()
+    assert waited > 0.5  # it did wait for the holder
+    assert "tvadapt: compiling tvadapt's kernel (run_loop) in another process; waiting for it" in capsys.readouterr().err
+
+
+def test_the_second_compile_process_is_started_only_when_it_helps(tmp_path, monkeypatch):
+    from types import SimpleNamespace
+
+    from tvadapt.engine import build
+    started = []
+    monkeypatch.setattr(build, "_BESIDE", [])
+    monkeypatch.setattr("subprocess.Popen", lambda *a, **k: started.append(a[0]) or SimpleNamespace(poll=lambda: 0))
+    monkeypatch.setattr("atexit.register", lambda f: None)
+    K = SimpleNamespace(path=tmp_path / "kernel_k.py")
+    (tmp_path / "__pycache__").mkdir()
+    monkeypatch.setenv("TVADAPT_COMPILE_BESIDE", "0")
+    assert not build.compile_beside(K, "run_loop")
+    monkeypatch.delenv("TVADAPT_COMPILE_BESIDE")
+    monkeypatch.setattr("os.cpu_count", lambda: 1)
+    assert not build.compile_beside(K, "run_loop")
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    assert build.compile_beside(K, "run_loop")
+    assert started[-1][-1] == "law_c,realtime_step_flat"  # the law first: the longest compile
+    build._BESIDE.clear()
+    for e in ("law_c", "realtime_step_flat"):  # both cached: nothing to start
+        (tmp_path / "__pycache__" / f"kernel_k.{e}-1.py311.nbi").write_text("")
+    assert not build.compile_beside(K, "run_loop")
