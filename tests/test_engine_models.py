@@ -201,3 +201,23 @@ def test_the_second_compile_process_is_started_only_when_it_helps(tmp_path, monk
     for e in ("law_c", "realtime_step_flat"):  # both cached: nothing to start
         (tmp_path / "__pycache__" / f"kernel_k.{e}-1.py311.nbi").write_text("")
     assert not build.compile_beside(K, "run_loop")
+
+
+def test_tvadapt_compile_skips_the_models_an_extra_is_missing_for(monkeypatch):
+    """Without SymPy (the 'symbolic' extra) the derived models cannot be built: `tvadapt compile` says which it
+    skipped and why, in one line, and compiles the others (a user with only the 'fast' extra)."""
+    import tvadapt.warm as warm
+    from tvadapt.errors import ScenarioError
+    real = warm.scenario
+
+    def scenario(name):
+        if "filling" in name:
+            raise ScenarioError("filling-arm: plant.model: tvadapt.symbolic needs SymPy: pip install 'tvadapt[symbolic]'")
+        return real(name)
+    monkeypatch.setattr(warm, "scenario", scenario)
+    log = io.StringIO()
+    names = warm.compile_models(log)
+    assert names and not any("filling" in n for n in names) and "single-link" in names
+    lines = log.getvalue().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("tvadapt compile: skipped the models of filling-arm")
+    assert "pip install 'tvadapt[symbolic]'" in lines[0]

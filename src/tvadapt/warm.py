@@ -22,6 +22,7 @@ import numpy as np
 
 from .api import make_controller
 from .engine.build import ENTRIES, engine_for, numba_available, wait_beside
+from .errors import ScenarioError
 from .models import get_model
 from .scenarios import builtin_names, scenario
 from .simulate import simulate
@@ -48,19 +49,21 @@ def compile_entry(name: str) -> None:
 
 def compile_models(log=sys.stderr) -> list[str]:
     """Compile the models of the built-in scenarios (deriving the symbolic ones first, with SymPy); their names."""
-    names = []
+    names, skipped = [], {}
     for sc_name in builtin_names():
-        spec = scenario(sc_name).plant_spec
-        if spec.simulator != "builtin":
-            continue
         try:
+            spec = scenario(sc_name).plant_spec
+            if spec.simulator != "builtin":
+                continue
             model = get_model(spec.model)
-        except ImportError as exc:  # a derived model without the symbolic extra
-            log.write(f"tvadapt compile: {spec.model}: skipped ({exc})\n")
+        except (ImportError, ScenarioError) as exc:  # a derived model without the symbolic extra
+            skipped.setdefault(str(exc).split(": ", 1)[-1], []).append(sc_name)
             continue
         if model.name not in names:
             engine_for(model, model, True)
             names.append(model.name)
+    for reason, scenarios in skipped.items():
+        log.write(f"tvadapt compile: skipped the models of {', '.join(scenarios)} ({reason})\n")
     return names
 
 
