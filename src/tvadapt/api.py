@@ -33,11 +33,11 @@ class Controller:
         self._K = None
         self._n = design.open_loop.shape[0]
         if engine != "python":
-            from .engine.build import NotCompilable, kernel_namespace, numba_available
+            from .engine.build import NotCompilable, engine_for, numba_available
             from .engine.pack import design_arrays, flat_design, flat_state, pure_sines
             if numba_available() and pure_sines(design.desired):
                 try:
-                    self._K = kernel_namespace(None, design.model, compiled=True)
+                    self._K = engine_for(None, design.model, compiled=True)
                     self._K.check(design_arrays(design))
                 except NotCompilable:
                     self._K = None

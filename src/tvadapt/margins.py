@@ -37,8 +37,7 @@ import numpy as np
 from .errors import ScenarioError
 from .paths import check_out, component, inside
 from .result import write_text_atomic
-from .scenarios import CONTROLLER_NAMES
-from .scenarios import scenario as load_scenario
+from .robustness import scenario_and_controllers
 from .scenarios.io import with_settings
 
 MAX_DELAY = 8  # samples searched by default
@@ -215,13 +214,7 @@ def margins(scenario, controllers=None, max_delay: int = MAX_DELAY, factors=FACT
     max_delay = check_max_delay(max_delay)
     factors = parse_factors(factors)
     tolerance = check_tolerance(tolerance)
-    sc = load_scenario(scenario)
-    if settings:
-        sc = with_settings(sc, list(settings))
-    controllers = list(controllers or CONTROLLER_NAMES)
-    for c in controllers:
-        if c not in CONTROLLER_NAMES:
-            raise ScenarioError(f"--controller: unknown controller {c!r}; allowed: {', '.join(CONTROLLER_NAMES)}")
+    sc, controllers = scenario_and_controllers(scenario, controllers, settings)
     if out is not None:
         out = check_out(out)
         component(sc.name, "name")

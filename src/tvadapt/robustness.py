@@ -172,9 +172,8 @@ def _job(args):
     return controller, fault_name, _figures(simulate(sc, controller, progress=False))
 
 
-def robustness(scenario, controllers=None, out="robustness", workers: int | None = None, settings=(), log=sys.stderr) -> dict:
-    """Run the fault matrix for ``scenario`` and each of ``controllers``; write ``out/<name>.json`` and ``.md``."""
-    from .scenarios import dumps
+def scenario_and_controllers(scenario, controllers=None, settings=()):
+    """The scenario (a name or path, with ``settings`` applied) and the controllers to run (default: all), each checked."""
     sc = load_scenario(scenario)
     if settings:
         sc = with_settings(sc, list(settings))
@@ -182,6 +181,13 @@ def robustness(scenario, controllers=None, out="robustness", workers: int | None
     for c in controllers:
         if c not in CONTROLLER_NAMES:
             raise ScenarioError(f"--controller: unknown controller {c!r}; allowed: {', '.join(CONTROLLER_NAMES)}")
+    return sc, controllers
+
+
+def robustness(scenario, controllers=None, out="robustness", workers: int | None = None, settings=(), log=sys.stderr) -> dict:
+    """Run the fault matrix for ``scenario`` and each of ``controllers``; write ``out/<name>.json`` and ``.md``."""
+    from .scenarios import dumps
+    sc, controllers = scenario_and_controllers(scenario, controllers, settings)
     out = check_out(out)
     component(sc.name, "name")  # the report's file names, checked before anything runs
     json_path, md_path = inside(out, f"{sc.name}.json"), inside(out, f"{sc.name}.md")

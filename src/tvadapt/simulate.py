@@ -9,7 +9,7 @@ import numpy as np
 
 from .controllers.factory import build_design
 from .engine import kernel
-from .engine.build import NotCompilable, kernel_namespace, numba_available
+from .engine.build import NotCompilable, engine_for, numba_available
 from .engine.pack import design_arrays, log_arrays, loop_arrays
 from .errors import ScenarioError
 from .lyapunov import lyapunov_function
@@ -65,14 +65,14 @@ def simulate(scenario: Scenario, controller: str | None = None, progress: bool |
 def kernel_for(plant_model, design_model, engine: str = "auto"):
     """The loop's kernel for a model pair: compiled when possible (``engine = "auto"``)."""
     if engine == "python" or (engine == "auto" and not numba_available()):
-        return kernel_namespace(plant_model, design_model, compiled=False)
+        return engine_for(plant_model, design_model, compiled=False)
     try:
-        return kernel_namespace(plant_model, design_model, compiled=True)
+        return engine_for(plant_model, design_model, compiled=True)
     except NotCompilable as exc:
         if engine == "compiled":
             raise
         _note(f"{exc}; running the uncompiled loop")
-        return kernel_namespace(plant_model, design_model, compiled=False)
+        return engine_for(plant_model, design_model, compiled=False)
 
 
 def _note(text: str) -> None:

@@ -113,10 +113,10 @@ def step(D: Design, state: ControllerState, t: float, q_full, dq_full):
     :func:`tvadapt.engine.kernel.control_step` run by Python, the same function the compiled
     loop runs.
     """
-    from ..engine.build import kernel_namespace
+    from ..engine.build import engine_for
     from ..engine.pack import design_arrays
 
-    K = kernel_namespace(None, D.model, compiled=False)
+    K = engine_for(None, D.model, compiled=False)
     A = design_arrays(D)
     q = np.asarray(q_full, float)
     dq = np.asarray(dq_full, float)
@@ -136,10 +136,10 @@ def step(D: Design, state: ControllerState, t: float, q_full, dq_full):
 
 def interval_reset(D: Design, theta: np.ndarray) -> np.ndarray:
     """The estimates at an interval boundary (docs/method.md; the paper leaves this open)."""
-    from ..engine.build import kernel_namespace
+    from ..engine.build import engine_for
     from ..engine.pack import design_arrays
 
-    return kernel_namespace(None, D.model, compiled=False).interval_reset(design_arrays(D), theta)
+    return engine_for(None, D.model, compiled=False).interval_reset(design_arrays(D), theta)
 
 
 def estimated_functions(D: Design, theta: np.ndarray, tau_: float):

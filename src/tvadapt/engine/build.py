@@ -40,8 +40,8 @@ from .models import NotCompilable, model_functions
 # every module compiled into the kernel, in the order their functions are cloned
 KERNEL_MODULES = (taylor, projection, core, base, two_link, reduction, kernel)
 # kernel functions that take the Design or loop struct, inlined into their callers (numba IR): numba passes a struct
-# of ~40 arrays as some 300 machine words, with a reference-count test per array, at every call; the core's functions
-# of arrays stay calls (inlining them too runs 2x faster and compiles 2.5x longer: docs/engine.md)
+# of ~40 arrays as some 300 machine words, with a reference-count test per array, at every call. The core's per-sample
+# functions of arrays (FORCEINLINE) are inlined by LLVM instead: no second type inference (measured: docs/engine.md)
 INLINE = ("design_view", "state_view", "_fvec", "_fmat", "_ivec", "_fsc", "_isc", "law_flat",
           "realtime_step", "control_step_into", "interval_reset_into", "residues", "estimated_functions", "reexpansion_drift",
           "smooth_polynomial", "sense", "actuate", "state_status")
@@ -57,7 +57,7 @@ _KERNELS: dict = {}
 NO_DESIRED = np.empty((0, 0))  # realtime_step_flat's desired rows when the trajectory is evaluated from its sines
 _ENGINES: dict = {}
 
-__all__ = ["NotCompilable", "cache_dir", "engine_for", "generic_kernel", "kernel_namespace", "numba_available"]
+__all__ = ["NotCompilable", "cache_dir", "engine_for", "generic_kernel", "numba_available"]
 
 
 def numba_available() -> bool:
@@ -169,11 +169,8 @@ def generic_kernel(compiled: bool) -> types.SimpleNamespace:
         """The address of the law's C function: loaded from numba's cache or compiled (about 25 s, once per
         installation, one process at a time)."""
         if not law_box:
-            with _compile_lock(out, "law_c"):
-                fresh = not kernel_is_cached(out, "law_c")
-                with notice.compiling("tvadapt's kernel, once per installation (the law, law_c)" if fresh else
-                                      "tvadapt's kernel (the law, loading it)", path.parent, fresh):
-                    law_box.append(numba.cfunc(fnptr.law_signature(), cache=True, **opts)(_as_entry(law_c, path)))
+            law_box.append(_compile_or_load(out, "law_c", lambda: numba.cfunc(fnptr.law_signature(), cache=True, **opts)(
+                _as_entry(law_c, path))))
         return law_box[0].address
 
     out = types.SimpleNamespace(compiled=True, path=path, key=key, law_address=law_address, **entries)
@@ -321,17 +318,23 @@ def prepare(K, name: str, args) -> None:
         return
     import numba
     sig = tuple(numba.typeof(a) for a in args)
+    _compile_or_load(K, name, lambda: f.compile(sig), beside=True)
+
+
+def _compile_or_load(K, name: str, do, beside: bool = False):
+    """``do()``, which compiles the piece ``name`` of ``K`` or loads it from numba's cache: a load says so when it
+    takes over a second; a compile takes the piece's lock first (another process compiling it: wait, then load), says
+    what it compiles, and with ``beside`` starts the other pieces in a second process (:func:`compile_beside`)."""
     if kernel_is_cached(K, name):
         with notice.compiling(f"tvadapt's kernel ({name}, loading it)", K.path.parent, False):
-            f.compile(sig)
-        return
+            return do()
     with _compile_lock(K, name):
         fresh = not kernel_is_cached(K, name)
-        beside = fresh and (compile_beside(K, name) or any(p.poll() is None for p, _ in _BESIDE))
+        started = beside and fresh and (compile_beside(K, name) or any(p.poll() is None for p, _ in _BESIDE))
         what = (f"tvadapt's kernel, once per installation ({name}"
-                f"{' here, the rest in a second process' if beside else ''})")
+                f"{' here, the rest in a second process' if started else ''})")
         with notice.compiling(what, K.path.parent, fresh):
-            f.compile(sig)
+            return do()
 
 
 def _law_c(F, nF, I, nI, S, nS, C, nC, t, q, nq, dq, ndq, tau, ntau, fns, nfns, desired, rows, cols):
@@ -358,9 +361,6 @@ def engine_for(plant_model, design_model, compiled: bool) -> Engine:
         got = _ENGINES[(pm, dm)] = Engine(generic_kernel(compiled), fns, pm, dm)
     return got
 
-
-# the name the rest of tvadapt has used for the engine of a pair
-kernel_namespace = engine_for
 
 
 def _module(name: str) -> types.ModuleType:
