@@ -54,7 +54,7 @@ class Controller:
         TypeError in the dispatcher, and :meth:`step` converts it instead of compiling a new version.
 
         The step is the generic kernel's entry (one compiled function for every model); the model's
-        functions are the tuple of C addresses ``self._fns`` passed with each call."""
+        functions and the law are the int64 array of C addresses ``self._fns`` passed with each call."""
         K = self._K
         n = self._n
         K.realtime_step_flat(self._F, self._I, self._S.copy(), self._C.copy(), 0.0, np.zeros(n), np.zeros(n), np.empty(n))

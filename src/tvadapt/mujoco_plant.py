@@ -4,10 +4,9 @@ Scenario keys (``[plant]``): ``simulator = "mujoco"``, ``mjcf`` (a shipped asset
 ``"two-link"``, or a path) and ``mujoco_bodies = { body = "physical parameter" }``: the body's mass
 follows that parameter's signal (``[plant] physical``) and its inertia scales with the mass.
 
-What the loop does, per control period ``Ts`` (the same loop as :mod:`tvadapt.simulate`, with the
-same sensing functions of :mod:`tvadapt.sensing` and the same controller: the engine's
-flat step, ``realtime_step_flat``, compiled when numba is there; its sensing and actuation are the
-engine's own stages, ``kernel.sense`` and ``kernel.actuate``):
+What the loop does, per control period ``Ts`` (the same loop as :mod:`tvadapt.simulate`: the same
+controller, the engine's flat step ``realtime_step_flat``, compiled when numba is there, and the
+engine's own sensing and actuation stages, ``kernel.sense`` and ``kernel.actuate``):
 quantise the position, difference and filter the velocity,
 run the law, delay and saturate the command, hold it (zero-order hold) over ``Ts / substep``
 MuJoCo steps of ``substep`` seconds with the MJCF's integrator (the shipped assets use RK4).
@@ -278,8 +277,7 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
         kd = k + D.lookahead
         desired[0], desired[1], desired[2] = qd_tab[kd], dqd_tab[kd], ddqd_tab[kd]
         if K.realtime_step_flat(F, I, S, C, t, q_meas, dq_meas, tau_cmd, desired) != 1:
-            status, message, done = "diverged", f"non-finite measurement at t = {t:.6g} s: q = {q_meas}, dq = {dq_meas}", k + 1
-            break
+            tau_cmd[:] = np.nan  # a measurement the law refuses: a non-finite torque below, as in kernel.run_loop
         head = kernel.actuate(LA, k, tau_cmd, pending, head, tau_app)
         if not (np.all(np.isfinite(tau_app)) and np.all(np.isfinite(R.theta))):
             status, message, done = "diverged", f"non-finite torque or estimate at t = {t:.6g} s: tau = {tau_app}", k + 1

@@ -148,13 +148,13 @@ def into_source(f, name: str | None = None) -> str:
 def _python_into(f):
     """``f``'s ``_into`` form run by Python: its rewritten source (:func:`into_source`, written once into the cache
     so that tracebacks show it) executed in a copy of its module's globals."""
-    if not inspect.isfunction(f):
-        def into(*args):
-            args[-1][:] = f(*args[:-1])
-        return into
-    try:
-        src = into_source(f)
-    except (OSError, TypeError, SyntaxError):
+    src = None
+    if inspect.isfunction(f):
+        try:
+            src = into_source(f)
+        except (OSError, TypeError, SyntaxError):
+            pass
+    if src is None:  # a method or a function without source: called, its result copied
         def into(*args):
             args[-1][:] = f(*args[:-1])
         return into
