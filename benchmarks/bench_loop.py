@@ -236,6 +236,7 @@ def twenty_seconds_against_the_independent_loop(repeat: int = 10):
                        repeat)
     # tvadapt's compiled loop alone: the call simulate makes, on the same arrays
     from tvadapt.controllers.factory import build_design
+    from tvadapt.engine import kernel
     from tvadapt.engine.pack import design_arrays, flat_design, flat_state, log_arrays, loop_arrays
     from tvadapt.plant import Plant
     plant = Plant.from_spec(sc.plant_spec)
@@ -248,8 +249,9 @@ def twenty_seconds_against_the_independent_loop(repeat: int = 10):
     for _ in range(repeat):
         out = log_arrays(LA.N, plant.n, D.joints.shape[0], D.n_theta, D.model.m)
         S, C, _ = flat_state(DA)
+        arena = np.zeros(kernel.loop_work_size(plant.n, D.joints.shape[0], D.model.m, LA.delay))
         t = time.perf_counter()
-        E.kernel.run_loop(DA, LA, out, E.fns, F, I, S, C)
+        E.kernel.run_loop(DA, LA, out, E.fns, F, I, S, C, arena)
         kernel_time.append(time.perf_counter() - t)
     st = independent_loop.stage_times(sc.loop.duration, reps=repeat)
     N = ref.t.shape[0]

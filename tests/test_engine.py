@@ -262,11 +262,13 @@ def test_realtime_step_takes_any_array_like_and_rejects_bad_input_in_one_line():
     np.testing.assert_array_equal(c1.state.theta, theta)
 
 
-def test_realtime_step_allocates_nothing_in_steady_state():
-    """numba-runtime allocations (NUMBA_NRT_STATS, in a subprocess since numba reads it at start-up) over 1000
-    steady-state calls (estimates at their sets' boundary, interval resets at every sample): the compiled step
-    allocates exactly what an empty compiled function taking the same ten arguments does (nine arrays) (numba's dispatcher
-    wraps each array argument in one runtime record when it unboxes it), so nothing inside; all of it freed."""
+def test_the_compiled_kernel_runs_without_numbas_runtime():
+    """numba-runtime allocations (NUMBA_NRT_STATS, in a subprocess since numba reads it at start-up): the kernel is
+    compiled without the runtime (engine.build, ``_nrt=False``), so 1000 steady-state calls of the compiled step
+    (estimates at their sets' boundary, interval resets at every sample) and a whole compiled run of the loop allocate
+    and free nothing, not even the record numba's dispatcher makes per array argument when it unboxes it; an empty
+    compiled function with the runtime, taking the same ten arguments, does allocate (nine arrays): the statistics
+    count."""
     import os
     import subprocess
     import sys
@@ -275,16 +277,20 @@ def test_realtime_step_allocates_nothing_in_steady_state():
             "q, dq, tau, des = np.array([0.01, 0.0]), np.array([1.5, 0.0]), np.empty(2), np.empty((0, 0)); "
             "f = c._step; [f(c._F, c._I, c._S, c._C, k * c.Ts, q, dq, tau, c._fns, des) for k in range(100)]; "
             "empty(c._F, c._I, c._S, c._C, 0.0, q, dq, tau, c._fns, des); "
+            "from tvadapt.scenarios.io import with_settings; "
+            "sc = with_settings(tvadapt.scenario('paper-two-link-ideal'), ['loop.duration=0.5']); tvadapt.simulate(sc); "
             "a = rtsys.get_allocation_stats(); [f(c._F, c._I, c._S, c._C, k * c.Ts, q, dq, tau, c._fns, des) for k in range(1000)]; "
+            "r = tvadapt.simulate(sc, engine='compiled'); "
             "b = rtsys.get_allocation_stats(); [empty(c._F, c._I, c._S, c._C, k * c.Ts, q, dq, tau, c._fns, des) for k in range(1000)]; "
             "e = rtsys.get_allocation_stats(); "
-            "print(b.alloc - a.alloc, b.free - a.free, e.alloc - b.alloc, f(c._F, c._I, c._S, c._C, 1.0, q, dq, tau, c._fns, des))")
+            "print(b.alloc - a.alloc, b.free - a.free, e.alloc - b.alloc, f(c._F, c._I, c._S, c._C, 1.0, q, dq, tau, c._fns, des), "
+            "int(r.complete))")
     res = subprocess.run([sys.executable, "-c", code], env=dict(os.environ, NUMBA_NRT_STATS="1"), capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
-    alloc, free, empty, done = map(int, res.stdout.split())
-    assert done == 1
-    assert alloc == free
-    assert alloc == empty
+    alloc, free, empty, done, complete = map(int, res.stdout.split())
+    assert done == 1 and complete == 1
+    assert empty == 9000
+    assert alloc == 0 and free == 0
 
 
 @pytest.mark.parametrize("controller, settings", [

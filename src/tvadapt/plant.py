@@ -86,6 +86,7 @@ class Plant:
 
 def solve_small(M, b):
     """M^-1 b: the engine's closed form for n <= 3 (Cholesky above), so both paths solve alike."""
-    out = np.empty(b.shape[0])
-    kernel.solve_small(M, np.asarray(b, float), out)
+    n = b.shape[0]
+    out = np.empty(n)
+    kernel.solve_small(M, np.asarray(b, float), out, np.zeros((n, n)))
     return out

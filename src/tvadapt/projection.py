@@ -325,7 +325,8 @@ def metric_projection_into(z, gamma, centre, half_width, eps, q, out, W):
         for j in range(m):
             out[j] = z[j]
         return out
-    return _metric_projection_outside(z, gamma, centre, half_width, eps, q, out, W)
+    _metric_projection_outside(z, gamma, centre, half_width, eps, q, out, W)
+    return out  # (an argument: what a function compiled without numba's runtime may return)
 
 
 def _metric_projection_outside(z, gamma, centre, half_width, eps, q, out, W):
@@ -352,17 +353,16 @@ def _metric_projection_outside(z, gamma, centre, half_width, eps, q, out, W):
         _kkt_radii(w, a, q, r, W[2, :m], v_hi)
     # Feasible end of the bracket; shrink toward the centre until P <= 1 holds
     # as evaluated (round-off in rho + sigma u).  The centre itself has P < 0.
-    x = out
     scale = 1.0
     for k in range(_SHRINK_ITERS):
         for j in range(m):
-            x[j] = centre[j] + half_width[j] * math.copysign(scale * v_hi[j], w[j])
-        if projection_function(x, centre, half_width, eps, q) <= 1.0:
-            return x
+            out[j] = centre[j] + half_width[j] * math.copysign(scale * v_hi[j], w[j])
+        if projection_function(out, centre, half_width, eps, q) <= 1.0:
+            return out
         scale *= 1.0 - 2.0 ** (k - 52)
     for j in range(m):
-        x[j] = centre[j]
-    return x
+        out[j] = centre[j]
+    return out
 
 
 def project_step(theta, step, gamma, centre, half_width, eps, q, group, n_groups):
@@ -413,7 +413,8 @@ def project_step_into(theta, step, gamma, centre, half_width, eps, q, group, n_g
             metric_projection_into(z, ga, ce, hw, eps[g], q[g], out[a:b], W[8:12])
             a = b
         return out
-    return _project_step_gathered(theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W)
+    _project_step_gathered(theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W)
+    return out  # (an argument: what a function compiled without numba's runtime may return)
 
 
 def _project_step_gathered(theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W):
@@ -461,7 +462,8 @@ def clip_to_set_into(theta, gamma, centre, half_width, eps, q, group, n_groups, 
                 metric_projection_into(theta[a:b], gamma[a:b], centre[a:b], half_width[a:b], eps[g], q[g], out[a:b], W[8:12])
             a = b
         return out
-    return _clip_to_set_gathered(theta, gamma, centre, half_width, eps, q, group, n_groups, out, W)
+    _clip_to_set_gathered(theta, gamma, centre, half_width, eps, q, group, n_groups, out, W)
+    return out  # (an argument: what a function compiled without numba's runtime may return)
 
 
 def _clip_to_set_gathered(theta, gamma, centre, half_width, eps, q, group, n_groups, out, W):

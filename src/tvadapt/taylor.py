@@ -55,8 +55,11 @@ def basis(tau, p, out=None):
     ``tau = t - t0`` is the time since the start of the current interval.  If
     ``out`` (float64, length >= p) is given it is filled and returned.
     """
-    if out is None:
-        out = np.empty(p)
+    return basis_into(tau, p, np.empty(p) if out is None else out)
+
+
+def basis_into(tau, p, out):
+    """:func:`basis` into ``out`` (float64, length >= p), returned."""
     v = 1.0
     for i in range(p):
         out[i] = v

@@ -34,7 +34,7 @@ from .. import projection, reduction, taylor
 from ..cache import cache_root
 from ..controllers import core
 from ..models import base, two_link
-from . import borrow, faults, fnptr, kernel, models, notice, pack
+from . import faults, fnptr, kernel, models, notice, pack, views
 from .models import NotCompilable, model_functions
 
 # every module compiled into the kernel, in the order their functions are cloned
@@ -48,7 +48,7 @@ INLINE = ("design_view", "state_view", "_fvec", "_fmat", "_ivec", "_fsc", "_isc"
 # the compiled entry points: the loop, and the one flat step (the real-time controller's and the MuJoCo loop's); both
 # call the law, compiled apart as a C function (law_c) by address, so that the loop and the law compile at the same time
 ENTRIES = ("run_loop", "realtime_step_flat", "law_c")
-FORCEINLINE = ("power", "qpower", "basis", "basis_integral_into", "switching", "_contiguous", "projection_function",
+FORCEINLINE = ("power", "qpower", "basis_into", "basis_integral_into", "switching", "_contiguous", "projection_function",
                "smooth_projection_into", "tracking_errors_into", "design_regressor", "robust_gain", "friction_regressor_into",
                "quantise_value", "solve_small", "plant_acceleration", "factorial_f", "taylor_shift_into", "rk4_substep",
                "law_torque_into", "law_increment_into", "project_step_into", "clip_to_set_into")
@@ -93,7 +93,7 @@ def kernel_key() -> str:
     """A hash of every source compiled into the kernel and of the compiler's versions."""
     import numba
     h = hashlib.sha256()
-    for mod in sorted(KERNEL_MODULES + (pack, faults, borrow, fnptr, sys.modules[__name__]), key=lambda m: m.__name__):
+    for mod in sorted(KERNEL_MODULES + (pack, faults, views, fnptr, sys.modules[__name__]), key=lambda m: m.__name__):
         h.update(mod.__name__.encode())
         h.update(Path(inspect.getfile(mod)).read_bytes())
     h.update(f"{numba.__version__} {np.__version__} {sys.version} {platform.machine()}".encode())
@@ -140,9 +140,11 @@ def generic_kernel(compiled: bool) -> types.SimpleNamespace:
         _KERNELS[compiled] = out
         return out
     import numba
-    borrow.register()
+    views.register()
     fnptr.register()
-    opts = dict(fastmath=False, error_model="numpy")
+    # _nrt=False: the kernel allocates nothing (its callers pass every buffer), so it runs without numba's
+    # reference-counting runtime: no reference count on any array or view (docs/engine.md)
+    opts = dict(fastmath=False, error_model="numpy", _nrt=False)
 
     def jit(f, name):
         if name in INLINE:
@@ -160,7 +162,7 @@ def generic_kernel(compiled: bool) -> types.SimpleNamespace:
     entries = {name: numba.njit(cache=True, **opts)(_as_entry(ns[name].py_func, path)) for name in ENTRIES if name != "law_c"}
     for name, f in entries.items():
         ns[name] = f  # run_loop calls realtime_step_flat: the cached entry point, compiled apart (it is small)
-    ns["carray"] = numba.carray
+    ns["carray"] = views.pointer_array
     law_c = types.FunctionType(_law_c.__code__, ns, "law_c")
     law_c.__qualname__ = "law_c"
     law_box: list = []
@@ -283,9 +285,10 @@ class Engine:
         self.check(D, L)
         F, I = pack.flat_design(D)
         S, C, _ = pack.flat_state(D)
+        arena = np.zeros(kernel.loop_work_size(L.q0.shape[0], D.joints.shape[0], out.phi_hat.shape[1], L.delay))
         if self.compiled:  # compiled before the law is needed: with an empty cache the law compiles beside it
-            prepare(self.kernel, "run_loop", (D, L, out, _FNS_TYPE_ONLY, F, I, S, C))
-        return self.kernel.run_loop(D, L, out, self.fns, F, I, S, C)
+            prepare(self.kernel, "run_loop", (D, L, out, _FNS_TYPE_ONLY, F, I, S, C, arena))
+        return self.kernel.run_loop(D, L, out, self.fns, F, I, S, C, arena)
 
     def realtime_step_flat(self, F, I, S, C, t, q, dq, tau_out, desired=None):
         if desired is None:
@@ -341,7 +344,7 @@ def _law_c(F, nF, I, nI, S, nS, C, nC, t, q, nq, dq, ndq, tau, ntau, fns, nfns, 
     """The law's C function (``fnptr.law_signature``): :func:`tvadapt.engine.kernel.law_flat` on ``carray`` views."""
     return law_flat(carray(F, (nF,)), carray(I, (nI,)), carray(S, (nS,)), carray(C, (nC,)), t,  # noqa: F821
                     carray(q, (nq,)), carray(dq, (ndq,)), carray(tau, (ntau,)), carray(fns, (nfns,)),  # noqa: F821
-                    carray(desired, (rows, cols)))  # noqa: F821
+                    carray(desired, (rows, cols)))  # noqa: F821 - views.pointer_array: carray without the runtime
 
 
 def engine_for(plant_model, design_model, compiled: bool) -> Engine:

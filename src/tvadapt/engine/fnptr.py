@@ -15,7 +15,7 @@ each through :func:`call3`, :func:`call4` or :func:`call5`:
   handles travel as one int64 array (numba unboxes an array faster than a tuple of six ints).
 
 Only C-contiguous float64 arrays can be passed compiled (checked when the kernel is typed): every
-array the kernel passes is a contiguous row, slice or :func:`tvadapt.engine.borrow.matrix_view`.
+array the kernel passes is a contiguous row, slice or :func:`tvadapt.engine.views.matrix_view`.
 The callee knows the shapes (they are compiled into it), so the kernel checks the model's ``n`` and
 ``m`` against its arrays before the loop (:func:`tvadapt.engine.build.engine_for`).
 """

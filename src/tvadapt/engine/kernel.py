@@ -24,10 +24,10 @@ from ..controllers.core import law_increment_into, law_torque_into, tracking_err
 from ..models.base import friction_regressor_into
 from ..projection import PROJECT_WORK_ROWS, clip_to_set_into, project_step_into
 from ..reduction import reduced_link1
-from ..taylor import basis, basis_integral_into, taylor_shift_into
-from .borrow import borrowed, borrowed_fields, keep_alive, matrix_view
+from ..taylor import basis_integral_into, basis_into, taylor_shift_into
 from .fnptr import DM_INERTIA, DM_MASS, DM_REGRESSOR, LAW, PM_CORIOLIS, PM_GRAVITY, PM_MASS, call3, call4, call5, call_law
 from .pack import FLAT_HEADER, DesignArrays, RealtimeState
+from .views import matrix_view
 
 # status codes of run_loop
 OK, NONFINITE_TORQUE, NONFINITE_STATE, POSITION_LIMIT, VELOCITY_LIMIT = 0, 1, 2, 3, 4
@@ -49,21 +49,19 @@ def factorial_f(p):
     return f
 
 
-def residues(D, tau_):
-    """Residue bounds (5), (7), (9): over the whole interval, or at the elapsed tau_."""
+def residues(D, tau_, dphi, ddphi, dd):
+    """Residue bounds (5), (7), (9): over the whole interval (the design's), or at the elapsed tau_ (into ``dphi``,
+    ``ddphi`` (length m) and ``dd`` (length nc), work space)."""
     if not D.residue_elapsed:
         return D.dphi, D.ddphi, D.dd
     m = D.order_phi.shape[0]
-    dphi = np.empty(m)
-    ddphi = np.empty(m)
     for j in range(m):
         p = D.order_phi[j]
         dphi[j] = D.c_phi[j] * tau_ ** float(p) / factorial_f(p)
         ddphi[j] = D.c_phi[j] * tau_ ** float(p - 1) / factorial_f(p - 1)
     r = D.order_d
     scale = tau_ ** float(r) / factorial_f(r) if r > 0 else 1.0
-    dd = np.empty(D.c_d.shape[0])
-    for a in range(dd.shape[0]):
+    for a in range(D.c_d.shape[0]):
         dd[a] = D.c_d[a] * scale
     return dphi, ddphi, dd
 
@@ -234,7 +232,8 @@ def control_step(D, fns, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_o
 def control_work_size(nc, N, m, p):
     """Length of the float64 work buffer of :func:`control_step_into` for nc controlled joints, N estimates,
     m model parameters and basis length p (the layout is in control_step_into)."""
-    return 11 * nc + 2 * nc * m + 2 * nc * nc + nc * N + 2 * p + 2 * N + PROJECT_WORK_ROWS * N + (PROJECT_WORK_ROWS + 3) * N
+    return (11 * nc + 2 * nc * m + 2 * nc * nc + nc * N + 2 * p + 2 * N + PROJECT_WORK_ROWS * N + (PROJECT_WORK_ROWS + 3) * N
+            + 2 * m + nc)
 
 
 def _take(W, o, k):
@@ -278,6 +277,9 @@ def control_step_into(D, fns, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_f
     PW = matrix_view(PW, PROJECT_WORK_ROWS, N)
     RW, o = _take(W, o, (PROJECT_WORK_ROWS + 3) * N)
     RW = matrix_view(RW, PROJECT_WORK_ROWS + 3, N)
+    r_dphi, o = _take(W, o, m)
+    r_ddphi, o = _take(W, o, m)
+    r_dd, o = _take(W, o, nc)
     for a in range(nc):
         q[a] = q_full[D.joints[a]]
         dq[a] = dq_full[D.joints[a]]
@@ -300,8 +302,8 @@ def control_step_into(D, fns, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_f
             x[a] = dq[a] + dqr[a]
         call3(fns[DM_INERTIA], q, x, Y2)
         friction_regressor_into(dq, dqr if D.friction_sign_dqr else dq, Yf)
-    dphi, ddphi, dd = residues(D, tau_)
-    law_torque_into(s, Y1, Y2, Yf, theta, basis(tau_, D.pmax, wb), D.Kv, D.coef_param, D.coef_order, D.fric_col,
+    dphi, ddphi, dd = residues(D, tau_, r_dphi, r_ddphi, r_dd)
+    law_torque_into(s, Y1, Y2, Yf, theta, basis_into(tau_, D.pmax, wb), D.Kv, D.coef_param, D.coef_order, D.fric_col,
                     D.dist_joint, D.dist_order, dphi, ddphi, dd, D.boundary_layer, Phi, robust, sw, u)
     new = theta
     if D.adapts:
@@ -445,9 +447,6 @@ def realtime_step_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
 
 def law_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
     """:func:`realtime_step` on the flat buffers (what :func:`realtime_step_flat` calls; see there)."""
-    # the caller holds these for the call: their views need no reference counts (engine.borrow)
-    F, I, S, C = borrowed(F), borrowed(I), borrowed(S), borrowed(C)
-    q, dq, tau_out, desired = borrowed(q), borrowed(dq), borrowed(tau_out), borrowed(desired)
     D = design_view(F, I)
     n = D.open_loop.shape[0]
     if q.shape[0] != n or dq.shape[0] != n or tau_out.shape[0] != n:
@@ -462,8 +461,9 @@ def law_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
 # the plant: (1) with friction, RK4 substeps under a held torque
 # --------------------------------------------------------------------------------------------
 
-def solve_small(M, b, out):
-    """out = M^-1 b: closed form for n <= 3, Cholesky (M is symmetric positive definite) above."""
+def solve_small(M, b, out, L):
+    """out = M^-1 b: closed form for n <= 3, Cholesky (M is symmetric positive definite) above, with ``L`` (n, n)
+    as work space."""
     n = b.shape[0]
     if n == 1:
         out[0] = b[0] / M[0, 0]
@@ -486,7 +486,6 @@ def solve_small(M, b, out):
         out[1] = (c01 * b[0] + c11 * b[1] + c21 * b[2]) / det
         out[2] = (c02 * b[0] + c12 * b[1] + c22 * b[2]) / det
     else:
-        L = np.zeros((n, n))
         for i in range(n):
             for j in range(i + 1):
                 v = M[i, j]
@@ -505,11 +504,11 @@ def solve_small(M, b, out):
             out[i] = v / L[i, i]
 
 
-def plant_acceleration(fns, q, dq, tau, sg, phi, dphi, rate, dist, friction, rhs, g, M, C, F, out):
+def plant_acceleration(fns, q, dq, tau, sg, phi, dphi, rate, dist, friction, rhs, g, M, C, F, L, out):
     """ddq of (1): ``M ddq = tau + d - C dq - M(q, dphi) dq - g - fv dq - fc sgn(sg)``.
 
     ``rate``: False when dphi/dt is zero throughout (the term ``M(q, dphi) dq`` is then skipped);
-    ``rhs``, ``g``, ``M``, ``C``, ``F``: work arrays.
+    ``rhs``, ``g``, ``M``, ``C``, ``F``, ``L``: work arrays.
     """
     n = q.shape[0]
     call3(fns[PM_MASS], q, phi, M)
@@ -531,7 +530,7 @@ def plant_acceleration(fns, q, dq, tau, sg, phi, dphi, rate, dist, friction, rhs
         sgn = 1.0 if sg[a] > 0.0 else (-1.0 if sg[a] < 0.0 else 0.0)
         fr = friction[a] * dq[a] + friction[n + a] * sgn
         rhs[a] = rhs[a] - g[a] - fr
-    solve_small(M, rhs, out)
+    solve_small(M, rhs, out, L)
 
 
 def rk4_substep(fns, q, dq, tau, h, phi_tab, phi_step, dphi_tab, dphi_step, rate, dist_tab, dist_step, friction, row,
@@ -539,29 +538,29 @@ def rk4_substep(fns, q, dq, tau, h, phi_tab, phi_step, dphi_tab, dphi_step, rate
     """Advance (q, dq) by h under a held motor torque; Coulomb sign frozen at the substep's start.
 
     ``row``: the substep's rows in the signal tables (start, middle, end = row, row + 1, row + 2);
-    ``W`` (11, n), ``WM`` (3, n, n): work space.
+    ``W`` (11, n), ``WM`` (4, n, n): work space.
     """
     n = q.shape[0]
     r0, r1, r2 = row * phi_step, (row + 1) * phi_step, (row + 2) * phi_step
     s0, s1, s2 = row * dphi_step, (row + 1) * dphi_step, (row + 2) * dphi_step
     d0, d1, d2 = row * dist_step, (row + 1) * dist_step, (row + 2) * dist_step
     sg, a1, a2, a3, a4, x, v2, v3, v4, rhs, g = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7], W[8], W[9], W[10]
-    M, C, F = WM[0], WM[1], WM[2]
+    M, C, F, LW = WM[0], WM[1], WM[2], WM[3]
     for a in range(n):
         sg[a] = dq[a]
-    plant_acceleration(fns, q, dq, tau, sg, phi_tab[r0], dphi_tab[s0], rate, dist_tab[d0], friction, rhs, g, M, C, F, a1)
+    plant_acceleration(fns, q, dq, tau, sg, phi_tab[r0], dphi_tab[s0], rate, dist_tab[d0], friction, rhs, g, M, C, F, LW, a1)
     for a in range(n):
         v2[a] = dq[a] + 0.5 * h * a1[a]
         x[a] = q[a] + 0.5 * h * dq[a]
-    plant_acceleration(fns, x, v2, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, g, M, C, F, a2)
+    plant_acceleration(fns, x, v2, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, g, M, C, F, LW, a2)
     for a in range(n):
         v3[a] = dq[a] + 0.5 * h * a2[a]
         x[a] = q[a] + 0.5 * h * v2[a]
-    plant_acceleration(fns, x, v3, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, g, M, C, F, a3)
+    plant_acceleration(fns, x, v3, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, g, M, C, F, LW, a3)
     for a in range(n):
         v4[a] = dq[a] + h * a3[a]
         x[a] = q[a] + h * v3[a]
-    plant_acceleration(fns, x, v4, tau, sg, phi_tab[r2], dphi_tab[s2], rate, dist_tab[d2], friction, rhs, g, M, C, F, a4)
+    plant_acceleration(fns, x, v4, tau, sg, phi_tab[r2], dphi_tab[s2], rate, dist_tab[d2], friction, rhs, g, M, C, F, LW, a4)
     for a in range(n):
         q_new[a] = q[a] + (h / 6.0) * (dq[a] + 2.0 * v2[a] + 2.0 * v3[a] + v4[a])
         dq_new[a] = dq[a] + (h / 6.0) * (a1[a] + 2.0 * a2[a] + 2.0 * a3[a] + a4[a])
@@ -655,7 +654,13 @@ def state_status(L, q, dq):
     return OK
 
 
-def run_loop(D, L, out, fns, F, I, S, C):
+def loop_work_size(n, nc, nphi_hat, delay):
+    """Length of :func:`run_loop`'s float64 work arena for n plant joints, nc controlled, nphi_hat logged estimated
+    parameters and a delay of ``delay`` samples (the layout is in run_loop)."""
+    return 10 * n + 6 * nc + nphi_hat + max(delay, 1) * n + nc * nc + 11 * n + 4 * n * n
+
+
+def run_loop(D, L, out, fns, F, I, S, C, arena):
     """The closed loop over ``L.N`` samples, logging into ``out``; returns (samples done, status).
 
     Per sample k (t = k Ts): sense (quantise, faults on the reading, differenced/filtered
@@ -666,20 +671,17 @@ def run_loop(D, L, out, fns, F, I, S, C):
     The controller is :func:`realtime_step_flat` on ``F, I`` (the design ``D`` flat,
     ``engine.pack.flat_design``) and ``S, C`` (its state, ``engine.pack.flat_state``, updated in
     place): compiled, one indirect call per sample of the law's own C function, so that the loop and
-    the law compile apart (and at the same time, in two processes: docs/engine.md).
+    the law compile apart (and at the same time, in two processes: docs/engine.md). ``arena``: every
+    work array of the loop, :func:`loop_work_size` long (the kernel allocates nothing: compiled, it runs without
+    numba's reference-counting runtime).
     """
-    # the caller holds D, L, out and the flat buffers for the call, and ``arena`` (every work array of the loop) is
-    # kept until the return: their views need no reference counts (engine.borrow)
-    D, L, out = borrowed_fields(D), borrowed_fields(L), borrowed_fields(out)
-    F, I, S, C = borrowed(F), borrowed(I), borrowed(S), borrowed(C)
     n = L.q0.shape[0]
     nc = D.joints.shape[0]
     N = D.theta0.shape[0]
     Tc = L.Tc
     nphi_hat = out.phi_hat.shape[1]
     ndelay = max(L.delay, 1)
-    arena = np.zeros(10 * n + 6 * nc + nphi_hat + ndelay * n + nc * nc + 11 * n + 3 * n * n)
-    A = borrowed(arena)
+    A = arena
     R = state_view(S, C, D)  # the law's state: estimates, interval count and start, s, robust term (updated by the law)
     theta = R.theta
     o = 0
@@ -707,8 +709,8 @@ def run_loop(D, L, out, fns, F, I, S, C):
     Mc = Mc.reshape((nc, nc))
     W, o = _take(A, o, 11 * n)
     W = W.reshape((11, n))
-    WM, o = _take(A, o, 3 * n * n)
-    WM = WM.reshape((3, n, n))
+    WM, o = _take(A, o, 4 * n * n)
+    WM = WM.reshape((4, n, n))
     if o != arena.shape[0]:  # the layout above and the arena's size must agree (compiled code has no bounds checks)
         raise RuntimeError("run_loop: the work arena's layout does not match its size")
     for j in range(n):
@@ -719,7 +721,10 @@ def run_loop(D, L, out, fns, F, I, S, C):
         theta[c] = D.theta0[c]
     R.count[0] = 0
     R.t0[0] = 0.0
-    rate = L.dphi_step > 0 or np.any(L.dphi_tab != 0.0)
+    rate = L.dphi_step > 0
+    for i in range(L.dphi_tab.shape[0]):
+        for j in range(L.dphi_tab.shape[1]):
+            rate = rate or L.dphi_tab[i, j] != 0.0
     status = OK
     done = L.N
     for k in range(L.N):
@@ -804,5 +809,4 @@ def run_loop(D, L, out, fns, F, I, S, C):
         if status != OK:
             done = k + 1
             break
-    keep_alive(arena)
     return done, status
