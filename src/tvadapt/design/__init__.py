@@ -1,0 +1,309 @@
+"""``tvadapt design``: a scenario's controllers completed from its plant, limits and sensing (docs/design.md).
+
+:func:`design` reads a scenario whose controller part may be partial or absent (only the plant,
+the loop with its sensing, delay and torque limits, the desired motion and the nominal
+parameters are needed), and writes a complete scenario whose controllers are designed:
+
+1. the sizes of every set and bound from what the scenario states (:mod:`.knowledge`, :mod:`.sets`);
+2. T, p, r and the boundary rule by the study's recommendation (:mod:`.choice`);
+3. the initial design by the gains rule, w0 checked on the exact sampled loop with the delay and
+   one more sample of it (:mod:`.rule`, :mod:`.loop`);
+4. refinement within the budget (:mod:`.refine`) under the constraints of :mod:`.margin`: the
+   command within the torque limits before saturation, the estimates in their sets, and the
+   margin runs (one more sample of delay, the parameter sets' centres off by -30% and +30%);
+5. the sets checked along the design's run (widened where the estimates reach their edges);
+6. the file, written atomically with the design, its figures and the commands in its comments
+   (:mod:`.output`).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+from ..errors import ScenarioError
+from .margin import MARGINS, evaluate, run_figures, score
+
+DEFAULT_BUDGET = 200
+ALL = ("taylor-adaptive", "robust", "slotine-li", "slotine-li-bias", "pd-ff", "slotine-li-bias-rate")
+_STATEMENTS = ("nominal", "parameter_error", "parameter_rate", "disturbance_bound", "derivative_bound",
+               "disturbance_derivative_bound", "friction_sign", "eps", "q_exponent")
+
+
+def read(scenario, settings=()) -> tuple[dict, str]:
+    """The scenario as a plain dict, without validating its controllers (they may be partial); and its label."""
+    from ..scenarios import Scenario, builtin_names, builtin_text
+    from ..scenarios.io import parse_set, set_path
+    from ..scenarios.schema import to_dict
+    if isinstance(scenario, Scenario):
+        data, where = to_dict(scenario), scenario.name
+    else:
+        s = str(scenario)
+        if s in builtin_names():
+            text, where = builtin_text(s), s
+        elif s.endswith(".toml") or Path(s).exists():
+            try:
+                text = Path(s).read_text(encoding="utf-8")
+            except OSError as exc:
+                raise ScenarioError(f"{s}: cannot read: {exc.strerror}") from None
+            except UnicodeDecodeError:
+                raise ScenarioError(f"{s}: not a text file (scenario files are UTF-8 TOML)") from None
+            where = s
+        else:
+            text, where = builtin_text(s), s  # raises with the list of built-in names
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"{where}: not valid TOML: {exc}") from None
+    items = settings.items() if isinstance(settings, dict) else [parse_set(x) for x in settings]
+    for path, value in items:
+        set_path(data, path.split(".") if isinstance(path, str) else path, value, "--set ")
+    return data, where
+
+
+def machine(data: dict, where: str):
+    """(Scenario of the machine part only, the raw [control.gains] statements): plant, loop, control checked, no gains."""
+    from ..scenarios.schema import Scenario, from_dict
+    from ..scenarios.validate import validate
+    for key in ("plant", "control"):
+        if not isinstance(data.get(key), dict):
+            raise ScenarioError(f"{where}: [{key}] needed (the design reads the plant, the loop, the desired motion and the "
+                                f"nominal parameters)")
+    if not data["control"].get("desired"):
+        raise ScenarioError(f"{where}: control.desired: needed (one signal per controlled joint)")
+    raw = data["control"].get("gains") or {}
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{where}: control.gains: must be a table")
+    bare = copy.deepcopy(data)
+    bare["control"]["gains"] = {}
+    bare["controllers"] = {}
+    bare.pop("controller", None)
+    try:
+        sc = from_dict(Scenario, bare, where)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+    validate(sc, where, only=())
+    return sc, raw
+
+
+def _controllers(spec, data) -> list[str]:
+    from ..tuning import controllers_of
+    if spec is None:
+        spec = data.get("controller") or "taylor-adaptive"
+    return controllers_of(spec)
+
+
+def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int = 1, out=None, settings=(), seed: int = 0,
+           log=None) -> dict:
+    """Design ``controller`` (a name, ``"a,b"``, a list or ``"all"``; default the scenario's) on ``scenario``.
+
+    ``budget``: designs evaluated per controller (each one run and its three margin runs; 0 = the
+    rule's design alone, checked). Writes the complete scenario to ``out`` (atomically) when given.
+    Returns {"data": the designed scenario dict, "text": the file's text, "controllers": {name: report}}.
+    """
+    from ..scenarios.schema import to_dict
+    from . import choice as choice_mod
+    from . import knowledge, output, refine, rule, sets
+    log = log or sys.stderr
+    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
+        raise ScenarioError(f"--budget: must be an integer >= 0 (designs per controller), got {budget!r}")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ScenarioError(f"--workers: must be an integer >= 1, got {workers!r}")
+    if out is not None:
+        from ..paths import check_out
+        out = Path(out)
+        if out.suffix != ".toml":
+            raise ScenarioError(f"--out {out}: must be a .toml file (the designed scenario)")
+        check_out(out.parent if str(out.parent) else Path("."))
+    data, where = read(scenario, settings)
+    sc, raw = machine(data, where)
+    names = sorted(_controllers(controller, data), key=lambda c: c != "taylor-adaptive")  # the loop filter is designed first with the Taylor law
+    know = knowledge.gather(sc, raw)
+    ch = choice_mod.choose(know)
+    from ..robustness import envelope as robustness_envelope
+    envelope = robustness_envelope(_with_tables(sc, data, know, ch, rule, sets))
+    limit = know.torque_limit
+    # every controller gets a complete table: designed ones below; the others keep their own gains if the
+    # scenario builds them, else the rule's initial design (stated in the file as not designed)
+    tables, notes = {}, {}
+    original_ok = {}
+    for c in ALL:
+        try:
+            from ..controllers.factory import effective_gains
+            from ..scenarios.schema import Scenario, from_dict
+            from ..scenarios.validate import validate
+            full = from_dict(Scenario, data, where)
+            validate(full, where, only=(c,))
+            tables[c] = _plain_table(to_dict(effective_gains(full, c)))
+            original_ok[c] = True
+            notes[c] = "not designed here: the scenario's own gains"
+        except ScenarioError:
+            w0c, _ = rule.rule_w0(know.inertia, rule.disturbance_order(c, ch), ch.N, know.Ts, know.delay, c, know.inertia_range)
+            tables[c] = _table(c, know, ch, w0c, rule.LAMBDA_RATIO, rule, sets, data)
+            original_ok[c] = False
+            notes[c] = f"not designed here: the gains rule's initial design at w0 = {w0c:.4g} rad/s (not run)"
+    reports = {}
+    fixed = False  # the velocity filter, once a controller's search has chosen it
+    t_all = time.perf_counter()
+    with refine.Pool(workers) as pool:
+        for c in names:
+            t0 = time.perf_counter()
+            d0, r0 = pool.designs, pool.runs
+            before = run_figures(data, c) if original_ok[c] else None
+            r = rule.disturbance_order(c, ch)
+            w0_rule, checks = rule.rule_w0(know.inertia, r, ch.N, know.Ts, know.delay, c, know.inertia_range)
+            log.write(f"tvadapt design {c}: {ch.describe(know.Ts) if c == 'taylor-adaptive' else f'r = {r}'}; "
+                      f"the rule's w0 = {w0_rule:.4g} rad/s (sampled loop with delay {know.delay} and {know.delay + 1} checked); "
+                      f"budget {budget} designs\n")
+
+            def make(w0, ratio, c=c):
+                t = _table(c, know, ch, w0, ratio, rule, sets, data)
+                return _assemble(data, {**tables, c: t})
+
+            found = refine.scan(make, c, w0_rule, envelope, limit, pool, budget) if budget > 0 else []
+            if not found:  # budget 0: the rule's design alone, still evaluated
+                d = make(w0_rule, rule.LAMBDA_RATIO)
+                ev = pool.map([(d, c, envelope)])[0]
+                found = [(*score(ev, limit), d, ev, (w0_rule, rule.LAMBDA_RATIO))]
+            best = min(found, key=lambda x: x[0])
+            scan_best = best[5]
+            log.write(f"  the rule's scan: {len(found)} designs, best {refine._fmt(best[0])} at w0 = {scan_best[0]:.4g} rad/s, "
+                      f"Lambda = {scan_best[1]:g} w0{'' if best[1] else ' (NOT accepted: ' + best[2] + ')'}\n")
+            widened = []
+            for _ in range(sets.WIDEN_TRIES):  # the sets checked along the design's run
+                d = copy.deepcopy(best[3])
+                more = sets.widen(d["controllers"][c], best[4]["run"].get("estimate_excursion") or {}, c)
+                if not more:
+                    break
+                widened += more
+                ev = pool.map([(d, c, envelope)])[0]
+                best = (*score(ev, limit), d, ev, best[5])
+            left = budget - (pool.designs - d0)
+            searched = refine.search(best[3], c, envelope, limit, pool, left, seed=seed, log=log,
+                                     fix=["velocity_cutoff"] if fixed else []) if left >= refine.POPULATION else []
+            for cand in searched:
+                if cand[0] < best[0]:
+                    best = cand
+            tables[c] = _plain_table(best[3]["controllers"][c])
+            if not fixed and "velocity_cutoff" in best[3]["loop"]:  # the loop's filter: designed with the first controller
+                data["loop"]["velocity_cutoff"] = best[3]["loop"]["velocity_cutoff"]
+            fixed = fixed or (isinstance(best[5], dict) and "velocity_cutoff" in best[5])
+            seconds = time.perf_counter() - t0
+            reports[c] = {"accepted": best[1], "why": best[2], "energy": best[0], "before": before, "after": best[4]["run"],
+                          "margins": best[4]["margins"], "w0_rule": w0_rule, "scan_best": list(scan_best), "widened": widened,
+                          "designs": pool.designs - d0, "runs": pool.runs - r0, "seconds": seconds,
+                          "values": best[5] if isinstance(best[5], dict) else None, "rule_checks": checks[-len(know.inertia):]}
+            notes[c] = _note(c, reports[c], ch, know, budget)
+            log.write(f"  {c}: {'accepted' if best[1] else 'NOT ACCEPTED (' + best[2] + ')'}; {reports[c]['designs']} designs, "
+                      f"{reports[c]['runs']} runs, {seconds:.1f} s\n")
+    final = _assemble(data, tables)
+    final["controller"] = names[0]
+    text = _file_text(final, names, reports, notes, ch, know, where, budget, seed, out)
+    # the file must load as a complete scenario, every controller built
+    from ..scenarios.io import loads
+    loads(text, str(out or "designed scenario"))
+    if out is not None:
+        from ..result import write_text_atomic
+        write_text_atomic(out, text)
+    joint_names = [f"q{j + 1}" for j in know.joints]
+    for c in names:
+        rp = reports[c]
+        log.write(f"\n{c}: {'accepted' if rp['accepted'] else 'NOT ACCEPTED: ' + rp['why']}\n")
+        rows = [("before", rp["before"]), ("designed", rp["after"])] + [(m, rp["margins"].get(m)) for m in MARGINS]
+        log.write(output.figures_table(rows, joint_names))
+    if out is not None:
+        log.write(f"\nwritten {out} ({time.perf_counter() - t_all:.1f} s); reproduce the figures: "
+                  + "; ".join(f"tvadapt run {out} --controller {c}" for c in names) + "\n")
+    return {"data": final, "text": text, "controllers": reports, "choice": ch, "knowledge": know}
+
+
+def _plain_table(t: dict) -> dict:
+    """A gains table without the empty entries (empty means default)."""
+    from ..scenarios.io import _drop_empty
+    return _drop_empty(copy.deepcopy(t))
+
+
+def _table(c, know, ch, w0, ratio, rule, sets, data) -> dict:
+    r = rule.disturbance_order(c, ch)
+    t = rule.initial_table(c, know, ch, w0, ratio)
+    t.update(sets.sets_table(c, know, ch, w0, r))
+    if c in ("robust", "pd-ff"):
+        t["friction_sign"] = "dq"  # the friction is known: as the plant has it
+        t.pop("gamma", None)
+    else:
+        t["friction_sign"] = "dqr"  # (25)
+    raw = (data.get("control") or {}).get("gains") or {}
+    for k in ("eps", "q_exponent"):
+        if k in raw:
+            t[k] = raw[k]
+    return t
+
+
+def _assemble(data: dict, tables: dict) -> dict:
+    d = copy.deepcopy(data)
+    d.setdefault("control", {})["gains"] = copy.deepcopy(tables["taylor-adaptive"])  # shared: a complete table
+    d["controllers"] = {c: copy.deepcopy(t) for c, t in tables.items()}
+    return d
+
+
+def _with_tables(sc, data, know, ch, rule, sets):
+    """A runnable scenario (the rule's taylor-adaptive design) to compute the robustness envelope from."""
+    from ..scenarios.schema import Scenario, from_dict
+    w0, _ = rule.rule_w0(know.inertia, ch.r, ch.N, know.Ts, know.delay, "taylor-adaptive", know.inertia_range)
+    t = _table("taylor-adaptive", know, ch, w0, rule.LAMBDA_RATIO, rule, sets, data)
+    d = _assemble(data, {"taylor-adaptive": t})
+    d["controller"] = "taylor-adaptive"
+    return from_dict(Scenario, d, "scenario")
+
+
+def _note(c, rp, ch, know, budget) -> str:
+    f = rp["after"]
+    lines = [f"{c}: designed by `tvadapt design` with budget {budget} ({rp['designs']} designs, {rp['runs']} runs, "
+             f"{rp['seconds']:.1f} s); {'accepted' if rp['accepted'] else 'NOT ACCEPTED: ' + rp['why']}.",
+             f"  the rule's w0 = {rp['w0_rule']:.4g} rad/s; its scan's best w0 = {rp['scan_best'][0]:.4g} rad/s, "
+             f"Lambda = {rp['scan_best'][1]:g} w0" + ("; then the tuner's search" if rp["values"] else "") + "."]
+    if rp["widened"]:
+        lines.append(f"  sets widened along the run (estimates at their edge): {', '.join(rp['widened'])}.")
+    if f.get("peak_error_settled"):
+        lines.append("  figures: peak error after settling " + ", ".join(f"{x:.3g}" for x in f["peak_error_settled"])
+                     + " rad, RMS " + ", ".join(f"{x:.3g}" for x in f["rms_error_settled"]) + " rad, peak command "
+                     + ", ".join(f"{x:.4g}" for x in f["peak_torque_command"]) + " N m, torque variation "
+                     + ", ".join(f"{x:.4g}" for x in f["torque_variation_per_s"]) + " N m/s.")
+    for m, mf in rp["margins"].items():
+        if mf.get("peak_error_settled"):
+            lines.append(f"  margin run {m}: {mf['status']}, peak error " + ", ".join(f"{x:.3g}" for x in mf["peak_error_settled"])
+                         + " rad, peak command " + ", ".join(f"{x:.4g}" for x in mf["peak_torque_command"]) + " N m.")
+        else:
+            lines.append(f"  margin run {m}: {mf.get('status')}: {str(mf.get('message', ''))[:100]}")
+    return "\n".join(lines)
+
+
+def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out) -> str:
+    from .. import __version__
+    from ..scenarios.io import dumps
+    from ..scenarios.schema import Scenario, from_dict
+    from .output import comment, insert_before_table
+    cmd = f"tvadapt design {where} --controller {','.join(names)} --budget {budget}" + (f" --seed {seed}" if seed else "") \
+        + (f" --out {out}" if out is not None else "")
+    head = [f"Designed by `tvadapt design` (tvadapt {__version__}) from {where}:", f"  {cmd}",
+            "The controllers' gains, sets and bounds below are the design's; the plant, the loop and the desired",
+            "motion are the scenario's. docs/design.md says how each number is made.", "",
+            f"Chosen by the study's recommendation (docs/recommendation.md): {ch.describe(know.Ts)};",
+            f"  {ch.why}.", f"Sizes of the sets and bounds: {know.sources.get('sizes', '')}.",
+            f"Design inertia per controlled joint (1 / (M^-1)_aa at q_d(0), nominal parameters): "
+            + ", ".join(f"{x:.4g}" for x in know.inertia) + " kg m^2.",
+            "Constraints of every design: the command within loop.torque_limit before saturation, the estimates in their",
+            "sets, and the margin runs (one more sample of delay; the parameter sets' centres off by -30% and +30%)",
+            "still running: inside the envelope, the command within the limit, the error at most 10x the design's.", ""]
+    for c in names:
+        head += notes[c].splitlines() + [f"  reproduce: tvadapt run {out or 'FILE'} --controller {c}"
+                                          f"   (one more sample of delay: add --set loop.delay={know.delay + 1})", ""]
+    text = dumps(from_dict(Scenario, final, "designed scenario"))
+    for c in ALL:
+        if c not in names:
+            text = insert_before_table(text, f"controllers.{c}", comment(notes[c]))
+    return comment("\n".join(head)) + text
