@@ -18,6 +18,7 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
     __version__ = "0.0.0+src"
 
 from .api import Controller, make_controller
+from .design import design  # noqa: E402 - the function shadows the subpackage's name, as sweep does
 from .errors import ScenarioError
 from .report import report  # noqa: E402 - the function shadows the subpackage's name, as sweep does
 from .scenarios import CONTROLLER_NAMES, Scenario, builtin_names, scenario
@@ -26,4 +27,4 @@ from .sweep import sweep  # noqa: E402 - after simulate: the function shadows th
 from .tuning import tune  # the package is tvadapt.tuning, so the function shadows nothing
 
 __all__ = ["scenario", "simulate", "make_controller", "Controller", "Scenario", "ScenarioError",
-           "CONTROLLER_NAMES", "builtin_names", "sweep", "report", "tune", "__version__"]
+           "CONTROLLER_NAMES", "builtin_names", "sweep", "report", "tune", "design", "__version__"]

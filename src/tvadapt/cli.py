@@ -73,6 +73,19 @@ def _parser() -> argparse.ArgumentParser:
                    help="keep these variables (names or glob patterns, comma-separated) at the scenario's values, e.g. lookahead")
     t.add_argument("--out", required=True, help="folder: tune.json, trials.csv, best.toml, summary.md, figures/")
     t.add_argument("--no-figures", action="store_true", help="skip the figures")
+    dz = sub.add_parser("design", help="complete a scenario's controllers from its plant, limits and sensing (docs/design.md)",
+                        description="Design the controllers of SCENARIO (its controller part may be partial or absent): sets and "
+                                    "bounds from the scenario, T, p, r and the rule by the study's recommendation, the gains rule, then "
+                                    "refinement within the budget under the torque limit, the sets and the margin runs (docs/design.md).")
+    dz.add_argument("scenario")
+    dz.add_argument("--controller", action="append", default=[], metavar="NAME",
+                    help="the controller(s) to design (comma-separated or repeated, or all; default: the scenario's)")
+    dz.add_argument("--budget", type=int, default=200, metavar="N", help="designs per controller, each one run and three margin runs "
+                         "(default 200; 0: the rule's design alone)")
+    dz.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    dz.add_argument("--seed", type=int, default=0, help="the search's seed (default 0)")
+    dz.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the scenario first")
+    dz.add_argument("--out", required=True, metavar="FILE.toml", help="the designed scenario (written atomically)")
     t = sub.add_parser("separation", help="where the polynomial terms pay: the Taylor law against equally tuned ablations, per case",
                        description="Tune taylor-adaptive and the ablations with the same budget on each sep-* case; write the "
                                    "ratios of their peak errors (docs/tuning.md). Running the same command again resumes.")
@@ -191,6 +204,11 @@ def _dispatch(args) -> int:
                  figures=not args.no_figures, fix=args.fix)
         best = [m["best"]] if "best" in m else [r["best"] for r in m["results"].values()]
         return 0 if all(b["feasible"] for b in best) else 1
+    if args.command == "design":
+        from .design import design
+        rep = design(args.scenario, args.controller or None, budget=args.budget, workers=args.workers, out=args.out,
+                     settings=args.set, seed=args.seed)
+        return 0 if all(r["accepted"] for r in rep["controllers"].values()) else 1
     if args.command == "separation":
         from .separation import separation
         separation(args.out, budget=args.budget, workers=args.workers, scheduler=args.scheduler, only=args.only, seed=args.seed,

@@ -19,14 +19,13 @@ parameters are needed), and writes a complete scenario whose controllers are des
 from __future__ import annotations
 
 import copy
-import math
 import sys
 import time
 import tomllib
 from pathlib import Path
 
 from ..errors import ScenarioError
-from .margin import MARGINS, evaluate, run_figures, score
+from .margin import MARGINS, run_figures, score
 
 DEFAULT_BUDGET = 200
 ALL = ("taylor-adaptive", "robust", "slotine-li", "slotine-li-bias", "pd-ff", "slotine-li-bias-rate")
@@ -294,7 +293,7 @@ def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out)
             "motion are the scenario's. docs/design.md says how each number is made.", "",
             f"Chosen by the study's recommendation (docs/recommendation.md): {ch.describe(know.Ts)};",
             f"  {ch.why}.", f"Sizes of the sets and bounds: {know.sources.get('sizes', '')}.",
-            f"Design inertia per controlled joint (1 / (M^-1)_aa at q_d(0), nominal parameters): "
+            "Design inertia per controlled joint (1 / (M^-1)_aa at q_d(0), nominal parameters): "
             + ", ".join(f"{x:.4g}" for x in know.inertia) + " kg m^2.",
             "Constraints of every design: the command within loop.torque_limit before saturation, the estimates in their",
             "sets, and the margin runs (one more sample of delay; the parameter sets' centres off by -30% and +30%)",

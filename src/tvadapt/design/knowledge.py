@@ -137,8 +137,8 @@ def gather(sc, raw_gains: dict) -> Knowledge:
                                 f"per controlled joint, r = disturbance_order = {r_in}; the design model is not the plant's)")
         dist = []
         for a in range(nd):
-            d0, c = float(D[a]), float(cr[a])
-            w = (c / d0) ** (1.0 / r_in) if d0 > 0 and c > 0 else 0.0
+            d0, cra = float(D[a]), float(cr[a])
+            w = (cra / d0) ** (1.0 / r_in) if d0 > 0 and cra > 0 else 0.0
             dist.append([d0 * w ** i for i in range(ORDERS)])
         sources["sizes"] = (f"stated: parameter_error, parameter_rate, derivative_bound, disturbance_bound, "
                             f"disturbance_derivative_bound (r = {r_in}); the disturbance's other derivatives from one "
@@ -154,7 +154,8 @@ def gather(sc, raw_gains: dict) -> Knowledge:
     phin = np.array([nominal[k] for k in names])
     ff = np.array([model.regressor(Q[i], DQ[i], DQ[i], DDQ[i]) @ phin for i in range(len(t))])
     inertia_range = _inertia_range(model, plant, same, nominal, spread, Q, H)
-    return Knowledge(inertia_range=inertia_range, model=model, joints=joints, same_model=same, nominal=nominal, spread=spread, rate=rate, varying=varying,
+    return Knowledge(inertia_range=inertia_range,
+                     model=model, joints=joints, same_model=same, nominal=nominal, spread=spread, rate=rate, varying=varying,
                      dist=dist, friction=fr, torque_limit=lim, Ts=float(sc.loop.Ts), delay=int(sc.loop.delay), duration=H,
                      inertia=[float(x) for x in g["inertia"]], feedforward=[float(x) for x in np.abs(ff).max(axis=0)], desired=list(c.desired),
                      sources=sources)
