@@ -120,8 +120,9 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
         check_out(out.parent if str(out.parent) else Path("."))
     data, where = read(scenario, settings)
     sc, raw = machine(data, where)
-    names = sorted(_controllers(controller, data), key=lambda c: c != "taylor-adaptive")  # the loop filter is designed first with the Taylor law
+    names = sorted(_controllers(controller, data), key=lambda c: c != "taylor-adaptive")  # the loop filter first, with the Taylor law
     know = knowledge.gather(sc, raw)
+    lag = know.delay + rule.sensing_delay(sc.loop)  # the delay the rule's sampled-loop check counts
     ch = choice_mod.choose(know)
     from ..robustness import envelope as robustness_envelope
     envelope = robustness_envelope(_with_tables(sc, data, know, ch, rule, sets))
@@ -141,7 +142,7 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
             original_ok[c] = True
             notes[c] = "not designed here: the scenario's own gains"
         except ScenarioError:
-            w0c, _ = rule.rule_w0(know.inertia, rule.disturbance_order(c, ch), ch.N, know.Ts, know.delay, c, know.inertia_range)
+            w0c, _ = rule.rule_w0(know.inertia, rule.disturbance_order(c, ch), ch.N, know.Ts, lag, c, know.inertia_range)
             tables[c] = _table(c, know, ch, w0c, rule.LAMBDA_RATIO, rule, sets, data)
             original_ok[c] = False
             notes[c] = f"not designed here: the gains rule's initial design at w0 = {w0c:.4g} rad/s (not run)"
@@ -154,9 +155,10 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
             d0, r0 = pool.designs, pool.runs
             before = run_figures(data, c) if original_ok[c] else None
             r = rule.disturbance_order(c, ch)
-            w0_rule, checks = rule.rule_w0(know.inertia, r, ch.N, know.Ts, know.delay, c, know.inertia_range)
+            w0_rule, checks = rule.rule_w0(know.inertia, r, ch.N, know.Ts, lag, c, know.inertia_range)
             log.write(f"tvadapt design {c}: {ch.describe(know.Ts) if c == 'taylor-adaptive' else f'r = {r}'}; "
-                      f"the rule's w0 = {w0_rule:.4g} rad/s (sampled loop with delay {know.delay} and {know.delay + 1} checked); "
+                      f"the rule's w0 = {w0_rule:.4g} rad/s (sampled loop checked with delay {lag} "
+                      f"and one more, sensing included); "
                       f"budget {budget} designs\n")
 
             def make(w0, ratio, c=c):
@@ -252,7 +254,7 @@ def _assemble(data: dict, tables: dict) -> dict:
 def _with_tables(sc, data, know, ch, rule, sets):
     """A runnable scenario (the rule's taylor-adaptive design) to compute the robustness envelope from."""
     from ..scenarios.schema import Scenario, from_dict
-    w0, _ = rule.rule_w0(know.inertia, ch.r, ch.N, know.Ts, know.delay, "taylor-adaptive", know.inertia_range)
+    w0, _ = rule.rule_w0(know.inertia, ch.r, ch.N, know.Ts, know.delay + rule.sensing_delay(sc.loop), "taylor-adaptive", know.inertia_range)
     t = _table("taylor-adaptive", know, ch, w0, rule.LAMBDA_RATIO, rule, sets, data)
     d = _assemble(data, {"taylor-adaptive": t})
     d["controller"] = "taylor-adaptive"

@@ -12,6 +12,10 @@ takes the largest w0 on a grid (ratio 2^(1/4), from ``W0_TS_MAX / Ts`` down) who
 loop with the delay* (:mod:`.loop`) decays at least at ``DECAY_NOMINAL`` w0 and that stays stable
 with ``DECAY_MARGIN`` w0 with **one more sample of delay** (the design's margin run).
 
+The sensing's lag counts as delay in that check (:func:`sensing_delay`: a differenced velocity
+lags by half a sample, rounded up to one; on the twin, without it the rule's w0 = 50 rad/s with
+one sample of computation delay failed its margin run).
+
 **Lambda** = ``LAMBDA_RATIO`` w0 (below the loop, as the built-in scenarios' 20-50 rad/s at
 w0 = 80-100). **Parameter and friction gains** by :func:`tvadapt.symbolic.scenario.gains_by_rule`
 (each estimate's share of ``I_a w_p^2``) with ``w_p = w0 / PARAMETER_DECADE`` when a disturbance
@@ -22,6 +26,8 @@ The tuner then refines all of them (:mod:`.refine`).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -56,6 +62,15 @@ def _loop_for_check(inertia, w0, r, N, Ts, controller):
     if controller == "slotine-li-bias-rate":
         return disturbance_gains(inertia, w0, 2, 1, Ts)
     return disturbance_gains(inertia, w0, r, N, Ts)
+
+
+def sensing_delay(loop) -> int:
+    """Whole samples the sensing adds to the loop's delay: a backward-differenced velocity lags by half a sample and a
+    first-order filter by its time constant 1 / (2 pi f_c); rounded up (the check is conservative)."""
+    if loop.velocity != "difference":
+        return 0
+    lag = 0.5 + (1.0 / (2 * math.pi * loop.velocity_cutoff * loop.Ts) if loop.velocity_cutoff > 0 else 0.0)
+    return int(math.ceil(lag - 1e-9))
 
 
 def rule_w0(inertias, r: int, N: int, Ts: float, delay: int, controller: str, ranges=None) -> tuple[float, list[dict]]:
