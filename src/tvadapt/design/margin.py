@@ -64,7 +64,8 @@ def margin_data(data: dict, controller: str, which: str, envelope: dict) -> dict
 def figures(result, seconds: float) -> dict:
     """What the design reports of one run (per controlled joint)."""
     import numpy as np
-    m = result.metrics()
+    with np.errstate(all="ignore"):  # a diverged run's metrics overflow on the way; its status says so
+        m = result.metrics()
     idx = [int(j) for j in result.design.joints]
     finite = bool(all(np.all(np.isfinite(a)) for a in (result.q, result.dq, result.tau, result.theta)))
 
