@@ -29,17 +29,21 @@ def true_coefficients(D, plant, times, t0s, log=None) -> np.ndarray:
     theta = np.tile(D.theta0, (N, 1))  # non-adapting entries: irrelevant (gamma = 0)
     idx0 = np.clip(np.rint(t0s / Tc).astype(int), 0, N - 1)
 
-    def series_derivative(x, order):
-        for _ in range(order):
-            x = np.gradient(x, Tc, edge_order=2) if x.shape[0] > 2 else np.zeros_like(x)
-        return x
+    done: dict = {}  # (series, column) -> its derivatives so far: each order once
+
+    def series_derivative(key, col, order):
+        ds = done.setdefault((key, col), [log[key][:, col]])
+        while len(ds) <= order:
+            x = ds[-1]
+            ds.append(np.gradient(x, Tc, edge_order=2) if x.shape[0] > 2 else np.zeros_like(x))
+        return ds[order]
 
     for e in range(D.coef_param.shape[0]):
         j, i = D.coef_param[e], D.coef_order[e]
         if same:
             vals = plant.phi.values(t0s, i)[:, j]
         else:
-            vals = series_derivative(log["phi_true"][:, j], i)[idx0]
+            vals = series_derivative("phi_true", j, i)[idx0]
         theta[:, e] = vals / math.factorial(i)
     base = D.coef_param.shape[0]
     fr = np.concatenate([plant.friction[: plant.n][D.joints], plant.friction[plant.n:][D.joints]])
@@ -51,7 +55,7 @@ def true_coefficients(D, plant, times, t0s, log=None) -> np.ndarray:
         if same:
             vals = plant.dist.values(t0s, j)[:, a]
         else:
-            vals = series_derivative(log["d_true"][:, a], j)[idx0]
+            vals = series_derivative("d_true", a, j)[idx0]
         theta[:, base + e] = vals / math.factorial(j)
     return theta
 

@@ -23,8 +23,10 @@ def effective_gains(scenario: Scenario, name: str) -> Gains:
     """``[control.gains]`` with ``[controllers.NAME]`` merged on top, validated."""
     if name not in CONTROLLER_NAMES:
         raise ScenarioError(f"controller: unknown name {name!r}; allowed: {', '.join(CONTROLLER_NAMES)}")
-    shared = to_dict(scenario.control.gains)
     override = scenario.controllers.get(name, {})
+    if not override and name != "slotine-li-bias-rate" and isinstance(scenario.control.gains, Gains):
+        return scenario.control.gains  # validated when the scenario was read (a round trip gives the same Gains)
+    shared = to_dict(scenario.control.gains)
     if name == "slotine-li-bias-rate":
         shared = _rate_gains_from_taylor(shared, override)
     raw = merge(shared, override)

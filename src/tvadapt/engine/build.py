@@ -175,7 +175,8 @@ def generic_kernel(compiled: bool) -> types.SimpleNamespace:
                 _as_entry(law_c, path))))
         return law_box[0].address
 
-    out = types.SimpleNamespace(compiled=True, path=path, key=key, law_address=law_address, **entries)
+    out = types.SimpleNamespace(compiled=True, path=path, key=key, law_address=law_address, law_ready=lambda: bool(law_box),
+                                **entries)
     _KERNELS[compiled] = out
     return out
 
@@ -317,7 +318,7 @@ def prepare(K, name: str, args) -> None:
     """The compiled entry point ``name`` of ``K`` ready for ``args``' types: loaded from numba's cache, or compiled
     (one process at a time: a lock file; the first compile into an empty cache starts the others beside it)."""
     f = getattr(K, name)
-    if f.signatures:  # compiled or loaded in this process already
+    if f.overloads:  # compiled or loaded in this process already
         return
     import numba
     sig = tuple(numba.typeof(a) for a in args)
@@ -354,7 +355,7 @@ def engine_for(plant_model, design_model, compiled: bool) -> Engine:
     plant_model = plant_model or design_model
     if compiled and numba_available():
         K = generic_kernel(True)
-        if not kernel_is_cached(K, "law_c"):  # an empty cache: the law compiles in a second process from now on
+        if not K.law_ready() and not kernel_is_cached(K, "law_c"):  # an empty cache: the law compiles beside from now on
             compile_beside(K, "run_loop")
     pm = model_functions(plant_model, compiled)
     dm = pm if design_model is plant_model else model_functions(design_model, compiled)

@@ -200,7 +200,8 @@ def loop_arrays(scenario, plant, D, nsub: int, limit) -> LoopArrays:
     Tc = D.Ts
     N = int(round(L.duration / Tc))
     n = plant.n
-    times = stage_times(N, nsub, Tc)
+    varying = not (getattr(plant.phi, "constant", False) and getattr(plant.dist, "constant", False))
+    times = stage_times(N, nsub, Tc) if varying else np.zeros(1)  # constant signals: one row, at any time
     phi_tab, phi_step = _table(plant.phi, times, 0)
     dphi_tab, dphi_step = _table(plant.phi, times, 1)
     dist_tab, dist_step = _table(plant.dist, times, 0)
@@ -221,12 +222,15 @@ def loop_arrays(scenario, plant, D, nsub: int, limit) -> LoopArrays:
 
 
 def log_arrays(N: int, n: int, nc: int, n_theta: int, m: int) -> LogArrays:
+    """The loop's log for N samples. ``kernel.run_loop`` writes every row of the per-sample records up to the last
+    sample it ran (the Result keeps only those), so they start empty; the views of the true quantities, written
+    only when there is one (``view_mode``), and the end state start as NaN."""
     def nan(*shape):
         return np.full(shape, np.nan)
-    return LogArrays(q=nan(N, n), dq=nan(N, n), q_meas=nan(N, n), dq_meas=nan(N, n), tau=nan(N, n), tau_cmd=nan(N, n),
-                     robust=nan(N, nc), s=nan(N, nc), theta=nan(N, n_theta), phi_hat=nan(N, m), d_hat=nan(N, nc),
-                     phi_true=nan(N, m), d_true=nan(N, nc), t0=np.zeros(N), V_kinetic=nan(N),
-                     q_end=nan(n), dq_end=nan(n))
+    e = np.empty
+    return LogArrays(q=e((N, n)), dq=e((N, n)), q_meas=e((N, n)), dq_meas=e((N, n)), tau=e((N, n)), tau_cmd=e((N, n)),
+                     robust=e((N, nc)), s=e((N, nc)), theta=e((N, n_theta)), phi_hat=e((N, m)), d_hat=e((N, nc)),
+                     phi_true=nan(N, m), d_true=nan(N, nc), t0=e(N), V_kinetic=nan(N), q_end=nan(n), dq_end=nan(n))
 
 
 def realtime_state(D) -> RealtimeState:
