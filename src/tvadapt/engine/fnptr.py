@@ -6,9 +6,12 @@ each through :func:`call3`, :func:`call4` or :func:`call5`:
 
 * run by Python, a handle is the model's ``_into`` function itself, and ``callK(f, a, ...)`` is
   ``f(a, ...)``;
-* compiled, a handle is the address (an int64) of a C function ``void f(double *, ..., double *)``
-  that :mod:`tvadapt.engine.models` compiled for that model (a numba ``cfunc`` over ``carray``
-  views), and ``callK`` is one indirect call with the arrays' data pointers. The kernel's type is
+* compiled, a handle is the address (an int64) of a (function, data) pair, two int64: the address of a
+  C function ``void f(double *ctx, double *, ..., double *)`` that :mod:`tvadapt.engine.models` compiled
+  (a numba ``cfunc`` over ``carray`` views) and the address of the model's data ``ctx``, passed as the
+  function's first argument (a robot as data, :mod:`tvadapt.models.recursive`; unused, 0, by a model
+  whose numbers are in its code). ``callK`` loads the pair and makes one indirect call with ``ctx`` and
+  the arrays' data pointers. The kernel's type is
   therefore the same for every model (six int64), so numba compiles it once; the
   explicit C signature is what keeps numba from re-specialising on the function (numba issues
   6972 and 6251: a plain dispatcher passed as an argument is a new type per function). Compiled, the
@@ -82,12 +85,16 @@ def register() -> None:
         return types.void(addr, *arrays)
 
     def _codegen(context, builder, sig, args):
-        """``((void (*)(double *, ...)) addr)(a.data, ...)``"""
+        """``h = (int64 *) addr; ((void (*)(double *ctx, double *, ...)) h[0])((double *) h[1], a.data, ...)``"""
         dp = ir.PointerType(ir.DoubleType())
-        ptrs = [builder.bitcast(context.make_array(ty)(context, builder, value=v).data, dp)
-                for ty, v in zip(sig.args[1:], args[1:], strict=True)]
+        i64 = ir.IntType(64)
+        pair = builder.inttoptr(args[0], i64.as_pointer())
+        fn = builder.load(pair)
+        ctx = builder.load(builder.gep(pair, [ir.Constant(i64, 1)]))
+        ptrs = [builder.inttoptr(ctx, dp)] + [builder.bitcast(context.make_array(ty)(context, builder, value=v).data, dp)
+                                              for ty, v in zip(sig.args[1:], args[1:], strict=True)]
         fnty = ir.FunctionType(ir.VoidType(), [dp] * len(ptrs))
-        builder.call(builder.inttoptr(args[0], fnty.as_pointer()), ptrs)
+        builder.call(builder.inttoptr(fn, fnty.as_pointer()), ptrs)
         return context.get_dummy_value()
 
     @intrinsic

@@ -4,8 +4,10 @@ The kernel (:mod:`tvadapt.engine.kernel`) writes every model result into arrays 
 so each of the model contract's five functions (:mod:`tvadapt.models.base`) is given an ``_into``
 form (:func:`into_source`: the function's own statements with its allocation replaced by the
 output argument). Run by Python, the kernel calls those forms directly. Compiled, each becomes a
-numba ``cfunc`` ``void f(double *in1, ..., double *out)`` over ``carray`` views of the model's
-fixed shapes, and the kernel calls its address (:mod:`tvadapt.engine.fnptr`).
+numba ``cfunc`` ``void f(double *ctx, double *in1, ..., double *out)`` over ``carray`` views of the
+model's fixed shapes (``ctx`` unused), and the kernel calls it through a (function, data) pair
+(:mod:`tvadapt.engine.fnptr`). A model that is data for one generic set of functions (a robot from its
+URDF: it has a ``context`` array) is compiled once for every such model (:mod:`tvadapt.engine.context`).
 
 Each model is compiled on its own, in a small generated file
 ``<cache>/engine/model_<name>_<key>.py`` (numba caches a function next to its source file); the
@@ -38,7 +40,7 @@ _ARGS = {"mass_matrix": ("phi",), "coriolis_matrix": ("dq", "phi"), "gravity": (
          "regressor": ("dq", "dqr", "ddqr"), "inertia_regressor": ("x",)}
 _OUT = {"mass_matrix": "(n, n)", "coriolis_matrix": "(n, n)", "gravity": "(n,)", "regressor": "(n, m)",
         "inertia_regressor": "(n, m)"}
-TEMPLATE_VERSION = "1"
+TEMPLATE_VERSION = "2"
 
 
 class NotCompilable(Exception):
@@ -70,6 +72,9 @@ def model_functions(model, compiled: bool) -> ModelFunctions:
 
     Raises :class:`NotCompilable` when ``compiled`` and the functions are not plain module-level
     functions with source (a method, a closure, a function calling Pinocchio)."""
+    if getattr(model, "context", None) is not None:  # the model is data for generic functions (a robot from a URDF)
+        from .context import context_functions
+        return context_functions(model, compiled)
     fns = {}
     for name in FUNCTIONS:
         f = getattr(model, name, None)
@@ -254,10 +259,10 @@ def model_source(model, fns: dict, modname: str, key: str) -> str:
         ins = ("q",) + _ARGS[name]
         dims = {"q": (n,), "dq": (n,), "dqr": (n,), "ddqr": (n,), "x": (n,), "phi": (m,)}
         out = tuple(shape[d] for d in _OUT[name].strip("()").replace(" ", "").split(",") if d)
-        sig = ", ".join(["_P"] * (len(ins) + 1))
+        sig = ", ".join(["_P"] * (len(ins) + 2))
         views = ", ".join(f"_carray({a}, {dims[a]!r})" for a in ins) + f", _carray(out, {out!r})"
         lines += [f"@_cfunc(_types.void({sig}), cache=True, error_model='numpy')",
-                  f"def c_{name}({', '.join(ins)}, out):",
+                  f"def c_{name}(ctx, {', '.join(ins)}, out):",
                   f"    {name}_into({views})", "", ""]
     return "\n".join(lines).rstrip() + "\n"
 
@@ -283,7 +288,17 @@ def _compiled(model, fns: dict, modname: str) -> dict:
     fresh = not any((d / "__pycache__").glob(f"{stem}.c_*.nbi"))
     with compiling(f"the model {model.name!r}", d, fresh):
         mod = _import_file(f"tvadapt.engine._model_{stem}", path)
-    return {name: getattr(mod, f"c_{name}").address for name in fns}
+    return {name: handle(getattr(mod, f"c_{name}").address) for name in fns}
+
+
+_PAIRS: list = []  # every (function, data) pair handed out, and the data it points to: alive as long as the process
+
+
+def handle(address: int, ctx: np.ndarray | None = None) -> int:
+    """A compiled model function's handle: the address of the pair (C function's address, ``ctx``'s address or 0)."""
+    pair = np.array([address, 0 if ctx is None else ctx.ctypes.data], dtype=np.int64)
+    _PAIRS.append((pair, ctx))
+    return int(pair.ctypes.data)
 
 
 def _import_file(modname: str, path: Path):
