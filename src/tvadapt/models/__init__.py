@@ -52,5 +52,13 @@ def _filling_arm() -> MechanicalModel:
 
 register_model("filling-arm", _filling_arm)
 
+
+def _panda() -> MechanicalModel:
+    from .urdf_chain import panda_with_payload  # the URDF from example-robot-data (the 'urdf' extra)
+    return panda_with_payload()
+
+
+register_model("panda", _panda)
+
 __all__ = ["MechanicalModel", "SingleLink", "TwoLink", "MODELS", "get_model", "register_model",
            "friction_regressor", "friction_torque"]

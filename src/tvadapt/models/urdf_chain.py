@@ -529,3 +529,14 @@ PANDA_FINGERS = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
 def panda(payload: Payload | None = None, name: str = "panda", **kw) -> ChainModel:
     """The Franka Emika Panda of example-robot-data: its seven arm joints, the fingers locked (closed)."""
     return chain_model(example_robot_path(PANDA_URDF), name=name, locked=PANDA_FINGERS, payload=payload, **kw)
+
+
+# the object the Panda of `panda-pick-place` grasps: a 0.10 x 0.08 x 0.06 m box held at the hand's tool centre point
+# with its centre of mass offset 3 cm sideways, 2 cm across and 4 cm along the fingers (inertia of a uniform box, per kg)
+PANDA_PAYLOAD = Payload("panda_hand_tcp", com=(0.03, -0.02, 0.04),
+                        inertia_per_kg=((0.08**2 + 0.06**2) / 12, (0.10**2 + 0.06**2) / 12, (0.10**2 + 0.08**2) / 12))
+
+
+def panda_with_payload() -> ChainModel:
+    """The model ``panda``: :func:`panda` with :data:`PANDA_PAYLOAD` (phi = 43 base parameters and m_p)."""
+    return panda(payload=PANDA_PAYLOAD)
