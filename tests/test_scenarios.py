@@ -171,14 +171,14 @@ def _value_for(table, allowed):
 
 @pytest.mark.parametrize("data, table, allowed, place", list(_coefficient_cases()))
 def test_coefficient_tables_refuse_unknown_names(data, table, allowed, place):
-    """A typo of a valid key (``fc1_typo``; ``i`` for ``I``) and a coefficient that does not exist (``fc7``) are
+    """A typo of a valid key (``fc1_typo``; ``i`` for ``I``) and a coefficient that does not exist (``fc99``: no arm has 99 joints) are
     errors naming the table where they were written and the nearest valid key; no such key is ever ignored."""
     import copy
 
     import tomli_w
     first = allowed[0]
     for bad, near in ((f"{first}_typo", first), (first.swapcase() if first.swapcase() != first else first + "x", first),
-                      ("fc7" if table in ("gamma", "sets", "initial") else "zz9", None)):
+                      ("fc99" if table in ("gamma", "sets", "initial") else "zz9", None)):
         d = copy.deepcopy(data)
         node = d
         for p in place.split(".") + [table]:

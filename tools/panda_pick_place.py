@@ -20,6 +20,7 @@ from tvadapt.symbolic.scenario import gains_by_rule
 
 W0, TS, DURATION, INTERVAL = 100.0, 0.001, 10.0, 0.05
 NOMINAL_FACTOR = 0.9  # the controllers' model: every base parameter of the arm 10% low (a CAD model's error)
+SET_WIDTH = 3.0  # the arm's sets: nominal +- 3 |nominal| (the estimates wander: a base parameter absorbs what it can)
 # joint-space waypoints (rad), inside the URDF's limits: ready pose, above the pick, above the place
 HOME = (0.0, -0.5, 0.0, -2.2, 0.0, 1.7, 0.785)
 PICK = (0.55, 0.15, 0.1, -1.9, 0.05, 2.05, 0.785)
@@ -58,7 +59,7 @@ def design(model=None) -> dict:
     bank = SineBank([_sig(d) for d in desired()])
     g = gains_by_rule(model, bank, nominal, W0, TS, DURATION, INTERVAL, {"m_p": 2})
     peak_rate = 15.0 / 8.0 * PAYLOAD_MASS / HANDOVER  # sup |S'| = 15/8 of a quintic ramp
-    sets = {k: {"centre": [nominal[k]], "half_width": [max(abs(nominal[k]), 1e-9)]} for k in arm}
+    sets = {k: {"centre": [nominal[k]], "half_width": [SET_WIDTH * max(abs(nominal[k]), 1e-9)]} for k in arm}
     sets["m_p"] = {"centre": [PAYLOAD_MASS / 2, 0.0], "half_width": [PAYLOAD_MASS, 2.0 * peak_rate]}
     for a in range(7):
         sets[f"fv{a + 1}"] = {"centre": [0.0], "half_width": [4.0 * VISCOUS[a]]}
@@ -87,7 +88,7 @@ HEADER = f"""# Beyond the paper: a Franka Emika Panda (example-robot-data's URDF
 # Gains by the rule of tvadapt.symbolic.scenario.gains_by_rule with w0 = {W0} rad/s (w0 Ts = {W0 * TS}): I_a =
 # 1/(M^-1)_aa at q_d(0), Kv_a = 2 I_a w0, Lambda = w0/4, Gamma_j = min_a I_a w0^2 / (m_a Y_aj^2) (Y_aj the RMS of Y1's
 # column along q_d), Gamma_k1 = 3 Gamma_k0 / T^2 for m_p's rate (T = {INTERVAL} s). The controllers' model has every
-# arm parameter {round((1 - NOMINAL_FACTOR) * 100)}% low and no payload; sets centred on it with half-width |nominal|; m_p within
+# arm parameter {round((1 - NOMINAL_FACTOR) * 100)}% low and no payload; sets centred on it with half-width {SET_WIDTH} |nominal|; m_p within
 # [{-PAYLOAD_MASS / 2}, {1.5 * PAYLOAD_MASS}] kg, its rate within twice its peak.
 """
 

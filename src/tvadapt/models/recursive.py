@@ -64,8 +64,8 @@ import numpy as np
 
 # ctx header: [length, n, m, nnz, then offsets of:]
 H_LEN, H_N, H_M, H_NNZ = 0, 1, 2, 3
-H_JOINT, H_GRAV, H_TRIP, H_TSTART, H_E, H_R, H_PSI, H_PI, H_V, H_W, H_A, H_ROW, H_TMP, H_F = range(4, 18)
-HEADER = 18
+H_JOINT, H_GRAV, H_TRIP, H_TSTART, H_E, H_R, H_PSI, H_PI, H_V, H_W, H_A, H_ROW, H_TMP, H_F, H_VALL = range(4, 19)
+HEADER = 19
 JOINT_RECORD = 16  # type (0 revolute, 1 prismatic), axis (3), R (3x3 row-major: the joint frame in the parent's), p (3)
 REVOLUTE, PRISMATIC = 0.0, 1.0
 
@@ -74,7 +74,7 @@ def context_layout(n: int, m: int, nnz: int) -> dict:
     """The offsets of ctx's sections for n joints, m model parameters and nnz triples of G; ``"length"`` the total."""
     sizes = [("joint", JOINT_RECORD * n), ("grav", 3), ("trip", 3 * nnz), ("tstart", n + 1), ("E", 9 * n),
              ("r", 3 * n), ("psi", 6 * n * n), ("pi", 10 * n), ("V", 6), ("W", 6), ("A", 6), ("row", 10), ("tmp", 12),
-             ("F", 6)]
+             ("F", 6), ("Vall", 6 * n)]
     off, at = {}, HEADER
     for name, size in sizes:
         off[name] = at
@@ -90,8 +90,8 @@ def make_context(joint_type, axis, R, p, gravity, triples, m: int) -> np.ndarray
     off = context_layout(n, m, len(trip))
     ctx = np.zeros(off["length"])
     ctx[H_LEN], ctx[H_N], ctx[H_M], ctx[H_NNZ] = off["length"], n, m, len(trip)
-    for h, name in zip(range(H_JOINT, H_F + 1), ("joint", "grav", "trip", "tstart", "E", "r", "psi", "pi", "V", "W",
-                                                  "A", "row", "tmp", "F"), strict=True):
+    for h, name in zip(range(H_JOINT, H_VALL + 1), ("joint", "grav", "trip", "tstart", "E", "r", "psi", "pi", "V", "W",
+                                                     "A", "row", "tmp", "F", "Vall"), strict=True):
         ctx[h] = off[name]
     for i in range(n):
         b = off["joint"] + JOINT_RECORD * i
@@ -345,50 +345,49 @@ def mass_matrix_into(ctx, q, phi, out):
 
 
 def coriolis_matrix_into(ctx, q, dq, phi, out):
-    """The Christoffel C(q, dq, phi): column k is (SL) with dqr = e_k, no acceleration, no gravity."""
+    """The Christoffel C(q, dq, phi): column k is (SL) with dqr = e_k, no acceleration and no gravity.
+
+    With dqr = e_k, W_i = psi_{k,i} for i >= k and 0 before, and the bodies before k have A_i = 0 and f_i = 0; V_i
+    is the same for every column (computed once)."""
     n = int(ctx[H_N])
+    oV, oA, oF, ot, op, oVall = int(ctx[H_V]), int(ctx[H_A]), int(ctx[H_F]), int(ctx[H_TMP]), int(ctx[H_PSI]), int(ctx[H_VALL])
     kinematics(ctx, q)
     scatter_parameters(ctx, phi)
     for k in range(n):
         for j in range(n):
             out[j, k] = 0.0
-    for k in range(n):
-        _unit_column(ctx, dq, k, out)
-
-
-def _unit_column(ctx, dq, k, out):
-    """out[:, k] = C(q, dq) e_k, (SL) with dqr = e_k, ddqr = 0, no gravity (inlined RNEA writing into the column)."""
-    n = int(ctx[H_N])
-    oV, oW, oA, oF, ot, op = int(ctx[H_V]), int(ctx[H_W]), int(ctx[H_A]), int(ctx[H_F]), int(ctx[H_TMP]), int(ctx[H_PSI])
-    for i in range(n):
-        if i == 0:
-            for c in range(6):
-                ctx[oV + c] = 0.0
-                ctx[oW + c] = 0.0
-                ctx[oA + c] = 0.0
+    for c in range(6):
+        ctx[oV + c] = 0.0
+    for i in range(n):  # V_i for every body
         to_body(ctx, i, oV, ot)
-        to_body(ctx, i, oW, ot + 6)
         for c in range(6):
             ctx[oV + c] = ctx[ot + c]
-            ctx[oW + c] = ctx[ot + 6 + c]
-        to_body(ctx, i, oA, ot)
-        for c in range(6):
-            ctx[oA + c] = ctx[ot + c]
         add_joint(ctx, i, oV, dq[i])
-        add_joint(ctx, i, oW, 1.0 if i == k else 0.0)
-        cross_joint_half(ctx, i, oV, 1.0 if i == k else 0.0, oA)
-        cross_joint_half(ctx, i, oW, dq[i], oA)
-        inertia_times(ctx, i, oA, oF)
-        inertia_times(ctx, i, oW, ot)
-        force_cross_half_add(ctx, oV, ot, oF)
-        inertia_times(ctx, i, oV, ot)
-        force_cross_half_add(ctx, oW, ot, oF)
-        for j in range(i + 1):
-            s = op + 6 * (n * i + j)
-            acc = 0.0
-            for c in range(6):
-                acc += ctx[s + c] * ctx[oF + c]
-            out[j, k] = out[j, k] + acc
+        for c in range(6):
+            ctx[oVall + 6 * i + c] = ctx[oV + c]
+    for k in range(n):
+        for c in range(6):
+            ctx[oA + c] = 0.0
+        for i in range(k, n):
+            v = oVall + 6 * i
+            w = op + 6 * (n * i + k)  # W_i = psi_{k,i}
+            if i > k:
+                to_body(ctx, i, oA, ot)
+                for c in range(6):
+                    ctx[oA + c] = ctx[ot + c]
+            cross_joint_half(ctx, i, v, 1.0 if i == k else 0.0, oA)
+            cross_joint_half(ctx, i, w, dq[i], oA)
+            inertia_times(ctx, i, oA, oF)
+            inertia_times(ctx, i, w, ot)
+            force_cross_half_add(ctx, v, ot, oF)
+            inertia_times(ctx, i, v, ot)
+            force_cross_half_add(ctx, w, ot, oF)
+            for j in range(i + 1):
+                s = op + 6 * (n * i + j)
+                acc = 0.0
+                for c in range(6):
+                    acc += ctx[s + c] * ctx[oF + c]
+                out[j, k] = out[j, k] + acc
 
 
 def gravity_into(ctx, q, phi, out):
