@@ -94,6 +94,7 @@ HEADER = f"""# Beyond the paper: a Franka Emika Panda (example-robot-data's URDF
 
 
 def scenario_dict() -> dict:
+    gains = design()
     return {
         "name": "panda-pick-place",
         "description": f"Franka Panda (URDF): picks up a {PAYLOAD_MASS} kg box with an offset centre of mass at {GRASP} s, "
@@ -103,8 +104,12 @@ def scenario_dict() -> dict:
                   "dq0": [0.0] * 7, "physical": {"m_p": payload()}},
         "loop": {"duration": DURATION, "Ts": TS, "substep": TS, "settle_time": 1.0,
                  "torque_limit": [float(x) for x in get_model("panda").torque_limit]},
-        "control": {"desired": desired(), "gains": design()},
-        "controllers": {"robust": {"friction": "known", "friction_sign": "dq"}},
+        "control": {"desired": desired(), "gains": gains},
+        "controllers": {"robust": {"friction": "known", "friction_sign": "dq"},
+                        # the ablation with a constant-velocity disturbance model: gentle rate gains, G1 = 2 G0 (the
+                        # filling arm's choice, a 0.5 s rate time constant)
+                        "slotine-li-bias-rate": {"gamma": {f"d{a + 1}": [g0[0], 2.0 * g0[0]] for a, g0 in
+                                                           enumerate(gains["gamma"][f"d{a + 1}"] for a in range(7))}}},
     }
 
 

@@ -24,6 +24,20 @@ from .simulate import simulate
 PAPER_SCENARIOS = ("paper-single-link", "paper-two-link", "paper-two-link-ideal")
 # beyond the paper, every controller: the n-DOF law on a derived model (tvadapt.filling_arm)
 BEYOND_SCENARIOS = ("filling-arm",)
+
+
+def have_robot_data() -> bool:
+    """example-robot-data (the 'urdf' extra) is installed: the Panda's URDF for panda-pick-place (tvadapt.pick_place)."""
+    import importlib.metadata as md
+    try:
+        md.distribution("example-robot-data")
+    except md.PackageNotFoundError:
+        return False
+    return True
+
+
+if have_robot_data():
+    BEYOND_SCENARIOS += ("panda-pick-place",)
 # (label, base scenario, settings): variants reported beside the paper's runs
 VARIANTS = (
     # the hardware's one-sample computation delay, same gains (reported, not tuned for)
@@ -251,6 +265,10 @@ def make_figures(runs, fig_dir: Path, log) -> list[str]:
     fa = {c: runs[(filling_arm.SCENARIO, c)][0] for c in CONTROLLER_NAMES if (filling_arm.SCENARIO, c) in runs}
     if fa:
         save("filling_arm.png", filling_arm.figure, fa)
+    from . import pick_place
+    pp = {c: runs[(pick_place.SCENARIO, c)][0] for c in CONTROLLER_NAMES if (pick_place.SCENARIO, c) in runs}
+    if pp:
+        save("panda_pick_place.png", pick_place.figure, pp)
     return made
 
 
@@ -269,6 +287,8 @@ def summary(runs, seconds, table, figures, total) -> str:
     lines += mujoco_section(runs)
     from . import filling_arm
     lines += filling_arm.section(runs, CONTROLLER_NAMES)
+    from . import pick_place
+    lines += pick_place.section(runs, CONTROLLER_NAMES)
     lines += ["", "## Claims", "", f"{sum(c['verdict'] == 'holds' for c in table)} of {len(table)} hold; see claims.md.", "",
               "## Figures", ""] + [f"- figures/{f}" for f in figures]
     return "\n".join(lines) + "\n"

@@ -475,19 +475,39 @@ class ChainModel(MechanicalModel):
         self._functions()["inertia_regressor"](_f(q), _f(x), out)
         return out
 
-    def potential_energy(self, q, phi):
-        """V with g = dV/dq: minus the work of gravity on every body's centre of mass (``-g . sum m_i c_i``)."""
-        Pi = np.zeros(10 * self.n)
-        recursive.scatter_parameters(self.context, _f(phi))
-        Pi[:] = self.context[int(self.context[recursive.H_PI]): int(self.context[recursive.H_PI]) + 10 * self.n]
-        V = 0.0
-        T = np.eye(4)
+    def link_position(self, q, link: str) -> np.ndarray:
+        """The origin of URDF link ``link`` in the base frame at ``q`` (m); ``q`` may be (k, n) for k states."""
+        q = np.asarray(q, float)
+        Q = q.reshape(-1, self.n)
+        for i, acc in enumerate(self.chain.body_links):
+            for name, Tl in acc:
+                if name == link:
+                    out = np.empty((Q.shape[0], 3))
+                    for r, qq in enumerate(Q):
+                        out[r] = (self.body_transforms(qq)[i] @ Tl)[:3, 3]
+                    return out.reshape(q.shape[:-1] + (3,))
+        raise ScenarioError(f"link {link!r} is not a link the chain moves")
+
+    def body_transforms(self, q) -> list:
+        """Each body's frame in the base frame at ``q`` (4x4 each)."""
+        c = self.chain
+        T, out = np.eye(4), []
         for i in range(self.n):
-            c = self.chain
             Ti = np.eye(4)
             Ti[:3, :3], Ti[:3, 3] = c.R[i], c.p[i]
             T = T @ Ti @ _joint_motion("prismatic" if c.kind[i] == recursive.PRISMATIC else "revolute", c.axis[i],
                                        float(q[i]))
+            out.append(T)
+        return out
+
+    def potential_energy(self, q, phi):
+        """V with g = dV/dq, up to a constant: ``-g . sum_i h_i`` over the bodies' first moments (the base parameters'
+        Pi = G phi, whose dropped parts are constants of V)."""
+        recursive.scatter_parameters(self.context, _f(phi))
+        o = int(self.context[recursive.H_PI])
+        Pi = self.context[o: o + 10 * self.n].copy()
+        V = 0.0
+        for i, T in enumerate(self.body_transforms(q)):
             h = T[:3, :3] @ Pi[10 * i + 1: 10 * i + 4] + Pi[10 * i] * T[:3, 3]
             V -= float(self.gravity_vector @ h)
         return V
