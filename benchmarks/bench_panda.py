@@ -29,7 +29,7 @@ from tvadapt.models.urdf_chain import PANDA_FINGERS, PANDA_URDF, example_robot_p
 
 
 def load() -> str:
-    return "load %.2f" % os.getloadavg()[0]
+    return f"load {os.getloadavg()[0]:.2f}"
 
 
 def regressor_ratio(calls: int = 20000) -> None:
