@@ -151,7 +151,9 @@ def test_tvadapt_compile_reports_each_part(monkeypatch):
     from tvadapt.warm import warm
     log = io.StringIO()
     took = warm(log=log)  # the session's cache is warm: this loads
-    assert list(took) == ["tvadapt's kernel (run_loop, realtime_step_flat, law_c)", "models: filling-arm, single-link, two-link"]
+    from tvadapt.reproduce import have_robot_data
+    models_ = "filling-arm, panda, single-link, two-link" if have_robot_data() else "filling-arm, single-link, two-link"
+    assert list(took) == ["tvadapt's kernel (run_loop, realtime_step_flat, law_c)", f"models: {models_}"]
     assert all(v >= 0 for v in took.values())
 
 

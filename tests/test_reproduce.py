@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from tvadapt.reproduce import reproduce
+from tvadapt.reproduce import have_robot_data, reproduce
 from tvadapt.scenarios import CONTROLLER_NAMES
 
 
@@ -37,6 +37,10 @@ def test_layout(out):
     for c in CONTROLLER_NAMES:  # beyond the paper
         assert (out / "runs" / f"filling-arm__{c}" / "metrics.json").exists()
     assert "## Beyond the paper: filling-arm" in (out / "summary.md").read_text()
+    if have_robot_data():  # beyond the paper: the Panda from its URDF (tvadapt.pick_place)
+        for c in CONTROLLER_NAMES:
+            assert (out / "runs" / f"panda-pick-place__{c}" / "metrics.json").exists()
+        assert "## Beyond the paper: panda-pick-place" in (out / "summary.md").read_text()
     assert not list(out.rglob("*.tmp"))
 
 
@@ -60,6 +64,7 @@ def test_figures(out):
         assert any(n.startswith(f) for n in names), f
     assert "compare_robust_adaptive.png" in names
     assert "filling_arm.png" in names
+    assert ("panda_pick_place.png" in names) == have_robot_data()
 
 
 def test_report_page(out, tmp_path):
