@@ -29,7 +29,8 @@ BIN = Path(sys.executable).parent
 LAGRANGIAN = """
 import sympy as sp
 import tvadapt
-from tvadapt.symbolic import lagrangian_model, scenario_for
+from tvadapt.models import lagrangian_model
+from tvadapt.scenarios import scenario_for
 q, dq, J, mc = sp.symbols("q dq J mc")
 lagrangian_model("bench-pendulum-{tag}", q=[q], dq=[dq], T=J * dq**2 / 2, V=-9.81 * mc * sp.cos(q),
                  parameters=[J, mc], time_varying=[J])

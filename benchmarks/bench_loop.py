@@ -50,12 +50,13 @@ def python_control_run(sc, duration):
     tvadapt's law.step (pure, so python-control may call the output function as often as it likes)."""
     import control as ct
 
-    from tvadapt.controllers.law import ControllerState, init_state, step
-    from tvadapt.integrate import integrate_held
-    from tvadapt.sensing import quantise
+    from tvadapt.controllers.design import ControllerState, init_state
+    from tvadapt.engine.sensing import quantise
+    from tvadapt.simulation.integrate import integrate_held
+    from tvadapt.simulation.step import step
     plant = sc.plant
     L = sc.loop
-    D = tvadapt.controllers.factory.build_design(sc)
+    D = tvadapt.controllers.registry.build_design(sc)
     n, nsub, Ts, nth = plant.n, int(round(L.Ts / L.substep)), L.Ts, D.n_theta
     lim = np.asarray(L.torque_limit, float) if L.torque_limit else None
     diff = L.velocity == "difference"
@@ -235,9 +236,9 @@ def twenty_seconds_against_the_independent_loop(repeat: int = 10):
     best = interleaved({"tvadapt": lambda: tvadapt.simulate(sc), "independent": lambda: independent_loop.run(sc.loop.duration)},
                        repeat)
     # tvadapt's compiled loop alone: the call simulate makes, on the same arrays
-    from tvadapt.controllers.factory import build_design
+    from tvadapt.controllers.registry import build_design
     from tvadapt.engine.pack import design_arrays, flat_design, flat_state, log_arrays, loop_arrays
-    from tvadapt.plant import Plant
+    from tvadapt.scenarios.plant import Plant
     plant = Plant.from_spec(sc.plant_spec)
     D = build_design(sc, None, plant)
     LA = loop_arrays(sc, plant, D, int(round(sc.loop.Ts / sc.loop.substep)), np.asarray(sc.loop.torque_limit, float))

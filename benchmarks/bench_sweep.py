@@ -32,9 +32,9 @@ import time
 from pathlib import Path
 
 import tvadapt
+from tvadapt.experiments.sweep.spec import SweepSpec, expand, make_axis
 from tvadapt.scenarios.io import with_settings
 from tvadapt.scenarios.schema import Scenario, from_dict, to_dict
-from tvadapt.sweep.spec import SweepSpec, expand, make_axis
 
 
 def _children_cpu() -> float:

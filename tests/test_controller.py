@@ -11,12 +11,13 @@ import numpy as np
 import pytest
 
 import tvadapt
-from tvadapt.controllers.core import design_regressor
-from tvadapt.controllers.factory import build_design
-from tvadapt.controllers.law import ControllerState, estimated_functions, interval_reset, step
-from tvadapt.projection import smooth_projection
+from tvadapt.controllers.design import ControllerState
+from tvadapt.controllers.registry import build_design
+from tvadapt.equations.law import design_regressor
+from tvadapt.equations.projection import smooth_projection
+from tvadapt.equations.taylor import basis
 from tvadapt.scenarios.io import with_settings
-from tvadapt.taylor import basis
+from tvadapt.simulation.step import estimated_functions, interval_reset, step
 
 
 def single_link(**settings):

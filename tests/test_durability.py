@@ -14,7 +14,7 @@ import pytest
 import tvadapt
 from conftest import shortened
 from tvadapt.errors import ScenarioError
-from tvadapt.result import CHECKSUM_ATTR, DATA_CHECKSUM_ATTR, load_result, open_result
+from tvadapt.simulation.result import CHECKSUM_ATTR, DATA_CHECKSUM_ATTR, load_result, open_result
 
 
 def run_cli(*args, **kw):
@@ -230,7 +230,7 @@ def test_sigkill_at_random_moments_then_resume(tmp_path):
 def test_resume_redoes_a_damaged_or_different_run(tmp_path):
     import io
 
-    from tvadapt.reproduce import reproduce
+    from tvadapt.experiments.reproduce import reproduce
     kw = dict(workers=1, log=io.StringIO(), settings=["loop.duration=0.1", "loop.settle_time=0.05"], only=["paper-single-link"])
     reproduce(tmp_path, **kw)
     f = tmp_path / "runs" / "paper-single-link__robust" / "result.nc"

@@ -41,7 +41,7 @@ def test_compiled_equals_uncompiled_bitwise(name, controller):
     from tvadapt.scenarios.validate import NEEDS_OWN_GAINS
     if controller in NEEDS_OWN_GAINS:
         try:
-            from tvadapt.controllers.factory import build_design
+            from tvadapt.controllers.registry import build_design
             build_design(sc, controller)
         except ScenarioError as exc:  # a scenario need not carry this controller's gains (validate.NEEDS_OWN_GAINS)
             pytest.skip(str(exc))
@@ -78,10 +78,11 @@ def test_compiled_equals_uncompiled_with_the_law_variants(controller, settings):
 def test_engine_matches_the_reference_step_and_integrator():
     """Independent of the kernel's loop: replaying the logged measurements through law.step
     gives the logged commands exactly, and one sample of the plant integrated by
-    tvadapt.integrate (the reference RK4 on Plant.acceleration) reproduces the next logged state
+    tvadapt.simulation.integrate (the reference RK4 on Plant.acceleration) reproduces the next logged state
     to round-off (1e-12 relative: the reference sums its 2x2 products through BLAS)."""
-    from tvadapt.controllers.law import init_state, step
-    from tvadapt.integrate import integrate_held
+    from tvadapt.controllers.design import init_state
+    from tvadapt.simulation.integrate import integrate_held
+    from tvadapt.simulation.step import step
     sc = shortened("paper-single-link", duration=0.05)
     r = tvadapt.simulate(sc)
     st = init_state(r.design)
@@ -162,7 +163,7 @@ def test_bad_fault_settings_are_one_line_errors(key, value, words):
 def test_a_model_that_does_not_compile_falls_back_with_a_note(capsys, monkeypatch):
     """A model whose functions are not plain functions (e.g. bound to a C++ library) runs uncompiled."""
     from tvadapt.models import SingleLink
-    from tvadapt.simulate import kernel_for
+    from tvadapt.simulation.loop import kernel_for
 
     class Opaque(SingleLink):
         name = "opaque"
@@ -187,7 +188,8 @@ def test_realtime_step_is_compiled_equals_law_step_and_does_not_allocate_python_
     torque array on the Python side (tracemalloc over 2000 calls: no growth, a peak of one call's objects)."""
     import tracemalloc
 
-    from tvadapt.controllers.law import init_state, step
+    from tvadapt.controllers.design import init_state
+    from tvadapt.simulation.step import step
     rng = np.random.default_rng(4)
     ctrl = tvadapt.make_controller("paper-two-link")
     assert ctrl.compiled
@@ -220,7 +222,7 @@ def test_flat_design_rebuilds_the_design_arrays_exactly(name):
     """The real-time step's flat buffers (engine.pack.flat_design) give back every DesignArrays field,
     value, dtype and shape, through kernel.design_view (run here by Python), and the state views share
     the state buffer (so Controller.state reads what the compiled step writes)."""
-    from tvadapt.controllers.factory import build_design
+    from tvadapt.controllers.registry import build_design
     from tvadapt.engine import kernel
     from tvadapt.engine.pack import design_arrays, flat_design, flat_state
     sc = tvadapt.scenario(name)
@@ -294,7 +296,8 @@ def test_realtime_step_allocates_nothing_in_steady_state():
 def test_realtime_step_with_the_law_variants_is_law_step(controller, settings):
     """The compiled real-time step with lookahead (the desired trajectory read k samples ahead), the
     smooth boundary rule and the bias-rate ablation: bitwise law.step, across interval boundaries."""
-    from tvadapt.controllers.law import init_state, step
+    from tvadapt.controllers.design import init_state
+    from tvadapt.simulation.step import step
     rng = np.random.default_rng(5)
     ctrl = tvadapt.make_controller(with_settings(tvadapt.scenario("paper-two-link"), settings), controller)
     assert ctrl.compiled

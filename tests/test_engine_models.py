@@ -120,7 +120,7 @@ def test_one_compiled_kernel_serves_every_model():
 
 
 def test_the_engine_refuses_arrays_of_another_models_shapes():
-    from tvadapt.controllers.factory import build_design
+    from tvadapt.controllers.registry import build_design
     from tvadapt.engine.build import engine_for
     from tvadapt.engine.pack import design_arrays
     sc = tvadapt.scenario("paper-two-link")  # link 1 designed on the single-link model
@@ -148,7 +148,7 @@ def test_a_long_compile_says_what_and_where_and_a_short_one_is_silent(monkeypatc
 
 
 def test_tvadapt_compile_reports_each_part(monkeypatch):
-    from tvadapt.warm import warm
+    from tvadapt.simulation.warm import warm
     log = io.StringIO()
     took = warm(log=log)  # the session's cache is warm: this loads
     assert list(took) == ["tvadapt's kernel (run_loop, realtime_step_flat, law_c)", "models: filling-arm, single-link, two-link"]
@@ -206,13 +206,13 @@ def test_the_second_compile_process_is_started_only_when_it_helps(tmp_path, monk
 def test_tvadapt_compile_skips_the_models_an_extra_is_missing_for(monkeypatch):
     """Without SymPy (the 'symbolic' extra) the derived models cannot be built: `tvadapt compile` says which it
     skipped and why, in one line, and compiles the others (a user with only the 'fast' extra)."""
-    import tvadapt.warm as warm
+    import tvadapt.simulation.warm as warm
     from tvadapt.errors import ScenarioError
     real = warm.scenario
 
     def scenario(name):
         if "filling" in name:
-            raise ScenarioError("filling-arm: plant.model: tvadapt.symbolic needs SymPy: pip install 'tvadapt[symbolic]'")
+            raise ScenarioError("filling-arm: plant.model: tvadapt.models.symbolic needs SymPy: pip install 'tvadapt[symbolic]'")
         return real(name)
     monkeypatch.setattr(warm, "scenario", scenario)
     log = io.StringIO()

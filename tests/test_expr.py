@@ -10,11 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tvadapt
-from tvadapt import expr as E
 from tvadapt.errors import ScenarioError
 from tvadapt.scenarios import builtin_text, loads
+from tvadapt.scenarios import expr as E
 from tvadapt.scenarios.io import with_settings
-from tvadapt.signals import SineBank
+from tvadapt.scenarios.signals import SineBank
 
 HOSTILE = [
     ("__import__('os').system('touch {f}')", "only calls of sin, cos, exp, tanh, sqrt, log by name"),
@@ -98,7 +98,7 @@ def test_source_never_evaluates_text():
     src = pathlib.Path(tvadapt.__file__).parent
     bad = re.compile(r"(?<![\w.])(eval|exec|compile)\(|import pickle|pickle\.loads?\(|cPickle|import dill|joblib\.load|"
                      r"allow_pickle\s*=\s*True|import marshal|import shelve|yaml\.load")
-    # SymPy's string parsers: tvadapt.symbolic takes SymPy objects from Python callers (its sympify
+    # SymPy's string parsers: tvadapt.models.symbolic takes SymPy objects from Python callers (its sympify
     # calls convert those), never text from a file; everywhere else they must not appear at all
     strings = re.compile(r"sympify|parse_expr")
     # the compiled engine execs the entry-point source it generates itself (from its own kernel's
@@ -126,7 +126,7 @@ def sine_text(offset, terms):
 def test_sum_of_sines_matches_closed_form(offset, terms, order):
     """Derivatives equal the sines' closed form; the bound is >= every sample and within tolerance of it."""
     ex = E.Expression(sine_text(offset, terms))
-    ref = tvadapt.taylor.Sines(offset, tuple(a for a, _, _ in terms), tuple(f for _, f, _ in terms), tuple(p for _, _, p in terms))
+    ref = tvadapt.equations.taylor.Sines(offset, tuple(a for a, _, _ in terms), tuple(f for _, f, _ in terms), tuple(p for _, _, p in terms))
     H = 4.0
     ts = np.linspace(0.0, H, 20001)
     scale = sum(abs(a) * (2 * math.pi * f) ** order for a, f, _ in terms) + abs(offset) + 1.0
@@ -233,7 +233,7 @@ def test_expression_scenario_equals_the_sines_scenario():
     sx = with_settings(sc, {"plant.parameters.I": "3 + 1.5*sin(4*pi*t)", "plant.disturbance": ["120*sin(3*pi*t)"],
                             "control.desired": ["0.5*sin(pi*t)"]})
     assert loads(tvadapt.scenarios.dumps(sx)) == sx
-    from tvadapt.controllers.factory import build_design
+    from tvadapt.controllers.registry import build_design
     for c in ("taylor-adaptive", "robust"):
         a, b = build_design(sc, c), build_design(sx, c)
         for k in ("c_phi", "c_d", "dphi", "ddphi", "dd"):

@@ -22,10 +22,11 @@ from scipy.linalg import expm
 import tvadapt
 from conftest import shortened
 from test_controller import random_theta_in_set, single_link, two_link_same_model
-from tvadapt.controllers.factory import build_design
-from tvadapt.controllers.law import ControllerState, step
+from tvadapt.controllers.design import ControllerState
+from tvadapt.controllers.registry import build_design
 from tvadapt.errors import ScenarioError
 from tvadapt.scenarios.io import with_settings
+from tvadapt.simulation.step import step
 
 
 def motion(q0, v0, a, t):
@@ -238,7 +239,7 @@ def test_estimate_excursion_is_the_largest_normalised_distance_per_group():
     max |theta - centre| / half_width per group; entries without a set (the bias-rate's l1) are left out."""
     import dataclasses
 
-    from tvadapt.metrics import compute_metrics
+    from tvadapt.simulation.metrics import compute_metrics
     sc = shortened("paper-single-link", duration=0.02, settle=0.01)
     r = tvadapt.simulate(sc, "slotine-li-bias-rate", engine="python")
     D = r.design
@@ -258,7 +259,7 @@ def test_estimate_excursion_is_the_largest_normalised_distance_per_group():
 def test_estimate_excursion_stays_inside_the_set_and_reaches_the_sweep_table(tmp_path, controller):
     """P <= 1 (13) bounds each normalised coordinate by (1 - eps/2)^(1/q); the sweep table carries the
     metric's per-group values and maximum, as metrics.json has them."""
-    from tvadapt.sweep.driver import read_table
+    from tvadapt.experiments.sweep.driver import read_table
     sc_settings = {"loop.duration": 0.3, "loop.settle_time": 0.1}
     tvadapt.sweep("paper-single-link", grid={"control.gains.Lambda": [20.0]}, settings=sc_settings,
                           controllers=[controller], out=tmp_path / "s", workers=1, figures=False, log=io.StringIO())
@@ -301,7 +302,7 @@ def _shifted(theta, polys, T):
 
 
 def _group_P(D, theta):
-    from tvadapt.projection import projection_function
+    from tvadapt.equations.projection import projection_function
     return [projection_function(theta[D.group == g], D.centre[D.group == g], D.half_width[D.group == g], D.eps[g], D.q_exp[g])
             for g in range(len(D.group_names))]
 
@@ -320,7 +321,7 @@ def test_smooth_reset_is_continuous_stays_in_the_set_and_never_moves_away_from_t
     of the old polynomial wherever its group stayed inside its set (the estimated function and its first
     p - 2 derivatives are continuous); the Gamma^-1 distance to the set centres grows by no more than the
     continuity forces (not at all when the highest coefficient can absorb it)."""
-    from tvadapt.controllers.law import interval_reset
+    from tvadapt.simulation.step import interval_reset
     rng = np.random.default_rng(seed)
     sc = single_link(**{"control.gains.reset": "smooth", "control.gains.interval": samples * 0.002,
                         "control.gains.order": {"I": p}, "control.gains.disturbance_order": r,
@@ -358,7 +359,7 @@ def test_smooth_reset_is_continuous_stays_in_the_set_and_never_moves_away_from_t
 def test_smooth_reset_is_recentre_when_the_shift_moves_no_polynomial_away_from_its_centre(seed, samples):
     """Each polynomial's rate points back toward its centre, so its re-expansion is no farther from the
     centres than before: "smooth" then changes nothing beyond the Taylor shift, bit for bit "recentre"."""
-    from tvadapt.controllers.law import interval_reset
+    from tvadapt.simulation.step import interval_reset
     rng = np.random.default_rng(seed)
     sc = single_link(**{"control.gains.interval": samples * 0.002})
     Ds = build_design(with_settings(sc, {"control.gains.reset": "smooth"}))

@@ -7,11 +7,11 @@ size, a few ulps of the sums involved); finite-difference derivatives (central, 
 import numpy as np
 import pytest
 
-from tvadapt.integrate import integrate_held
 from tvadapt.models import SingleLink, TwoLink, friction_regressor, friction_torque
-from tvadapt.plant import Plant
+from tvadapt.scenarios.plant import Plant
 from tvadapt.scenarios.schema import Plant as PlantSpec
 from tvadapt.scenarios.schema import Signal
+from tvadapt.simulation.integrate import integrate_held
 
 MODELS = [SingleLink(), TwoLink()]
 

@@ -13,8 +13,8 @@ import pytest
 
 numba = pytest.importorskip("numba")
 
-from tvadapt import projection, taylor  # noqa: E402
-from tvadapt.controllers import core  # noqa: E402
+from tvadapt.equations import law as core  # noqa: E402
+from tvadapt.equations import projection, taylor  # noqa: E402
 from tvadapt.models import base, single_link, two_link  # noqa: E402
 
 MODULES = (projection, taylor, core, base, single_link, two_link)

@@ -82,7 +82,7 @@ def test_run_with_a_good_name_writes_inside_out(box, capsys):
 
 
 def test_reproduce_refuses_the_name_before_any_run(box):
-    from tvadapt.reproduce import reproduce
+    from tvadapt.experiments.reproduce import reproduce
     with pytest.raises(ScenarioError) as e:
         reproduce(box.out, workers=1, settings=[f"name={EVIL}"], only=["paper-single-link"])
     assert_name_error(e)
@@ -91,14 +91,14 @@ def test_reproduce_refuses_the_name_before_any_run(box):
 
 def test_reproduce_refuses_one_name_for_every_scenario(box):
     """--set name=same gives every scenario one name: the runs would overwrite each other."""
-    from tvadapt.reproduce import reproduce
+    from tvadapt.experiments.reproduce import reproduce
     with pytest.raises(ScenarioError, match=r"^--set: two runs would share the folder .*same__taylor-adaptive"):
         reproduce(box.out, workers=1, settings=["name=same"], only=["paper-single-link", "paper-two-link"])
     assert not (box.out / "runs").exists()
 
 
 def test_sweep_refuses_the_name(box):
-    from tvadapt.sweep import sweep
+    from tvadapt.experiments.sweep import sweep
     with pytest.raises(ScenarioError) as e:
         sweep("paper-single-link", grid={"name": ["ok", EVIL]}, out=box.out, workers=1, figures=False)
     assert_name_error(e)
@@ -109,7 +109,7 @@ def test_sweep_refuses_the_name(box):
 
 
 def test_tune_refuses_the_name(box):
-    from tvadapt.tuning import tune
+    from tvadapt.experiments.tuning import tune
     with pytest.raises(ScenarioError) as e:
         tune(str(box.evil), "taylor-adaptive", budget=16, out=box.out, figures=False)
     assert_name_error(e)
@@ -120,7 +120,7 @@ def test_tune_refuses_the_name(box):
 
 
 def test_study_refuses_the_name(box):
-    from tvadapt.study import study
+    from tvadapt.experiments.study import study
     with pytest.raises(ScenarioError) as e:
         study(box.out, only=["single-link__hold"], workers=1, settings=[f"name={EVIL}"], figures=False)
     assert_name_error(e)
@@ -128,7 +128,7 @@ def test_study_refuses_the_name(box):
 
 
 def test_robustness_refuses_the_name(box):
-    from tvadapt.robustness import robustness
+    from tvadapt.experiments.robustness import robustness
     with pytest.raises(ScenarioError) as e:
         robustness(str(box.evil), ["taylor-adaptive"], box.out, workers=1)
     assert_name_error(e)
@@ -139,7 +139,7 @@ def test_robustness_refuses_the_name(box):
 
 
 def test_separation_refuses_the_name(box):
-    from tvadapt.separation import separation
+    from tvadapt.experiments.separation import separation
     with pytest.raises(ScenarioError) as e:
         separation(box.out, budget=16, only=["sep-single-link-fast"], settings=[f"name={EVIL}"], figures=False)
     assert_name_error(e)
@@ -157,7 +157,7 @@ def _png(path: Path) -> None:
 
 def test_report_writes_only_its_page_and_embeds_nothing_from_outside(box):
     """A folder whose summary names ../../x.png, whose figures link outside, and a report.html linking outside."""
-    from tvadapt.report import report
+    from tvadapt.output.report import report
     secret = box.root / "a" / "x.png"
     _png(secret)
     before = tree(box.root)
@@ -248,14 +248,14 @@ def test_inside_refuses_names_differing_only_in_case(tmp_path):
 
 
 def test_robustness_refuses_a_report_differing_only_in_case(tmp_path):
-    from tvadapt.robustness import robustness
+    from tvadapt.experiments.robustness import robustness
     (tmp_path / "Paper-single-link.json").write_text("{}")
     with pytest.raises(ScenarioError, match=r"differs only in case from 'Paper-single-link.json'"):
         robustness("paper-single-link", ["taylor-adaptive"], tmp_path, workers=1)
 
 
 def test_out_that_is_a_file_is_refused(tmp_path):
-    from tvadapt.sweep import sweep
+    from tvadapt.experiments.sweep import sweep
     f = tmp_path / "file"
     f.write_text("")
     with pytest.raises(ScenarioError, match=r"^--out .*file: exists and is not a folder"):

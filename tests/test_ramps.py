@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tvadapt.scenarios.schema import Ramp, Signal
-from tvadapt.signals import AffineBank, SineBank
+from tvadapt.scenarios.signals import AffineBank, SineBank
 
 
 def bank(*signals):

@@ -27,10 +27,10 @@ def folder(tmp_path_factory):
                   settings=SHORT, out=root / "kv_lambda", workers=1, log=io.StringIO())
     tvadapt.sweep("paper-single-link", grid={"control.gains.interval": [0.002, 0.004]}, controllers=["taylor-adaptive", "slotine-li-bias"],
                   settings=SHORT, out=root / "interval", workers=1, log=io.StringIO())
-    from tvadapt.tuning import tune  # a real compare folder: two controllers tuned with the same (tiny) budget
+    from tvadapt.experiments.tuning import tune  # a real compare folder: two controllers tuned with the same (tiny) budget
     tune("paper-single-link", "taylor-adaptive,slotine-li-bias", budget=10, population=5, out=root / "tuned",
          settings=[f"{k}={v}" for k, v in SHORT.items()], log=io.StringIO())
-    from tvadapt.study import Axes, study  # a real study: one sub-study of one run, its maps
+    from tvadapt.experiments.study import Axes, study  # a real study: one sub-study of one run, its maps
     man = study(root / "study", only="single-link", workers=1, settings=SHORT, log=io.StringIO(),
                 axes=Axes(T_samples=(1,), orders=(2,), dist_orders=(1,), rules=("recentre",)))
     (root / "maps.json").write_text(json.dumps(man["maps"]))

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from tvadapt.reproduce import reproduce
+from tvadapt.experiments.reproduce import reproduce
 from tvadapt.scenarios import CONTROLLER_NAMES
 
 

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from tvadapt.robustness import FAULTS, available, fault_settings, robustness
+from tvadapt.experiments.robustness import FAULTS, available, fault_settings, robustness
 from tvadapt.scenarios import scenario
 from tvadapt.scenarios.io import with_settings
 

@@ -8,8 +8,8 @@ from hypothesis import strategies as st
 
 import tvadapt
 from conftest import shortened
+from tvadapt.engine.sensing import lowpass_coefficient, quantise, saturate, velocity_estimate
 from tvadapt.scenarios.io import with_settings
-from tvadapt.sensing import lowpass_coefficient, quantise, saturate, velocity_estimate
 
 
 @given(st.floats(-50, 50), st.integers(1000, 1_000_000))

@@ -15,9 +15,9 @@ from scipy.integrate import quad
 
 import tvadapt
 from tvadapt.errors import ScenarioError
-from tvadapt.study import Axes, study
-from tvadapt.study.design import VARIANTS, base_scenario, check_axes, parse_only, points, sub_studies
-from tvadapt.study.gains import NoDesign, disturbance_gains, parameter_gains
+from tvadapt.experiments.study import Axes, study
+from tvadapt.experiments.study.design import VARIANTS, base_scenario, check_axes, parse_only, points, sub_studies
+from tvadapt.experiments.study.gains import NoDesign, disturbance_gains, parameter_gains
 
 # --- the gains rule ------------------------------------------------------------------------
 
@@ -156,7 +156,7 @@ def test_designs_set_every_list_to_its_order():
                 if r > 0:
                     assert len(d[f"control.gains.gamma.d{a + 1}"]) == r == len(d[f"control.gains.sets.d{a + 1}"]["centre"])
             # and the factory accepts the design (one-line errors otherwise)
-            from tvadapt.controllers.factory import build_design
+            from tvadapt.controllers.registry import build_design
             from tvadapt.scenarios.io import with_settings
             D = build_design(with_settings(sc, d), "taylor-adaptive")
             assert D.order_d == r and int(D.order_phi.max()) == p
@@ -212,7 +212,7 @@ def test_tiny_study_end_to_end(tmp_path):
     done = [e for e in man["sweeps"] if e["status"] == "done"]
     assert [e["name"] for e in done][0] == "single-link__recentre"
     assert done[0]["runs"] == 4 and done[0]["statuses"] == {"ok": 4}
-    from tvadapt.controllers.law import RESETS
+    from tvadapt.controllers.design import RESETS
     smooth = next(e for e in man["sweeps"] if e["rule"] == "smooth")
     assert smooth["status"] == ("done" if "smooth" in RESETS else "skipped")
     for f in ("study.json", "summary.md", "single-link__recentre/sweep.json", "single-link__recentre/runs.csv"):
@@ -225,7 +225,7 @@ def test_tiny_study_end_to_end(tmp_path):
     assert "## single-link" in text and "figures/single-link__peak_error_settled.png" in text
 
     # a cell of the table is the run a user gets by setting the same keys (bitwise: same loop, same inputs)
-    from tvadapt.sweep.driver import read_table
+    from tvadapt.experiments.sweep.driver import read_table
     frame = read_table(out / "single-link__recentre")
     row = frame.iloc[0]
     v = VARIANTS["single-link"]
@@ -245,8 +245,8 @@ def test_tiny_study_end_to_end(tmp_path):
 
 
 def test_sweep_points_expand_and_check():
+    from tvadapt.experiments.sweep.spec import SweepSpec, check_values, expand
     from tvadapt.scenarios.schema import to_dict
-    from tvadapt.sweep.spec import SweepSpec, check_values, expand
     base = to_dict(tvadapt.scenario("paper-single-link"))
     assert "points" not in SweepSpec(base=base, grid={"loop.delay": [0, 1]}).definition()  # old manifests unchanged
     pts = [{"control.gains.interval": 0.002, "control.gains.gamma.d1": [1.0, 2.0]},

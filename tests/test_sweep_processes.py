@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import tvadapt
-from tvadapt.sweep.driver import read_table
+from tvadapt.experiments.sweep.driver import read_table
 
 SETTINGS = ["--set", "loop.duration=0.15", "--set", "loop.settle_time=0.05"]
 # 40 runs of about 0.07 s: a few seconds uninterrupted on 2 workers, so kills land at every stage

@@ -1,4 +1,4 @@
-"""tvadapt.symbolic: models derived from a Lagrangian against independent references.
+"""tvadapt.models.symbolic: models derived from a Lagrangian against independent references.
 
 Tolerances. Algebraic identities between two evaluations of the same quantity by different
 arithmetic (the generated module against the hand-written two-link model; Y1 phi against
@@ -15,8 +15,8 @@ import pytest
 sp = pytest.importorskip("sympy")
 
 from tvadapt.models import TwoLink, get_model  # noqa: E402
-from tvadapt.symbolic import Link, Payload, SymbolicError, lagrangian_model, planar_chain  # noqa: E402
-from tvadapt.symbolic.robots import FILLING_ARM_LINKS, FILLING_ARM_PAYLOAD  # noqa: E402
+from tvadapt.models.symbolic import Link, Payload, SymbolicError, lagrangian_model, planar_chain  # noqa: E402
+from tvadapt.models.symbolic.robots import FILLING_ARM_LINKS, FILLING_ARM_PAYLOAD  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -197,7 +197,7 @@ def test_payload_adds_a_point_mass_at_the_wrist(arm, rng):
 
 
 def test_second_build_loads_the_cache_without_deriving(tmp_path, monkeypatch):
-    import tvadapt.symbolic as S
+    import tvadapt.models.symbolic.lagrangian as S
     monkeypatch.setenv("TVADAPT_CACHE_DIR", str(tmp_path))
     links = (Link(0.3, 1.0, 0.15, 0.01),)
     before = S.DERIVATIONS

@@ -1,4 +1,4 @@
-"""One robot, three descriptions: the filling arm from the symbolic chain builder (tvadapt.symbolic),
+"""One robot, three descriptions: the filling arm from the symbolic chain builder (tvadapt.models.symbolic),
 from its URDF through Pinocchio and from its MJCF through MuJoCo give the same M, C dq and g.
 
 300 random states, payload masses from 0 to 3 kg (changed every 50 states), tolerance 1e-9
@@ -13,8 +13,8 @@ mujoco = pytest.importorskip("mujoco")
 pytest.importorskip("pinocchio")
 
 from tvadapt.models import get_model  # noqa: E402
-from tvadapt.mujoco_plant import dynamics_terms, load_mjcf  # noqa: E402
-from tvadapt.urdf import load  # noqa: E402
+from tvadapt.models.urdf import load  # noqa: E402
+from tvadapt.simulation.mujoco import dynamics_terms, load_mjcf  # noqa: E402
 
 TOL = 1e-9
 

@@ -10,20 +10,14 @@ The public API::
     tau = ctrl.step(t, q, dq)
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("tvadapt")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0.0.0+src"
-
-from .api import Controller, make_controller
+from ._version import __version__
 from .errors import ScenarioError
-from .report import report  # noqa: E402 - the function shadows the subpackage's name, as sweep does
+from .experiments.sweep import sweep  # noqa: E402 - after simulate: the function shadows the subpackage's name on purpose
+from .experiments.tuning import tune  # the package is tvadapt.experiments.tuning, so the function shadows nothing
+from .output.report import report  # noqa: E402 - the function shadows the subpackage's name, as sweep does
 from .scenarios import CONTROLLER_NAMES, Scenario, builtin_names, scenario
-from .simulate import simulate
-from .sweep import sweep  # noqa: E402 - after simulate: the function shadows the subpackage's name on purpose
-from .tuning import tune  # the package is tvadapt.tuning, so the function shadows nothing
+from .simulation.loop import simulate
+from .simulation.realtime import Controller, make_controller
 
 __all__ = ["scenario", "simulate", "make_controller", "Controller", "Scenario", "ScenarioError",
            "CONTROLLER_NAMES", "builtin_names", "sweep", "report", "tune", "__version__"]

@@ -146,13 +146,13 @@ def main(argv=None) -> int:
 
 def _dispatch(args) -> int:
     if args.command == "reproduce":
-        from .reproduce import reproduce
+        from .experiments.reproduce import reproduce
         if args.workers is not None and args.workers < 1:
             raise ScenarioError(f"--workers: must be an integer >= 1, got {args.workers}")
         reproduce(args.out, args.workers, settings=args.set, only=args.only)
         return 0
     if args.command == "compile":
-        from .warm import warm
+        from .simulation.warm import warm
         for what, sec in warm().items():
             print(f"  {what}: {sec:.1f} s")
         return 0
@@ -170,7 +170,7 @@ def _dispatch(args) -> int:
         sys.stdout.write(builtin_text(args.name))
         return 0
     if args.command == "bounds":
-        from .taylor import residue_bound, residue_rate_bound
+        from .equations.taylor import residue_bound, residue_rate_bound
         try:
             d, dd = residue_bound(args.c, args.T, args.p), residue_rate_bound(args.c, args.T, args.p)
         except ValueError as exc:
@@ -183,8 +183,8 @@ def _dispatch(args) -> int:
     if args.command == "sweep":
         return _sweep(args)
     if args.command == "tune":
+        from .experiments.tuning import tune
         from .scenarios import scenario
-        from .tuning import tune
         controller = args.controller or [scenario(args.scenario).controller]
         m = tune(args.scenario, controller, objective=args.objective, budget=args.budget, workers=args.workers,
                  scheduler=args.scheduler, settings=args.set, seed=args.seed, population=args.population, out=args.out,
@@ -192,16 +192,16 @@ def _dispatch(args) -> int:
         best = [m["best"]] if "best" in m else [r["best"] for r in m["results"].values()]
         return 0 if all(b["feasible"] for b in best) else 1
     if args.command == "separation":
-        from .separation import separation
+        from .experiments.separation import separation
         separation(args.out, budget=args.budget, workers=args.workers, scheduler=args.scheduler, only=args.only, seed=args.seed,
                    population=args.population, settings=args.set, figures=not args.no_figures)
         return 0
     if args.command == "study":
-        from .study import study
+        from .experiments.study import study
         man = study(args.out, only=args.only, workers=args.workers, settings=args.set, figures=not args.no_figures)
         return 0 if all(set(e.get("statuses", {})) <= {"ok"} for e in man["sweeps"] if e["status"] == "done") else 1
     if args.command == "robustness":
-        from .robustness import robustness
+        from .experiments.robustness import robustness
         if args.workers is not None and args.workers < 1:
             raise ScenarioError(f"--workers: must be an integer >= 1, got {args.workers}")
         if args.margins is None:
@@ -209,18 +209,18 @@ def _dispatch(args) -> int:
                 raise ScenarioError("--gain-factors, --tolerance: only with --margins")
             report = robustness(args.scenario, args.controller, args.out, args.workers, settings=args.set)
             return 0 if report["all_finite"] else 1
-        from .margins import FACTORS, margins
+        from .experiments.margins import FACTORS, margins
         max_delay = _integer(args.margins, "--margins")
         tolerance = None if args.tolerance is None else _number(args.tolerance, "--tolerance")
         margins(args.scenario, args.controller, max_delay, FACTORS if args.gain_factors is None else args.gain_factors,
                 settings=args.set, out=args.out, tolerance=tolerance)
         return 0
     if args.command == "report":
-        from .report import report
+        from .output.report import report
         report(args.folder, args.out)
         return 0
     if args.command == "verify":
-        from .result import open_result
+        from .simulation.result import open_result
         for f in args.files:
             a = open_result(f).attrs
             print(f"{f}: ok: {a['scenario']} / {a['controller']}, seed {a['seed']}, status {a['status']}, "
@@ -246,7 +246,7 @@ def _number(text: str, flag: str) -> float:
 def _run(args) -> int:
     from .scenarios import scenario
     from .scenarios.io import with_settings
-    from .simulate import simulate
+    from .simulation.loop import simulate
 
     sc = scenario(args.scenario)
     if args.set:
@@ -258,7 +258,7 @@ def _run(args) -> int:
         raise ScenarioError(f"--controller: unknown controller {args.controller!r}{hint}; allowed: {', '.join(CONTROLLER_NAMES)}")
     controller = args.controller or sc.controller
     if args.out:
-        from .reproduce import run_and_save, run_dir
+        from .experiments.reproduce import run_and_save, run_dir
         result, metrics, seconds = run_and_save(sc, controller, Path(args.out))
         try:
             result.plot(run_dir(Path(args.out), sc.name, controller) / "summary.png")
@@ -275,7 +275,7 @@ def _run(args) -> int:
 
 
 def _sweep(args) -> int:
-    from .sweep import parse_grid, parse_random, sweep
+    from .experiments.sweep import parse_grid, parse_random, sweep
 
     grid, rnd = {}, {}
     for item in args.grid:

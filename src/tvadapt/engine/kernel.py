@@ -1,9 +1,9 @@
 """The whole sampled-data loop as plain functions over arrays: compiled by numba, or run by Python.
 
-One numerical core: the law is :mod:`tvadapt.controllers.core` (10), (15)-(17), the projection
-:mod:`tvadapt.projection` (12)-(14), the Taylor basis :mod:`tvadapt.taylor`; this module adds
+One numerical core: the law is :mod:`tvadapt.equations.law` (10), (15)-(17), the projection
+:mod:`tvadapt.equations.projection` (12)-(14), the Taylor basis :mod:`tvadapt.equations.taylor`; this module adds
 only the loop around them (plant RK4 substeps with the Coulomb sign frozen per substep,
-sensing, delay, saturation, faults, interval resets, logging). ``tvadapt.controllers.law.step``
+sensing, delay, saturation, faults, interval resets, logging). ``tvadapt.simulation.step.step``
 is :func:`control_step` run by Python.
 
 The model functions are *not* imported here: every function that needs them takes ``fns``, the
@@ -20,11 +20,11 @@ import math
 
 import numpy as np
 
-from ..controllers.core import law_increment_into, law_torque_into, tracking_errors_into
+from ..equations.law import law_increment_into, law_torque_into, tracking_errors_into
+from ..equations.projection import PROJECT_WORK_ROWS, clip_to_set_into, project_step_into
+from ..equations.taylor import basis, basis_integral_into, taylor_shift_into
 from ..models.base import friction_regressor_into
-from ..projection import PROJECT_WORK_ROWS, clip_to_set_into, project_step_into
-from ..reduction import reduced_link1
-from ..taylor import basis, basis_integral_into, taylor_shift_into
+from ..models.reduction import reduced_link1
 from .borrow import borrowed, borrowed_fields, keep_alive, matrix_view
 from .fnptr import DM_INERTIA, DM_MASS, DM_REGRESSOR, LAW, PM_CORIOLIS, PM_GRAVITY, PM_MASS, call3, call4, call5, call_law
 from .pack import FLAT_HEADER, DesignArrays, RealtimeState
@@ -471,7 +471,7 @@ def solve_small(M, b, out):
         det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
         out[0] = (M[1, 1] * b[0] - M[0, 1] * b[1]) / det
         out[1] = (M[0, 0] * b[1] - M[1, 0] * b[0]) / det
-    elif n == 3:  # Cramer's rule with the cofactors, as tvadapt.plant.solve_small
+    elif n == 3:  # Cramer's rule with the cofactors, as tvadapt.scenarios.plant.solve_small
         c00 = M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1]
         c01 = M[1, 2] * M[2, 0] - M[1, 0] * M[2, 2]
         c02 = M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0]

@@ -166,7 +166,7 @@ def _python_into(f):
 
 def _generated_file(stem: str, src: str) -> Path:
     """``src`` (generated here from a model's own source, never from scenario text) in the cache, named by its hash."""
-    from ..result import write_text_atomic
+    from ..files import write_text_atomic
     path = cache_dir() / f"{stem}_{hashlib.sha256(src.encode()).hexdigest()[:16]}.py"
     if not path.exists():
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -272,7 +272,7 @@ def _importable(modname: str) -> bool:
 
 
 def _compiled(model, fns: dict, modname: str) -> dict:
-    from ..result import write_text_atomic
+    from ..files import write_text_atomic
     key = model_key(model, fns, modname)
     stem = f"model_{_safe(model.name)}_{key}"
     d = cache_dir()

@@ -14,9 +14,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..reduction import view_mode
-from ..sensing import lowpass_coefficient
+from ..models.reduction import view_mode
 from .faults import fault_tables
+from .sensing import lowpass_coefficient
 
 
 class DesignArrays(NamedTuple):

@@ -1,56 +1,27 @@
 """Built-in mechanical models; each follows the contract in :mod:`tvadapt.models.base`.
 
 ``MODELS`` maps a name to a factory (a class, or a function) returning the model. Models derived
-from a Lagrangian (:mod:`tvadapt.symbolic`) are added with :func:`register_model`; a factory may
+from a Lagrangian (:mod:`tvadapt.models.symbolic`) are added with :func:`register_model`; a factory may
 be lazy (the ``filling-arm`` model is derived, or loaded from the on-disk cache, on first use).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 from .base import MechanicalModel, friction_regressor, friction_torque
+from .registry import MODELS, get_model, register_model
 from .single_link import SingleLink
 from .two_link import TwoLink
 
-MODELS: dict[str, Callable[[], MechanicalModel]] = {"single-link": SingleLink, "two-link": TwoLink}
-_INSTANCES: dict[str, MechanicalModel] = {}
-
-
-def register_model(name: str, model: MechanicalModel | Callable[[], MechanicalModel], replace: bool = True) -> None:
-    """Make ``get_model(name)`` return ``model`` (an instance, or a factory called on first use)."""
-    if not isinstance(name, str) or not name:
-        raise ValueError("register_model: name must be a non-empty string")
-    if name in ("single-link", "two-link"):
-        raise ValueError(f"register_model: {name!r} is a built-in model")
-    if not replace and name in MODELS:
-        raise ValueError(f"register_model: a model {name!r} is already registered")
-    _INSTANCES.pop(name, None)
-    if isinstance(model, MechanicalModel):
-        _INSTANCES[name] = model
-        MODELS[name] = lambda: _INSTANCES[name]
-    else:
-        def factory(make=model, name=name):
-            if name not in _INSTANCES:
-                _INSTANCES[name] = make()
-            return _INSTANCES[name]
-        MODELS[name] = factory
-
-
-def get_model(name: str) -> MechanicalModel:
-    try:
-        factory = MODELS[name]
-    except KeyError:
-        raise ValueError(f"model must be one of {sorted(MODELS)}, got {name!r}") from None
-    return factory()
-
 
 def _filling_arm() -> MechanicalModel:
-    from ..symbolic.robots import filling_arm
+    from .symbolic.robots import filling_arm
     return filling_arm()
 
 
 register_model("filling-arm", _filling_arm)
 
+from .symbolic import Link, Payload, lagrangian_model, planar_chain  # noqa: E402 - after the registry is filled
+
 __all__ = ["MechanicalModel", "SingleLink", "TwoLink", "MODELS", "get_model", "register_model",
-           "friction_regressor", "friction_torque"]
+           "friction_regressor", "friction_torque",
+           "lagrangian_model", "planar_chain", "Link", "Payload"]

@@ -6,6 +6,7 @@ from importlib import resources
 from pathlib import Path
 
 from ..errors import ScenarioError
+from .for_model import gains_by_rule, scenario_for
 from .io import dumps, load, loads
 from .schema import CONTROLLER_NAMES, Scenario
 
@@ -39,4 +40,5 @@ def scenario(name_or_path) -> Scenario:
     return loads(builtin_text(s), s)  # raises with the list of names
 
 
-__all__ = ["Scenario", "CONTROLLER_NAMES", "scenario", "builtin_names", "builtin_text", "load", "loads", "dumps"]
+__all__ = ["Scenario", "CONTROLLER_NAMES", "scenario", "builtin_names", "builtin_text", "load", "loads", "dumps",
+           "scenario_for", "gains_by_rule"]

@@ -77,7 +77,7 @@ class Signal:
     [0, 1] (0 before, 1 after): twice continuously differentiable, so a ramped parameter or
     trajectory keeps the derivatives law (10) uses. ``duration = 0`` is a jump (see signals.py).
 
-    A bare string is an expression in t (:mod:`tvadapt.expr`, e.g. ``"3 + 1.5*sin(4*pi*t)"``),
+    A bare string is an expression in t (:mod:`tvadapt.scenarios.expr`, e.g. ``"3 + 1.5*sin(4*pi*t)"``),
     parsed against an allow-list, never evaluated as code; ``expression`` adds one to the rest.
     """
 
@@ -90,7 +90,7 @@ class Signal:
 
     def check(self, where: str) -> None:
         if self.expression:
-            from ..expr import parse
+            from .expr import parse
             parse(self.expression, f"{where}.expression")
         k = len(self.amplitude)
         if len(self.frequency) != k or len(self.phase) not in (0, k):
@@ -119,7 +119,7 @@ class ProjectionSet:
 @dataclass(frozen=True)
 class Plant:
     model: str = "single-link"
-    simulator: str = "builtin"  # or "mujoco": the plant integrated by MuJoCo (tvadapt.mujoco_plant)
+    simulator: str = "builtin"  # or "mujoco": the plant integrated by MuJoCo (tvadapt.simulation.mujoco)
     mjcf: str = ""  # simulator = "mujoco": shipped asset name or MJCF path
     mujoco_bodies: dict[str, str] = field(default_factory=dict)  # MJCF body -> physical parameter (plant.physical) that is its mass
     parameters: dict[str, Signal] = field(default_factory=dict)
@@ -129,7 +129,7 @@ class Plant:
     q0: tuple[float, ...] = field(default=(), metadata=limits(-1e6, 1e6))
     dq0: tuple[float, ...] = field(default=(), metadata=limits(-1e6, 1e6))
     # physical time-varying quantities by name (e.g. a payload mass m_p), for a derived model that
-    # declares them: its phi(t) = phi0 + B p(t) is affine in them (tvadapt.symbolic); then
+    # declares them: its phi(t) = phi0 + B p(t) is affine in them (tvadapt.models.symbolic); then
     # ``parameters`` stays empty
     physical: dict[str, Signal] = field(default_factory=dict)
 
@@ -219,7 +219,7 @@ class Scenario:
     @functools.cached_property
     def plant(self):
         """The simulated plant (a model with its true phi(t), d(t)); ``[plant]`` in the file."""
-        from ..plant import Plant as SimulatedPlant
+        from .plant import Plant as SimulatedPlant
         return SimulatedPlant.from_spec(self.plant_spec)
 
 
@@ -280,7 +280,7 @@ def _convert(value, tp, where: str, lim: Limits | None = None):
             _field_limits(Signal, "offset").check(v, where, False)
             return Signal(offset=v)
         if tp is Signal and isinstance(value, str):
-            from ..expr import parse
+            from .expr import parse
             parse(value, where)  # refused here, with the key, if it is not an allowed expression
             return Signal(expression=value)
         if not isinstance(value, dict):

@@ -16,11 +16,10 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
 
     ``only``: design just these controllers (a sweep's run, which runs one), not every controller the
     scenario can run; everything else is checked the same."""
-    from ..controllers.factory import build_design
+    from ..controllers.registry import build_design
     from ..engine.faults import check_faults
     from ..paths import component
-    from ..plant import Plant
-    from ..simulate import check_loop
+    from .plant import Plant
     try:
         component(sc.name, "name")  # it names the folders and files of the run: one safe file-name segment
     except ScenarioError as exc:
@@ -109,7 +108,7 @@ MAX_SAMPLES = 50_000_000  # a run's record is a few float64 arrays of this lengt
 
 
 def _check_run_length(sc: Scenario) -> None:
-    from ..controllers.factory import control_period
+    from ..controllers.registry import control_period
     L = sc.loop
     Tc = control_period(sc)
     if L.duration < Tc:
@@ -128,7 +127,7 @@ def _check_run_length(sc: Scenario) -> None:
 def _check_signals(sc: Scenario) -> None:
     """Expression signals: defined (sqrt, log, / and ** arguments) and bounded over the whole run, proved
     by interval arithmetic; the trajectory with its first two derivatives (law (10) needs ddq_d)."""
-    from ..expr import Expression
+    from .expr import Expression
     H = sc.loop.duration
     p = sc.plant_spec
     items = [(f"plant.parameters.{k}", s, 1) for k, s in p.parameters.items()]
@@ -171,8 +170,8 @@ def _warn_outside_sets(D, plant, sc) -> None:
     """Warn when the true coefficients leave the projection sets' inner part P <= 0 (the proof then fails)."""
     if not D.adapts or plant.model.name != D.model.name:
         return
-    from ..lyapunov import true_coefficients
-    from ..projection import projection_function
+    from ..controllers.lyapunov import true_coefficients
+    from ..equations.projection import projection_function
     ts = np.linspace(0.0, sc.loop.duration, 501)
     theta = true_coefficients(D, plant, ts, ts)
     polynomial = list(range(D.coef_param.shape[0]))
@@ -190,3 +189,26 @@ def _check_1d(D, e, vals, P):
             warnings.warn(f"controllers.{D.name}: the true {D.theta_names[e]} reaches {v:.4g}, outside the inner "
                           f"projection set (P > 0); the stability proof needs it inside", stacklevel=3)
             return
+
+
+def check_loop(scenario: Scenario) -> int:
+    """Validate the loop settings; return the number of RK4 substeps per control period."""
+    L = scenario.loop
+    for key in ("duration", "Ts", "substep"):
+        if not getattr(L, key) > 0:
+            raise ScenarioError(f"loop.{key}: must be > 0, got {getattr(L, key)}")
+    if L.mode not in ("sampled", "continuous"):
+        raise ScenarioError(f"loop.mode: must be 'sampled' or 'continuous', got {L.mode!r}")
+    if L.velocity not in ("measured", "difference"):
+        raise ScenarioError(f"loop.velocity: must be 'measured' or 'difference', got {L.velocity!r}")
+    if L.delay < 0 or L.counts_per_rev < 0 or L.velocity_cutoff < 0:
+        raise ScenarioError("loop.delay, loop.counts_per_rev and loop.velocity_cutoff: must be >= 0")
+    if any(x <= 0 for x in L.torque_limit):
+        raise ScenarioError("loop.torque_limit: every entry must be > 0")
+    if L.mode == "continuous":
+        return 1
+    ratio = L.Ts / L.substep
+    k = round(ratio)
+    if k < 1 or abs(ratio - k) > 1e-6 * ratio:
+        raise ScenarioError(f"loop.substep: Ts/substep must be a whole number, got {ratio:.6g}")
+    return int(k)

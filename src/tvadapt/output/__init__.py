@@ -1,0 +1,1 @@
+"""What tvadapt draws and writes for people: the figures (one matplotlib guard) and the HTML report."""
