@@ -34,7 +34,8 @@ from pathlib import Path
 import tvadapt
 from tvadapt.experiments.sweep.spec import SweepSpec, expand, make_axis
 from tvadapt.scenarios.io import with_settings
-from tvadapt.scenarios.schema import Scenario, from_dict, to_dict
+from tvadapt.scenarios.scenario import Scenario
+from tvadapt.scenarios.schema import from_dict, to_dict
 
 
 def _children_cpu() -> float:

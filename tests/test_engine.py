@@ -163,7 +163,7 @@ def test_bad_fault_settings_are_one_line_errors(key, value, words):
 def test_a_model_that_does_not_compile_falls_back_with_a_note(capsys, monkeypatch):
     """A model whose functions are not plain functions (e.g. bound to a C++ library) runs uncompiled."""
     from tvadapt.models import SingleLink
-    from tvadapt.simulation.loop import kernel_for
+    from tvadapt.simulation.engines import kernel_for
 
     class Opaque(SingleLink):
         name = "opaque"

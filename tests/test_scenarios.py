@@ -134,7 +134,8 @@ def test_a_scenario_built_in_python_is_validated_like_a_file():
 def test_validate_only_designs_the_controllers_named():
     """validate(..., only=(name,)) (a sweep's run, which runs one controller) skips the others' designs and
     still checks the named one; the full check finds a bad gain in any controller's table."""
-    from tvadapt.scenarios.schema import Scenario, from_dict, to_dict
+    from tvadapt.scenarios.scenario import Scenario
+    from tvadapt.scenarios.schema import from_dict, to_dict
     from tvadapt.scenarios.validate import validate
     d = to_dict(tvadapt.scenario("paper-two-link"))
     d["controllers"]["robust"]["Kv"] = [-1.0]

@@ -11,7 +11,8 @@ from ..equations.taylor import residue_bound, residue_rate_bound
 from ..errors import ScenarioError
 from ..models import get_model
 from ..scenarios.plant import Plant
-from ..scenarios.schema import CONTROLLER_NAMES, Gains, Scenario, from_dict, merge, to_dict
+from ..scenarios.scenario import Scenario
+from ..scenarios.schema import CONTROLLER_NAMES, Gains, from_dict, merge, to_dict
 from ..scenarios.signals import SineBank
 from .design import RESETS, Design
 

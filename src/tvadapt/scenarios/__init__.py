@@ -8,7 +8,8 @@ from pathlib import Path
 from ..errors import ScenarioError
 from .for_model import gains_by_rule, scenario_for
 from .io import dumps, load, loads
-from .schema import CONTROLLER_NAMES, Scenario
+from .scenario import Scenario
+from .schema import CONTROLLER_NAMES
 
 
 def builtin_names() -> list[str]:

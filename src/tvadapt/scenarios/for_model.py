@@ -69,7 +69,8 @@ def scenario_for(model_name: str, parameters: dict, desired: list, nominal: dict
     adaptive controllers estimate it.
     """
     from ..models import get_model
-    from .schema import Scenario, Signal, from_dict
+    from .scenario import Scenario
+    from .schema import Signal, from_dict
     from .validate import validate
     model = get_model(model_name)
     if w0 * Ts > 0.2:

@@ -8,7 +8,8 @@ from pathlib import Path
 import tomli_w
 
 from ..errors import ScenarioError
-from .schema import Scenario, from_dict, to_dict
+from .scenario import Scenario
+from .schema import from_dict, to_dict
 
 
 def loads(text: str, where: str = "scenario") -> Scenario:

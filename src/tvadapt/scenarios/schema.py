@@ -205,24 +205,6 @@ class Control:
     gains: Gains = field(default_factory=Gains)
 
 
-@dataclass(frozen=True)
-class Scenario:
-    name: str = "custom"
-    description: str = ""
-    seed: int = field(default=0, metadata=limits(0, 2**63 - 1))
-    controller: str = "taylor-adaptive"
-    plant_spec: Plant = field(default_factory=Plant, metadata={"key": "plant"})
-    loop: Loop = field(default_factory=Loop)
-    control: Control = field(default_factory=Control)
-    controllers: dict[str, dict] = field(default_factory=dict)  # per-controller overrides of [control.gains]
-
-    @functools.cached_property
-    def plant(self):
-        """The simulated plant (a model with its true phi(t), d(t)); ``[plant]`` in the file."""
-        from .plant import Plant as SimulatedPlant
-        return SimulatedPlant.from_spec(self.plant_spec)
-
-
 # ---------------------------------------------------------------------------------------
 # dict <-> dataclass, strict
 # ---------------------------------------------------------------------------------------

@@ -8,7 +8,8 @@ import numpy as np
 
 from ..errors import ScenarioError
 from ..models import MODELS, get_model
-from .schema import CONTROLLER_NAMES, Scenario
+from .scenario import Scenario
+from .schema import CONTROLLER_NAMES
 
 
 def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None = None) -> None:

@@ -10,13 +10,14 @@ import numpy as np
 from ..controllers.lyapunov import lyapunov_function
 from ..controllers.registry import build_design
 from ..engine import kernel
-from ..engine.build import NotCompilable, engine_for, numba_available
 from ..engine.pack import design_arrays, log_arrays, loop_arrays
 from ..errors import ScenarioError
 from ..scenarios.plant import Plant
-from ..scenarios.schema import Scenario
+from ..scenarios.scenario import Scenario
 from ..scenarios.validate import check_loop
+from .engines import kernel_for, note
 from .result import Result
+from .status import state_message
 
 
 def simulate(scenario: Scenario, controller: str | None = None, progress: bool | None = None,
@@ -40,23 +41,6 @@ def simulate(scenario: Scenario, controller: str | None = None, progress: bool |
         return _simulate(scenario, controller, progress, engine)
 
 
-def kernel_for(plant_model, design_model, engine: str = "auto"):
-    """The loop's kernel for a model pair: compiled when possible (``engine = "auto"``)."""
-    if engine == "python" or (engine == "auto" and not numba_available()):
-        return engine_for(plant_model, design_model, compiled=False)
-    try:
-        return engine_for(plant_model, design_model, compiled=True)
-    except NotCompilable as exc:
-        if engine == "compiled":
-            raise
-        _note(f"{exc}; running the uncompiled loop")
-        return engine_for(plant_model, design_model, compiled=False)
-
-
-def _note(text: str) -> None:
-    sys.stderr.write(f"tvadapt: {text}\n")
-
-
 def _simulate(scenario: Scenario, controller: str | None, progress: bool | None, engine: str) -> Result:
     nsub = check_loop(scenario)
     L = scenario.loop
@@ -77,7 +61,7 @@ def _simulate(scenario: Scenario, controller: str | None, progress: bool | None,
     except Exception as exc:
         if not K.compiled or engine == "compiled" or not _is_numba_error(exc):
             raise
-        _note(f"the models {plant.model.name!r}/{D.model.name!r} do not compile with numba ({type(exc).__name__}); "
+        note(f"the models {plant.model.name!r}/{D.model.name!r} do not compile with numba ({type(exc).__name__}); "
               "running the uncompiled loop")
         K = kernel_for(plant.model, D.model, "python")
         out = log_arrays(N, n, nc, nth, m)
@@ -115,16 +99,6 @@ def _status(code: int, done: int, Tc: float, out, LA) -> tuple[str, str]:
     if code == kernel.NONFINITE_TORQUE:
         return "diverged", f"non-finite torque or estimate at t = {t:.6g} s: tau = {out.tau[done - 1]}"
     return "diverged", state_message(code, done, Tc, out.q_end, out.dq_end, LA)
-
-
-def state_message(code: int, done: int, Tc: float, q, dq, LA) -> str:
-    """Why the state after sample ``done - 1`` ended the run (a ``kernel.state_status`` code), with the time and values."""
-    t = done * Tc
-    if code == kernel.NONFINITE_STATE:
-        return f"non-finite state at t = {t:.6g} s: q = {q}, dq = {dq}"
-    if code == kernel.POSITION_LIMIT:
-        return f"position beyond loop.position_limit = {LA.position_limit} rad at t = {t:.6g} s: q = {q}"
-    return f"velocity beyond loop.velocity_limit = {LA.velocity_limit} rad/s at t = {t:.6g} s: dq = {dq}"
 
 
 def _progress(frac: float, elapsed: float, end: bool = False) -> None:

@@ -53,7 +53,8 @@ from ..controllers.registry import build_design
 from ..errors import ScenarioError
 from ..models.reduction import design_view
 from ..scenarios.plant import Plant
-from ..scenarios.schema import Scenario, Signal
+from ..scenarios.scenario import Scenario
+from ..scenarios.schema import Signal
 from ..scenarios.signals import SineBank
 from .result import Result
 from .step import estimated_functions
@@ -226,7 +227,8 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
     from ..engine import kernel
     from ..engine.pack import design_arrays, flat_design, flat_state, loop_arrays
     from ..scenarios.validate import check_loop
-    from .loop import kernel_for, state_message
+    from .engines import kernel_for
+    from .status import state_message
 
     nsub = check_loop(scenario)
     L = scenario.loop

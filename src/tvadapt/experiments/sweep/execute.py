@@ -81,7 +81,8 @@ def run_one(run_id: str, data: dict, controller: str) -> tuple[str, dict]:
     check's message; an unexpected exception with status ``error`` and its type and text.
     Warnings (e.g. a true parameter outside a projection set) go to the ``warnings`` column.
     """
-    from ...scenarios.schema import Scenario, from_dict
+    from ...scenarios.scenario import Scenario
+    from ...scenarios.schema import from_dict
     from ...scenarios.validate import validate
     from ...simulation.loop import simulate
 

@@ -27,7 +27,8 @@ import numpy as np
 
 from ...errors import ScenarioError
 from ...scenarios.io import set_path
-from ...scenarios.schema import CONTROLLER_NAMES, Scenario, from_dict, to_dict
+from ...scenarios.scenario import Scenario
+from ...scenarios.schema import CONTROLLER_NAMES, from_dict, to_dict
 
 
 @dataclass(frozen=True)

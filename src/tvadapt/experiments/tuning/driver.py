@@ -216,7 +216,8 @@ def tune_controller(space: Space, objective: str, budget: int, out, evaluator, s
 
 def write_best(path: Path, data: dict, space: Space, objective: str, outcome: TuneOutcome) -> None:
     from ...scenarios.io import dumps
-    from ...scenarios.schema import Scenario, from_dict
+    from ...scenarios.scenario import Scenario
+    from ...scenarios.schema import from_dict
 
     d = dict(data)
     d["controller"] = space.controller

@@ -36,7 +36,8 @@ from dataclasses import dataclass
 
 from ...controllers.registry import build_design, control_period, effective_gains
 from ...errors import ScenarioError
-from ...scenarios.schema import Gains, Scenario
+from ...scenarios.scenario import Scenario
+from ...scenarios.schema import Gains
 
 KV_FACTOR = 10.0
 LAMBDA_FACTOR = 5.0
