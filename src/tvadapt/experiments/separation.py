@@ -23,6 +23,7 @@ from pathlib import Path
 
 from ..errors import ScenarioError
 from ..files import write_text_atomic
+from ..output.mpl import missing, pyplot
 from ..paths import inside
 
 TAYLOR = "taylor-adaptive"
@@ -140,13 +141,9 @@ def _summary(rows, names, budget, wins, figures) -> str:
 
 
 def _figure(rows, names, folder: Path, log) -> list[str]:
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        log.write("tvadapt separation: figures not drawn: matplotlib is not installed (pip install 'tvadapt[plot]')\n")
+    if missing(log, "separation", "figures not drawn"):
         return []
+    plt = pyplot()
     import numpy as np
 
     from ..files import write_atomic

@@ -24,12 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-try:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    from matplotlib.ticker import LogLocator
-except ImportError as exc:  # pragma: no cover - matplotlib is the optional "plot" extra
-    raise ImportError("tvadapt.output.figures needs matplotlib: pip install 'tvadapt[plot]'") from exc
+from .mpl import require
+
+require("tvadapt.output.figures")
+from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402 - after the guard
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.ticker import LogLocator  # noqa: E402
 
 __all__ = ["CONTROLLER_COLOURS", "DPI", "controller_colour", "figure_comparison", "figure_computed_I_d",
            "figure_controller_bars", "figure_estimates", "figure_parameters", "figure_states", "figure_torque",

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..files import write_atomic
 from ..paths import inside
+from .mpl import missing
 
 # the figures of merit a sweep is usually chosen on (per controlled joint), smaller is better
 BEST = ("peak_error_settled", "rms_error_settled", "torque_variation_per_s", "peak_torque")
@@ -100,15 +101,13 @@ def _save(fig, path: Path) -> None:
 
 
 def figures(frame, spec, fig_dir: Path, log) -> list[str]:
-    try:
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.colors import LogNorm, Normalize
-        from matplotlib.figure import Figure
-
-        from .figures import controller_colour
-    except ImportError:
-        log.write("tvadapt sweep: figures skipped: matplotlib is not installed (pip install 'tvadapt[plot]')\n")
+    if missing(log, "sweep"):
         return []
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.colors import LogNorm, Normalize
+    from matplotlib.figure import Figure
+
+    from .figures import controller_colour
     if not spec.keys or not len(frame):
         return []
     fig_dir.mkdir(parents=True, exist_ok=True)

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ...files import write_atomic, write_text_atomic
+from ...output.mpl import missing
 from ...paths import inside
 from .design import RULES, VARIANTS, label
 
@@ -151,10 +152,7 @@ def _rect(j, i, colour, hatch=None):
 
 def draw_maps(tables, entries, variants, fig_dir: Path, log) -> list[str]:
     """Draw every map into ``fig_dir``; return the file names."""
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        log.write("tvadapt study: maps skipped: matplotlib is not installed (pip install 'tvadapt[plot]')\n")
+    if missing(log, "study", "maps skipped"):
         return []
     from matplotlib import colormaps
     made = []

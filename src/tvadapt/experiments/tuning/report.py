@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...output.mpl import missing, pyplot
 from ...paths import inside
 from .objective import PENALTY
 
@@ -56,13 +57,9 @@ def single_summary(outcome, space, column: str, figures: list[str]) -> str:
 
 
 def single_figures(outcome, space, column: str, folder: Path, log) -> list[str]:
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        log.write("tvadapt tune: figures not drawn: matplotlib is not installed (pip install 'tvadapt[plot]')\n")
+    if missing(log, "tune", "figures not drawn"):
         return []
+    plt = pyplot()
     from ...files import write_atomic
     folder.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -120,13 +117,9 @@ def compare_summary(results: dict, scenario_name: str, column: str, objective: s
 
 
 def compare_figures(results: dict, column: str, folder: Path, log) -> list[str]:
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        log.write("tvadapt tune: figures not drawn: matplotlib is not installed (pip install 'tvadapt[plot]')\n")
+    if missing(log, "tune", "figures not drawn"):
         return []
+    plt = pyplot()
     from ...files import write_atomic
     folder.mkdir(parents=True, exist_ok=True)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
