@@ -236,7 +236,7 @@ def twenty_seconds_against_the_independent_loop(repeat: int = 10):
     best = interleaved({"tvadapt": lambda: tvadapt.simulate(sc), "independent": lambda: independent_loop.run(sc.loop.duration)},
                        repeat)
     # tvadapt's compiled loop alone: the call simulate makes, on the same arrays
-    from tvadapt.controllers.registry import build_design
+    from tvadapt.controllers.build import build_design
     from tvadapt.engine.pack import design_arrays, flat_design, flat_state, log_arrays, loop_arrays
     from tvadapt.scenarios.plant import Plant
     plant = Plant.from_spec(sc.plant_spec)

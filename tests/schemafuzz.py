@@ -65,7 +65,7 @@ def check(name: str, data: dict, path, value, allow_diverged: bool) -> str | Non
 
 
 def short_run(sc, allow_diverged: bool) -> str | None:
-    from tvadapt.controllers.registry import control_period
+    from tvadapt.controllers.build import control_period
     Tc = control_period(sc)
     short = dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=min(sc.loop.duration, 2 * Tc)))
     try:

@@ -37,6 +37,7 @@ ONLY = {"figures": {"base", "figures"}}
 ALLOWED_UP = {
     # a scenario is valid only if each controller it names can be designed on its plant: validation asks the controllers
     ("tvadapt.scenarios.validate", "tvadapt.controllers.registry"),
+    ("tvadapt.scenarios.validate", "tvadapt.controllers.build"),
     ("tvadapt.scenarios.validate", "tvadapt.controllers.lyapunov"),
 }
 # module-level cycles left inside one package, each with its reason (the same rule: the list only shrinks)

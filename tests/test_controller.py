@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import tvadapt
+from tvadapt.controllers.build import build_design
 from tvadapt.controllers.design import ControllerState
-from tvadapt.controllers.registry import build_design
 from tvadapt.equations.law import design_regressor
 from tvadapt.equations.projection import smooth_projection
 from tvadapt.equations.taylor import basis

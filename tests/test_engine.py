@@ -41,7 +41,7 @@ def test_compiled_equals_uncompiled_bitwise(name, controller):
     from tvadapt.scenarios.validate import NEEDS_OWN_GAINS
     if controller in NEEDS_OWN_GAINS:
         try:
-            from tvadapt.controllers.registry import build_design
+            from tvadapt.controllers.build import build_design
             build_design(sc, controller)
         except ScenarioError as exc:  # a scenario need not carry this controller's gains (validate.NEEDS_OWN_GAINS)
             pytest.skip(str(exc))
@@ -222,7 +222,7 @@ def test_flat_design_rebuilds_the_design_arrays_exactly(name):
     """The real-time step's flat buffers (engine.pack.flat_design) give back every DesignArrays field,
     value, dtype and shape, through kernel.design_view (run here by Python), and the state views share
     the state buffer (so Controller.state reads what the compiled step writes)."""
-    from tvadapt.controllers.registry import build_design
+    from tvadapt.controllers.build import build_design
     from tvadapt.engine import kernel
     from tvadapt.engine.pack import design_arrays, flat_design, flat_state
     sc = tvadapt.scenario(name)

@@ -120,7 +120,7 @@ def test_one_compiled_kernel_serves_every_model():
 
 
 def test_the_engine_refuses_arrays_of_another_models_shapes():
-    from tvadapt.controllers.registry import build_design
+    from tvadapt.controllers.build import build_design
     from tvadapt.engine.build import engine_for
     from tvadapt.engine.pack import design_arrays
     sc = tvadapt.scenario("paper-two-link")  # link 1 designed on the single-link model

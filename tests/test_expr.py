@@ -233,7 +233,7 @@ def test_expression_scenario_equals_the_sines_scenario():
     sx = with_settings(sc, {"plant.parameters.I": "3 + 1.5*sin(4*pi*t)", "plant.disturbance": ["120*sin(3*pi*t)"],
                             "control.desired": ["0.5*sin(pi*t)"]})
     assert loads(tvadapt.scenarios.dumps(sx)) == sx
-    from tvadapt.controllers.registry import build_design
+    from tvadapt.controllers.build import build_design
     for c in ("taylor-adaptive", "robust"):
         a, b = build_design(sc, c), build_design(sx, c)
         for k in ("c_phi", "c_d", "dphi", "ddphi", "dd"):

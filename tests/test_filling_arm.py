@@ -65,7 +65,7 @@ def test_gains_follow_the_stated_rule(sc):
 
 
 def test_taylor_design_expands_only_the_payload(sc):
-    from tvadapt.controllers.registry import build_design
+    from tvadapt.controllers.build import build_design
     D = build_design(sc, "taylor-adaptive")
     assert [n for n in D.theta_names if n.startswith("k1")] == ["k1[m_p]"]
     # c_2 of m_p from its ramps: (10/sqrt 3) * 3 kg / (2 s)^2, the pouring ramp

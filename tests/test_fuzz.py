@@ -142,7 +142,7 @@ def scenario_files(draw):
 
 def check_result(sc):
     """Run a shortened copy; a finite record unless the status says otherwise, JSON-clean metrics."""
-    from tvadapt.controllers.registry import control_period
+    from tvadapt.controllers.build import control_period
     Tc = control_period(sc)
     short = with_settings(sc, {"loop.duration": 25 * Tc, "loop.settle_time": 0.0})
     r = tvadapt.simulate(short, progress=False)
@@ -214,7 +214,7 @@ SCHEMA_BASES = ("paper-single-link", "paper-two-link", "filling-arm")  # filling
 
 
 def _model_names(name):
-    from tvadapt.controllers.registry import coefficient_names
+    from tvadapt.controllers.build import coefficient_names
     from tvadapt.models import get_model
     sc = tvadapt.scenario(name)
     design = get_model(sc.control.design_model or sc.plant_spec.model)

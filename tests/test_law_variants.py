@@ -22,8 +22,8 @@ from scipy.linalg import expm
 import tvadapt
 from conftest import shortened
 from test_controller import random_theta_in_set, single_link, two_link_same_model
+from tvadapt.controllers.build import build_design
 from tvadapt.controllers.design import ControllerState
-from tvadapt.controllers.registry import build_design
 from tvadapt.errors import ScenarioError
 from tvadapt.scenarios.io import with_settings
 from tvadapt.simulation.step import step

@@ -197,7 +197,7 @@ def test_the_mujoco_loop_is_the_builtin_loop_stage_for_stage(monkeypatch):
     divergence checks, stage for stage. Exact equality, not a tolerance: both run the kernel's own stage functions
     (engine="python" on both sides; compiled and uncompiled are bitwise equal, tests/test_engine.py)."""
     import tvadapt.simulation.mujoco as mp
-    from tvadapt.controllers.registry import build_design
+    from tvadapt.controllers.build import build_design
     from tvadapt.engine import kernel
     from tvadapt.engine.build import engine_for
     from tvadapt.engine.pack import loop_arrays

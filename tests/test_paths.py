@@ -207,7 +207,8 @@ def test_component_accepts(good):
 
 
 def test_every_builtin_name_and_controller_is_a_component():
-    from tvadapt.scenarios import CONTROLLER_NAMES, builtin_names
+    from tvadapt.controllers.registry import CONTROLLER_NAMES
+    from tvadapt.scenarios import builtin_names
     for n in list(builtin_names()) + list(CONTROLLER_NAMES):
         assert component_problem(n) is None
 

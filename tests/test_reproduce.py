@@ -6,8 +6,8 @@ import json
 
 import pytest
 
+from tvadapt.controllers.registry import CONTROLLER_NAMES
 from tvadapt.experiments.reproduce import reproduce
-from tvadapt.scenarios import CONTROLLER_NAMES
 
 
 @pytest.fixture(scope="module")

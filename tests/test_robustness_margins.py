@@ -97,7 +97,7 @@ def test_scaled_gains_are_the_stated_retuning():
     assert scaled_gains(sc, "slotine-li-bias-rate", 0.5)["controllers.slotine-li-bias-rate.gamma.d1"] == pytest.approx([14400.0, 1.92e5])
     assert scaled_gains(sc, "pd-ff", 1.0) == {}
     # a scaled scenario is valid and the factory sees the new gains
-    from tvadapt.controllers.registry import effective_gains
+    from tvadapt.controllers.build import effective_gains
     g = effective_gains(with_settings(sc, s), "taylor-adaptive")
     assert list(g.Kv) == [360.0] and list(g.gamma["d1"]) == pytest.approx([14400.0, 1.92e8])
 

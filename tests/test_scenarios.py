@@ -154,7 +154,7 @@ def test_validate_only_designs_the_controllers_named():
 def _coefficient_cases():
     import tomllib
 
-    from tvadapt.controllers.registry import coefficient_names
+    from tvadapt.controllers.build import coefficient_names
     from tvadapt.models import get_model
     for name in builtin_names():
         sc = tvadapt.scenario(name)

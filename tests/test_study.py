@@ -156,7 +156,7 @@ def test_designs_set_every_list_to_its_order():
                 if r > 0:
                     assert len(d[f"control.gains.gamma.d{a + 1}"]) == r == len(d[f"control.gains.sets.d{a + 1}"]["centre"])
             # and the factory accepts the design (one-line errors otherwise)
-            from tvadapt.controllers.registry import build_design
+            from tvadapt.controllers.build import build_design
             from tvadapt.scenarios.io import with_settings
             D = build_design(with_settings(sc, d), "taylor-adaptive")
             assert D.order_d == r and int(D.order_phi.max()) == p

@@ -225,7 +225,7 @@ def test_separation_reports_the_ratio_of_the_equally_tuned_bests(tmp_path):
 def test_sep_two_link_delay_is_paper_two_link_with_one_sample_of_delay():
     """Issue 6's delay target is stated on paper-two-link with loop.delay = 1: the separation case is that
     scenario (the same plant, loop and trajectory, and every controller's effective gains the same)."""
-    from tvadapt.controllers.registry import effective_gains
+    from tvadapt.controllers.build import effective_gains
     pa = with_settings(tvadapt.scenario("paper-two-link"), {"loop.delay": 1})
     pb = tvadapt.scenario("sep-two-link-delay")
     a, b = to_dict(pa), to_dict(pb)

@@ -11,11 +11,12 @@ The public API::
 """
 
 from ._version import __version__
+from .controllers.registry import CONTROLLER_NAMES
 from .errors import ScenarioError
 from .experiments.sweep import sweep  # noqa: E402 - after simulate: the function shadows the subpackage's name on purpose
 from .experiments.tuning import tune  # the package is tvadapt.experiments.tuning, so the function shadows nothing
 from .output.report import report  # noqa: E402 - the function shadows the subpackage's name, as sweep does
-from .scenarios import CONTROLLER_NAMES, Scenario, builtin_names, scenario
+from .scenarios import Scenario, builtin_names, scenario
 from .simulation.loop import simulate
 from .simulation.realtime import Controller, make_controller
 

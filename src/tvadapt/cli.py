@@ -8,8 +8,8 @@ import sys
 import traceback
 from pathlib import Path
 
+from .controllers.registry import CONTROLLER_NAMES
 from .errors import ScenarioError
-from .scenarios.schema import CONTROLLER_NAMES
 
 
 class _Parser(argparse.ArgumentParser):
@@ -157,13 +157,14 @@ def _dispatch(args) -> int:
             print(f"  {what}: {sec:.1f} s")
         return 0
     if args.command == "list":
-        from .scenarios import CONTROLLER_NAMES, builtin_names, scenario
+        from .controllers.registry import CONTROLLER_NAMES, family
+        from .scenarios import builtin_names, scenario
         print("scenarios:")
         for n in builtin_names():
             print(f"  {n:<24} {scenario(n).description}")
         print("controllers:")
         for c in CONTROLLER_NAMES:
-            print(f"  {c}")
+            print(f"  {c:<24} {family(c).summary}")
         return 0
     if args.command == "scenario":
         from .scenarios import builtin_text

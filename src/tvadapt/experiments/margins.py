@@ -77,7 +77,7 @@ def check_max_delay(max_delay) -> int:
 
 def scaled_gains(sc, controller: str, factor: float) -> dict:
     """``[controllers.NAME]`` settings re-tuning ``controller``'s design for ``omega_0 -> factor omega_0``."""
-    from ..controllers.registry import effective_gains
+    from ..controllers.build import effective_gains
     if factor == 1.0:
         return {}
     g = effective_gains(sc, controller)

@@ -13,9 +13,9 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from ..controllers.registry import CONTROLLER_NAMES
 from ..files import write_text_atomic
 from ..paths import check_out, component, inside
-from ..scenarios import CONTROLLER_NAMES
 from ..scenarios import scenario as load_scenario
 from ..scenarios.io import with_settings
 from ..simulation.loop import simulate

@@ -23,10 +23,10 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from ..controllers.registry import CONTROLLER_NAMES
 from ..errors import ScenarioError
 from ..files import write_text_atomic
 from ..paths import check_out, component, inside
-from ..scenarios import CONTROLLER_NAMES
 from ..scenarios import scenario as load_scenario
 from ..scenarios.io import with_settings
 from ..scenarios.schema import Loop, Signal, to_dict
@@ -123,7 +123,7 @@ def envelope(sc) -> dict:
     names = {f.name for f in dataclasses.fields(Loop)}
     if not {"position_limit", "velocity_limit"} <= names:
         return {}
-    from ..controllers.registry import build_design
+    from ..controllers.build import build_design
     D = build_design(sc)
     H = sc.loop.duration
     n = sc.plant.n

@@ -49,7 +49,7 @@ CASES = (
 
 
 def controllers() -> list[str]:
-    from ..scenarios.schema import CONTROLLER_NAMES
+    from ..controllers.registry import CONTROLLER_NAMES
     return [TAYLOR] + [c for c in ABLATIONS if c in CONTROLLER_NAMES]
 
 

@@ -9,7 +9,6 @@ from ..errors import ScenarioError
 from .for_model import gains_by_rule, scenario_for
 from .io import dumps, load, loads
 from .scenario import Scenario
-from .schema import CONTROLLER_NAMES
 
 
 def builtin_names() -> list[str]:
@@ -41,5 +40,5 @@ def scenario(name_or_path) -> Scenario:
     return loads(builtin_text(s), s)  # raises with the list of names
 
 
-__all__ = ["Scenario", "CONTROLLER_NAMES", "scenario", "builtin_names", "builtin_text", "load", "loads", "dumps",
+__all__ = ["Scenario", "scenario", "builtin_names", "builtin_text", "load", "loads", "dumps",
            "scenario_for", "gains_by_rule"]

@@ -15,8 +15,6 @@ from dataclasses import dataclass, field
 
 from ..errors import ScenarioError
 
-CONTROLLER_NAMES = ("taylor-adaptive", "robust", "slotine-li", "slotine-li-bias", "pd-ff", "slotine-li-bias-rate")
-
 PROBABILITY, PROBABILITY_BELOW_1 = "must be a probability per sample, 0 <= p <= 1", "must be a probability per sample, 0 <= p < 1"
 BIG = 1e12  # the bound of a physical value without a narrower one (SI units): far beyond any arm, far below overflow
 

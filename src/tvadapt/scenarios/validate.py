@@ -6,10 +6,10 @@ import warnings
 
 import numpy as np
 
+from ..controllers.registry import CONTROLLER_NAMES
 from ..errors import ScenarioError
 from ..models import MODELS, get_model
 from .scenario import Scenario
-from .schema import CONTROLLER_NAMES
 
 
 def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None = None) -> None:
@@ -17,7 +17,7 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
 
     ``only``: design just these controllers (a sweep's run, which runs one), not every controller the
     scenario can run; everything else is checked the same."""
-    from ..controllers.registry import build_design
+    from ..controllers.build import build_design
     from ..engine.faults import check_faults
     from ..paths import component
     from .plant import Plant
@@ -109,7 +109,7 @@ MAX_SAMPLES = 50_000_000  # a run's record is a few float64 arrays of this lengt
 
 
 def _check_run_length(sc: Scenario) -> None:
-    from ..controllers.registry import control_period
+    from ..controllers.build import control_period
     L = sc.loop
     Tc = control_period(sc)
     if L.duration < Tc:

@@ -7,8 +7,8 @@ import time
 
 import numpy as np
 
+from ..controllers.build import build_design
 from ..controllers.lyapunov import lyapunov_function
-from ..controllers.registry import build_design
 from ..engine import kernel
 from ..engine.pack import design_arrays, log_arrays, loop_arrays
 from ..errors import ScenarioError

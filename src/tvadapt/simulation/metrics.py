@@ -62,7 +62,7 @@ def estimate_excursion(result) -> dict:
     the drift the projection stops. Only entries that adapt and have a set (not the bias-rate's
     unbounded rate l1, not the fixed estimates of robust and pd-ff); ``{}`` when there are none.
     """
-    from ..controllers.registry import WIDE
+    from ..controllers.build import WIDE
     D = result.design
     out = {}
     for g, name in enumerate(D.group_names):

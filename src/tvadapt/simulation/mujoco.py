@@ -48,8 +48,8 @@ import time
 import numpy as np
 
 from ..assets import asset_path
+from ..controllers.build import build_design
 from ..controllers.lyapunov import lyapunov_function
-from ..controllers.registry import build_design
 from ..errors import ScenarioError
 from ..models.reduction import design_view
 from ..scenarios.plant import Plant

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..controllers.build import build_design
 from ..controllers.design import ControllerState, init_state
-from ..controllers.registry import build_design
 from ..scenarios import scenario as load_scenario
 from .step import step
 

@@ -117,7 +117,7 @@ class Result:
     @classmethod
     def from_dataset(cls, ds) -> Result:
         """The Result of a (verified) result file: the design is rebuilt from the stored scenario."""
-        from ..controllers.registry import build_design
+        from ..controllers.build import build_design
         from ..scenarios.io import loads
 
         sc = loads(ds.attrs["scenario_toml"], "stored scenario")

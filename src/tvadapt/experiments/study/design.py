@@ -160,7 +160,7 @@ def base_scenario(v: Variant, settings=()):
 
 def points(v: Variant, sc, axes: Axes) -> tuple[list[dict], list[dict]]:
     """(designs, no_designs): one settings dict per (T, p, r) the rule can design, and the (T, p, r, why) it cannot."""
-    from ...controllers.registry import control_period, effective_gains
+    from ...controllers.build import control_period, effective_gains
     from ...models import get_model
     from ...scenarios.signals import SineBank
 

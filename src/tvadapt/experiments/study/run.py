@@ -124,7 +124,7 @@ def _plain(v):
 
 
 def _variant_json(v, sc, axes) -> dict:
-    from ...controllers.registry import control_period
+    from ...controllers.build import control_period
     T, p, r = variant_axes(v, axes)
     return {"scenario": v.scenario, "settings": v.settings, "parameter": v.param, "w0": v.w0, "inertia": v.inertia,
             "Ts": control_period(sc), "duration": sc.loop.duration, "settle_time": sc.loop.settle_time,

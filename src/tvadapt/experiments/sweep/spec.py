@@ -25,10 +25,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...controllers.registry import CONTROLLER_NAMES
 from ...errors import ScenarioError
 from ...scenarios.io import set_path
 from ...scenarios.scenario import Scenario
-from ...scenarios.schema import CONTROLLER_NAMES, from_dict, to_dict
+from ...scenarios.schema import from_dict, to_dict
 
 
 @dataclass(frozen=True)
@@ -277,7 +278,7 @@ def check_values(spec: SweepSpec) -> None:
             sc = with_settings(base, value if key is None else {key: value})
             for c in spec.controllers:
                 if c is not None:
-                    from ...controllers.registry import build_design
+                    from ...controllers.build import build_design
                     build_design(sc, c, sc.plant)
         except ScenarioError as exc:
             msg = str(exc)

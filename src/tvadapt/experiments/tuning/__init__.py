@@ -19,7 +19,7 @@ DEFAULT_OBJECTIVE = "peak_error_settled[0]"
 
 def controllers_of(spec) -> list[str]:
     """``"all"``, a name, ``"a,b"`` or a list -> the controller names (checked)."""
-    from ...scenarios.schema import CONTROLLER_NAMES
+    from ...controllers.registry import CONTROLLER_NAMES
     if isinstance(spec, str):
         spec = [spec]
     names = [c.strip() for item in spec for c in str(item).split(",") if c.strip()]

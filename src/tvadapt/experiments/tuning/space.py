@@ -34,7 +34,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-from ...controllers.registry import build_design, control_period, effective_gains
+from ...controllers.build import build_design, control_period, effective_gains
 from ...errors import ScenarioError
 from ...scenarios.scenario import Scenario
 from ...scenarios.schema import Gains
