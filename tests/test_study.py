@@ -212,9 +212,9 @@ def test_tiny_study_end_to_end(tmp_path):
     done = [e for e in man["sweeps"] if e["status"] == "done"]
     assert [e["name"] for e in done][0] == "single-link__recentre"
     assert done[0]["runs"] == 4 and done[0]["statuses"] == {"ok": 4}
-    from tvadapt.controllers.design import RESETS
+    from tvadapt.engine.pack import Reset
     smooth = next(e for e in man["sweeps"] if e["rule"] == "smooth")
-    assert smooth["status"] == ("done" if "smooth" in RESETS else "skipped")
+    assert smooth["status"] == ("done" if "smooth" in tuple(Reset) else "skipped")
     for f in ("study.json", "summary.md", "single-link__recentre/sweep.json", "single-link__recentre/runs.csv"):
         assert (out / f).is_file(), f
     assert json.loads((out / "study.json").read_text())["maps"] == man["maps"]

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from ..engine.pack import Reset
 from ..equations.projection import projection_function
 from ..equations.taylor import residue_bound, residue_rate_bound
 from ..errors import ScenarioError
@@ -15,7 +16,7 @@ from ..scenarios.plant import Plant
 from ..scenarios.scenario import Scenario
 from ..scenarios.schema import Gains, from_dict, merge, to_dict
 from ..scenarios.signals import SineBank
-from .design import RESETS, Design
+from .design import Design
 from .registry import family
 
 MAX_INTERVAL = 50_000_000  # samples in an interval T: the longest run's (scenarios.validate.MAX_SAMPLES)
@@ -167,8 +168,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
 
     # --- interval and residue bounds (5), (7), (9) --------------------------------------
     if fam.intervals:
-        if g.reset not in RESETS:
-            raise ScenarioError(f"{wk('reset')}: must be one of {', '.join(RESETS)}, got {g.reset!r}")
+        reset = Reset.parse(g.reset, wk("reset"))
         ratio = g.interval / Ts
         k = round(ratio)
         if k < 1 or abs(ratio - k) > 1e-6 * max(1.0, ratio):
@@ -178,7 +178,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         interval_samples = int(k)
         T = k * Ts
     else:
-        interval_samples, T = 0, math.inf
+        interval_samples, T, reset = 0, math.inf, Reset.parse(g.reset, wk("reset"))
     if isinstance(g.lookahead, bool) or g.lookahead < 0:
         raise ScenarioError(f"{wk('lookahead')}: must be an integer >= 0 (samples), got {g.lookahead!r}")
     c_phi = np.zeros(m)
@@ -232,7 +232,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
 
     return Design(
         name=name, model=model, joints=joints, open_loop=open_loop, desired=SineBank(c.desired),
-        Kv=Kv, lam=lam, Ts=Ts, interval_samples=interval_samples, reset=g.reset,
+        Kv=Kv, lam=lam, Ts=Ts, interval_samples=interval_samples, reset=reset,
         coef_param=np.asarray(coef_param, np.int64), coef_order=np.asarray(coef_order, np.int64),
         fric_col=fric_col, friction_sign=g.friction_sign,
         dist_joint=np.asarray(dist_joint, np.int64), dist_order=np.asarray(dist_order, np.int64),

@@ -21,10 +21,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..engine.pack import Reset
 from ..models import MechanicalModel
 from ..scenarios.signals import SineBank
-
-RESETS = ("recentre", "hold", "restart", "smooth")
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,7 +37,7 @@ class Design:
     lam: np.ndarray
     Ts: float
     interval_samples: int  # 0: never reset
-    reset: str
+    reset: Reset  # the boundary rule (a Reset is its name, a str)
     coef_param: np.ndarray  # int, per Taylor entry: parameter index j
     coef_order: np.ndarray  # int, per Taylor entry: order i
     fric_col: np.ndarray  # int, friction columns estimated/used

@@ -27,12 +27,12 @@ from ..models.base import friction_regressor_into
 from ..models.reduction import reduced_link1
 from .borrow import borrowed, borrowed_fields, keep_alive, matrix_view
 from .fnptr import DM_INERTIA, DM_MASS, DM_REGRESSOR, LAW, PM_CORIOLIS, PM_GRAVITY, PM_MASS, call3, call4, call5, call_law
-from .pack import FLAT_HEADER, DesignArrays, RealtimeState
+from .pack import FLAT_HEADER, DesignArrays, RealtimeState, Reset
 
 # status codes of run_loop
 OK, NONFINITE_TORQUE, NONFINITE_STATE, POSITION_LIMIT, VELOCITY_LIMIT = 0, 1, 2, 3, 4
 # reset codes (Design.reset)
-RECENTRE, HOLD, RESTART, SMOOTH = 0, 1, 2, 3
+RECENTRE, HOLD, RESTART, SMOOTH = Reset.RECENTRE.code, Reset.HOLD.code, Reset.RESTART.code, Reset.SMOOTH.code
 # (*) numba types a constant argument as a literal and compiles the callee for it: a heavy function called once
 # with a constant and once with a variable compiles twice (seconds each), so such arguments are computed
 

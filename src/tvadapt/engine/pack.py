@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import dataclasses
 import weakref
+from enum import StrEnum
 from typing import NamedTuple
 
 import numpy as np
 
+from ..errors import ScenarioError
 from ..models.reduction import view_mode
 from .faults import fault_tables
 from .sensing import lowpass_coefficient
@@ -129,7 +131,31 @@ class RealtimeState(NamedTuple):
 
 
 
-RESET_CODES = {"recentre": 0, "hold": 1, "restart": 2, "smooth": 3}
+class Reset(StrEnum):
+    """The rule for the estimates at an interval boundary (docs/method.md (S1)-(S4)): the one list of them.
+
+    A member is its scenario name (``control.gains.reset``, a string); :attr:`code` is the integer the kernel
+    compares ``DesignArrays.reset`` with (``engine.kernel.RECENTRE``, ... are these codes)."""
+
+    RECENTRE = "recentre"
+    HOLD = "hold"
+    RESTART = "restart"
+    SMOOTH = "smooth"
+
+    @property
+    def code(self) -> int:
+        return _RESET_CODES[self]
+
+    @classmethod
+    def parse(cls, name, where: str = "reset") -> Reset:
+        """The member named ``name``; any other value is a one-line ScenarioError naming ``where`` and the rules."""
+        try:
+            return cls(name)
+        except ValueError:
+            raise ScenarioError(f"{where}: must be one of {', '.join(cls)}, got {name!r}") from None
+
+
+_RESET_CODES = {Reset.RECENTRE: 0, Reset.HOLD: 1, Reset.RESTART: 2, Reset.SMOOTH: 3}
 _DESIGN_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -150,7 +176,7 @@ def design_arrays(D) -> DesignArrays:
     A = DesignArrays(
         joints=_i(D.joints), open_loop=_f(D.open_loop), Kv=_f(D.Kv), lam=_f(D.lam), Ts=float(D.Ts),
         interval_samples=int(D.interval_samples), interval=float(D.interval) if D.interval_samples else 0.0,
-        reset=RESET_CODES[D.reset] if D.reset in RESET_CODES else 0,
+        reset=Reset.parse(D.reset, "Design.reset").code,
         coef_param=_i(D.coef_param), coef_order=_i(D.coef_order), fric_col=_i(D.fric_col),
         friction_sign_dqr=D.friction_sign == "dqr", dist_joint=_i(D.dist_joint), dist_order=_i(D.dist_order),
         theta0=_f(D.theta0), gamma=_f(D.gamma), gamma_safe=_f(D.gamma_safe), centre=_f(D.centre),

@@ -14,10 +14,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ...engine.pack import Reset
 from ...errors import ScenarioError
 from .gains import NoDesign, disturbance_gains, parameter_gains, regressor_moments
 
-RULES = ("recentre", "hold", "restart", "smooth")
+RULES = tuple(r.value for r in Reset)  # every boundary rule, by its name
 
 
 @dataclass(frozen=True)

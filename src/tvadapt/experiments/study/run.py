@@ -25,8 +25,8 @@ MANIFEST = "study.json"
 
 
 def available_rules() -> tuple[str, ...]:
-    from ...controllers.design import RESETS
-    return tuple(RESETS)
+    from ...engine.pack import Reset
+    return tuple(r.value for r in Reset)
 
 
 def study(out="out/study", only=None, workers: int | None = None, settings=(), axes: Axes | None = None,
