@@ -103,7 +103,9 @@ def schema_keys(base: dict, model_names: dict):
     ``[controllers.NAME]``: every controller's table, and each key of Gains under one of them in
     turn. A Signal or a ProjectionSet is a key itself (a number, an expression or a table) and a table of keys.
     """
+    from tvadapt.controllers.registry import CONTROLLER_NAMES
     from tvadapt.scenarios import schema
+    from tvadapt.scenarios.scenario import Scenario
     out = []
     turn = [0]
 
@@ -118,8 +120,8 @@ def schema_keys(base: dict, model_names: dict):
         owner = f"{cls.__name__}.{f.name}"
         path = prefix + (key,)
         origin, args = typing.get_origin(tp), typing.get_args(tp)
-        if f.name == "controllers":  # raw tables, read as Gains: each controller's table, and each key of
-            names = schema.CONTROLLER_NAMES  # Gains in one of them (in turn: every controller gets some)
+        if f.name == "controllers":  # GainsOverride tables, read as Gains: each controller's table, and each key of
+            names = CONTROLLER_NAMES  # Gains in one of them (in turn: every controller gets some)
             for c in names:
                 out.append((path + (c,), dict, owner))
                 out.append((path + (c, "zz"), float, owner))
@@ -144,7 +146,7 @@ def schema_keys(base: dict, model_names: dict):
             out.append((path + (0,), args[0], owner))
             walk(args[0], path + (0,))
 
-    walk(schema.Scenario, ())
+    walk(Scenario, ())
     return out
 
 

@@ -246,9 +246,10 @@ SCHEMA_COUNTS = {}
 def test_schema_fuzz_covers_every_field_of_the_schema():
     """A key added to the schema is fuzzed without anyone writing a case: every Class.field is reached."""
     from tvadapt.scenarios import schema
+    from tvadapt.scenarios.scenario import Scenario
     reached = {owner for (_b, _p, _k, owner) in schema_classes()}
     every = set()
-    todo, seen = [schema.Scenario], set()
+    todo, seen = [Scenario], set()
     while todo:
         cls = todo.pop()
         if cls in seen:
@@ -260,6 +261,9 @@ def test_schema_fuzz_covers_every_field_of_the_schema():
             todo += [a for a in (tp, *__import__("typing").get_args(tp), *[x for a in __import__("typing").get_args(tp)
                                                                             for x in __import__("typing").get_args(a)])
                      if __import__("dataclasses").is_dataclass(a)]
+    # a [controllers.NAME] table is read as a Gains table (GainsOverride.gains, its keys GainsOverride.keys): fuzzed as Gains
+    every -= {"GainsOverride.gains", "GainsOverride.keys"}
+    assert "Gains.Kv" in every
     missing = every - reached
     assert not missing, f"schema fields the fuzz never reaches: {sorted(missing)}"
     assert len(every) >= 60

@@ -176,7 +176,7 @@ def test_bias_rate_differs_from_taylor_r2_at_T_Ts_by_exactly_half_the_rate_incre
     sc = single_link()
     Db = build_design(sc, "slotine-li-bias-rate")
     Ts = Db.Ts
-    g1 = float(sc.controllers["slotine-li-bias-rate"]["gamma"]["d1"][1])
+    g1 = float(sc.controllers["slotine-li-bias-rate"].gains.gamma["d1"][1])
     Dt = build_design(with_settings(sc, {"control.gains.order": {"I": 1}, "control.gains.robust": "off",
                                          "control.gains.gamma.d1": [57600.0, 2 * g1 / Ts],
                                          "control.gains.sets.d1": {"centre": [0.0, 0.0], "half_width": [250.0, 1e9]}}))

@@ -138,10 +138,10 @@ def test_validate_only_designs_the_controllers_named():
     from tvadapt.scenarios.schema import from_dict, to_dict
     from tvadapt.scenarios.validate import validate
     d = to_dict(tvadapt.scenario("paper-two-link"))
-    d["controllers"]["robust"]["Kv"] = [-1.0]
+    d["controllers"]["robust"]["Kv"] = [500.0, 50.0, 5.0]  # a valid table (typed when read), three gains for one joint
     sc = from_dict(Scenario, d, "scenario")
     validate(sc, only=(sc.controller,))
-    with pytest.raises(ScenarioError, match=r"^scenario: controllers\.robust\.Kv\[0\]: must be > 0"):
+    with pytest.raises(ScenarioError, match=r"^scenario: controllers\.robust\.Kv: needs 1 value\(s\), one per controlled joint"):
         validate(sc)
     with pytest.raises(ScenarioError, match=r"^scenario: controllers\.robust\.Kv"):
         validate(sc, only=("robust",))
@@ -208,3 +208,24 @@ def test_the_issue_cases_of_coefficient_tables():
     ]:
         with pytest.raises(ScenarioError, match="^f.toml: " + __import__("re").escape(msg)):
             loads(text.replace(*edit), "f.toml")
+
+
+def test_per_controller_overrides_are_typed_when_read():
+    """[controllers.NAME] is a GainsOverride: its keys are checked as [control.gains]'s are, when the file is read
+    (not when that controller is designed), it holds typed values, and it is written back as it was given."""
+    from tvadapt.scenarios.io import dumps, loads, with_settings
+    from tvadapt.scenarios.schema import Gains, GainsOverride
+    sc = tvadapt.scenario("paper-two-link")
+    own = sc.controllers["slotine-li-bias-rate"]
+    assert isinstance(own, GainsOverride) and isinstance(own.gains, Gains)
+    assert set(own.keys) == set(own.table()) and "gamma" in own and "Kv" not in own
+    assert all(isinstance(x, float) for x in own.gains.gamma["d1"])
+    assert loads(dumps(sc), "again").controllers == sc.controllers
+    for key, value, message in [
+        ("controllers.robust.Kv", "x", r"controllers\.robust\.Kv: must be a list, got str"),
+        ("controllers.robust.Kvv", [1.0], r"controllers\.robust: unknown key 'Kvv' \(did you mean 'Kv'\?\)"),
+        ("controllers.robust.eps", 1.5, r"controllers\.robust\.eps: must satisfy 0 < eps < 1"),
+        ("controllers.robust", 3.0, r"controllers\.robust: must be a table, got float"),
+    ]:
+        with pytest.raises(ScenarioError, match=message):
+            with_settings(sc, {key: value})

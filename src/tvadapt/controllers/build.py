@@ -14,7 +14,7 @@ from ..errors import ScenarioError
 from ..models import get_model
 from ..scenarios.plant import Plant
 from ..scenarios.scenario import Scenario
-from ..scenarios.schema import Gains, from_dict, merge, to_dict
+from ..scenarios.schema import Gains, GainsOverride, from_dict, merge, to_dict
 from ..scenarios.signals import SineBank
 from .design import Design
 from .registry import family
@@ -27,7 +27,8 @@ def effective_gains(scenario: Scenario, name: str) -> Gains:
     """``[control.gains]`` with ``[controllers.NAME]`` merged on top, validated."""
     fam = family(name)
     shared = to_dict(scenario.control.gains)
-    override = scenario.controllers.get(name, {})
+    own = scenario.controllers.get(name)
+    override = own.table() if own is not None else {}
     if fam.shared_gains is not None:
         shared = fam.shared_gains(shared, override)
     raw = merge(shared, override)
@@ -47,7 +48,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
     name = name or scenario.controller
     fam = family(name)
     g = effective_gains(scenario, name)
-    overrides = scenario.controllers.get(name, {})
+    overrides = scenario.controllers.get(name) or GainsOverride()
 
     def wk(key: str) -> str:
         """Where a gains key came from: the controller's override table or the shared one."""
@@ -264,7 +265,7 @@ def _check_coefficient_tables(scenario: Scenario, name: str, g: Gains, model, n:
     """Every key of a per-coefficient table is one of the design model's names: a misspelt gain or a set for a
     coefficient that does not exist is an error naming the nearest valid key, never silently left out."""
     from ..scenarios.schema import _suggest
-    own = scenario.controllers.get(name, {})
+    own = scenario.controllers[name].table() if name in scenario.controllers else {}
     for table, allowed in coefficient_names(model, n).items():
         for key in getattr(g, table):
             if key in allowed:

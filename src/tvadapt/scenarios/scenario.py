@@ -6,7 +6,7 @@ import functools
 from dataclasses import dataclass, field
 
 from .plant import Plant as SimulatedPlant
-from .schema import Control, Loop, Plant, limits
+from .schema import Control, GainsOverride, Loop, Plant, limits
 
 
 @dataclass(frozen=True)
@@ -18,7 +18,7 @@ class Scenario:
     plant_spec: Plant = field(default_factory=Plant, metadata={"key": "plant"})
     loop: Loop = field(default_factory=Loop)
     control: Control = field(default_factory=Control)
-    controllers: dict[str, dict] = field(default_factory=dict)  # per-controller overrides of [control.gains]
+    controllers: dict[str, GainsOverride] = field(default_factory=dict)  # [controllers.NAME]: overrides of [control.gains]
 
     @functools.cached_property
     def plant(self):

@@ -193,6 +193,31 @@ class Gains:
 
 
 @dataclass(frozen=True)
+class GainsOverride:
+    """``[controllers.NAME]``: the keys of ``[control.gains]`` that one controller sets for itself.
+
+    ``gains`` holds them typed and checked exactly as the shared table's keys are (its other fields are Gains'
+    defaults and are not used); ``keys`` names the keys given, so that only they replace the shared values, a table
+    such as ``gamma`` entry by entry (:meth:`table` is what the file holds)."""
+
+    gains: Gains = field(default_factory=Gains)
+    keys: tuple[str, ...] = ()
+
+    @classmethod
+    def parse(cls, table: object, where: str) -> GainsOverride:
+        if not isinstance(table, dict):
+            raise ScenarioError(f"{where}: must be a table, got {type(table).__name__}")
+        return cls(from_dict(Gains, table, where), tuple(str(k) for k in table))
+
+    def table(self) -> dict:
+        """The keys given, as plain values (lists, dicts): the table as the file holds it."""
+        return {k: _plain(getattr(self.gains, k)) for k in self.keys}
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.keys
+
+
+@dataclass(frozen=True)
 class Control:
     """Which joints the controller closes, on which design model, and with what trajectory."""
 
@@ -254,6 +279,8 @@ def _convert(value, tp, where: str, lim: Limits | None = None):
         if not isinstance(value, dict):
             raise ScenarioError(f"{where}: must be a table, got {type(value).__name__}")
         return _plain(value)
+    if tp is GainsOverride:
+        return GainsOverride.parse(value, where)
     if dataclasses.is_dataclass(tp):
         if tp is Signal and isinstance(value, (int, float)) and not isinstance(value, bool):
             v = _number(value, where)
@@ -350,6 +377,8 @@ def to_dict(obj) -> dict:
 
 
 def _plain(v):
+    if isinstance(v, GainsOverride):
+        return v.table()
     if dataclasses.is_dataclass(v):
         return to_dict(v)
     if isinstance(v, dict):
