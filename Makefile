@@ -19,10 +19,11 @@ reproduce: $(STAMP)
 	$(BIN)/tvadapt compile
 	$(BIN)/tvadapt reproduce --out out
 
-# the browser for the report's test installed while the kernel compiles; the suite on every core (pytest-xdist, one
-# file's tests on one worker: measured 120 s against 190 s in one process on 2 cores, the compiled kernel shared)
+# the browser for the report's test installed and mypy run over src/ (the [tool.mypy] of pyproject.toml) while the
+# kernel compiles; the suite on every core (pytest-xdist, one file's tests on one worker: measured 120 s against 190 s
+# in one process on 2 cores, the compiled kernel shared)
 test: $(STAMP)
-	@tools/ensure-chromium & pid=$$!; $(BIN)/tvadapt compile || exit 1; wait $$pid
+	@tools/ensure-chromium & pid=$$!; $(BIN)/mypy & types=$$!; $(BIN)/tvadapt compile || exit 1; wait $$pid; wait $$types || exit 1
 	$(BIN)/ruff check src tests
 	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
@@ -31,4 +32,4 @@ bench: $(STAMP)
 	@for f in benchmarks/bench_*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
 
 clean:
-	rm -rf $(VENV) out build src/*.egg-info
+	rm -rf $(VENV) out build src/*.egg-info .mypy_cache

@@ -102,7 +102,8 @@ def test_cli_gives_one_line(capsys, tmp_path):
 
 def _schema_classes():
     from tvadapt.scenarios import schema
-    seen, todo = [], [schema.Scenario]
+    from tvadapt.scenarios.scenario import Scenario
+    seen, todo = [], [Scenario]
     while todo:
         cls = todo.pop()
         if cls in seen:

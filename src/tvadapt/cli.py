@@ -208,8 +208,8 @@ def _dispatch(args) -> int:
         if args.margins is None:
             if args.gain_factors is not None or args.tolerance is not None:
                 raise ScenarioError("--gain-factors, --tolerance: only with --margins")
-            report = robustness(args.scenario, args.controller, args.out, args.workers, settings=args.set)
-            return 0 if report["all_finite"] else 1
+            matrix = robustness(args.scenario, args.controller, args.out, args.workers, settings=args.set)
+            return 0 if matrix["all_finite"] else 1
         from .experiments.margins import FACTORS, margins
         max_delay = _integer(args.margins, "--margins")
         tolerance = None if args.tolerance is None else _number(args.tolerance, "--tolerance")

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -95,7 +96,12 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
     fric_col = np.arange(2 * n, dtype=np.int64) if friction != "none" else np.zeros(0, np.int64)
     true_fric = np.concatenate([plant.friction[:plant.n][joints], plant.friction[plant.n:][joints]])
 
-    theta0, gamma, centre, hw, group, names = [], [], [], [], [], []
+    theta0: Any = []  # lists while the entries are added, arrays after
+    centre: Any = []
+    hw: Any = []
+    group: Any = []
+    gamma: list[float] = []
+    names: list[str] = []
     group_names: list[str] = []
 
     def add(gm, ce, h, x0):

@@ -90,7 +90,7 @@ class Design:
 
 class ControllerState(NamedTuple):
     theta: np.ndarray  # the estimates
-    count: int  # samples since the start of the current interval
+    count: int  # type: ignore[assignment]  # samples since the start of the current interval (shadows tuple.count)
     t0: float  # start of the current interval
 
 

@@ -27,6 +27,7 @@ import platform
 import sys
 import types
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -142,7 +143,7 @@ def generic_kernel(compiled: bool) -> types.SimpleNamespace:
     import numba
     borrow.register()
     fnptr.register()
-    opts = dict(fastmath=False, error_model="numpy")
+    opts: dict[str, Any] = dict(fastmath=False, error_model="numpy")
 
     def jit(f, name):
         if name in INLINE:

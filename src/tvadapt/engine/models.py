@@ -119,7 +119,7 @@ def into_source(f, name: str | None = None) -> str:
     name = name or f.__name__
     src = textwrap.dedent(inspect.getsource(f))
     fn = ast.parse(src).body[0]
-    args = ", ".join(a.arg for a in fn.args.args)
+    args = ", ".join(a.arg for a in fn.args.args)  # type: ignore[attr-defined]  # a def (a model function's source)
     wrapper = f"def {name}_into({args}, _out):\n    _out[:] = {f.__name__}({args})\n"
     if not isinstance(fn, ast.FunctionDef) or fn.decorator_list or fn.args.vararg or fn.args.kwarg or fn.args.kwonlyargs:
         return wrapper
@@ -136,7 +136,7 @@ def into_source(f, name: str | None = None) -> str:
         if len(binds) != 1 or len(top) != 1:
             return wrapper
         i = top[0]
-        kind = _alloc_kind(body[i].value)
+        kind = _alloc_kind(body[i].value)  # type: ignore[attr-defined]  # body[i] is the ast.Assign found above
         fn.body = body[:i] + ast.parse(f"{var} = _out" + ("\n_out.fill(0.0)" if kind == "zeros" else "")).body + body[i + 1:-1]
     else:
         return wrapper
@@ -190,6 +190,7 @@ def clone_module_into(ns: dict, modname: str, path: str) -> None:
     if mod is None:
         if path:
             spec = importlib.util.spec_from_file_location(modname, path)
+            assert spec is not None and spec.loader is not None  # a .py file's spec always has a loader
             mod = importlib.util.module_from_spec(spec)
             sys.modules[modname] = mod
             spec.loader.exec_module(mod)
@@ -268,7 +269,8 @@ def _importable(modname: str) -> bool:
         spec = importlib.util.find_spec(modname)
     except (ImportError, ValueError):
         return False
-    return spec is not None and spec.origin is not None and Path(spec.origin) == Path(sys.modules[modname].__file__)
+    here = sys.modules[modname].__file__
+    return spec is not None and spec.origin is not None and here is not None and Path(spec.origin) == Path(here)
 
 
 def _compiled(model, fns: dict, modname: str) -> dict:
@@ -291,6 +293,7 @@ def _import_file(modname: str, path: Path):
     if mod is not None:
         return mod
     spec = importlib.util.spec_from_file_location(modname, path)
+    assert spec is not None and spec.loader is not None  # a .py file's spec always has a loader
     mod = importlib.util.module_from_spec(spec)
     sys.modules[modname] = mod
     try:

@@ -123,10 +123,10 @@ def jobs(out: Path, common=(), only=None):
         if only is None or label in only:
             yield (base, settings, "taylor-adaptive", str(out), list(common))
     if have_mujoco():
-        for label, base, settings, _cmp, controllers in MUJOCO_VARIANTS:
+        for label, base, mj_settings, _cmp, controllers in MUJOCO_VARIANTS:
             if only is None or label in only:
                 for c in controllers:
-                    yield (base, settings, c, str(out), list(common))
+                    yield (base, mj_settings, c, str(out), list(common))
     for name in BEYOND_SCENARIOS:
         if only is None or name in only:
             for c in CONTROLLER_NAMES:
@@ -170,7 +170,7 @@ def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=()
             get_model(load_scenario(name).plant_spec.model)
     # every run's scenario and folder checked before any runs: a bad --set (a name that would leave
     # OUT, say) is one error now, not a failure in a worker after other runs were written
-    folders = {}
+    folders: dict = {}
     for job in todo:
         d = run_dir(out, _scenario_of(job).name, job[2])
         if d in folders and folders[d] != job:

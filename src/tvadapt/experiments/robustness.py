@@ -91,6 +91,7 @@ def fault_settings(fault: Fault, sc, reference: dict | None) -> dict:
     if name == "dropout":
         return {"loop.dropout_probability": 0.05}
     if name in ("saturation", "rate-limit"):
+        assert reference is not None  # these faults are set from the reference run
         # on the controlled joints only: an open-loop joint's torque is the scenario's, not the controller's
         controlled = set(_controlled(sc))
         n = len(reference["peak_torque"])

@@ -89,7 +89,7 @@ def _figure(figsize) -> Figure:
     """A Figure with its own Agg canvas and constrained layout, not registered with pyplot."""
     fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
-    fig.get_layout_engine().set(h_pad=0.04, w_pad=0.04, hspace=0.03, wspace=0.03)
+    fig.get_layout_engine().set(h_pad=0.04, w_pad=0.04, hspace=0.03, wspace=0.03)  # type: ignore[union-attr, call-arg]  # constrained
     return fig
 
 
@@ -316,7 +316,7 @@ def plot_result(result, path=None) -> Figure:
                 _legend(ax, headroom=0.3, ncol=2)
             elif name == "theta":
                 adapt = np.flatnonzero(D.gamma > 0)
-                for k in adapt:
+                for k in adapt.tolist():
                     z = (result.theta[:, k] - D.centre[k]) / D.half_width[k]
                     ax.plot(result.t, z, lw=0.7, label=D.theta_names[k])
                 for s in (1.0, -1.0):
@@ -499,7 +499,7 @@ def figure_two_link(result, path=None, title=None) -> Figure:
     with _Style():
         fig = _figure((4.6 * n + 1.0, 7.6))
         mosaic = [["e"] * n, [f"v{j}" for j in range(n)], [f"u{j}" for j in range(n)]]
-        axd = fig.subplot_mosaic(mosaic, sharex=True)
+        axd = fig.subplot_mosaic(mosaic, sharex=True)  # type: ignore[arg-type]  # a list of rows of labels
         ax = axd["e"]
         _shade_settle(ax, result, label=True)
         for a, j in enumerate(D.joints):
@@ -645,7 +645,7 @@ def figure_estimates(result, path=None, title=None, zoom=None, zoom_width=1.0) -
     palette = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#17becf"]
     with _Style():
         fig = _figure((11.5, max(6.5, 1.6 * G + 1.3)))
-        sub_l, sub_r = fig.subfigures(1, 2, width_ratios=[1.0, 1.1], wspace=0.0)
+        sub_l, sub_r = fig.subfigures(1, 2, width_ratios=[1.0, 1.1], wspace=0.0)  # type: ignore[misc]  # two subfigures
         left = list(np.atleast_1d(sub_l.subplots(G, 1, sharex=True)))
         # no sharex across subfigures: matplotlib redraws the whole figure on every set_xlim then
         ax_d, ax_z, ax_i = sub_r.subplots(3, 1)
@@ -656,7 +656,7 @@ def figure_estimates(result, path=None, title=None, zoom=None, zoom_width=1.0) -
                 continue
             idx = np.flatnonzero(D.group == g)
             units = []
-            for i, k in enumerate(idx):
+            for i, k in enumerate(idx.tolist()):
                 lab, unit = _theta_label(D.theta_names[k])
                 units.append(unit)
                 ax.plot(result.t, result.theta[:, k], color=c if len(idx) == 1 else palette[i % len(palette)],

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .._types import ScenarioLike
+
 from importlib import resources
 from pathlib import Path
 
@@ -25,7 +30,7 @@ def builtin_text(name: str) -> str:
     return resources.files(__package__).joinpath("builtin", f"{name}.toml").read_text(encoding="utf-8")
 
 
-def scenario(name_or_path) -> Scenario:
+def scenario(name_or_path: ScenarioLike) -> Scenario:
     """A built-in scenario by name, or a scenario TOML file by path; a Scenario built in Python is
     validated like a file (the same one-line ScenarioErrors), then returned as is."""
     if isinstance(name_or_path, Scenario):

@@ -19,6 +19,8 @@ coefficient's set is centred on 0 with half-width ``rate_width``. Keep ``w0 Ts <
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..errors import ScenarioError
@@ -94,7 +96,7 @@ def scenario_for(model_name: str, parameters: dict, desired: list, nominal: dict
     start = SineBank(sig)  # the plant starts on the desired motion unless told otherwise
     q0 = plant.pop("q0", [float(v) for v in start.value(0.0)])
     plant.setdefault("dq0", [float(v) for v in start.derivative(0.0, 1)])
-    data = {
+    data: dict[str, Any] = {
         "name": f"{model_name}-closed-loop", "controller": controller,
         "plant": {"model": model_name, "parameters": parameters, "q0": q0, **plant},
         "loop": {"duration": duration, "Ts": Ts, "substep": Ts / 4, "settle_time": min(1.0, duration / 2)},

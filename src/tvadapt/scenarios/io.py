@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .._types import PathLike, Settings
+
 import tomllib
+from collections.abc import Mapping
 from pathlib import Path
 
 import tomli_w
@@ -33,7 +39,7 @@ def _from_dict(data: dict, where: str) -> Scenario:
         raise ScenarioError(f"{where}: {exc}") from None
 
 
-def load(path) -> Scenario:
+def load(path: PathLike) -> Scenario:
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -79,14 +85,14 @@ def parse_set(item: str) -> tuple[list[str], object]:
     return path, value
 
 
-def with_settings(scenario: Scenario, settings: list[str] | dict) -> Scenario:
+def with_settings(scenario: Scenario, settings: Settings) -> Scenario:
     """A copy of ``scenario`` with dotted-key settings applied, validated like a file."""
     data = to_dict(scenario)
-    items = settings.items() if isinstance(settings, dict) else [parse_set(s) for s in settings]
+    items = settings.items() if isinstance(settings, Mapping) else [parse_set(s) for s in settings]
     for path, value in items:
         set_path(data, path.split(".") if isinstance(path, str) else path, value, "--set ")
     from .validate import validate
-    where = "--set" if not isinstance(settings, dict) else "scenario"
+    where = "--set" if not isinstance(settings, Mapping) else "scenario"
     sc = _from_dict(data, where)
     validate(sc, where)
     return sc

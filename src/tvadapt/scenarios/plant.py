@@ -14,7 +14,7 @@ from .signals import AffineBank, SineBank
 class Plant:
     """True plant: ``model`` plus phi(t), d(t), friction ``[fv.., fc..]`` and the initial state."""
 
-    def __init__(self, model: MechanicalModel, phi: SineBank, disturbance: SineBank,
+    def __init__(self, model: MechanicalModel, phi: SineBank | AffineBank, disturbance: SineBank,
                  friction: np.ndarray, q0: np.ndarray, dq0: np.ndarray):
         self.model = model
         self.n = model.n
@@ -28,8 +28,9 @@ class Plant:
     def from_spec(cls, spec: PlantSpec) -> Plant:
         model = get_model(spec.model)
         n = model.n
+        phi: SineBank | AffineBank
         if spec.physical:  # a derived model's phi(t) = phi0 + B p(t) from its physical quantities p
-            phi = AffineBank(model.phi0, model.phi_B, SineBank([spec.physical[k] for k in model.physical_names]))
+            phi = AffineBank(model.phi0, model.phi_B, SineBank([spec.physical[k] for k in model.physical_names]))  # type: ignore[attr-defined]  # a derived model's
         else:
             phi = SineBank([spec.parameters[name] for name in model.parameter_names])
         dist = SineBank(spec.disturbance) if spec.disturbance else SineBank([Signal()] * n)

@@ -204,7 +204,7 @@ def ramp_sup(offset: float, start, dur, change, order: int) -> float:
                 P = P + c * _S_DER[order](Polynomial([(mid - s0) / D, 1.0 / D])) / D**order
         cand = [a - mid, b - mid]
         if P.degree() >= 2:
-            cand += [r.real for r in P.deriv().roots() if abs(r.imag) < 1e-9 * (1 + abs(r)) and a - mid <= r.real <= b - mid]
+            cand += [float(r.real) for r in P.deriv().roots() if abs(r.imag) < 1e-9 * (1 + abs(r)) and a - mid <= r.real <= b - mid]  # type: ignore[operator]  # numpy's complex roots
         best = max(best, float(np.max(np.abs(P(np.asarray(cand))))))
     return best
 

@@ -207,6 +207,7 @@ class MujocoPlant:
             mujoco.mj_step(m, d)
             if received is None:
                 received = d.qfrc_actuator + direct
+        assert received is not None  # nsub >= 1 steps
         return d.qpos.copy(), d.qvel.copy(), received.copy()
 
 
@@ -297,6 +298,7 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
         t0_log[k] = t0_before
         if status != "ok":
             break
+        assert q_next is not None and dq_next is not None  # advanced: the torque was finite
         q, dq = q_next, dq_next
         code = kernel.state_status(LA, q, dq)
         if code != kernel.OK:

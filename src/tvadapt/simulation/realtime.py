@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from .._types import ScenarioLike
+    from ..controllers.design import Design
+
 import numpy as np
 
 from ..controllers.build import build_design
@@ -28,7 +36,7 @@ class Controller:
     ``law.step`` itself.
     """
 
-    def __init__(self, design, engine: str = "auto"):
+    def __init__(self, design: Design, engine: str = "auto"):
         self.design = design
         self._state = init_state(design)
         self._K = None
@@ -57,6 +65,7 @@ class Controller:
         The step is the generic kernel's entry (one compiled function for every model); the model's
         functions and the law are the int64 array of C addresses ``self._fns`` passed with each call."""
         K = self._K
+        assert K is not None  # called only with the compiled step
         n = self._n
         K.realtime_step_flat(self._F, self._I, self._S.copy(), self._C.copy(), 0.0, np.zeros(n), np.zeros(n), np.empty(n))
         self._step = K.kernel.realtime_step_flat
@@ -93,7 +102,7 @@ class Controller:
     def reset(self, t0: float = 0.0) -> None:
         self.state = init_state(self.design, t0)
 
-    def step(self, t: float, q, dq) -> np.ndarray:
+    def step(self, t: float, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
         """Torques for all plant joints at time ``t`` from measured ``q``, ``dq`` (law (10)).
 
         Fast path: ``q`` and ``dq`` float64 NumPy vectors (what a loop reading sensors into arrays
@@ -128,7 +137,7 @@ class Controller:
         return dict(zip(self.design.theta_names, self.state.theta.tolist(), strict=True))
 
 
-def make_controller(scenario, controller: str | None = None, engine: str = "auto") -> Controller:
+def make_controller(scenario: ScenarioLike, controller: str | None = None, engine: str = "auto") -> Controller:
     """The scenario's controller (or ``controller``, one of ``tvadapt.CONTROLLER_NAMES``)."""
     sc = load_scenario(scenario)
     return Controller(build_design(sc, controller, sc.plant), engine)

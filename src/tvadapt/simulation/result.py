@@ -7,10 +7,19 @@ import platform
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import ScenarioError
+
+if TYPE_CHECKING:
+    import xarray as xr
+    from matplotlib.figure import Figure
+
+    from .._types import PathLike
+    from ..controllers.design import Design
+    from ..scenarios.scenario import Scenario
 from ..files import write_atomic
 
 CHECKSUM_ATTR = "tvadapt_sha256"  # SHA-256 of every variable, coordinate and attribute but itself
@@ -32,28 +41,28 @@ class Result:
     each sample's interval; ``status`` ("ok" or "diverged"), ``message``, ``complete``.
     """
 
-    scenario: object
+    scenario: Scenario
     controller: str
-    design: object
+    design: Design
     t: np.ndarray
     t0: np.ndarray
     V: np.ndarray | None
     status: str
     message: str
     complete: bool
-    q: np.ndarray = None
-    dq: np.ndarray = None
-    q_meas: np.ndarray = None
-    dq_meas: np.ndarray = None
-    qd: np.ndarray = None
-    dqd: np.ndarray = None
-    tau: np.ndarray = None
-    tau_cmd: np.ndarray = None
-    robust: np.ndarray = None
-    s: np.ndarray = None
-    theta: np.ndarray = None
-    phi_hat: np.ndarray = None
-    d_hat: np.ndarray = None
+    q: np.ndarray
+    dq: np.ndarray
+    q_meas: np.ndarray
+    dq_meas: np.ndarray
+    qd: np.ndarray
+    dqd: np.ndarray
+    tau: np.ndarray
+    tau_cmd: np.ndarray
+    robust: np.ndarray
+    s: np.ndarray
+    theta: np.ndarray
+    phi_hat: np.ndarray
+    d_hat: np.ndarray
     phi_true: np.ndarray | None = None
     d_true: np.ndarray | None = None
     extra: dict = field(default_factory=dict)
@@ -67,12 +76,12 @@ class Result:
         from .metrics import compute_metrics
         return compute_metrics(self)
 
-    def plot(self, path=None):
+    def plot(self, path: PathLike | None = None) -> Figure:
         """A summary figure (tracking error, torques, estimates); saved to ``path`` if given."""
         from ..output.figures import plot_result
         return plot_result(self, path)
 
-    def to_xarray(self):
+    def to_xarray(self) -> xr.Dataset:
         import xarray as xr
 
         from .._version import __version__
@@ -90,7 +99,7 @@ class Result:
         units = {"q": "rad", "dq": "rad/s", "q_meas": "rad", "dq_meas": "rad/s", "tau": "N m",
                  "tau_cmd": "N m", "qd": "rad", "dqd": "rad/s", "robust": "N m", "s": "rad/s",
                  "d_hat": "N m", "d_true": "N m"}
-        data = {}
+        data: dict[str, tuple] = {}
         for k in SERIES:
             v = getattr(self, k)
             if v is None:
@@ -127,9 +136,9 @@ class Result:
         return cls(scenario=sc, controller=controller, design=D, t=np.asarray(ds["time"].values),
                    t0=np.asarray(ds["t0"].values), V=np.asarray(ds["V"].values) if "V" in ds else None,
                    status=str(ds.attrs["status"]), message=str(ds.attrs["message"]),
-                   complete=bool(int(ds.attrs["complete"])), **arrays)
+                   complete=bool(int(ds.attrs["complete"])), **arrays)  # type: ignore[arg-type]  # the series
 
-    def to_netcdf(self, path) -> Path:
+    def to_netcdf(self, path: PathLike) -> Path:
         """Write the run to netCDF-4 (HDF5), atomically: a crash leaves the old file or the new one."""
         path = Path(path)
         ds = self.to_xarray()
@@ -227,7 +236,7 @@ def open_result(path, verify: bool = True):
     return ds
 
 
-def load_result(path) -> Result:
+def load_result(path: PathLike) -> Result:
     """A verified result file back as a :class:`Result`."""
     ds = open_result(path)
     try:

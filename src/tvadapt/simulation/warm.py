@@ -49,7 +49,8 @@ def compile_entry(name: str) -> None:
 
 def compile_models(log=sys.stderr) -> list[str]:
     """Compile the models of the built-in scenarios (deriving the symbolic ones first, with SymPy); their names."""
-    names, skipped = [], {}
+    names: list[str] = []
+    skipped: dict[str, list[str]] = {}
     for sc_name in builtin_names():
         try:
             spec = scenario(sc_name).plant_spec

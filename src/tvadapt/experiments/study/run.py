@@ -14,6 +14,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from ..._version import __version__
 from ...errors import ScenarioError
@@ -56,11 +57,11 @@ def study(out="out/study", only=None, workers: int | None = None, settings=(), a
         prepared[vname] = (sc, designs, none)
     check_out(out)
     out.mkdir(parents=True, exist_ok=True)
-    entries = []
+    entries: list[dict[str, Any]] = []
     t_all = time.monotonic()
     for name, vname, rule in subs:
         sc, designs, none = prepared[vname]
-        entry = {"name": name, "variant": vname, "rule": rule, "folder": name, "no_design": none}
+        entry: dict[str, Any] = {"name": name, "variant": vname, "rule": rule, "folder": name, "no_design": none}
         if rule not in known:
             entry.update(status="skipped", note=f"boundary rule {rule!r} is not in this tvadapt (allowed: {', '.join(known)}); "
                                                 f"run the study again once it is, the other sweeps resume")

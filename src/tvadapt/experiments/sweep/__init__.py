@@ -8,13 +8,22 @@ Dask), :mod:`.driver` (manifest, resume, progress), :mod:`.report` (summary and 
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any, TextIO
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from ..._types import PathLike, ScenarioLike, Settings
+
 from ...errors import ScenarioError
 from .spec import SweepSpec, make_axis, parse_grid, parse_random
 
 
-def sweep(scenario, grid: dict | None = None, random: dict | None = None, samples: int = 0, seed: int = 0,
-          controllers=None, workers: int | None = None, scheduler: str | None = None, out="sweep",
-          settings=(), progress: bool | None = None, figures: bool = True, log=None, points=None):
+def sweep(scenario: ScenarioLike, grid: dict | None = None, random: dict | None = None, samples: int = 0, seed: int = 0,
+          controllers: str | Sequence[str] | None = None, workers: int | None = None, scheduler: str | None = None,
+          out: PathLike = "sweep", settings: Settings = (), progress: bool | None = None, figures: bool = True,
+          log: TextIO | None = None, points: Sequence[Mapping[str, Any]] | None = None) -> pd.DataFrame:
     """Run (or resume) a sweep of ``scenario`` into the folder ``out``; return its table (a pandas DataFrame).
 
     ``grid``: ``{key: [values]}``, every combination; ``random``: ``{key: (lo, hi)}`` or

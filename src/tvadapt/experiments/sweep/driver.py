@@ -14,6 +14,7 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from ..._version import __version__
 from ...errors import ScenarioError
@@ -53,7 +54,7 @@ def folder_lock(out: Path, command: str = "sweep"):
 
 
 def _manifest(out: Path, spec: SweepSpec, runs, cols) -> None:
-    want = {"tvadapt_sweep": 1, "definition": spec.definition(), "runs": len(runs),
+    want: dict[str, Any] = {"tvadapt_sweep": 1, "definition": spec.definition(), "runs": len(runs),
             "columns": [list(c) for c in cols]}
     path = inside(out, MANIFEST)
     if path.exists():

@@ -100,7 +100,9 @@ def _key(item: str, flag: str) -> tuple[str, str]:
 
 def _split_top(raw: str) -> list[str]:
     """Split on commas outside brackets, braces and quotes."""
-    out, depth, quote, cur = [], 0, None, []
+    out: list[str] = []
+    cur: list[str] = []
+    depth, quote = 0, None
     for ch in raw:
         if quote:
             quote = None if ch == quote else quote
@@ -185,7 +187,7 @@ def random_points(spec: SweepSpec) -> list[dict]:
     u = latin_hypercube(spec.samples, len(spec.random), spec.seed)
     points = []
     for row in u:
-        p = {}
+        p: dict[str, float | int] = {}
         for x, (key, a) in zip(row, spec.random.items(), strict=True):
             if a.integer:  # the whole numbers lo..hi, each equally likely
                 p[key] = int(min(a.hi, a.lo + math.floor(x * (a.hi - a.lo + 1))))

@@ -22,6 +22,7 @@ import json
 import os
 import zlib
 from pathlib import Path
+from typing import TextIO
 
 from ...errors import ScenarioError
 from ...files import write_text_atomic
@@ -121,7 +122,7 @@ class RunTable:
         self.path = Path(path)
         self.columns = list(columns)
         self.names = [c for c, _ in self.columns]
-        self._fh = None
+        self._fh: TextIO | None = None
         if not self.path.exists():
             write_text_atomic(self.path, header(self.names))
         raw = self.path.read_bytes()

@@ -8,6 +8,12 @@ durable trials table, resume, ``best.toml``), :mod:`.report` (summary and figure
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, TextIO
+
+if TYPE_CHECKING:
+    from ..._types import PathLike, ScenarioLike, Settings
+
 import json
 import sys
 from pathlib import Path
@@ -38,9 +44,10 @@ def controllers_of(spec) -> list[str]:
     return names
 
 
-def tune(scenario, controller="taylor-adaptive", objective: str = DEFAULT_OBJECTIVE, budget: int = 200,
-         workers: int = 1, scheduler: str | None = None, settings=(), seed: int = 0, population: int | None = None,
-         out="tune", figures: bool = True, fix=(), log=None) -> dict:
+def tune(scenario: ScenarioLike, controller: str | Sequence[str] = "taylor-adaptive", objective: str = DEFAULT_OBJECTIVE,
+         budget: int = 200, workers: int = 1, scheduler: str | None = None, settings: Settings = (), seed: int = 0,
+         population: int | None = None, out: PathLike = "tune", figures: bool = True, fix: Sequence[str] = (),
+         log: TextIO | None = None) -> dict:
     """Tune ``controller`` (a name, a list, ``"a,b"`` or ``"all"``) on ``scenario``; return the manifest.
 
     Minimises ``objective`` (``peak_error_settled[0]``: link 1's peak error after settle_time)
@@ -85,13 +92,11 @@ def tune(scenario, controller="taylor-adaptive", objective: str = DEFAULT_OBJECT
             results[sp.controller] = tune_controller(sp, objective, budget, folder, ev, seed=seed, population=population,
                                                      log=log, figures=figures)
     if len(names) == 1:
-        return results[names[0]].manifest
+        return _manifest_of(results[names[0]])
     from .report import compare_figures, compare_summary
     manifest = {"tvadapt_tune": 1, "compare": names, "scenario": sc.name, "objective": objective, "objective_column": column,
                 "budget": budget, "seed": seed, "settings": list(settings) if not isinstance(settings, dict) else settings,
-                "results": {c: {"folder": c, "best_energy": o.best.energy, "feasible": o.best.feasible,
-                                "infeasible": o.best.why, "objective": o.best_row.get(column),
-                                "trials": o.manifest["trials"], "best": o.manifest["best"]} for c, o in results.items()}}
+                "results": {c: _compared(c, o, column) for c, o in results.items()}}
     write_text_atomic(inside(out, "tune.json"), json.dumps(manifest, indent=2, allow_nan=False) + "\n")
     made = compare_figures(results, column, inside(out, "figures"), log) if figures else []
     write_text_atomic(inside(out, "summary.md"), compare_summary(results, sc.name, column, objective, budget, made))
@@ -99,3 +104,16 @@ def tune(scenario, controller="taylor-adaptive", objective: str = DEFAULT_OBJECT
 
 
 __all__ = ["tune", "controllers_of", "DEFAULT_OBJECTIVE"]
+
+
+def _manifest_of(o) -> dict:
+    assert o.manifest is not None  # tune_controller returns a finished outcome
+    return o.manifest
+
+
+def _compared(c: str, o, column: str) -> dict:
+    """One controller's line of a comparison's manifest."""
+    assert o.best is not None and o.best_row is not None and o.manifest is not None  # a finished outcome
+    return {"folder": c, "best_energy": o.best.energy, "feasible": o.best.feasible, "infeasible": o.best.why,
+            "objective": o.best_row.get(column), "trials": o.manifest["trials"], "best": o.manifest["best"]}
+

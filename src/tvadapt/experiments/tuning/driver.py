@@ -20,6 +20,7 @@ import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -37,7 +38,7 @@ from .space import Space
 MANIFEST = "tune.json"
 TABLE = "trials.csv"
 POPULATION = 16  # individuals per generation, whatever the dimension (the budget buys generations)
-OPTIMISER = {"name": "scipy.optimize.differential_evolution", "strategy": "best1bin", "mutation": [0.5, 1.0],
+OPTIMISER: dict[str, Any] = {"name": "scipy.optimize.differential_evolution", "strategy": "best1bin", "mutation": [0.5, 1.0],
              "recombination": 0.7, "init": "latin hypercube (tvadapt.experiments.sweep.spec.latin_hypercube), first member the scenario's own gains",
              "polish": False, "updating": "deferred", "tol": 0.0}
 
@@ -222,6 +223,7 @@ def write_best(path: Path, data: dict, space: Space, objective: str, outcome: Tu
     d = dict(data)
     d["controller"] = space.controller
     b = outcome.best
+    assert b is not None  # a tuning writes best.toml after its trials
     state = "feasible" if b.feasible else f"INFEASIBLE ({b.why})"
     head = (f"# Written by `tvadapt tune` (tvadapt {__version__}): the best of {len(outcome.trials)} trials of "
             f"{space.controller}, objective {objective} = {b.energy!r} ({state}).\n"

@@ -57,10 +57,10 @@ class Evaluator:
                 yield out
         elif self._pool is not None:
             from concurrent.futures import as_completed
-            futures = [self._pool.submit(execute.run_one, r.run_id, r.data, r.controller) for r in runs]
+            pending = [self._pool.submit(execute.run_one, r.run_id, r.data, r.controller) for r in runs]
             try:
-                for f in as_completed(futures):
-                    yield f.result()
+                for done in as_completed(pending):
+                    yield done.result()
             finally:
                 for f in futures:
                     f.cancel()

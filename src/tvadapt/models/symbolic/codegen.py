@@ -54,6 +54,7 @@ def load_module(path: Path):
     if modname in sys.modules:
         return sys.modules[modname]
     spec = importlib.util.spec_from_file_location(modname, path)
+    assert spec is not None and spec.loader is not None  # a .py file's spec always has a loader
     mod = importlib.util.module_from_spec(spec)
     sys.modules[modname] = mod
     try:

@@ -20,6 +20,7 @@ known dynamics ride on a parameter the controller can hold at 1 (a zero gain or 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import sympy as sp
 
@@ -51,6 +52,7 @@ class Derived:
     B: list = field(default_factory=list)
     physical_names: tuple = ()
     notes: tuple = ()
+    K: Any = None  # base.reduce_to_base: the map from the full parameter set to the base parameters
 
 
 def _plain_coordinates(q, dq):

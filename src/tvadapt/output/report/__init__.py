@@ -8,6 +8,11 @@ docs/report.md.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, TextIO
+
+if TYPE_CHECKING:
+    from ..._types import PathLike
+
 import sys
 from datetime import UTC, datetime
 from pathlib import Path
@@ -17,7 +22,7 @@ from .folders import EXPECTED, KIND_TITLES, has_content, kind, section
 from .page import Page, esc
 
 
-def build(folder) -> tuple[str, Page]:
+def build(folder: PathLike) -> tuple[str, Page]:
     """The page's HTML and the :class:`Page` (its figures, table of contents and warnings), without writing it."""
     from ..._version import __version__
 
@@ -39,7 +44,7 @@ def build(folder) -> tuple[str, Page]:
     return page.render(title, subtitle, footer), page
 
 
-def report(folder, out=None, log=sys.stderr) -> Path:
+def report(folder: PathLike, out: PathLike | None = None, log: TextIO = sys.stderr) -> Path:
     """Write the folder's report (default ``DIR/report.html``), atomically; return its path.
 
     The folder is recognised by its manifest (``claims.json``, ``sweep.json``, ``tune.json``,

@@ -339,7 +339,8 @@ def _runs(page: Page, runs: Path, level: int) -> None:
     """The reproducibility record (docs/reliability.md): per run, what made it and its checksums."""
     if not runs.is_dir():
         return
-    rows, made = [], {}
+    rows: list = []
+    made: dict = {}
     for d in sorted(p for p in runs.iterdir() if p.is_dir()):
         status, peak, seed, sha, whole = "-", None, None, None, "-"
         if (d / "metrics.json").is_file():

@@ -194,8 +194,8 @@ class _Blocks:
                 continue
             if _QUOTE.match(line) and not para:
                 body = []
-                while i < len(lines) and lines[i].strip() and _QUOTE.match(lines[i]):
-                    body.append(_QUOTE.match(lines[i]).group(1))
+                while i < len(lines) and lines[i].strip() and (quoted := _QUOTE.match(lines[i])):
+                    body.append(quoted.group(1))
                     i += 1
                 out.append("<blockquote>" + "".join(self.render(body)) + "</blockquote>")
                 continue
@@ -234,6 +234,7 @@ class _Blocks:
 
     def _list(self, lines: list[str], i: int, out: list[str]) -> int:
         first = _BULLET.match(lines[i]) or _ORDERED.match(lines[i])
+        assert first is not None  # called on a list item's line
         ordered = _BULLET.match(lines[i]) is None
         indent = len(first.group(1))
         items: list[list[str]] = []

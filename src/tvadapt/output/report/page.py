@@ -225,7 +225,7 @@ class Page:
             lvl = min(lvl, top + 2)
             while stack[-1][0] >= lvl:
                 stack.pop()
-            node = (text, a, [])
+            node: tuple[str, str, list] = (text, a, [])
             stack[-1][1].append(node)
             stack.append((lvl, node[2]))
 
