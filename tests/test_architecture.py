@@ -21,7 +21,7 @@ LAYERS = [
     ("equations", ("tvadapt.equations",)),
     ("models", ("tvadapt.models",)),
     ("engine", ("tvadapt.engine",)),
-    ("scenarios", ("tvadapt.scenarios",)),
+    ("scenarios", ("tvadapt.scenarios", "tvadapt._types")),  # _types: the API's argument types (a ScenarioLike names Scenario)
     ("controllers", ("tvadapt.controllers",)),
     ("figures", ("tvadapt.output",)),
     ("simulation", ("tvadapt.simulation",)),

@@ -16,9 +16,10 @@ from .errors import ScenarioError
 from .experiments.sweep import sweep  # noqa: E402 - after simulate: the function shadows the subpackage's name on purpose
 from .experiments.tuning import tune  # the package is tvadapt.experiments.tuning, so the function shadows nothing
 from .output.report import report  # noqa: E402 - the function shadows the subpackage's name, as sweep does
-from .scenarios import Scenario, builtin_names, scenario
+from .scenarios import Scenario, builtin_names, scenario, scenario_for
 from .simulation.loop import simulate
 from .simulation.realtime import Controller, make_controller
+from .simulation.result import Result, load_result
 
-__all__ = ["scenario", "simulate", "make_controller", "Controller", "Scenario", "ScenarioError",
-           "CONTROLLER_NAMES", "builtin_names", "sweep", "report", "tune", "__version__"]
+__all__ = ["scenario", "simulate", "make_controller", "Controller", "Scenario", "ScenarioError", "Result",
+           "load_result", "CONTROLLER_NAMES", "builtin_names", "scenario_for", "sweep", "report", "tune", "__version__"]

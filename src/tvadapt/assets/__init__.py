@@ -39,3 +39,5 @@ def asset_path(name_or_path, kind: str, where: str = "asset") -> Path:
         return p
     own = [n[: -len(suffix)] for n in names() if n.endswith(suffix)]
     raise ScenarioError(f"{where}: no file or shipped {kind.upper()} asset {s!r}; shipped: {', '.join(own)}")
+
+__all__ = ["names", "asset_path", "SUFFIXES"]

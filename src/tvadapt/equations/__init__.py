@@ -4,3 +4,9 @@ Modules: :mod:`.taylor` (the Taylor basis, the residue bounds (5), (7), (9), the
 :mod:`.projection` (the smooth projection (14)), :mod:`.law` (the arithmetic of law (10) and the
 update (15)-(17)). They import nothing else of tvadapt.
 """
+
+from .projection import projection_function, smooth_projection
+from .taylor import Sines, derivative_bound_numeric, residue_bound, residue_rate_bound
+
+__all__ = ["residue_bound", "residue_rate_bound", "derivative_bound_numeric", "Sines", "projection_function",
+           "smooth_projection"]

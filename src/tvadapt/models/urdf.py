@@ -248,3 +248,5 @@ class URDFModel(MechanicalModel):
 def load(urdf, bodies: dict[str, str] | None = None, **kw) -> URDFModel:
     """A :class:`URDFModel` from a URDF path or a shipped asset name (``"filling-arm"``)."""
     return URDFModel(urdf, bodies, **kw)
+
+__all__ = ["load", "URDFModel"]

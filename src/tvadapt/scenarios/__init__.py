@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..errors import ScenarioError
 from .for_model import gains_by_rule, scenario_for
-from .io import dumps, load, loads
+from .io import dumps, load, loads, with_settings
 from .scenario import Scenario
 
 
@@ -45,5 +45,5 @@ def scenario(name_or_path: ScenarioLike) -> Scenario:
     return loads(builtin_text(s), s)  # raises with the list of names
 
 
-__all__ = ["Scenario", "scenario", "builtin_names", "builtin_text", "load", "loads", "dumps",
+__all__ = ["Scenario", "scenario", "builtin_names", "builtin_text", "load", "loads", "dumps", "with_settings",
            "scenario_for", "gains_by_rule"]

@@ -5,3 +5,9 @@ Python), :mod:`.realtime` (``make_controller``: the controller for your own loop
 with MuJoCo integrating the plant), :mod:`.integrate` (RK4 in Python, a reference), :mod:`.result`
 (the Result and its checksummed file), :mod:`.metrics`, :mod:`.warm` (``tvadapt compile``).
 """
+
+from .loop import simulate
+from .realtime import Controller, make_controller
+from .result import Result, load_result, open_result
+
+__all__ = ["simulate", "make_controller", "Controller", "Result", "load_result", "open_result"]

@@ -315,3 +315,4 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
     return Result(scenario=scenario, controller=D.name, design=D, t=times, t0=t0_log[:done],
                   V=V, status=status, message=message, complete=(done == N), extra=extra, **log)
 
+__all__ = ["simulate_mujoco", "MujocoPlant", "load_mjcf", "dynamics_terms"]
