@@ -32,14 +32,13 @@ from typing import Any
 import numpy as np
 
 from ..cache import cache_root
-from ..equations import law as core
-from ..equations import projection, taylor
+from ..equations import law, projection, taylor
 from ..models import base, reduction, two_link
 from . import borrow, faults, fnptr, kernel, models, notice, pack
 from .models import NotCompilable, model_functions
 
 # every module compiled into the kernel, in the order their functions are cloned
-KERNEL_MODULES = (taylor, projection, core, base, two_link, reduction, kernel)
+KERNEL_MODULES = (taylor, projection, law, base, two_link, reduction, kernel)
 # kernel functions that take the Design or loop struct, inlined into their callers (numba IR): numba passes a struct
 # of ~40 arrays as some 300 machine words, with a reference-count test per array, at every call. The core's per-sample
 # functions of arrays (FORCEINLINE) are inlined by LLVM instead: no second type inference (measured: docs/engine.md)

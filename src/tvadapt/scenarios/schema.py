@@ -73,7 +73,7 @@ class Signal:
 
     Each ramp adds ``change * S((t - start) / duration)`` with ``S(x) = 10x^3 - 15x^4 + 6x^5`` on
     [0, 1] (0 before, 1 after): twice continuously differentiable, so a ramped parameter or
-    trajectory keeps the derivatives law (10) uses. ``duration = 0`` is a jump (see signals.py).
+    trajectory keeps the derivatives law (10) uses. ``duration = 0`` is a jump (see scenarios/signals.py).
 
     A bare string is an expression in t (:mod:`tvadapt.scenarios.expr`, e.g. ``"3 + 1.5*sin(4*pi*t)"``),
     parsed against an allow-list, never evaluated as code; ``expression`` adds one to the rest.
