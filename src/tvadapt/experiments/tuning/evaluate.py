@@ -62,7 +62,7 @@ class Evaluator:
                 for done in as_completed(pending):
                     yield done.result()
             finally:
-                for f in futures:
+                for f in pending:
                     f.cancel()
         else:
             for r in runs:
