@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 import tvadapt
-from tvadapt.controllers.factory import build_design
+from tvadapt.controllers.build import build_design
 from tvadapt.engine.build import engine_for
 from tvadapt.engine.pack import design_arrays, flat_design, flat_state
 from tvadapt.models import get_model

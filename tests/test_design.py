@@ -15,14 +15,15 @@ import pytest
 
 import tvadapt
 from tvadapt.cli import main
-from tvadapt.controllers.factory import build_design
-from tvadapt.design import design
-from tvadapt.design.loop import spectral_radius
-from tvadapt.design.margin import PENALTY, margin_data, score
+from tvadapt.controllers.build import build_design
+from tvadapt.controllers.registry import CONTROLLER_NAMES
 from tvadapt.errors import ScenarioError
-from tvadapt.scenarios import CONTROLLER_NAMES, builtin_text
+from tvadapt.experiments.design import design
+from tvadapt.experiments.design.loop import spectral_radius
+from tvadapt.experiments.design.margin import PENALTY, margin_data, score
+from tvadapt.experiments.study.gains import disturbance_gains, sampled_poles
+from tvadapt.scenarios import builtin_text
 from tvadapt.scenarios.schema import to_dict
-from tvadapt.study.gains import disturbance_gains, sampled_poles
 
 SET = ["loop.duration=1.0", "loop.settle_time=0.5", "loop.torque_limit=[300.0]"]
 LIMIT = 300.0
@@ -93,7 +94,8 @@ def test_the_design_meets_its_constraints_in_runs_of_the_file(designed):
 
 
 def _from(d):
-    from tvadapt.scenarios.schema import Scenario, from_dict
+    from tvadapt.scenarios.scenario import Scenario
+    from tvadapt.scenarios.schema import from_dict
     return from_dict(Scenario, d)
 
 

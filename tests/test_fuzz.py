@@ -142,7 +142,7 @@ def scenario_files(draw):
 
 def check_result(sc):
     """Run a shortened copy; a finite record unless the status says otherwise, JSON-clean metrics."""
-    from tvadapt.controllers.factory import control_period
+    from tvadapt.controllers.build import control_period
     Tc = control_period(sc)
     short = with_settings(sc, {"loop.duration": 25 * Tc, "loop.settle_time": 0.0})
     r = tvadapt.simulate(short, progress=False)
@@ -214,7 +214,7 @@ SCHEMA_BASES = ("paper-single-link", "paper-two-link", "filling-arm")  # filling
 
 
 def _model_names(name):
-    from tvadapt.controllers.factory import coefficient_names
+    from tvadapt.controllers.build import coefficient_names
     from tvadapt.models import get_model
     sc = tvadapt.scenario(name)
     design = get_model(sc.control.design_model or sc.plant_spec.model)
@@ -246,9 +246,10 @@ SCHEMA_COUNTS = {}
 def test_schema_fuzz_covers_every_field_of_the_schema():
     """A key added to the schema is fuzzed without anyone writing a case: every Class.field is reached."""
     from tvadapt.scenarios import schema
+    from tvadapt.scenarios.scenario import Scenario
     reached = {owner for (_b, _p, _k, owner) in schema_classes()}
     every = set()
-    todo, seen = [schema.Scenario], set()
+    todo, seen = [Scenario], set()
     while todo:
         cls = todo.pop()
         if cls in seen:
@@ -260,6 +261,9 @@ def test_schema_fuzz_covers_every_field_of_the_schema():
             todo += [a for a in (tp, *__import__("typing").get_args(tp), *[x for a in __import__("typing").get_args(tp)
                                                                             for x in __import__("typing").get_args(a)])
                      if __import__("dataclasses").is_dataclass(a)]
+    # a [controllers.NAME] table is read as a Gains table (GainsOverride.gains, its keys GainsOverride.keys): fuzzed as Gains
+    every -= {"GainsOverride.gains", "GainsOverride.keys"}
+    assert "Gains.Kv" in every
     missing = every - reached
     assert not missing, f"schema fields the fuzz never reaches: {sorted(missing)}"
     assert len(every) >= 60

@@ -71,7 +71,7 @@ def test_a_urdf_robot_runs_compiled_with_nothing_compiled_for_it():
 
 def test_the_end_effector_error_is_pinocchios_forward_kinematics():
     pin = pytest.importorskip("pinocchio")
-    from tvadapt import pick_place
+    from tvadapt.experiments import pick_place
     from tvadapt.models.urdf_chain import PANDA_FINGERS
     sc = shortened("panda-pick-place", duration=0.03, settle=0.0)
     r = tvadapt.simulate(sc, "pd-ff")

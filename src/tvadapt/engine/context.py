@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .models import FUNCTIONS, ModelFunctions, _import_file, _safe, cache_dir, handle
+from .models import FUNCTIONS, ModelFunctions, _import_file, _safe, cache_dir, handle, numba_available
 from .notice import compiling
 
 _ARGS = {"mass_matrix": ("q", "phi"), "coriolis_matrix": ("q", "dq", "phi"), "gravity": ("q", "phi"),
@@ -36,7 +36,6 @@ _CACHE: dict = {}
 
 
 def _compiled_available() -> bool:
-    from .build import numba_available
     return numba_available()
 
 
@@ -78,7 +77,7 @@ def compiled_module(modname: str):
     mod = _MODULES.get(modname)
     if mod is not None:
         return mod
-    from ..result import write_text_atomic
+    from ..files import write_text_atomic
     key = module_key(modname)
     stem = f"context_{_safe(modname)}_{key}"
     d = cache_dir()
@@ -120,6 +119,7 @@ def context_functions(model, compiled: bool) -> ModelFunctions:
     got = _CACHE.get(key)
     if got is not None and got[0] is model:
         return got[1]
+    handles: dict[str, object]  # C function handles (ints) compiled, bound functions by Python
     if compiled:
         mod = compiled_module(model.context_module)
         handles = {name: handle(getattr(mod, f"c_{name}").address, ctx) for name in FUNCTIONS}

@@ -22,6 +22,7 @@ import ast
 import hashlib
 import importlib.util
 import inspect
+import os
 import platform
 import sys
 import textwrap
@@ -41,6 +42,18 @@ _ARGS = {"mass_matrix": ("phi",), "coriolis_matrix": ("dq", "phi"), "gravity": (
 _OUT = {"mass_matrix": "(n, n)", "coriolis_matrix": "(n, n)", "gravity": "(n,)", "regressor": "(n, m)",
         "inertia_regressor": "(n, m)"}
 TEMPLATE_VERSION = "2"
+
+
+def numba_available() -> bool:
+    """numba is importable and ``TVADAPT_NO_COMPILE`` is unset (here, below the kernel's build and the generic
+    functions of :mod:`.context`, which both ask)."""
+    if os.environ.get("TVADAPT_NO_COMPILE"):
+        return False
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 class NotCompilable(Exception):
@@ -124,7 +137,7 @@ def into_source(f, name: str | None = None) -> str:
     name = name or f.__name__
     src = textwrap.dedent(inspect.getsource(f))
     fn = ast.parse(src).body[0]
-    args = ", ".join(a.arg for a in fn.args.args)
+    args = ", ".join(a.arg for a in fn.args.args)  # type: ignore[attr-defined]  # a def (a model function's source)
     wrapper = f"def {name}_into({args}, _out):\n    _out[:] = {f.__name__}({args})\n"
     if not isinstance(fn, ast.FunctionDef) or fn.decorator_list or fn.args.vararg or fn.args.kwarg or fn.args.kwonlyargs:
         return wrapper
@@ -141,7 +154,7 @@ def into_source(f, name: str | None = None) -> str:
         if len(binds) != 1 or len(top) != 1:
             return wrapper
         i = top[0]
-        kind = _alloc_kind(body[i].value)
+        kind = _alloc_kind(body[i].value)  # type: ignore[attr-defined]  # body[i] is the ast.Assign found above
         fn.body = body[:i] + ast.parse(f"{var} = _out" + ("\n_out.fill(0.0)" if kind == "zeros" else "")).body + body[i + 1:-1]
     else:
         return wrapper
@@ -171,7 +184,7 @@ def _python_into(f):
 
 def _generated_file(stem: str, src: str) -> Path:
     """``src`` (generated here from a model's own source, never from scenario text) in the cache, named by its hash."""
-    from ..result import write_text_atomic
+    from ..files import write_text_atomic
     path = cache_dir() / f"{stem}_{hashlib.sha256(src.encode()).hexdigest()[:16]}.py"
     if not path.exists():
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -195,6 +208,7 @@ def clone_module_into(ns: dict, modname: str, path: str) -> None:
     if mod is None:
         if path:
             spec = importlib.util.spec_from_file_location(modname, path)
+            assert spec is not None and spec.loader is not None  # a .py file's spec always has a loader
             mod = importlib.util.module_from_spec(spec)
             sys.modules[modname] = mod
             spec.loader.exec_module(mod)
@@ -273,11 +287,12 @@ def _importable(modname: str) -> bool:
         spec = importlib.util.find_spec(modname)
     except (ImportError, ValueError):
         return False
-    return spec is not None and spec.origin is not None and Path(spec.origin) == Path(sys.modules[modname].__file__)
+    here = sys.modules[modname].__file__
+    return spec is not None and spec.origin is not None and here is not None and Path(spec.origin) == Path(here)
 
 
 def _compiled(model, fns: dict, modname: str) -> dict:
-    from ..result import write_text_atomic
+    from ..files import write_text_atomic
     key = model_key(model, fns, modname)
     stem = f"model_{_safe(model.name)}_{key}"
     d = cache_dir()
@@ -306,6 +321,7 @@ def _import_file(modname: str, path: Path):
     if mod is not None:
         return mod
     spec = importlib.util.spec_from_file_location(modname, path)
+    assert spec is not None and spec.loader is not None  # a .py file's spec always has a loader
     mod = importlib.util.module_from_spec(spec)
     sys.modules[modname] = mod
     try:

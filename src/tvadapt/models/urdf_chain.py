@@ -147,7 +147,7 @@ def read_urdf(path) -> tuple[str, dict, list]:
         raise ScenarioError(f"urdf: cannot read {path}: {exc}") from None
     if root.tag != "robot":
         raise ScenarioError(f"urdf: {path}: the root element is <{root.tag}>, not <robot>")
-    links = {}
+    links: dict[str | None, Inertial | None] = {}
     for el in root.findall("link"):
         name = el.get("name")
         inert = el.find("inertial")
@@ -178,8 +178,8 @@ def read_urdf(path) -> tuple[str, dict, list]:
                 raise ScenarioError(f"urdf: {what} <axis> must be nonzero")
             axis = axis / norm
         lim, dyn = el.find("limit"), el.find("dynamics")
-        j = Joint(name, kind, parent.get("link"), child.get("link"), _transform(el.find("origin"), what), axis,
-                  mimic=el.find("mimic") is not None)
+        j = Joint(name, kind, parent.get("link"), child.get("link"),  # type: ignore[arg-type]  # a link left out is None: named below
+                  _transform(el.find("origin"), what), axis, mimic=el.find("mimic") is not None)
         if kind in MOVING:
             j.effort = _num(lim, "effort", j.effort, what + " <limit>")
             j.velocity = _num(lim, "velocity", j.velocity, what + " <limit>")
@@ -240,7 +240,9 @@ def read_chain(path, locked: dict | None = None, gravity=GRAVITY) -> Chain:
         return j.type in MOVING and j.name not in locked
 
     # walk each body's rigid part (its links joined by fixed or locked joints), collecting the moving joints below it
-    order, body_links, base_links = [], [], []
+    order: list = []
+    body_links: list = []
+    base_links: list = []
 
     def rigid(link, T, acc, below):
         acc.append((link, T))
@@ -290,21 +292,23 @@ def base_columns(W: np.ndarray, tol: float = 1e-9):
     scale = np.sqrt((W * W).sum(axis=0))
     big = scale.max()
     Q = np.zeros((W.shape[0], 0))
-    kept, dropped, zero = [], [], []
+    kept_c: list[int] = []
+    dropped_c: list[int] = []
+    zero: list[int] = []
     for c in range(W.shape[1]):
         w = W[:, c]
         if scale[c] <= 1e-12 * big:
-            dropped.append(c)
+            dropped_c.append(c)
             zero.append(c)
             continue
         r = w - Q @ (Q.T @ w)
         r = r - Q @ (Q.T @ r)  # twice is enough (Kahan-Parlett)
         if np.sqrt(r @ r) > tol * scale[c]:
-            kept.append(c)
+            kept_c.append(c)
             Q = np.column_stack([Q, r / np.sqrt(r @ r)])
         else:
-            dropped.append(c)
-    kept, dropped = np.array(kept, int), np.array(dropped, int)
+            dropped_c.append(c)
+    kept, dropped = np.array(kept_c, int), np.array(dropped_c, int)
     K = np.linalg.lstsq(W[:, kept], W[:, dropped], rcond=None)[0] if dropped.size else np.zeros((kept.size, 0))
     K[np.abs(K) < 1e-10 * max(1.0, np.abs(K).max(initial=0.0))] = 0.0
     if dropped.size:
@@ -371,7 +375,7 @@ class ChainModel(MechanicalModel):
             self.combinations[payload.name] = f"the mass of the payload on {payload.link!r} (kept apart: it varies)"
             self.notes += (f"the column of {payload.name} lies in the span of the base parameters' (the payload is a "
                            "rigid body on the last links); the split between them is not identifiable",)
-            self.physical_names = (payload.name,)
+            self.physical_names: tuple[str, ...] = (payload.name,)
             self.phi_B = np.zeros((len(names), 1))
             self.phi_B[-1, 0] = 1.0
         else:
@@ -394,7 +398,7 @@ class ChainModel(MechanicalModel):
         terms = []
         for c in np.flatnonzero(row):
             coef = row[c]
-            terms.append(self._joint_param(c) if coef == 1.0 else f"{coef:.6g}*{self._joint_param(c)}")
+            terms.append(self._joint_param(int(c)) if coef == 1.0 else f"{coef:.6g}*{self._joint_param(int(c))}")
         return " + ".join(terms).replace("+ -", "- ")
 
     def payload_parameters(self, payload: Payload) -> np.ndarray:
@@ -560,3 +564,7 @@ PANDA_PAYLOAD = Payload("panda_hand_tcp", com=(0.03, -0.02, 0.04),
 def panda_with_payload() -> ChainModel:
     """The model ``panda``: :func:`panda` with :data:`PANDA_PAYLOAD` (phi = 43 base parameters and m_p)."""
     return panda(payload=PANDA_PAYLOAD)
+
+
+__all__ = ["Payload", "ChainModel", "chain_model", "read_chain", "panda", "panda_with_payload", "PANDA_PAYLOAD",
+           "PANDA_FINGERS"]

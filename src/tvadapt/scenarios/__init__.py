@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .._types import ScenarioLike
+
 from importlib import resources
 from pathlib import Path
 
 from ..errors import ScenarioError
-from .io import dumps, load, loads
-from .schema import CONTROLLER_NAMES, Scenario
+from .for_model import gains_by_rule, scenario_for
+from .io import dumps, load, loads, with_settings
+from .scenario import Scenario
 
 
 def builtin_names() -> list[str]:
@@ -24,7 +30,7 @@ def builtin_text(name: str) -> str:
     return resources.files(__package__).joinpath("builtin", f"{name}.toml").read_text(encoding="utf-8")
 
 
-def scenario(name_or_path) -> Scenario:
+def scenario(name_or_path: ScenarioLike) -> Scenario:
     """A built-in scenario by name, or a scenario TOML file by path; a Scenario built in Python is
     validated like a file (the same one-line ScenarioErrors), then returned as is."""
     if isinstance(name_or_path, Scenario):
@@ -39,4 +45,5 @@ def scenario(name_or_path) -> Scenario:
     return loads(builtin_text(s), s)  # raises with the list of names
 
 
-__all__ = ["Scenario", "CONTROLLER_NAMES", "scenario", "builtin_names", "builtin_text", "load", "loads", "dumps"]
+__all__ = ["Scenario", "scenario", "builtin_names", "builtin_text", "load", "loads", "dumps", "with_settings",
+           "scenario_for", "gains_by_rule"]

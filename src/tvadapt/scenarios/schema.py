@@ -15,8 +15,6 @@ from dataclasses import dataclass, field
 
 from ..errors import ScenarioError
 
-CONTROLLER_NAMES = ("taylor-adaptive", "robust", "slotine-li", "slotine-li-bias", "pd-ff", "slotine-li-bias-rate")
-
 PROBABILITY, PROBABILITY_BELOW_1 = "must be a probability per sample, 0 <= p <= 1", "must be a probability per sample, 0 <= p < 1"
 BIG = 1e12  # the bound of a physical value without a narrower one (SI units): far beyond any arm, far below overflow
 
@@ -75,9 +73,9 @@ class Signal:
 
     Each ramp adds ``change * S((t - start) / duration)`` with ``S(x) = 10x^3 - 15x^4 + 6x^5`` on
     [0, 1] (0 before, 1 after): twice continuously differentiable, so a ramped parameter or
-    trajectory keeps the derivatives law (10) uses. ``duration = 0`` is a jump (see signals.py).
+    trajectory keeps the derivatives law (10) uses. ``duration = 0`` is a jump (see scenarios/signals.py).
 
-    A bare string is an expression in t (:mod:`tvadapt.expr`, e.g. ``"3 + 1.5*sin(4*pi*t)"``),
+    A bare string is an expression in t (:mod:`tvadapt.scenarios.expr`, e.g. ``"3 + 1.5*sin(4*pi*t)"``),
     parsed against an allow-list, never evaluated as code; ``expression`` adds one to the rest.
     """
 
@@ -90,7 +88,7 @@ class Signal:
 
     def check(self, where: str) -> None:
         if self.expression:
-            from ..expr import parse
+            from .expr import parse
             parse(self.expression, f"{where}.expression")
         k = len(self.amplitude)
         if len(self.frequency) != k or len(self.phase) not in (0, k):
@@ -119,7 +117,7 @@ class ProjectionSet:
 @dataclass(frozen=True)
 class Plant:
     model: str = "single-link"
-    simulator: str = "builtin"  # or "mujoco": the plant integrated by MuJoCo (tvadapt.mujoco_plant)
+    simulator: str = "builtin"  # or "mujoco": the plant integrated by MuJoCo (tvadapt.simulation.mujoco)
     mjcf: str = ""  # simulator = "mujoco": shipped asset name or MJCF path
     mujoco_bodies: dict[str, str] = field(default_factory=dict)  # MJCF body -> physical parameter (plant.physical) that is its mass
     parameters: dict[str, Signal] = field(default_factory=dict)
@@ -129,7 +127,7 @@ class Plant:
     q0: tuple[float, ...] = field(default=(), metadata=limits(-1e6, 1e6))
     dq0: tuple[float, ...] = field(default=(), metadata=limits(-1e6, 1e6))
     # physical time-varying quantities by name (e.g. a payload mass m_p), for a derived model that
-    # declares them: its phi(t) = phi0 + B p(t) is affine in them (tvadapt.symbolic); then
+    # declares them: its phi(t) = phi0 + B p(t) is affine in them (tvadapt.models.symbolic); then
     # ``parameters`` stays empty
     physical: dict[str, Signal] = field(default_factory=dict)
 
@@ -195,6 +193,31 @@ class Gains:
 
 
 @dataclass(frozen=True)
+class GainsOverride:
+    """``[controllers.NAME]``: the keys of ``[control.gains]`` that one controller sets for itself.
+
+    ``gains`` holds them typed and checked exactly as the shared table's keys are (its other fields are Gains'
+    defaults and are not used); ``keys`` names the keys given, so that only they replace the shared values, a table
+    such as ``gamma`` entry by entry (:meth:`table` is what the file holds)."""
+
+    gains: Gains = field(default_factory=Gains)
+    keys: tuple[str, ...] = ()
+
+    @classmethod
+    def parse(cls, table: object, where: str) -> GainsOverride:
+        if not isinstance(table, dict):
+            raise ScenarioError(f"{where}: must be a table, got {type(table).__name__}")
+        return cls(from_dict(Gains, table, where), tuple(str(k) for k in table))
+
+    def table(self) -> dict:
+        """The keys given, as plain values (lists, dicts): the table as the file holds it."""
+        return {k: _plain(getattr(self.gains, k)) for k in self.keys}
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.keys
+
+
+@dataclass(frozen=True)
 class Control:
     """Which joints the controller closes, on which design model, and with what trajectory."""
 
@@ -203,24 +226,6 @@ class Control:
     open_loop_torque: tuple[float, ...] = field(default=(), metadata=limits(-BIG, BIG))  # torque on the joints not controlled
     desired: tuple[Signal, ...] = ()  # q_d per controlled joint
     gains: Gains = field(default_factory=Gains)
-
-
-@dataclass(frozen=True)
-class Scenario:
-    name: str = "custom"
-    description: str = ""
-    seed: int = field(default=0, metadata=limits(0, 2**63 - 1))
-    controller: str = "taylor-adaptive"
-    plant_spec: Plant = field(default_factory=Plant, metadata={"key": "plant"})
-    loop: Loop = field(default_factory=Loop)
-    control: Control = field(default_factory=Control)
-    controllers: dict[str, dict] = field(default_factory=dict)  # per-controller overrides of [control.gains]
-
-    @functools.cached_property
-    def plant(self):
-        """The simulated plant (a model with its true phi(t), d(t)); ``[plant]`` in the file."""
-        from ..plant import Plant as SimulatedPlant
-        return SimulatedPlant.from_spec(self.plant_spec)
 
 
 # ---------------------------------------------------------------------------------------
@@ -274,13 +279,15 @@ def _convert(value, tp, where: str, lim: Limits | None = None):
         if not isinstance(value, dict):
             raise ScenarioError(f"{where}: must be a table, got {type(value).__name__}")
         return _plain(value)
+    if tp is GainsOverride:
+        return GainsOverride.parse(value, where)
     if dataclasses.is_dataclass(tp):
         if tp is Signal and isinstance(value, (int, float)) and not isinstance(value, bool):
             v = _number(value, where)
             _field_limits(Signal, "offset").check(v, where, False)
             return Signal(offset=v)
         if tp is Signal and isinstance(value, str):
-            from ..expr import parse
+            from .expr import parse
             parse(value, where)  # refused here, with the key, if it is not an allowed expression
             return Signal(expression=value)
         if not isinstance(value, dict):
@@ -370,6 +377,8 @@ def to_dict(obj) -> dict:
 
 
 def _plain(v):
+    if isinstance(v, GainsOverride):
+        return v.table()
     if dataclasses.is_dataclass(v):
         return to_dict(v)
     if isinstance(v, dict):
