@@ -263,8 +263,9 @@ class Engine:
 
     @property
     def fns(self):
-        """The six model handles and the law's (:data:`tvadapt.engine.fnptr.SLOTS`): an int64 array of C addresses
-        compiled (numba unboxes it from Python in ~0.1 us, a tuple of seven in ~0.4), the functions in Python."""
+        """The model handles (the plant's three functions also as one) and the law's (:data:`tvadapt.engine.fnptr.SLOTS`):
+        an int64 array of C addresses compiled (numba unboxes it from Python in ~0.1 us, a tuple in ~0.4), the
+        functions in Python."""
         if self._fns is None:
             if self.compiled:
                 self._fns = np.array(tuple(self._models) + (self.kernel.law_address(),), dtype=np.int64)
@@ -311,7 +312,7 @@ class Engine:
         return kernel.estimated_functions(D, theta, tau_, phi_hat, d_hat)
 
 
-_FNS_TYPE_ONLY = np.zeros(7, dtype=np.int64)  # the type of ``fns``, to compile an entry point before the law exists
+_FNS_TYPE_ONLY = np.zeros(len(fnptr.SLOTS), dtype=np.int64)  # the type of ``fns``, to compile an entry point before the law exists
 
 
 def prepare(K, name: str, args) -> None:
@@ -361,7 +362,8 @@ def engine_for(plant_model, design_model, compiled: bool) -> Engine:
     dm = pm if design_model is plant_model else model_functions(design_model, compiled)
     got = _ENGINES.get((pm, dm))
     if got is None:
-        fns = (pm.mass_matrix, pm.coriolis_matrix, pm.gravity, dm.mass_matrix, dm.regressor, dm.inertia_regressor)
+        fns = (pm.mass_matrix, pm.coriolis_matrix, pm.gravity, dm.mass_matrix, dm.regressor, dm.inertia_regressor,
+               pm.plant_terms)
         got = _ENGINES[(pm, dm)] = Engine(generic_kernel(compiled), fns, pm, dm)
     return got
 

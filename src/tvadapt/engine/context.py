@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .models import FUNCTIONS, ModelFunctions, _import_file, _safe, cache_dir, handle
+from .models import FUNCTIONS, ModelFunctions, _import_file, _safe, cache_dir, handle, plant_terms
 from .notice import compiling
 
 _ARGS = {"mass_matrix": ("q", "phi"), "coriolis_matrix": ("q", "dq", "phi"), "gravity": ("q", "phi"),
@@ -70,6 +70,17 @@ def module_source(modname: str, key: str) -> str:
                   "@_numba.njit(cache=True, error_model='numpy')",
                   f"def py_{name}(ctx, {', '.join(ins)}, out):",
                   f"    {name}_into(ctx, {', '.join(ins)}, out)", "", ""]
+    lines += ["@_numba.cfunc(_types.void(_P, _P, _P, _P, _P, _P, _P), cache=True, error_model='numpy')",
+              "def c_plant_terms(ctx, q, dq, phi, M, C, g):",  # the plant's three functions in one call (models.py)
+              "    h = _carray(ctx, (3,))",
+              "    n = int(h[1])",
+              "    m = int(h[2])",
+              "    cv = _carray(ctx, (int(h[0]),))",
+              "    qv = _carray(q, (n,))",
+              "    pv = _carray(phi, (m,))",
+              "    mass_matrix_into(cv, qv, pv, _carray(M, (n, n)))",
+              "    coriolis_matrix_into(cv, qv, _carray(dq, (n,)), pv, _carray(C, (n, n)))",
+              "    gravity_into(cv, qv, pv, _carray(g, (n,)))", "", ""]
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -122,9 +133,10 @@ def context_functions(model, compiled: bool) -> ModelFunctions:
         return got[1]
     if compiled:
         mod = compiled_module(model.context_module)
-        handles = {name: handle(getattr(mod, f"c_{name}").address, ctx) for name in FUNCTIONS}
+        handles = {name: handle(getattr(mod, f"c_{name}").address, ctx) for name in FUNCTIONS + ("plant_terms",)}
     else:
         handles = {name: functools.partial(f, ctx) for name, f in _python_functions(model).items()}
+        handles["plant_terms"] = plant_terms(handles)
     out = ModelFunctions(model.name, int(model.n), int(model.m), compiled, **handles)
     _CACHE[key] = (model, out)
     return out

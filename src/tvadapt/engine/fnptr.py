@@ -27,9 +27,11 @@ from __future__ import annotations
 
 # the handles' order in the tuple the kernel receives (pm: the plant's model, dm: the design model)
 # and, last, the law: the controller's flat step (kernel.law_flat), compiled on its own as a C function too
-MODEL_SLOTS = ("pm_mass_matrix", "pm_coriolis_matrix", "pm_gravity", "dm_mass_matrix", "dm_regressor", "dm_inertia_regressor")
+# and the plant's mass matrix, Coriolis matrix and gravity in one call (its RK4 stage: one indirect call, not three)
+MODEL_SLOTS = ("pm_mass_matrix", "pm_coriolis_matrix", "pm_gravity", "dm_mass_matrix", "dm_regressor", "dm_inertia_regressor",
+               "pm_plant_terms")
 SLOTS = MODEL_SLOTS + ("law",)
-PM_MASS, PM_CORIOLIS, PM_GRAVITY, DM_MASS, DM_REGRESSOR, DM_INERTIA, LAW = range(7)
+PM_MASS, PM_CORIOLIS, PM_GRAVITY, DM_MASS, DM_REGRESSOR, DM_INERTIA, PM_TERMS, LAW = range(8)
 
 
 def call3(f, a, b, out):
@@ -45,6 +47,11 @@ def call4(f, a, b, c, out):
 def call5(f, a, b, c, d, out):
     """``f(a, b, c, d, out)``: a model function of four inputs writing into ``out``."""
     f(a, b, c, d, out)
+
+
+def call6(f, a, b, c, out1, out2, out3):
+    """``f(a, b, c, out1, out2, out3)``: a model function of three inputs writing into three outputs."""
+    f(a, b, c, out1, out2, out3)
 
 
 def call_law(f, F, I, S, C, t, q, dq, tau_out, fns, desired):
@@ -112,6 +119,11 @@ def register() -> None:
         sig = _typed(addr, (a, b, c, d, out))
         return None if sig is None else (sig, _codegen)
 
+    @intrinsic
+    def icall6(typingctx, addr, a, b, c, out1, out2, out3):
+        sig = _typed(addr, (a, b, c, out1, out2, out3))
+        return None if sig is None else (sig, _codegen)
+
     def _reject(arrays):
         bad = [a for a in arrays if not _contiguous(a)]
         if bad:
@@ -166,6 +178,12 @@ def register() -> None:
         if isinstance(f, types.Integer):
             _reject((a, b, c, out))
             return lambda f, a, b, c, out: icall4(f, a, b, c, out)
+
+    @overload(call6)
+    def _call6(f, a, b, c, out1, out2, out3):
+        if isinstance(f, types.Integer):
+            _reject((a, b, c, out1, out2, out3))
+            return lambda f, a, b, c, out1, out2, out3: icall6(f, a, b, c, out1, out2, out3)
 
     @overload(call5)
     def _call5(f, a, b, c, d, out):

@@ -25,7 +25,7 @@ from ..models.base import friction_regressor_into
 from ..projection import PROJECT_WORK_ROWS, clip_to_set_into, project_step_into
 from ..reduction import reduced_link1
 from ..taylor import basis_integral_into, basis_into, taylor_shift_into
-from .fnptr import DM_INERTIA, DM_MASS, DM_REGRESSOR, LAW, PM_CORIOLIS, PM_GRAVITY, PM_MASS, call3, call4, call5, call_law
+from .fnptr import DM_INERTIA, DM_MASS, DM_REGRESSOR, LAW, PM_MASS, PM_TERMS, call3, call5, call6, call_law
 from .pack import FLAT_HEADER, DesignArrays, RealtimeState
 from .views import matrix_view
 
@@ -511,9 +511,7 @@ def plant_acceleration(fns, q, dq, tau, sg, phi, dphi, rate, dist, friction, rhs
     ``rhs``, ``g``, ``M``, ``C``, ``F``, ``L``: work arrays.
     """
     n = q.shape[0]
-    call3(fns[PM_MASS], q, phi, M)
-    call4(fns[PM_CORIOLIS], q, dq, phi, C)
-    call3(fns[PM_GRAVITY], q, phi, g)
+    call6(fns[PM_TERMS], q, dq, phi, M, C, g)  # the plant's M, C and g in one call
     for a in range(n):
         cd = 0.0
         for b in range(n):

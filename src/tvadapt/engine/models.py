@@ -40,7 +40,7 @@ _ARGS = {"mass_matrix": ("phi",), "coriolis_matrix": ("dq", "phi"), "gravity": (
          "regressor": ("dq", "dqr", "ddqr"), "inertia_regressor": ("x",)}
 _OUT = {"mass_matrix": "(n, n)", "coriolis_matrix": "(n, n)", "gravity": "(n,)", "regressor": "(n, m)",
         "inertia_regressor": "(n, m)"}
-TEMPLATE_VERSION = "2"
+TEMPLATE_VERSION = "3"
 
 
 class NotCompilable(Exception):
@@ -58,6 +58,7 @@ class ModelFunctions(NamedTuple):
     gravity: object
     regressor: object
     inertia_regressor: object
+    plant_terms: object  # (q, dq, phi, M, C, g): mass_matrix, coriolis_matrix and gravity in one call (the plant's RK4 stage)
 
 
 _CACHE: dict = {}
@@ -95,6 +96,7 @@ def model_functions(model, compiled: bool) -> ModelFunctions:
         handles = _compiled(model, fns, modules.pop())
     else:
         handles = {name: _python_into(f) for name, f in fns.items()}
+        handles["plant_terms"] = plant_terms(handles)
     out = ModelFunctions(model.name, int(model.n), int(model.m), compiled, **handles)
     _CACHE[key] = out
     return out
@@ -264,6 +266,14 @@ def model_source(model, fns: dict, modname: str, key: str) -> str:
         lines += [f"@_cfunc(_types.void({sig}), cache=True, error_model='numpy')",
                   f"def c_{name}(ctx, {', '.join(ins)}, out):",
                   f"    {name}_into({views})", "", ""]
+    # the plant's three functions in one C function: one indirect call per RK4 stage instead of three
+    lines += ["@_cfunc(_types.void(_P, _P, _P, _P, _P, _P, _P), cache=True, error_model='numpy')",
+              "def c_plant_terms(ctx, q, dq, phi, M, C, g):",
+              f"    qv = _carray(q, {(n,)!r})",
+              f"    pv = _carray(phi, {(m,)!r})",
+              f"    mass_matrix_into(qv, pv, _carray(M, {(n, n)!r}))",
+              f"    coriolis_matrix_into(qv, _carray(dq, {(n,)!r}), pv, _carray(C, {(n, n)!r}))",
+              f"    gravity_into(qv, pv, _carray(g, {(n,)!r}))", "", ""]
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -288,10 +298,22 @@ def _compiled(model, fns: dict, modname: str) -> dict:
     fresh = not any((d / "__pycache__").glob(f"{stem}.c_*.nbi"))
     with compiling(f"the model {model.name!r}", d, fresh):
         mod = _import_file(f"tvadapt.engine._model_{stem}", path)
-    return {name: handle(getattr(mod, f"c_{name}").address) for name in fns}
+    return {name: handle(getattr(mod, f"c_{name}").address) for name in tuple(fns) + ("plant_terms",)}
 
 
 _PAIRS: list = []  # every (function, data) pair handed out, and the data it points to: alive as long as the process
+
+
+def plant_terms(into: dict):
+    """The plant's ``(q, dq, phi, M, C, g)`` run by Python: its ``mass_matrix``, ``coriolis_matrix`` and ``gravity``
+    ``_into`` forms (``into``) in turn, as the compiled ``c_plant_terms`` calls them."""
+    mass, coriolis, gravity = into["mass_matrix"], into["coriolis_matrix"], into["gravity"]
+
+    def terms(q, dq, phi, M, C, g):
+        mass(q, phi, M)
+        coriolis(q, dq, phi, C)
+        gravity(q, phi, g)
+    return terms
 
 
 def handle(address: int, ctx: np.ndarray | None = None) -> int:
