@@ -23,10 +23,18 @@ def true_coefficients(D, plant, times, t0s, log=None) -> np.ndarray:
     Exact derivatives when the design model is the plant's; otherwise finite differences of the
     logged ``phi_true``/``d_true`` series (``times`` at the control rate, ``log`` required).
     """
+    theta = np.tile(D.theta0, (t0s.shape[0], 1))  # non-adapting entries: irrelevant (gamma = 0)
+    for e, vals in true_columns(D, plant, t0s, log):
+        theta[:, e] = vals
+    return theta
+
+
+def true_columns(D, plant, t0s, log=None):
+    """The columns of :func:`true_coefficients` that it computes, as ``(entry, values)``, one at a time (a column is
+    a vector of the run's length, the whole table one of ``n_theta`` times that)."""
     N = t0s.shape[0]
     Tc = D.Ts
     same = plant.model.name == D.model.name and D.joints.shape[0] == plant.n
-    theta = np.tile(D.theta0, (N, 1))  # non-adapting entries: irrelevant (gamma = 0)
     idx0 = np.clip(np.rint(t0s / Tc).astype(int), 0, N - 1)
 
     done: dict = {}  # (series, column) -> its derivatives so far: each order once
@@ -44,11 +52,11 @@ def true_coefficients(D, plant, times, t0s, log=None) -> np.ndarray:
             vals = plant.phi.values(t0s, i)[:, j]
         else:
             vals = series_derivative("phi_true", j, i)[idx0]
-        theta[:, e] = vals / math.factorial(i)
+        yield e, vals / math.factorial(i)
     base = D.coef_param.shape[0]
     fr = np.concatenate([plant.friction[: plant.n][D.joints], plant.friction[plant.n:][D.joints]])
     for e, c in enumerate(D.fric_col):
-        theta[:, base + e] = fr[c]
+        yield base + e, np.full(N, fr[c])
     base += D.fric_col.shape[0]
     for e in range(D.dist_joint.shape[0]):
         a, j = D.dist_joint[e], D.dist_order[e]
@@ -56,8 +64,7 @@ def true_coefficients(D, plant, times, t0s, log=None) -> np.ndarray:
             vals = plant.dist.values(t0s, j)[:, a]
         else:
             vals = series_derivative("d_true", a, j)[idx0]
-        theta[:, base + e] = vals / math.factorial(j)
-    return theta
+        yield base + e, vals / math.factorial(j)
 
 
 def lyapunov_function(D, plant, times, t0s, log, kinetic=None) -> np.ndarray:
@@ -73,9 +80,9 @@ def lyapunov_function(D, plant, times, t0s, log, kinetic=None) -> np.ndarray:
         for k in range(times.shape[0]):
             M = D.model.mass_matrix(q[k], log["phi_true"][k])
             V[k] = 0.5 * s[k] @ M @ s[k]
-    if D.adapts:
-        tt = true_coefficients(D, plant, times, t0s, log)
-        err = log["theta"] - tt
-        w = np.where(D.gamma > 0, 1.0 / D.gamma_safe, 0.0)
-        V += 0.5 * (err**2 * w).sum(axis=1)
+    if D.adapts:  # column by column: no table of the run's length times n_theta (each a fresh block of pages)
+        for e, vals in true_columns(D, plant, t0s, log):
+            if D.gamma[e] > 0:
+                err = log["theta"][:, e] - vals
+                V += (0.5 / D.gamma_safe[e]) * (err * err)
     return V

@@ -51,7 +51,8 @@ ENTRIES = ("run_loop", "realtime_step_flat", "law_c")
 FORCEINLINE = ("power", "qpower", "basis_into", "basis_integral_into", "switching", "_contiguous", "projection_function",
                "smooth_projection_into", "tracking_errors_into", "design_regressor", "robust_gain", "friction_regressor_into",
                "quantise_value", "solve_small", "plant_acceleration", "factorial_f", "taylor_shift_into", "rk4_substep",
-               "law_torque_into", "law_increment_into", "project_step_into", "clip_to_set_into")
+               "law_torque_into", "law_increment_into", "project_step_into", "clip_to_set_into",
+               "metric_projection_into")
 
 _KERNELS: dict = {}
 NO_DESIRED = np.empty((0, 0))  # realtime_step_flat's desired rows when the trajectory is evaluated from its sines

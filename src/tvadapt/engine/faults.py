@@ -68,14 +68,19 @@ def fault_tables(scenario_or_loop, N: int, n: int, continuous: bool, seed: int |
     if continuous and (noise_std or p_spike or p_drop):
         raise ScenarioError("loop.mode: 'continuous' has ideal sensing and actuation; position_noise, spike_probability "
                             "and dropout_probability need mode = 'sampled'")
+    position_faults = bool(noise_std > 0 or p_spike > 0)
+    if not (position_faults or p_drop > 0):  # nothing to draw: the generators are not made (a sizeable part of a run)
+        return FaultTables(position_faults=False, noise=np.zeros((0, n)), spikes=np.zeros((0, n)), dropout=np.zeros(N, bool),
+                           rate_limit=rate, position_limit=pos, velocity_limit=vel)
     noise_rng, spike_rng, drop_rng = np.random.default_rng(seed).spawn(3)
-    noise = noise_rng.normal(0.0, noise_std, (N, n)) if noise_std > 0 else np.zeros((N, n))
+    rows = N if position_faults else 0  # the loop reads the position faults' tables only when there are some
+    noise = noise_rng.normal(0.0, noise_std, (N, n)) if noise_std > 0 else np.zeros((rows, n))
     if p_spike > 0:
         hit = spike_rng.random((N, n)) < p_spike
         sign = np.where(spike_rng.random((N, n)) < 0.5, -1.0, 1.0)
         spikes = np.where(hit, sign * size, 0.0)
     else:
-        spikes = np.zeros((N, n))
+        spikes = np.zeros((rows, n))
     dropout = drop_rng.random(N) < p_drop if p_drop > 0 else np.zeros(N, bool)
-    return FaultTables(position_faults=bool(noise_std > 0 or p_spike > 0), noise=noise, spikes=spikes,
+    return FaultTables(position_faults=position_faults, noise=noise, spikes=spikes,
                        dropout=np.ascontiguousarray(dropout), rate_limit=rate, position_limit=pos, velocity_limit=vel)

@@ -9,6 +9,7 @@ draws. A constant table has one row and a row step of 0.
 from __future__ import annotations
 
 import dataclasses
+import math
 import weakref
 from typing import NamedTuple
 
@@ -222,15 +223,24 @@ def loop_arrays(scenario, plant, D, nsub: int, limit) -> LoopArrays:
 
 
 def log_arrays(N: int, n: int, nc: int, n_theta: int, m: int) -> LogArrays:
-    """The loop's log for N samples. ``kernel.run_loop`` writes every row of the per-sample records up to the last
-    sample it ran (the Result keeps only those), so they start empty; the views of the true quantities, written
-    only when there is one (``view_mode``), and the end state start as NaN."""
-    def nan(*shape):
-        return np.full(shape, np.nan)
-    e = np.empty
-    return LogArrays(q=e((N, n)), dq=e((N, n)), q_meas=e((N, n)), dq_meas=e((N, n)), tau=e((N, n)), tau_cmd=e((N, n)),
-                     robust=e((N, nc)), s=e((N, nc)), theta=e((N, n_theta)), phi_hat=e((N, m)), d_hat=e((N, nc)),
-                     phi_true=nan(N, m), d_true=nan(N, nc), t0=e(N), V_kinetic=nan(N), q_end=nan(n), dq_end=nan(n))
+    """The loop's log for N samples, every record a view of one block of memory (a block per record would be a fresh
+    mapping of pages for each, its pages faulted in at every run; one block is reused from run to run).
+
+    ``kernel.run_loop`` writes every row of the per-sample records up to the last sample it ran (the Result keeps
+    only those), so they start empty; the views of the true quantities, written only when there is one
+    (``view_mode``), and the end state start as NaN."""
+    shapes = {"q": (N, n), "dq": (N, n), "q_meas": (N, n), "dq_meas": (N, n), "tau": (N, n), "tau_cmd": (N, n),
+              "robust": (N, nc), "s": (N, nc), "theta": (N, n_theta), "phi_hat": (N, m), "d_hat": (N, nc),
+              "phi_true": (N, m), "d_true": (N, nc), "t0": (N,), "V_kinetic": (N,), "q_end": (n,), "dq_end": (n,)}
+    block = np.empty(sum(math.prod(sh) for sh in shapes.values()))
+    views, o = {}, 0
+    for name, sh in shapes.items():
+        k = math.prod(sh)
+        views[name] = block[o:o + k].reshape(sh)
+        o += k
+    for name in ("phi_true", "d_true", "V_kinetic", "q_end", "dq_end"):
+        views[name].fill(np.nan)
+    return LogArrays(**views)
 
 
 def realtime_state(D) -> RealtimeState:
