@@ -45,8 +45,6 @@ ALLOWED_UP = {
 }
 # module-level cycles left inside one package, each with its reason (the same rule: the list only shrinks)
 ALLOWED_CYCLE_EDGES = {
-    # the packed design's work sizes are the kernel's; goes with the one field table of docs/architecture.md
-    ("tvadapt.engine.pack", "tvadapt.engine.kernel"),
     # model_functions is the one way to a model's functions: a model that is data (a URDF robot's ctx) goes, in a
     # function, to the generic functions of engine.context, which are compiled with engine.models' own machinery
     ("tvadapt.engine.models", "tvadapt.engine.context"),

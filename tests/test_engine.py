@@ -217,6 +217,25 @@ def test_realtime_step_is_compiled_equals_law_step_and_does_not_allocate_python_
         ctrl.step(0.0, [np.nan, 0.0], [0.0, 0.0])
 
 
+def test_the_design_data_is_one_field_table():
+    """engine.pack.DESIGN_FIELDS is the one description of the design data: the named tuple's fields are its names
+    in its order, kernel.design_view's generated source reads each with its kind's getter at its index, and a Design
+    value of the wrong dimension for its kind is refused naming the field."""
+    import dataclasses
+
+    from tvadapt.controllers.build import build_design
+    from tvadapt.engine import pack
+    assert pack.DesignArrays._fields == tuple(f.name for f in pack.DESIGN_FIELDS)
+    src = pack.design_view_source()
+    for k, f in enumerate(pack.DESIGN_FIELDS):
+        args = "I" if f.kind in (pack.IVEC, pack.INT, pack.BOOL) else "F, I"
+        assert f"({args}, {k}){' != 0' if f.kind == pack.BOOL else ''},  # {f.name}" in src, f.name
+    D = build_design(tvadapt.scenario("paper-single-link"))
+    bad = dataclasses.replace(D, Kv=np.array([[1.0]]))
+    with pytest.raises(ValueError, match="Design field Kv: a fvec needs 1 dimension"):
+        pack.design_arrays(bad)
+
+
 @pytest.mark.parametrize("name", tvadapt.builtin_names())
 def test_flat_design_rebuilds_the_design_arrays_exactly(name):
     """The real-time step's flat buffers (engine.pack.flat_design) give back every DesignArrays field,

@@ -38,7 +38,7 @@ from . import faults, fnptr, kernel, models, notice, pack, views
 from .models import NotCompilable, model_functions, numba_available
 
 # every module compiled into the kernel, in the order their functions are cloned
-KERNEL_MODULES = (taylor, projection, law, base, two_link, reduction, kernel)
+KERNEL_MODULES = (taylor, projection, law, base, two_link, reduction, pack, kernel)
 # kernel functions that take the Design or loop struct, inlined into their callers (numba IR): numba passes a struct
 # of ~40 arrays as some 300 machine words, with a reference-count test per array, at every call. The core's per-sample
 # functions of arrays (FORCEINLINE) are inlined by LLVM instead: no second type inference (measured: docs/engine.md)
@@ -84,7 +84,7 @@ def kernel_key() -> str:
     """A hash of every source compiled into the kernel and of the compiler's versions."""
     import numba
     h = hashlib.sha256()
-    for mod in sorted(KERNEL_MODULES + (pack, faults, views, fnptr, sys.modules[__name__]), key=lambda m: m.__name__):
+    for mod in sorted(KERNEL_MODULES + (faults, views, fnptr, sys.modules[__name__]), key=lambda m: m.__name__):
         h.update(mod.__name__.encode())
         h.update(Path(inspect.getfile(mod)).read_bytes())
     h.update(f"{numba.__version__} {np.__version__} {sys.version} {platform.machine()}".encode())

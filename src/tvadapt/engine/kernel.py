@@ -26,7 +26,14 @@ from ..equations.taylor import basis_integral_into, basis_into, taylor_shift_int
 from ..models.base import friction_regressor_into
 from ..models.reduction import reduced_link1
 from .fnptr import DM_INERTIA, DM_MASS, DM_REGRESSOR, LAW, PM_MASS, PM_TERMS, call3, call5, call6, call_law
-from .pack import FLAT_HEADER, DesignArrays, RealtimeState, Reset
+from .pack import (
+    FLAT_HEADER,
+    DesignArrays,  # noqa: F401 - the generated design_view builds it
+    RealtimeState,
+    Reset,
+    control_work_size,
+    design_view_source,
+)
 from .views import matrix_view
 
 # status codes of run_loop
@@ -229,13 +236,6 @@ def control_step(D, fns, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_o
                              robust_out)
 
 
-def control_work_size(nc, N, m, p):
-    """Length of the float64 work buffer of :func:`control_step_into` for nc controlled joints, N estimates,
-    m model parameters and basis length p (the layout is in control_step_into)."""
-    return (11 * nc + 2 * nc * m + 2 * nc * nc + nc * N + 2 * p + 2 * N + PROJECT_WORK_ROWS * N + (PROJECT_WORK_ROWS + 3) * N
-            + 2 * m + nc)
-
-
 def _take(W, o, k):
     """``W[o:o + k]`` and the next offset (carving the work buffer)."""
     return W[o:o + k], o + k
@@ -406,19 +406,13 @@ def _isc(I, k):
     return I[I[FLAT_HEADER * k]]
 
 
-def design_view(F, I):
-    """The DesignArrays of ``engine.pack.flat_design`` rebuilt from its two buffers: views, no copy.
+def _generated(name, source):
+    """The function ``name`` defined by ``source`` in this module's namespace (numba compiles it like the others)."""
+    exec(compile(source, f"<tvadapt.engine.pack.DESIGN_FIELDS: {name}>", "exec"), globals())
+    return globals()[name]
 
-    The fields in DesignArrays' order (tests/test_engine.py checks the round trip)."""
-    return DesignArrays(
-        _ivec(I, 0), _fvec(F, I, 1), _fvec(F, I, 2), _fvec(F, I, 3), _fsc(F, I, 4), _isc(I, 5), _fsc(F, I, 6), _isc(I, 7),
-        _ivec(I, 8), _ivec(I, 9), _ivec(I, 10), _isc(I, 11) != 0, _ivec(I, 12), _ivec(I, 13),
-        _fvec(F, I, 14), _fvec(F, I, 15), _fvec(F, I, 16), _fvec(F, I, 17), _fvec(F, I, 18), _ivec(I, 19),
-        _fvec(F, I, 20), _fvec(F, I, 21), _isc(I, 22), _fvec(F, I, 23), _fvec(F, I, 24), _fvec(F, I, 25),
-        _isc(I, 26) != 0, _ivec(I, 27), _isc(I, 28), _fsc(F, I, 29), _isc(I, 30) != 0, _fvec(F, I, 31), _fvec(F, I, 32),
-        _isc(I, 33), _isc(I, 34) != 0, _fvec(F, I, 35), _fmat(F, I, 36), _fmat(F, I, 37), _fmat(F, I, 38),
-        _isc(I, 39), _isc(I, 40) != 0,
-    )
+
+design_view = _generated("design_view", design_view_source())
 
 
 def state_view(S, C, D):

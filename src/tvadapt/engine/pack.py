@@ -8,62 +8,99 @@ draws. A constant table has one row and a row step of 0.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 import weakref
+from collections.abc import Callable
 from enum import StrEnum
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..equations.projection import PROJECT_WORK_ROWS
 from ..errors import ScenarioError
 from ..models.reduction import view_mode
 from .faults import fault_tables
 from .sensing import lowpass_coefficient
 
+# --------------------------------------------------------------------------------------------
+# the design data: one field table
+# --------------------------------------------------------------------------------------------
+# Every field of the design as the kernel reads it: its name, its kind (how the flat buffers store it and
+# kernel.design_view rebuilds it) and its value from a Design (controllers.design). DesignArrays (the named tuple
+# numba passes as a struct), design_arrays (Design -> DesignArrays), flat_design (the flat buffers) and
+# kernel.design_view (the buffers -> DesignArrays, compiled) are all derived from this table: a field is added here
+# and nowhere else.
+IVEC, FVEC, FMAT, FLOAT, INT, BOOL = "ivec", "fvec", "fmat", "float", "int", "bool"
 
-class DesignArrays(NamedTuple):
-    joints: np.ndarray
-    open_loop: np.ndarray
-    Kv: np.ndarray
-    lam: np.ndarray
-    Ts: float
-    interval_samples: int
-    interval: float
-    reset: int
-    coef_param: np.ndarray
-    coef_order: np.ndarray
-    fric_col: np.ndarray
-    friction_sign_dqr: bool
-    dist_joint: np.ndarray
-    dist_order: np.ndarray
-    theta0: np.ndarray
-    gamma: np.ndarray
-    gamma_safe: np.ndarray
-    centre: np.ndarray
-    half_width: np.ndarray
-    group: np.ndarray
-    eps: np.ndarray
-    q_exp: np.ndarray
-    n_groups: int
-    dphi: np.ndarray
-    ddphi: np.ndarray
-    dd: np.ndarray
-    residue_elapsed: bool
-    order_phi: np.ndarray
-    order_d: int
-    boundary_layer: float
-    feedforward: bool
-    c_phi: np.ndarray
-    c_d: np.ndarray
-    pmax: int
-    adapts: bool
-    des_offset: np.ndarray  # the desired trajectory's sines, for the real-time step
-    des_A: np.ndarray
-    des_w: np.ndarray
-    des_ph: np.ndarray
-    lookahead: int  # samples: the law computed for t + lookahead Ts (docs/method.md (L1)-(L3))
-    reexpand: bool  # the disturbance polynomial re-expanded at every sample (slotine-li-bias-rate, (B1)-(B3))
+
+class Field(NamedTuple):
+    name: str
+    kind: str  # IVEC (int64 vector), FVEC, FMAT (float64 vector, matrix), FLOAT, INT, BOOL (scalars)
+    value: Callable[[Any], Any]  # the field's value from a Design
+
+
+DESIGN_FIELDS: tuple[Field, ...] = (
+    Field("joints", IVEC, lambda D: D.joints),
+    Field("open_loop", FVEC, lambda D: D.open_loop),
+    Field("Kv", FVEC, lambda D: D.Kv),
+    Field("lam", FVEC, lambda D: D.lam),
+    Field("Ts", FLOAT, lambda D: D.Ts),
+    Field("interval_samples", INT, lambda D: D.interval_samples),
+    Field("interval", FLOAT, lambda D: D.interval if D.interval_samples else 0.0),
+    Field("reset", INT, lambda D: Reset.parse(D.reset, "Design.reset").code),
+    Field("coef_param", IVEC, lambda D: D.coef_param),
+    Field("coef_order", IVEC, lambda D: D.coef_order),
+    Field("fric_col", IVEC, lambda D: D.fric_col),
+    Field("friction_sign_dqr", BOOL, lambda D: D.friction_sign == "dqr"),
+    Field("dist_joint", IVEC, lambda D: D.dist_joint),
+    Field("dist_order", IVEC, lambda D: D.dist_order),
+    Field("theta0", FVEC, lambda D: D.theta0),
+    Field("gamma", FVEC, lambda D: D.gamma),
+    Field("gamma_safe", FVEC, lambda D: D.gamma_safe),
+    Field("centre", FVEC, lambda D: D.centre),
+    Field("half_width", FVEC, lambda D: D.half_width),
+    Field("group", IVEC, lambda D: D.group),
+    Field("eps", FVEC, lambda D: D.eps),
+    Field("q_exp", FVEC, lambda D: D.q_exp),
+    Field("n_groups", INT, lambda D: len(D.group_names)),
+    Field("dphi", FVEC, lambda D: D.dphi),
+    Field("ddphi", FVEC, lambda D: D.ddphi),
+    Field("dd", FVEC, lambda D: D.dd),
+    Field("residue_elapsed", BOOL, lambda D: D.residue_elapsed),
+    Field("order_phi", IVEC, lambda D: D.order_phi),
+    Field("order_d", INT, lambda D: D.order_d),
+    Field("boundary_layer", FLOAT, lambda D: D.boundary_layer),
+    Field("feedforward", BOOL, lambda D: D.feedforward_desired),
+    Field("c_phi", FVEC, lambda D: D.c_phi),
+    Field("c_d", FVEC, lambda D: D.c_d),
+    Field("pmax", INT, lambda D: D.pmax),
+    Field("adapts", BOOL, lambda D: D.adapts),
+    Field("des_offset", FVEC, lambda D: D.desired.offset),  # the desired trajectory's sines, for the real-time step
+    Field("des_A", FMAT, lambda D: D.desired.A),
+    Field("des_w", FMAT, lambda D: D.desired.w),
+    Field("des_ph", FMAT, lambda D: D.desired.ph),
+    Field("lookahead", INT, lambda D: D.lookahead),  # samples: the law computed for t + lookahead Ts ((L1)-(L3))
+    Field("reexpand", BOOL, lambda D: D.reexpand),  # the disturbance re-expanded at every sample ((B1)-(B3))
+)
+_CONVERT: dict[str, Callable[[Any], Any]] = {IVEC: lambda v: _i(v), FVEC: lambda v: _f(v), FMAT: lambda v: _f(v),
+                                             FLOAT: float, INT: int, BOOL: bool}
+_NDIM = {IVEC: 1, FVEC: 1, FMAT: 2}
+
+# the named tuple of the table's fields (a struct to numba)
+DesignArrays = collections.namedtuple("DesignArrays", [f.name for f in DESIGN_FIELDS])  # type: ignore[misc]
+
+
+def design_view_source() -> str:
+    """The source of ``kernel.design_view(F, I)``: the table's fields as views of the flat buffers, in its order."""
+    get = {IVEC: "_ivec(I, {k})", FVEC: "_fvec(F, I, {k})", FMAT: "_fmat(F, I, {k})", FLOAT: "_fsc(F, I, {k})",
+           INT: "_isc(I, {k})", BOOL: "_isc(I, {k}) != 0"}
+    args = "".join(f"        {get[f.kind].format(k=k)},  # {f.name}\n" for k, f in enumerate(DESIGN_FIELDS))
+    return ('def design_view(F, I):\n'
+            '    """The DesignArrays of ``engine.pack.flat_design`` rebuilt from its two buffers: views, no copy\n'
+            '    (generated from engine.pack.DESIGN_FIELDS)."""\n'
+            f'    return DesignArrays(\n{args}    )\n')
 
 
 class LoopArrays(NamedTuple):
@@ -120,7 +157,7 @@ class LogArrays(NamedTuple):
 
 class RealtimeState(NamedTuple):
     theta: np.ndarray
-    count: np.ndarray  # (1,) int64
+    count: np.ndarray  # type: ignore[assignment]  # (1,) int64; the name shadows tuple.count (the kernel reads it by name)
     t0: np.ndarray  # (1,) float
     qd: np.ndarray
     dqd: np.ndarray
@@ -168,27 +205,19 @@ def _i(x) -> np.ndarray:
     return np.ascontiguousarray(x, dtype=np.int64)
 
 
-def design_arrays(D) -> DesignArrays:
-    """The Design as arrays (cached per Design object)."""
+def design_arrays(D) -> Any:
+    """The Design as DesignArrays (cached per Design object): each field of :data:`DESIGN_FIELDS` from the Design, as
+    its kind says (int64 or float64 contiguous arrays of its dimension, Python scalars)."""
     got = _DESIGN_CACHE.get(D)
     if got is not None:
         return got
-    bank = D.desired
-    A = DesignArrays(
-        joints=_i(D.joints), open_loop=_f(D.open_loop), Kv=_f(D.Kv), lam=_f(D.lam), Ts=float(D.Ts),
-        interval_samples=int(D.interval_samples), interval=float(D.interval) if D.interval_samples else 0.0,
-        reset=Reset.parse(D.reset, "Design.reset").code,
-        coef_param=_i(D.coef_param), coef_order=_i(D.coef_order), fric_col=_i(D.fric_col),
-        friction_sign_dqr=D.friction_sign == "dqr", dist_joint=_i(D.dist_joint), dist_order=_i(D.dist_order),
-        theta0=_f(D.theta0), gamma=_f(D.gamma), gamma_safe=_f(D.gamma_safe), centre=_f(D.centre),
-        half_width=_f(D.half_width), group=_i(D.group), eps=_f(D.eps), q_exp=_f(D.q_exp),
-        n_groups=len(D.group_names), dphi=_f(D.dphi), ddphi=_f(D.ddphi), dd=_f(D.dd),
-        residue_elapsed=bool(D.residue_elapsed), order_phi=_i(D.order_phi), order_d=int(D.order_d),
-        boundary_layer=float(D.boundary_layer), feedforward=bool(D.feedforward_desired),
-        c_phi=_f(D.c_phi), c_d=_f(D.c_d), pmax=int(D.pmax), adapts=bool(D.adapts),
-        des_offset=_f(bank.offset), des_A=_f(bank.A), des_w=_f(bank.w), des_ph=_f(bank.ph),
-        lookahead=int(D.lookahead), reexpand=bool(D.reexpand),
-    )
+    values = {}
+    for f in DESIGN_FIELDS:
+        v = _CONVERT[f.kind](f.value(D))
+        if f.kind in _NDIM and v.ndim != _NDIM[f.kind]:
+            raise ValueError(f"Design field {f.name}: a {f.kind} needs {_NDIM[f.kind]} dimension(s), got shape {v.shape}")
+        values[f.name] = v
+    A = DesignArrays(**values)
     _DESIGN_CACHE[D] = A
     return A
 
@@ -269,9 +298,15 @@ def log_arrays(N: int, n: int, nc: int, n_theta: int, m: int) -> LogArrays:
     return LogArrays(**views)
 
 
+def control_work_size(nc, N, m, p):
+    """Length of the float64 work buffer of :func:`tvadapt.engine.kernel.control_step_into` for nc controlled joints, N estimates,
+    m model parameters and basis length p (the layout is in kernel.control_step_into)."""
+    return (11 * nc + 2 * nc * m + 2 * nc * nc + nc * N + 2 * p + 2 * N + PROJECT_WORK_ROWS * N + (PROJECT_WORK_ROWS + 3) * N
+            + 2 * m + nc)
+
+
 def realtime_state(D) -> RealtimeState:
     nc = D.joints.shape[0]
-    from .kernel import control_work_size
     N = _f(D.theta0).shape[0]
     return RealtimeState(theta=_f(D.theta0).copy(), count=np.zeros(1, np.int64), t0=np.zeros(1), qd=np.empty(nc),
                          dqd=np.empty(nc), ddqd=np.empty(nc), s=np.empty(nc), robust=np.empty(nc), theta_new=np.empty(N),
@@ -294,7 +329,7 @@ def realtime_state(D) -> RealtimeState:
 FLAT_HEADER = 3
 
 
-def flat_design(A: DesignArrays) -> tuple[np.ndarray, np.ndarray]:
+def flat_design(A: Any) -> tuple[np.ndarray, np.ndarray]:
     """``(F, I)``: the DesignArrays ``A`` in one float64 and one int64 buffer (layout above)."""
     nf = len(A._fields)
     fl: list = []
@@ -334,7 +369,6 @@ def flat_state(D) -> tuple[np.ndarray, np.ndarray, RealtimeState]:
     """``(S, C, R)``: the real-time state in one float64 buffer ``S`` (theta, t0, qd, dqd, ddqd, s,
     robust) and one int64 buffer ``C`` (count), and ``R``, the RealtimeState of views onto them
     (what kernel.state_view rebuilds inside the compiled code)."""
-    from .kernel import control_work_size
     nc = D.joints.shape[0]
     N = _f(D.theta0).shape[0]
     nw = control_work_size(nc, N, len(D.order_phi), int(D.pmax))
