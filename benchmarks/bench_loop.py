@@ -56,7 +56,7 @@ def python_control_run(sc, duration):
     from tvadapt.simulation.step import step
     plant = sc.plant
     L = sc.loop
-    D = tvadapt.controllers.registry.build_design(sc)
+    D = tvadapt.controllers.build.build_design(sc)
     n, nsub, Ts, nth = plant.n, int(round(L.Ts / L.substep)), L.Ts, D.n_theta
     lim = np.asarray(L.torque_limit, float) if L.torque_limit else None
     diff = L.velocity == "difference"
