@@ -103,9 +103,11 @@ def test_source_never_evaluates_text():
     strings = re.compile(r"sympify|parse_expr")
     # the compiled engine execs the entry-point source it generates itself (from its own kernel's
     # signatures, into its cache), never text from a scenario: that one line is allowed
-    generated = 'exec(compile(path.read_text(), str(path), "exec"), ns)'
+    # and the kernel execs kernel.design_view's source, generated from the constant field table engine.pack.DESIGN_FIELDS
+    generated = {'exec(compile(path.read_text(), str(path), "exec"), ns)',
+                 'exec(compile(source, f"<tvadapt.engine.pack.DESIGN_FIELDS: {name}>", "exec"), globals())'}
     hits = [f"{p}:{i}" for p in src.rglob("*.py") for i, line in enumerate(p.read_text().splitlines(), 1)
-            if (bad.search(line) and not (p.parent.name == "engine" and line.strip() == generated))
+            if (bad.search(line) and not (p.parent.name == "engine" and line.strip() in generated))
             or (strings.search(line) and "symbolic" not in p.parts)]
     assert not hits, hits
 
