@@ -119,6 +119,8 @@ def projection_function(theta, centre, half_width, eps, q):
         return (2.0 / eps) * (eps - 1.0)
     if umax > 1.0 and q * math.log(umax) > 700.0:
         return math.inf
+    if m == 1:  # the sum below is qpower(umax / umax, q) = 1.0 exactly: the same value without its division and power
+        return (2.0 / eps) * (qpower(umax, q) * 1.0 - 1.0 + eps)
     s = 0.0
     for j in range(m):
         s += qpower(abs((theta[j] - centre[j]) / half_width[j]) / umax, q)
@@ -157,13 +159,17 @@ def smooth_projection_into(theta, y, gamma, centre, half_width, eps, q, out, wor
     P = projection_function(theta, centre, half_width, eps, q)
     if not P > 0.0:
         return out
-    umax = 0.0
-    for j in range(m):
-        umax = max(umax, abs((theta[j] - centre[j]) / half_width[j]))
     g = work  # dP up to a positive factor
-    for j in range(m):
-        u = (theta[j] - centre[j]) / half_width[j]
-        g[j] = math.copysign(qpower(abs(u) / umax, q - 1.0), u) / half_width[j]
+    u0 = (theta[0] - centre[0]) / half_width[0]
+    if m == 1 and math.isfinite(u0):  # |u| / umax = 1.0 exactly (P > 0: u != 0) and qpower(1.0, q - 1) = 1.0: the same
+        g[0] = math.copysign(1.0, u0) / half_width[0]  # g without the division and the power
+    else:
+        umax = 0.0
+        for j in range(m):
+            umax = max(umax, abs((theta[j] - centre[j]) / half_width[j]))
+        for j in range(m):
+            u = (theta[j] - centre[j]) / half_width[j]
+            g[j] = math.copysign(qpower(abs(u) / umax, q - 1.0), u) / half_width[j]
     gy = 0.0
     gGg = 0.0
     for j in range(m):
