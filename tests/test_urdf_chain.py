@@ -186,6 +186,50 @@ def test_compiled_and_python_functions_are_bitwise_equal(rng):
             np.testing.assert_array_equal(a, b, err_msg=name)
 
 
+def test_the_caches_never_change_a_result(rng):
+    """ctx keeps the kinematics of the last q, Pi of the last phi and I_i psi_{k,i} of both: a long random sequence of
+    calls at repeated, nearby (one ulp, -0.0 for 0.0) and new points, phi = 0 among them, gives bit for bit what each
+    call gives on a fresh copy of ctx with nothing cached (and M(q, 0) = 0 exactly, M at a non-finite q non-finite)."""
+    try:
+        arm = panda(payload=Payload("panda_hand_tcp", com=(0.02, 0.01, 0.03)))
+    except ScenarioError as exc:
+        pytest.skip(str(exc))
+    if _compiled():
+        from tvadapt.engine.context import compiled_module
+        mod = compiled_module("tvadapt.models.recursive")
+        f = {name: getattr(mod, f"py_{name}") for name in recursive.FUNCTIONS}
+    else:
+        f = {name: getattr(recursive, f"{name}_into") for name in recursive.FUNCTIONS}
+    n, m = arm.n, arm.m
+    pristine = arm.context.copy()
+    flags = int(pristine[recursive.H_FLAGS])
+    pristine[flags: flags + 3] = 0.0
+    live = pristine.copy()
+    q0 = rng.uniform(-2, 2, n)
+    q0[3] = 0.0
+    qs = [q0, np.nextafter(q0, 9.0), np.where(q0 == 0.0, -0.0, q0), rng.uniform(-2, 2, n)]
+    phis = [arm.parameters_of([2.5]), arm.parameters_of([0.0]), np.zeros(m), rng.normal(size=m)]
+    shapes = {"mass_matrix": (n, n), "coriolis_matrix": (n, n), "gravity": (n,), "regressor": (n, m),
+              "inertia_regressor": (n, m)}
+    q, phi = qs[0], phis[0]
+    for _ in range(200 if _compiled() else 60):  # as the kernel calls them: q and phi often kept from the last call
+        name = rng.choice(sorted(shapes))
+        q = q if rng.random() < 0.6 else qs[rng.integers(4)]
+        phi = phi if rng.random() < 0.6 else phis[rng.integers(4)]
+        v = [rng.normal(size=n) for _ in range(3)]
+        args = {"mass_matrix": (q, phi), "coriolis_matrix": (q, v[0], phi), "gravity": (q, phi),
+                "regressor": (q, v[0], v[1], v[2]), "inertia_regressor": (q, v[0])}[name]
+        a, b = np.full(shapes[name], np.nan), np.full(shapes[name], np.nan)
+        f[name](live, *args, a)
+        f[name](pristine.copy(), *args, b)
+        np.testing.assert_array_equal(a, b, err_msg=name)
+        if name == "mass_matrix" and not np.any(phi):
+            assert np.all(a == 0.0)
+    M = np.empty((n, n))
+    f["mass_matrix"](live, np.where(np.arange(n) == 2, np.nan, q0), np.zeros(m), M)
+    assert np.isnan(M).any()  # the pass ran (M(q, 0) = 0 holds only at a finite q)
+
+
 PRISMATIC_URDF = """<robot name="cart-arm">
   <link name="base"/>
   <link name="cart"><inertial><origin xyz="0.1 0.02 -0.03" rpy="0.1 0.2 0.3"/><mass value="3.0"/>
