@@ -41,6 +41,10 @@ def test_layout(out):
         for c in CONTROLLER_NAMES:
             assert (out / "runs" / f"panda-pick-place__{c}" / "metrics.json").exists()
         assert "## Beyond the paper: panda-pick-place" in (out / "summary.md").read_text()
+        if importlib.util.find_spec("mujoco"):  # and on MuJoCo from the same URDF
+            for c in CONTROLLER_NAMES:
+                assert (out / "runs" / f"panda-pick-place-mujoco__{c}" / "metrics.json").exists()
+            assert "On the MuJoCo plant" in (out / "summary.md").read_text()
     assert not list(out.rglob("*.tmp"))
 
 

@@ -1,7 +1,9 @@
 """A plant that MuJoCo integrates, in tvadapt's sampled-data loop (extra ``mujoco``: ``pip install 'tvadapt[mujoco]'``).
 
 Scenario keys (``[plant]``): ``simulator = "mujoco"``, ``mjcf`` (a shipped asset name, e.g.
-``"two-link"``, or a path) and ``mujoco_bodies = { body = "physical parameter" }``: the body's mass
+``"two-link"``, or a path; or ``"from-urdf"``: the plant model's own URDF, for a model read from one,
+:mod:`tvadapt.models.urdf_mujoco`, integrated by RK4 as the shipped MJCFs are) and
+``mujoco_bodies = { body = "physical parameter" }``: the body's mass
 follows that parameter's signal (``[plant] physical``) and its inertia scales with the mass.
 
 What the loop does, per control period ``Ts`` (the same loop as :mod:`tvadapt.simulate`: the same
@@ -77,6 +79,29 @@ def load_mjcf(name_or_path, where: str = "plant.mjcf"):
         raise ScenarioError(f"{where}: MuJoCo cannot load {path}: {str(exc).splitlines()[0]}") from None
 
 
+FROM_URDF = "from-urdf"
+
+
+def load_from_urdf(plant_model, where: str = "plant.mjcf"):
+    """An ``MjModel`` of the plant model's own URDF (:func:`tvadapt.models.urdf_mujoco.mujoco_urdf`), RK4."""
+    mujoco = _mujoco()
+    if getattr(plant_model, "chain", None) is None or not getattr(plant_model, "source", ""):
+        name = getattr(plant_model, "name", plant_model)
+        raise ScenarioError(f"{where}: {FROM_URDF!r} needs a plant model read from a URDF (tvadapt.models.urdf_chain), "
+                            f"not {name!r}")
+    from .models.urdf_mujoco import mujoco_urdf
+    path = mujoco_urdf(plant_model)
+    try:
+        m = mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as exc:
+        raise ScenarioError(f"{where}: MuJoCo cannot load {path}: {str(exc).splitlines()[0]}") from None
+    names = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(m.njnt))
+    if names != tuple(plant_model.joint_names):  # pragma: no cover - the conversion keeps the chain's joints
+        raise ScenarioError(f"{where}: MuJoCo's joints {names} are not the model's {plant_model.joint_names}")
+    m.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    return m
+
+
 def dynamics_terms(model, data, q, dq):
     """(M, C dq, g) of the MJCF at (q, dq): ``mj_fullM`` and ``qfrc_bias`` = C dq + g (no friction, no damping)."""
     mujoco = _mujoco()
@@ -94,12 +119,13 @@ def dynamics_terms(model, data, q, dq):
 class MujocoPlant:
     """The MJCF, its time-varying bodies and external disturbance; stepped by :meth:`advance`."""
 
-    def __init__(self, spec, n: int, h: float, disturbance: SineBank | None = None):
-        """``spec`` the scenario's ``[plant]``, ``n`` the plant model's joints, ``h`` the MuJoCo step."""
+    def __init__(self, spec, n: int, h: float, disturbance: SineBank | None = None, plant_model=None):
+        """``spec`` the scenario's ``[plant]``, ``n`` the plant model's joints, ``h`` the MuJoCo step; ``plant_model``
+        the plant's model (for ``mjcf = "from-urdf"``)."""
         mujoco = _mujoco()
         if not spec.mjcf:
             raise ScenarioError("plant.mjcf: needed with simulator = 'mujoco' (a shipped asset name or an MJCF path)")
-        self.model = m = load_mjcf(spec.mjcf)
+        self.model = m = load_from_urdf(plant_model) if spec.mjcf == FROM_URDF else load_mjcf(spec.mjcf)
         self.data = mujoco.MjData(m)
         self.scratch = mujoco.MjData(m)  # mj_setConst works on an mjData of its own
         if m.nv != n or m.nq != n:
@@ -231,7 +257,7 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
     L = scenario.loop
     Tc = scenario.loop.substep if L.mode == "continuous" else L.Ts
     plant = Plant.from_spec(scenario.plant_spec)  # the same plant on tvadapt's side: design, true phi(t), V
-    mj = MujocoPlant(scenario.plant_spec, plant.n, Tc / nsub, plant.dist)
+    mj = MujocoPlant(scenario.plant_spec, plant.n, Tc / nsub, plant.dist, plant.model)
     plant.friction = mj.friction  # what the plant really has, for the controllers that take friction as known
     D = build_design(scenario, controller, plant)
     n, nc, nth = plant.n, D.joints.shape[0], D.n_theta

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 SCENARIO = "panda-pick-place"
+MUJOCO = "panda-pick-place-mujoco"  # the same on the MuJoCo plant from the same URDF (tvadapt.reproduce)
 TCP = "panda_hand_tcp"
 WINDOW = 0.5  # s after the grasp's and the release's start
 
@@ -46,14 +47,14 @@ def _in_limits(result) -> bool:
     return bool(np.all(np.abs(result.tau) <= lim * (1 + 1e-12)))
 
 
-def table(runs: dict, controllers) -> str:
+def table(runs: dict, controllers, scenario: str = SCENARIO) -> str:
     lines = ["| controller | peak EE error, 0.5 s after grasp (mm) | after release (mm) | after settling (mm) "
              "| rms after settling (mm) | peak joint error settled (rad) | estimates in sets | torques within limits | status |",
              "|---|---|---|---|---|---|---|---|---|"]
     for c in controllers:
-        if (SCENARIO, c) not in runs:
+        if (scenario, c) not in runs:
             continue
-        r, m = runs[(SCENARIO, c)]
+        r, m = runs[(scenario, c)]
         e = ee_metrics(r)
         pe = max(m["peak_error_settled"]) if m["peak_error_settled"] else float("nan")
         lines.append(f"| {c} | {e['ee_peak_after_grasp_mm']:.3g} | {e['ee_peak_after_release_mm']:.3g} | "
@@ -69,13 +70,19 @@ def section(runs: dict, controllers) -> list[str]:
            "A Franka Panda (example-robot-data's URDF, tvadapt's own recursive regressor, 43 base parameters and the "
            "payload mass) picks up a 2.5 kg box with an offset centre of mass (grasp over 3.0-3.2 s) and puts it down "
            "(6.0-6.2 s); unknown joint friction, the URDF's torque limits, 1 kHz. End-effector (tool centre point) "
-           "position error from the joint angles.", "", table(runs, controllers)]
-    ta, sl = runs.get((SCENARIO, "taylor-adaptive")), runs.get((SCENARIO, "slotine-li"))
-    if ta and sl:
-        a, b = ee_metrics(ta[0]), ee_metrics(sl[0])
-        out.append(f"Slotine-Li's peak end-effector error over the Taylor law's in the 0.5 s after the grasp: "
-                   f"{b['ee_peak_after_grasp_mm'] / a['ee_peak_after_grasp_mm']:.2g}; after the release: "
-                   f"{b['ee_peak_after_release_mm'] / a['ee_peak_after_release_mm']:.2g}\n")
+           "position error from the joint angles.", ""]
+    for scenario, plant in ((SCENARIO, "the built-in plant (tvadapt's RK4 on the recursion)"),
+                            (MUJOCO, "the MuJoCo plant (MuJoCo's RK4 on the same URDF; Coulomb friction its frictionloss "
+                                     "constraint)")):
+        if not any((scenario, c) in runs for c in controllers):
+            continue
+        out += [f"On {plant}:", "", table(runs, controllers, scenario)]
+        ta, sl = runs.get((scenario, "taylor-adaptive")), runs.get((scenario, "slotine-li"))
+        if ta and sl:
+            a, b = ee_metrics(ta[0]), ee_metrics(sl[0])
+            out.append(f"Slotine-Li's peak end-effector error over the Taylor law's in the 0.5 s after the grasp: "
+                       f"{b['ee_peak_after_grasp_mm'] / a['ee_peak_after_grasp_mm']:.2g}; after the release: "
+                       f"{b['ee_peak_after_release_mm'] / a['ee_peak_after_release_mm']:.2g}\n")
     return out
 
 

@@ -57,6 +57,10 @@ MUJOCO_VARIANTS = (
      "paper-two-link-ideal", ("taylor-adaptive",)),
     ("filling-arm-mujoco", "filling-arm", {**_MJ_FILLING_ARM, "name": "filling-arm-mujoco"}, "filling-arm", CONTROLLER_NAMES),
 )
+if have_robot_data():  # the Panda's own URDF on MuJoCo (tvadapt.models.urdf_mujoco)
+    _MJ_PANDA = {"plant.simulator": "mujoco", "plant.mjcf": "from-urdf", "plant.mujoco_bodies": {"payload": "m_p"}}
+    MUJOCO_VARIANTS += (("panda-pick-place-mujoco", "panda-pick-place", {**_MJ_PANDA, "name": "panda-pick-place-mujoco"},
+                         "panda-pick-place", CONTROLLER_NAMES),)
 
 
 def have_mujoco() -> bool:
@@ -302,7 +306,7 @@ def mujoco_section(runs) -> list[str]:
         return []
     out = ["", "## Beyond the paper: the MuJoCo plant", "",
            "The same closed loops with MuJoCo (the MJCF's integrator, RK4, at step = loop.substep) integrating the "
-           "shipped MJCF (`two-link`, `filling-arm`) instead of tvadapt's RK4 on the model; MuJoCo's friction is "
+           "shipped MJCF (`two-link`, `filling-arm`) or the Panda's own URDF instead of tvadapt's RK4 on the model; MuJoCo's friction is "
            "its `frictionloss` constraint, not sgn (docs/mujoco.md). Peak error after settling, per joint:", "",
            "| scenario | controller | built-in (rad) | MuJoCo (rad) | MuJoCo / built-in |", "|---|---|---|---|---|"]
 

@@ -91,6 +91,7 @@ class Chain:
     Pi: np.ndarray  # (10 n,)
     body_links: list = field(default_factory=list)  # the URDF links each body carries, with their frames in it
     base_links: list = field(default_factory=list)
+    locked: dict = field(default_factory=dict)  # the joints held fixed, at their positions
 
     @property
     def n(self) -> int:
@@ -275,7 +276,7 @@ def read_chain(path, locked: dict | None = None, gravity=GRAVITY) -> Chain:
     return Chain(robot=robot, joints=[j for j, _ in order], R=np.array([T[:3, :3] for _, T in order]),
                  p=np.array([T[:3, 3] for _, T in order]), axis=np.array([j.axis for j, _ in order]),
                  kind=np.array([recursive.PRISMATIC if j.type == "prismatic" else recursive.REVOLUTE for j, _ in order]),
-                 Pi=Pi, body_links=body_links, base_links=base_links)
+                 Pi=Pi, body_links=body_links, base_links=base_links, locked=locked)
 
 
 # --------------------------------------------------------------------------------------------
