@@ -121,11 +121,18 @@ class MujocoPlant:
 
     def __init__(self, spec, n: int, h: float, disturbance: SineBank | None = None, plant_model=None):
         """``spec`` the scenario's ``[plant]``, ``n`` the plant model's joints, ``h`` the MuJoCo step; ``plant_model``
-        the plant's model (for ``mjcf = "from-urdf"``)."""
+        the plant's model for ``mjcf = "from-urdf"`` (default: the model ``spec.model`` names)."""
         mujoco = _mujoco()
         if not spec.mjcf:
             raise ScenarioError("plant.mjcf: needed with simulator = 'mujoco' (a shipped asset name or an MJCF path)")
-        self.model = m = load_from_urdf(plant_model) if spec.mjcf == FROM_URDF else load_mjcf(spec.mjcf)
+        if spec.mjcf == FROM_URDF:
+            if plant_model is None:
+                from .models import get_model
+                plant_model = get_model(spec.model)
+            m = load_from_urdf(plant_model)
+        else:
+            m = load_mjcf(spec.mjcf)
+        self.model = m
         self.data = mujoco.MjData(m)
         self.scratch = mujoco.MjData(m)  # mj_setConst works on an mjData of its own
         if m.nv != n or m.nq != n:
@@ -257,7 +264,7 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
     L = scenario.loop
     Tc = scenario.loop.substep if L.mode == "continuous" else L.Ts
     plant = Plant.from_spec(scenario.plant_spec)  # the same plant on tvadapt's side: design, true phi(t), V
-    mj = MujocoPlant(scenario.plant_spec, plant.n, Tc / nsub, plant.dist, plant.model)
+    mj = MujocoPlant(scenario.plant_spec, plant.n, Tc / nsub, plant.dist)
     plant.friction = mj.friction  # what the plant really has, for the controllers that take friction as known
     D = build_design(scenario, controller, plant)
     n, nc, nth = plant.n, D.joints.shape[0], D.n_theta
