@@ -189,9 +189,9 @@ def projection_share(runs, calls: int = 640) -> None:
     import numba
 
     from tvadapt.engine.models import clone_module_into
-    from tvadapt.projection import projection_function
+    from tvadapt.equations.projection import projection_function
     ns: dict = {}
-    clone_module_into(ns, "tvadapt.projection", "")
+    clone_module_into(ns, "tvadapt.equations.projection", "")
     metric = ns["metric_projection_into"]
 
     @numba.njit

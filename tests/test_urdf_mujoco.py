@@ -23,7 +23,7 @@ try:
 except ScenarioError as exc:  # pragma: no cover - without the urdf extra
     pytest.skip(str(exc), allow_module_level=True)
 from tvadapt.models.urdf_mujoco import PAYLOAD_LINK, mujoco_urdf  # noqa: E402
-from tvadapt.mujoco_plant import FROM_URDF, load_from_urdf  # noqa: E402
+from tvadapt.simulation.mujoco import FROM_URDF, load_from_urdf  # noqa: E402
 
 REL = 1e-10
 MJ = {"plant.simulator": "mujoco", "plant.mjcf": FROM_URDF, "plant.mujoco_bodies": {PAYLOAD_LINK: "m_p"}}

@@ -50,7 +50,7 @@ VARIANTS = (
 # without it). (label, base scenario, settings, built-in run it is compared with, controllers)
 _MJ_TWO_LINK = {"plant.simulator": "mujoco", "plant.mjcf": "two-link"}
 _MJ_FILLING_ARM = {"plant.simulator": "mujoco", "plant.mjcf": "filling-arm", "plant.mujoco_bodies": {"payload": "m_p"}}
-MUJOCO_VARIANTS = (
+MUJOCO_VARIANTS: tuple[tuple[str, str, dict, str, tuple[str, ...]], ...] = (
     ("paper-two-link-mujoco", "paper-two-link", {**_MJ_TWO_LINK, "name": "paper-two-link-mujoco"}, "paper-two-link",
      ("taylor-adaptive",)),
     ("paper-two-link-ideal-mujoco", "paper-two-link-ideal", {**_MJ_TWO_LINK, "name": "paper-two-link-ideal-mujoco"},

@@ -58,7 +58,7 @@ def mujoco_urdf_text(model) -> str:
         name = j.get("name")
         if name not in locked:
             continue
-        kind = j.get("type")
+        kind = j.get("type", "")
         axis = _vec(j.find("axis"), "xyz", (1, 0, 0), f"joint {name!r} <axis>")
         axis = axis / np.sqrt(axis @ axis)
         T = _transform(j.find("origin"), f"joint {name!r}") @ _joint_motion(kind, axis, float(locked[name]))
@@ -91,7 +91,7 @@ def mujoco_urdf_text(model) -> str:
 def mujoco_urdf(model) -> Path:
     """The path of :func:`mujoco_urdf_text` for ``model``, written once into the cache."""
     from ..cache import cache_root
-    from ..result import write_text_atomic
+    from ..files import write_text_atomic
     text = mujoco_urdf_text(model)
     path = cache_root() / "mujoco" / f"{model.chain.robot}_{hashlib.sha256(text.encode()).hexdigest()[:16]}.urdf"
     if not path.exists():

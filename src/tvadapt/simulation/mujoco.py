@@ -90,7 +90,7 @@ def load_from_urdf(plant_model, where: str = "plant.mjcf"):
         name = getattr(plant_model, "name", plant_model)
         raise ScenarioError(f"{where}: {FROM_URDF!r} needs a plant model read from a URDF (tvadapt.models.urdf_chain), "
                             f"not {name!r}")
-    from .models.urdf_mujoco import mujoco_urdf
+    from ..models.urdf_mujoco import mujoco_urdf
     path = mujoco_urdf(plant_model)
     try:
         m = mujoco.MjModel.from_xml_path(str(path))
@@ -128,7 +128,7 @@ class MujocoPlant:
             raise ScenarioError("plant.mjcf: needed with simulator = 'mujoco' (a shipped asset name or an MJCF path)")
         if spec.mjcf == FROM_URDF:
             if plant_model is None:
-                from .models import get_model
+                from ..models import get_model
                 plant_model = get_model(spec.model)
             m = load_from_urdf(plant_model)
         else:
