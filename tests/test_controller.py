@@ -5,6 +5,7 @@ agree to 1e-12 relative; the Lyapunov inequality is checked with 1e-9 of the ter
 inequality is tight, V' = -s^T Kv s - sum rho|s| + ..., so round-off is the only slack).
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -13,9 +14,6 @@ import pytest
 import tvadapt
 from tvadapt.controllers.build import build_design
 from tvadapt.controllers.design import ControllerState
-from tvadapt.equations.law import design_regressor
-from tvadapt.equations.projection import smooth_projection
-from tvadapt.equations.taylor import basis
 from tvadapt.scenarios.io import with_settings
 from tvadapt.simulation.step import estimated_functions, interval_reset, step
 
@@ -82,55 +80,116 @@ def random_theta_in_set(D, rng):
     return D.centre + u * D.half_width
 
 
+# Control period of the Lyapunov test: the controller's exact-ZOH increment over one sample, divided by Ts, is
+# the continuous estimator rate of (15)-(17) at tau_ up to O(Ts) (Phi's integral over [tau_, tau_ + Ts] / Ts =
+# Phi(tau_) + O(Ts)); at 1e-6 s that O(Ts) is ~1e-6 of the terms, under the test's 1e-5 tolerance.
+LYAPUNOV_TS = {"loop.Ts": 1e-6, "loop.substep": 2.5e-7}
+
+
+def inner_point(D, rng):
+    """A random point of every group's inner set P <= 0 (sum |u|^q <= 1 - eps)."""
+    u = rng.uniform(-1, 1, D.n_theta)
+    for g in range(len(D.group_names)):
+        idx = D.group == g
+        u[idx] *= (rng.uniform(0.0, 1.0) * (1 - D.eps[g]) / (np.abs(u[idx]) ** D.q_exp[g]).sum()) ** (1.0 / D.q_exp[g])
+    return D.centre + u * D.half_width
+
+
+def two_link_gamma_weighted():
+    """The two-link design with Gamma *not* a multiple of the identity inside any projection group (k0, k1,
+    friction, l0, l1 each mix rates over a factor 5-40), and sets whose centres are off the plant's true
+    coefficients (the true k0[p1] between u = -0.7 and -0.3, k0[p2] up to u = +0.67, ...) so that the Gamma-weighted projection (14) and
+    an identity-metric one differ in sign of their effect on V."""
+    g = dict(TWO_LINK_SAME_MODEL["control.gains"])
+    g["gamma"] = dict(g["gamma"], p1=[1.0, 10.0], p2=[8.0, 2.0], p3=[0.2], fv1=[1.0], fc1=[5.0], fv2=[0.3], fc2=[2.0],
+                      d1=[100.0, 2000.0], d2=[600.0, 100.0])
+    g["sets"] = dict(g["sets"], p1={"centre": [3.9, 2.0], "half_width": [1.0, 5.0]},
+                     p2={"centre": [0.25, -0.8], "half_width": [0.3, 2.0]}, p3={"centre": [0.42], "half_width": [0.2]},
+                     d1={"centre": [-20.0, 200.0], "half_width": [60.0, 500.0]},
+                     d2={"centre": [30.0, -250.0], "half_width": [60.0, 500.0]})
+    return with_settings(two_link_same_model(), {"control.gains": g})
+
+
 @pytest.mark.parametrize("make", [
-    lambda: single_link(**{"control.gains.friction_sign": "dq", "control.gains.interval": 0.02}),
+    lambda: single_link(**{"control.gains.friction_sign": "dq", "control.gains.interval": 0.02, **LYAPUNOV_TS}),
     lambda: single_link(**{"control.gains.friction_sign": "dq", "control.gains.interval": 0.02,
-                           "control.gains.residue_window": "elapsed"}),
-    two_link_same_model], ids=["single-link", "single-link-elapsed-window", "two-link"])
+                           "control.gains.residue_window": "elapsed", **LYAPUNOV_TS}),
+    lambda: with_settings(two_link_same_model(), LYAPUNOV_TS),
+    lambda: with_settings(two_link_gamma_weighted(), LYAPUNOV_TS)],
+    ids=["single-link", "single-link-elapsed-window", "two-link", "two-link-gamma-weighted"])
 def test_lyapunov_derivative_bounded_by_minus_s_Kv_s(make, rng):
     """Within an interval, on a plant meeting the assumptions (friction sign as the plant's,
-    true coefficients in P <= 0), V' <= -s^T Kv s at any state and any estimates in the set (20)."""
+    true coefficients in P <= 0), V' <= -s^T Kv s at any state and any estimates in the set (20).
+
+    The estimator rate in V' is the update the controller applies: ``(theta_next - theta) / Ts`` from
+    :func:`step` (its exact-ZOH increment and its projection, steps (a)-(b)), not one rebuilt here. With n = 2,
+    estimates drawn across the projection's active band 0 < P <= 1 (the test asserts it was active), and in the
+    ``two-link-gamma-weighted`` design Gamma differs within every group.
+
+    The projection's share of (20) is checked on its own, in the discrete form the applied step has: on each
+    group ``|theta_next - theta*|`` in the Gamma^-1 norm is at most that of the unprojected step (the same design
+    with sets 1e9 times wider), for the plant's coefficients and for a random point of the inner set.
+
+    Mutations this catches (each applied, this test run and seen to fail, reverted): Gamma replaced by the
+    identity in the smooth projection (14) (``gamma[j]`` dropped from ``gGg`` and ``out[j]`` in
+    ``smooth_projection_into``) fails ``single-link``, ``single-link-elapsed-window`` and
+    ``two-link-gamma-weighted`` (relative excess 4e-4, 4e-4, 3e-5 against 1e-9) and passes ``two-link``, whose
+    groups have Gamma a multiple of the identity; the robust term's sign flipped (``robust[a] *= -sw[a]`` in
+    ``law_torque_into``) fails all four. Not caught here: the identity metric in the discrete safeguard (b)
+    (``metric_projection``), whose rare path these samples seldom reach (tests/test_projection.py tests it).
+    """
     sc = make()
     plant = sc.plant
     D = build_design(sc, "taylor-adaptive", plant)
     n = D.joints.shape[0]
     G = len(D.group_names)
     worst = -np.inf
+    active = 0
+    worst_projection = -np.inf
+    # the same design with sets 1e9 times wider: its step is the unprojected update -Gamma (int Phi)^T s
+    unprojected = dataclasses.replace(D, half_width=D.half_width * 1e9)
+    theta_true_cache = {}
     for _ in range(400):
-        count = int(rng.integers(0, D.interval_samples))
+        count = int(rng.integers(0, D.interval_samples - 1))  # not the last sample: no interval reset in the step
         tau_ = count * D.Ts
         t = rng.uniform(0.5, 5.0)
         t0 = t - tau_
         q, dq = rng.uniform(-2, 2, n), rng.uniform(-3, 3, n)
         theta = random_theta_in_set(D, rng)
-        u, _, info = step(D, ControllerState(theta, count, t0), t, q, dq)
+        u, new_state, info = step(D, ControllerState(theta, count, t0), t, q, dq)
+        rate = (new_state.theta - theta) / D.Ts  # the update the controller applied, per second
         s = info.s
-        qd, dqd, ddqd = D.desired.value(t), D.desired.derivative(t, 1), D.desired.derivative(t, 2)
+        dqd, ddqd = D.desired.derivative(t, 1), D.desired.derivative(t, 2)
         ddqr = ddqd - D.lam * (dq - dqd)
         ddq = plant.acceleration(t, q, dq, u, dq)
-        phi = plant.parameters(t)
-        M = plant.model.mass_matrix(q, phi)
+        M = plant.model.mass_matrix(q, plant.parameters(t))
         h = 1e-6
         Mdot = (plant.model.mass_matrix(q + h * dq, plant.parameters(t + h))
                 - plant.model.mass_matrix(q - h * dq, plant.parameters(t - h))) / (2 * h)
-        # continuous-time estimator rate at this instant: Proj(-Gamma Phi^T s) per group (14)-(17)
-        dqr = dqd - D.lam * (q - qd)
-        Y1 = D.model.regressor(q, dq, dqr, ddqr)
-        Y2 = D.model.inertia_regressor(q, dq + dqr)
-        from tvadapt.models import friction_regressor
-        Phi = design_regressor(Y1, Y2, friction_regressor(dq, dq), basis(tau_, D.pmax), D.coef_param,
-                               D.coef_order, D.fric_col, D.dist_joint, D.dist_order, np.empty((n, D.n_theta)))
-        y = -D.gamma * (Phi.T @ s)
-        rate = np.empty_like(theta)
-        for g in range(G):
-            idx = D.group == g
-            rate[idx] = smooth_projection(theta[idx], y[idx], D.gamma[idx], D.centre[idx], D.half_width[idx], D.eps[g], D.q_exp[g])
-        err = theta - true_theta(D, plant, t0)
+        key = round(t0, 12)
+        err = theta - theta_true_cache.setdefault(key, true_theta(D, plant, t0))
         Vdot = s @ M @ (ddq - ddqr) + 0.5 * s @ Mdot @ s + np.sum(err * rate / D.gamma)
         bound = -s @ (D.Kv * s)
         scale = 1.0 + abs(s @ M @ (ddq - ddqr)) + abs(np.sum(err * rate / D.gamma))
         worst = max(worst, (Vdot - bound) / scale)
-    assert worst <= 1e-6, worst  # 1e-6: the finite-difference dM/dt (step 1e-6) is the largest error
+        # the projection's share of (20), in the discrete form the applied step has: V_g(theta_next) <=
+        # V_g(theta + unprojected step), V_g = |theta - theta*|^2 in Gamma^-1 on each group, for the plant's
+        # coefficients and a random point of the inner set P <= 0 (the lemma in equations/projection.py)
+        free = step(unprojected, ControllerState(theta, count, t0), t, q, dq)[1].theta
+        for star in (theta - err, inner_point(D, rng)):
+            for g in range(G):
+                idx = D.group == g
+                v_next = np.sum((new_state.theta - star)[idx] ** 2 / D.gamma[idx])
+                v_free = np.sum((free - star)[idx] ** 2 / D.gamma[idx])
+                worst_projection = max(worst_projection, (v_next - v_free) / v_free)
+        for g in range(G):
+            idx = D.group == g
+            uu = (theta[idx] - D.centre[idx]) / D.half_width[idx]
+            if (2.0 / D.eps[g]) * (np.sum(np.abs(uu) ** D.q_exp[g]) - 1.0 + D.eps[g]) > 0:
+                active += 1
+    assert active > 0  # the projection's band was sampled
+    assert worst_projection <= 1e-9, worst_projection  # 1e-9: round-off of sums of a few squares
+    assert worst <= 1e-5, worst  # 1e-5: O(Ts) = 1e-6 of the ZOH increment and the finite-difference dM/dt (step 1e-6)
 
 
 def test_single_link_law_25_28_is_the_general_law_on_model_21(rng):
