@@ -323,3 +323,87 @@ def test_make_controller_step_two_link():
         ctrl.step(0.0, [0.0], [0.0])
     with pytest.raises(ValueError, match="must be finite"):
         ctrl.step(0.0, [np.nan, 0.0], [0.0, 0.0])
+
+
+def two_link_order_3():
+    """The two-link design with Taylor order 3 for p1 and p2 and disturbance order 3: W_2 = tau_^2 Y1 + tau_ Y2
+    is in the law."""
+    g = dict(TWO_LINK_SAME_MODEL["control.gains"])
+    g["order"] = {"p1": 3, "p2": 3, "p3": 1}
+    g["disturbance_order"] = 3
+    g["gamma"] = dict(g["gamma"], p1=[1.0, 10.0, 100.0], p2=[1.0, 10.0, 100.0], d1=[100.0, 1000.0, 1e4],
+                      d2=[100.0, 1000.0, 1e4])
+    g["sets"] = dict(g["sets"], p1={"centre": [3.4, 0.0, 0.0], "half_width": [1.0, 5.0, 50.0]},
+                     p2={"centre": [0.4, 0.0, 0.0], "half_width": [0.3, 2.0, 30.0]},
+                     d1={"centre": [0.0, 0.0, 0.0], "half_width": [60.0, 500.0, 5000.0]},
+                     d2={"centre": [0.0, 0.0, 0.0], "half_width": [60.0, 500.0, 5000.0]})
+    return with_settings(two_link_same_model(), {"control.gains": g})
+
+
+def polynomial_of(names, prefix, key, theta):
+    """The estimated polynomial sum_i theta[prefix i [key]] tau_^i (4), (8), read from the estimates by name."""
+    from numpy.polynomial import Polynomial
+
+    c = [0.0] * 4
+    for idx, nm in enumerate(names):
+        if nm.startswith(prefix) and nm.endswith(f"[{key}]") and nm[len(prefix)].isdigit():
+            c[int(nm[len(prefix):nm.index("[")])] = theta[idx]
+    return Polynomial(c)
+
+
+def torque_without_feedback(names, regs, theta, x):
+    """Y1 phi_hat(x) + 1/2 Y2 phi_hat'(x) + Yf f_hat - d_hat(x) on the two-link model (10)."""
+    Y1, Y2, Yf = regs
+    phi = np.array([polynomial_of(names, "k", p, theta)(x) for p in ("p1", "p2", "p3")])
+    dphi = np.array([polynomial_of(names, "k", p, theta).deriv()(x) for p in ("p1", "p2", "p3")])
+    f = np.array([theta[names.index(f"friction[{k}]")] for k in ("fv1", "fv2", "fc1", "fc2")])
+    d = np.array([polynomial_of(names, "l", f"d{a + 1}", theta)(x) for a in range(2)])
+    return Y1 @ phi + 0.5 * Y2 @ dphi + Yf @ f - d
+
+
+def test_order_3_law_is_Y1_phi_hat_plus_half_Y2_phi_hat_dot(rng):
+    """Order p = 3 on two links against a transcription of the paper's form before expansion (NOTES (4)-(10),
+    docs/method.md): ``Phi theta = Y1 phi_hat(tau_) + 1/2 Y2 d phi_hat/dt(tau_) + Yf f_hat - d_hat(tau_)`` with
+    phi_hat, d_hat numpy polynomials in tau_ = t - t0 built from the estimates by name and differentiated by
+    numpy; the exact-ZOH update ``-Gamma int (d Phi theta / d theta)^T s dt`` with the integral by 4-point
+    Gauss-Legendre (exact for the cubic integrands).
+
+    Catches: the (i/2) factor of W_i (equations/law.py ``design_regressor``: ``0.5 * i`` -> ``0.5``) fails torque
+    and update at i = 2 (applied, seen to fail, reverted); any error in the powers of tau_. Tolerance: the same
+    algebra along two routes, 1e-12 relative on the torque; 1e-9 relative (or 1e-9 of the largest increment, for
+    entries that are a cancellation of terms up to 1e4 times larger) on the increments. Without this test the
+    mutation above passes the whole of tests/test_controller.py and tests/test_law_variants.py."""
+    sc = two_link_order_3()
+    D = build_design(sc, "taylor-adaptive")
+    wide = dataclasses.replace(D, half_width=D.half_width * 1e9)  # the projection never active: the raw update
+    names = D.theta_names
+    assert any(nm.startswith("k2[") for nm in names) and any(nm.startswith("l2[") for nm in names)
+    nodes, weights = np.polynomial.legendre.leggauss(4)
+    for _ in range(100):
+        count = int(rng.integers(0, D.interval_samples - 1))
+        tau_ = count * D.Ts
+        t = rng.uniform(0.5, 5.0)
+        q = D.desired.value(t) + rng.uniform(-1e-2, 1e-2, 2)
+        dq = D.desired.derivative(t, 1) + rng.uniform(-1e-1, 1e-1, 2)
+        theta = D.centre + rng.uniform(-0.3, 0.3, D.n_theta) * D.half_width
+        tau, new, info = step(wide, ControllerState(theta, count, t - tau_), t, q, dq)
+        qd, dqd, ddqd = (D.desired.derivative(t, i) for i in range(3))
+        e, de = q - qd, dq - dqd
+        s = de + D.lam * e
+        dqr, ddqr = dqd - D.lam * e, ddqd - D.lam * de
+        Y1 = D.model.regressor(q, dq, dqr, ddqr)
+        Y2 = D.model.inertia_regressor(q, dq + dqr)
+        Yf = np.concatenate([np.diag(dq), np.diag(np.sign(dq))], axis=1)  # [fv1, fv2, fc1, fc2] (friction_sign dq)
+        regs = (Y1, Y2, Yf)
+
+        ref = -D.Kv * s + torque_without_feedback(names, regs, theta, tau_) - info.robust
+        np.testing.assert_allclose(tau, ref, rtol=1e-12, atol=1e-9 * np.max(np.abs(ref)))
+        # the update: the gradient of the (linear) torque in theta, by unit vectors, integrated over the sample
+        x = tau_ + 0.5 * D.Ts * (nodes + 1.0)
+        grad = np.empty((2, D.n_theta))
+        for c in range(D.n_theta):
+            unit = np.zeros(D.n_theta)
+            unit[c] = 1.0
+            grad[:, c] = sum(w * torque_without_feedback(names, regs, unit, xi) for w, xi in zip(weights, x, strict=True)) * 0.5 * D.Ts
+        expected = -D.gamma * (grad.T @ s)
+        np.testing.assert_allclose(new.theta - theta, expected, rtol=1e-9, atol=1e-9 * np.max(np.abs(expected)))
