@@ -38,6 +38,50 @@ def _within(measured, paper, rel):
     return abs(measured - paper) <= rel * abs(paper)
 
 
+def printed_tolerance(printed: str) -> float:
+    """Half a unit in the last digit of a number as printed ("0.002" -> 0.0005, "0.95" -> 0.005, "120" -> 0.5)."""
+    decimals = len(printed.split(".")[1]) if "." in printed else 0
+    return 0.5 * 10.0 ** (-decimals)
+
+
+def matches_printed(values, printed) -> bool:
+    """Every value rounds to the paper's printed number (within half a unit of its last digit)."""
+    return all(abs(v - float(p)) <= printed_tolerance(p) for v, p in zip(values, printed, strict=True))
+
+
+def bounds_28_verdict(printed, at_stated, at_double) -> tuple[str, str]:
+    """(28)'s printed coefficients against the bounds (5), (7), (9) computed at the stated T and at 2 T.
+
+    Holds when the bounds at the stated T round to the printed numbers (half a unit in the last printed digit);
+    otherwise does not hold, and the reason says whether the numbers are those of 2 T."""
+    if matches_printed(at_stated, printed):
+        return HOLDS, "the bounds at the stated T round to the printed numbers (half a unit in the last digit)"
+    if matches_printed(at_double, printed):
+        return FAILS, ("the printed numbers are the bounds at twice the stated T (they round to them, half a unit in "
+                       "the last digit), not at the T stated; tvadapt computes them from T")
+    return FAILS, "the printed numbers are the bounds neither at the stated T nor at twice it (half a unit in the last digit)"
+
+
+DERIVATIVE_TOLERANCE = 0.1  # relative, as for the disturbance's amplitude and frequency
+
+
+def derivative_verdict(stated, measured, amplitude, frequency, rel=DERIVATIVE_TOLERANCE) -> tuple[str, str]:
+    """A stated peak derivative against the measured one, and against the paper's own amplitude and frequency.
+
+    Holds when the measured peak is within ``rel`` of the stated one. Otherwise, if the stated value is not within
+    ``rel`` of ``2 pi f A`` (the peak derivative of a sinusoid of the paper's own amplitude and frequency) the paper's
+    numbers disagree among themselves and the twin, built to the amplitude and frequency, cannot compare
+    (not-comparable); else it does not hold."""
+    sine = 2.0 * math.pi * frequency * amplitude
+    if _within(measured, stated, rel):
+        return HOLDS, f"tolerance {rel:.0%}"
+    if not _within(sine, stated, rel):
+        return NA, (f"not reproducible from the paper's own numbers: its amplitude and frequency imply about {sine:.0f} "
+                    f"(2 pi f A), more than {rel:.0%} from {stated:g}; the stated value likely comes from differentiating "
+                    "measured (noisy) hardware signals, which the twin does not have")
+    return FAILS, f"tolerance {rel:.0%}; the paper's amplitude and frequency agree with the stated value"
+
+
 def evaluate(runs: dict) -> list[dict]:
     """``runs[(scenario, controller)] = (result, metrics)``; returns the claims table."""
     out = []
@@ -76,6 +120,8 @@ def evaluate(runs: dict) -> list[dict]:
     cI, cd = 1.5 * (4 * math.pi) ** 2, 120 * (3 * math.pi) ** 2
     b4 = (residue_bound(cI, 0.004, 2), residue_rate_bound(cI, 0.004, 2), residue_bound(cd, 0.004, 2))
     b2 = (residue_bound(cI, 0.002, 2), 0.5 * residue_rate_bound(cI, 0.002, 2), residue_bound(cd, 0.002, 2))
+    printed = ("0.002", "0.95", "0.085")
+    verdict_28, reason_28 = bounds_28_verdict(printed, b2, b4)
     out.append(dict(
         claim="the robust term (28): U >= 0.002|ddq_r| + 0.95|dq + dq_r| + 0.085 for (t - t0) <= 2 ms",
         notes_row=None,
@@ -83,8 +129,8 @@ def evaluate(runs: dict) -> list[dict]:
         paper="0.002, 0.95, 0.085 at T = 2 ms",
         measured=(f"c_I T^2/2, c_I T, c_d T^2/2 = {b4[0]:.4f}, {b4[1]:.3f}, {b4[2]:.4f} at T = 4 ms; at T = 2 ms "
                   f"(with the 1/2 of (26)) {b2[0]:.5f}, {b2[1]:.3f}, {b2[2]:.4f}"),
-        verdict=FAILS,
-        reason="the printed numbers are the bounds at T = 4 ms, not the 2 ms stated; tvadapt computes them from T",
+        verdict=verdict_28,
+        reason=reason_28,
     ))
     tl_a, tl_am = runs[("paper-two-link", "taylor-adaptive")]
     pe = tl_am["peak_error_settled"][0]
@@ -103,6 +149,7 @@ def evaluate(runs: dict) -> list[dict]:
     t, d, inertia = tl_a.t[m], tl_a.d_true[m, 0], tl_a.phi_true[m, 0]
     amp_d, f_d = _dominant(t, d)
     dd = np.abs(np.gradient(tl_a.d_true[:, 0], tl_a.t))[m].max()
+    verdict_dd, reason_dd = derivative_verdict(6000.0, float(dd), 120.0, 3.1)
     out.append(dict(
         claim="disturbance ~120 N m at ~3.1 Hz (amplitude and frequency)",
         notes_row=4,
@@ -119,9 +166,8 @@ def evaluate(runs: dict) -> list[dict]:
         where="6.2, Fig. 8",
         paper="about 6000 N m/s",
         measured=f"{dd:.0f} N m/s (a 120 N m sinusoid at 3.1 Hz has 2 pi f A = {2 * math.pi * 3.1 * 120:.0f} N m/s)",
-        verdict=NA,
-        reason=("not reproducible from the paper's own numbers: its amplitude and frequency imply about 2300 N m/s; "
-                "6000 likely comes from differentiating measured (noisy) hardware signals, which the twin does not have"),
+        verdict=verdict_dd,
+        reason=reason_dd,
     ))
     _, f_I = _dominant(t, inertia)
     amp_I = 0.5 * (inertia.max() - inertia.min())
