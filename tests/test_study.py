@@ -32,14 +32,39 @@ def _moment_by_quadrature(j, k, N, Ts):
 
 
 def _loop_matrix(inertia, kv, gam, N, Ts):
-    """The averaged s-loop, built here from its equations: I s' = -Kv s - D0, D_k' = (k+1) D_{k+1} + b_k s."""
+    """The averaged s-loop, built here without the rule's moment formula: state (s, D_0 .. D_{r-1}) with D the
+    disturbance estimate as a polynomial re-centred at the current time, D(x) = sum_k D_k x^k.
+
+    * s row: I s' = -Kv s - d_hat(now) = -Kv s - D(0).
+    * free motion of D: re-centring about a later time moves D(x) to D(x + dt), so D' is the coefficient vector
+      of dD/dx (numpy's Polynomial.deriv, not the (k+1) of the docstring).
+    * the estimator: over sample n (tau_n = n Ts) with s held, each l_j of the polynomial about t0 grows by
+      Gamma_j s int tau^j (scipy quad); its effect on D about tau_n is the polynomial sum_j dl_j tau^j re-expanded
+      about tau_n (numpy Polynomial composition with x + tau_n), averaged over the N samples, per unit time.
+
+    (It replaces a copy of tvadapt's ``loop_matrix`` line for line, which shared any error of the derivation.)
+    Catches: the binomial feed-through C(j, k) of the rule dropped (``comb(j, k) * gam[j]`` -> ``gam[j]`` in
+    ``disturbance_gains``) fails the pole test for r = 3, N > 1 (applied, seen to fail, reverted).
+    """
+    from numpy.polynomial import Polynomial
+
     r = len(gam)
     A = np.zeros((r + 1, r + 1))
-    A[0, 0], A[0, 1] = -kv / inertia, -1.0 / inertia
-    for k in range(r):
-        A[1 + k, 0] = sum(comb(j, k) * gam[j] * _moment_by_quadrature(j, k, N, Ts) for j in range(k, r))
-        if k + 1 < r:
-            A[1 + k, 2 + k] = k + 1
+    A[0, 0] = -kv / inertia
+    if r:
+        A[0, 1] = -1.0 / inertia  # D(0) = D_0
+    for c in range(r):
+        unit = np.zeros(r)
+        unit[c] = 1.0
+        d = Polynomial(unit).deriv().coef
+        A[1:1 + d.shape[0], 1 + c] += d
+    gain = np.zeros(r)
+    for n in range(N):
+        a = n * Ts
+        step = Polynomial([g * quad(lambda t, j=j: t ** j, a, a + Ts, epsabs=0, epsrel=1e-13)[0] for j, g in enumerate(gam)])
+        shifted = step(Polynomial([a, 1.0]))  # the same polynomial as a function of x = tau - tau_n
+        gain[:shifted.coef.shape[0]] += shifted.coef
+    A[1:, 0] = gain / (N * Ts)
     return A
 
 
