@@ -124,6 +124,8 @@ FAULTY = ["loop.position_noise=1e-4", "loop.dropout_probability=0.05", "loop.spi
 
 
 @pytest.mark.parametrize("faults", [False, True], ids=["ideal", "seeded-faults"])
+# seeded faults: the declared c_r is exceeded, and the run says so
+@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")
 def test_same_scenario_and_seed_is_bitwise_identical_across_processes(tmp_path, faults):
     """Another process, same scenario and seed: the same bits (data checksum and every array);
     with seeded random faults too, and another seed then gives other bits."""

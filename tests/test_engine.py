@@ -56,6 +56,8 @@ def test_compiled_equals_uncompiled_bitwise(name, controller):
      "loop.dropout_probability": 0.2, "loop.rate_limit": [20000.0, 5000.0]},
     {"loop.mode": "continuous", "loop.duration": 0.01},
 ])
+# its delay, noise and spikes make the torque jump: the run says the declared c_r of paper-two-link is exceeded
+@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")
 def test_compiled_equals_uncompiled_with_every_loop_option(settings):
     sc = with_settings(shortened("paper-two-link", duration=0.04, settle=0.01), settings)
     assert_same(tvadapt.simulate(sc, engine="compiled"), tvadapt.simulate(sc, engine="python"))
@@ -70,6 +72,8 @@ def test_compiled_equals_uncompiled_with_every_loop_option(settings):
     ("taylor-adaptive", {"control.gains.reset": "smooth"}),
     ("taylor-adaptive", {"control.gains.reset": "smooth", "control.gains.interval": 0.004, "control.gains.lookahead": 1}),
 ])
+# the variants' torque jumps at resets and with lookahead exceed the declared c_r of these short runs: the run says so
+@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")
 def test_compiled_equals_uncompiled_with_the_law_variants(controller, settings):
     sc = with_settings(shortened("paper-two-link", duration=0.04, settle=0.01), settings)
     assert_same(tvadapt.simulate(sc, controller, engine="compiled"), tvadapt.simulate(sc, controller, engine="python"))

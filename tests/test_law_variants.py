@@ -8,6 +8,7 @@ coefficients against numpy's evaluation) differs by round-off only, amplified by
 of magnitude of margin over the ~1e-13 observed and would still catch a wrong term by far.
 """
 
+import dataclasses
 import hashlib
 import io
 import math
@@ -24,6 +25,7 @@ from conftest import shortened
 from test_controller import random_theta_in_set, single_link, two_link_same_model
 from tvadapt.controllers.build import build_design
 from tvadapt.controllers.design import ControllerState
+from tvadapt.equations.taylor import residue_bound
 from tvadapt.errors import ScenarioError
 from tvadapt.scenarios.io import with_settings
 from tvadapt.simulation.step import step
@@ -62,6 +64,12 @@ def test_lookahead_is_the_law_at_the_later_time_and_state(controller, which, see
     sc = SCENARIOS[which]()
     D_la = build_design(with_settings(sc, {"control.gains.lookahead": k}), controller)
     D0 = build_design(sc, controller)
+    if D0.interval_samples and not D0.residue_elapsed:
+        # the interval window's bounds cover the polynomials' use up to tau_ = T + k Ts (docs/method.md)
+        T_k = D0.interval + k * D0.Ts
+        np.testing.assert_allclose(D_la.dphi, [residue_bound(c, T_k, int(p)) for c, p in zip(D0.c_phi, D0.order_phi, strict=True)],
+                                   rtol=1e-12)
+        D0 = dataclasses.replace(D0, dphi=D_la.dphi, ddphi=D_la.ddphi, dd=D_la.dd)  # the same bounds on both sides
     rng = np.random.default_rng(seed)
     n = D0.joints.shape[0]
     theta = random_theta_in_set(D0, rng)
@@ -116,9 +124,11 @@ def test_predicted_disturbance_is_exact_for_a_polynomial_of_degree_below_r(seed,
 
 
 # (q, tau_cmd, theta, s, d_hat, phi_hat) of four short runs by the uncompiled path, recorded from main at
-# 0462fa0, before lookahead existed: lookahead = 0 must reproduce them bit for bit.
+# 0462fa0, before lookahead existed: lookahead = 0 must reproduce them bit for bit. paper-two-link's declared c_I
+# and c_r have since changed (they did not hold, paper-two-link.toml): its runs here keep the values recorded with.
+RECORDED_TWO_LINK_BOUNDS = {"control.gains.derivative_bound": {"I": 200.0}, "control.gains.disturbance_derivative_bound": [1.2e6]}
 BEFORE_LOOKAHEAD = [
-    ("paper-two-link", "taylor-adaptive", {"loop.delay": 1}, "51e9243d27fbbe0990d53d908eb93027"),
+    ("paper-two-link", "taylor-adaptive", {"loop.delay": 1, **RECORDED_TWO_LINK_BOUNDS}, "51e9243d27fbbe0990d53d908eb93027"),
     ("paper-single-link", "taylor-adaptive", {}, "8a2b3dcadde61b11a6a4e45a0b82dcc3"),
     ("paper-two-link", "slotine-li-bias", {"loop.delay": 1}, "993fa7247e259f2c5ff13c52e0207b51"),
     ("filling-arm", "taylor-adaptive", {}, "361d71b0ddd5950cd25e03bc14d71485"),
@@ -126,6 +136,7 @@ BEFORE_LOOKAHEAD = [
 
 
 @pytest.mark.parametrize("name, controller, extra, digest", BEFORE_LOOKAHEAD)
+@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")  # the recorded bounds do not hold (above)
 def test_lookahead_zero_is_bitwise_the_law_before_it(name, controller, extra, digest):
     sc = with_settings(shortened(name, duration=0.04, settle=0.01), {**extra, "control.gains.lookahead": 0})
     r = tvadapt.simulate(sc, controller, engine="python")

@@ -190,6 +190,8 @@ def test_compiled_and_python_controller_give_the_same_run_bit_for_bit():
         assert np.array_equal(getattr(a, k), getattr(b, k), equal_nan=True), k
 
 
+# every sensing and actuation fault at once: the declared c_r is exceeded, and the run says so
+@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")
 def test_the_mujoco_loop_is_the_builtin_loop_stage_for_stage(monkeypatch):
     """Issue 7 (one staged chain): with MuJoCo replaced by the built-in plant's own RK4 substeps, the MuJoCo loop gives
     the built-in loop's Result bit for bit: the same sensing (quantiser, differenced and filtered velocity, noise,

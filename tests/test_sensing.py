@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -39,6 +40,8 @@ def test_saturate():
     np.testing.assert_array_equal(saturate(np.array([300.0]), None), [300.0])
 
 
+# delay and saturation: the declared c_r is exceeded, and the run says so
+@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")
 def test_delay_applies_the_previous_command_and_saturation_clips():
     sc = shortened("paper-two-link", duration=0.2)
     r = tvadapt.simulate(with_settings(sc, {"loop.delay": 1}))

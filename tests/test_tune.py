@@ -232,6 +232,12 @@ def test_sep_two_link_delay_is_paper_two_link_with_one_sample_of_delay():
     for d in (a, b):
         for k in ("name", "description", "controllers"):
             d.pop(k)
+    # but the declared c_r: with one sample of delay d''' of the reduced model reaches 3.7e8 (paper-two-link.toml),
+    # so the separation case declares the bound that holds for it, paper-two-link the one without delay
+    ca = a["control"]["gains"].pop("disturbance_derivative_bound")
+    cb = b["control"]["gains"].pop("disturbance_derivative_bound")
+    assert cb[0] > ca[0]
     assert a == b
+    pa = with_settings(pa, {"control.gains.disturbance_derivative_bound": cb})
     for c in tvadapt.CONTROLLER_NAMES:
         assert effective_gains(pa, c) == effective_gains(pb, c), c

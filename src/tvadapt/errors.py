@@ -3,3 +3,7 @@
 
 class ScenarioError(ValueError):
     """Bad input: the message names the file or field and what is allowed (one line)."""
+
+
+class BoundExceededWarning(UserWarning):
+    """A run's true signal exceeds a declared derivative bound c_p or c_r (tvadapt.simulation.bounds)."""

@@ -190,6 +190,9 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         interval_samples, T, reset = 0, math.inf, Reset.parse(g.reset, wk("reset"))
     if isinstance(g.lookahead, bool) or g.lookahead < 0:
         raise ScenarioError(f"{wk('lookahead')}: must be an integer >= 0 (samples), got {g.lookahead!r}")
+    # with lookahead = k the polynomials are evaluated up to tau_ = T - Ts + k Ts and that torque acts for one more
+    # sample: the residues must be bounded over [0, T + k Ts], not [0, T] (docs/method.md (L2))
+    T_residue = T + int(g.lookahead) * Ts
     c_phi = np.zeros(m)
     c_d = np.zeros(n)
     robust_mode = g.robust if fam.robust != "none" else "off"
@@ -235,9 +238,9 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
             c_d = dist_bank.derivative_bound(r, H)
         else:
             raise ScenarioError(f"{wk('disturbance_derivative_bound')}: needed (c_r of the disturbance seen by the design model)")
-        dphi = np.array([residue_bound(c_phi[j], T, int(order[j])) for j in range(m)])  # (5)
-        ddphi = np.array([residue_rate_bound(c_phi[j], T, int(order[j])) for j in range(m)])  # (7)
-        dd = np.array([residue_bound(c_d[a], T, r) if r > 0 else c_d[a] for a in range(n)])  # (9)
+        dphi = np.array([residue_bound(c_phi[j], T_residue, int(order[j])) for j in range(m)])  # (5)
+        ddphi = np.array([residue_rate_bound(c_phi[j], T_residue, int(order[j])) for j in range(m)])  # (7)
+        dd = np.array([residue_bound(c_d[a], T_residue, r) if r > 0 else c_d[a] for a in range(n)])  # (9)
 
     return Design(
         name=name, model=model, joints=joints, open_loop=open_loop, desired=SineBank(c.desired),

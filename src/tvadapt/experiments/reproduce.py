@@ -40,8 +40,10 @@ if have_robot_data():
     BEYOND_SCENARIOS += ("panda-pick-place",)
 # (label, base scenario, settings): variants reported beside the paper's runs
 VARIANTS = (
-    # the hardware's one-sample computation delay, same gains (reported, not tuned for)
-    ("paper-two-link-delay1", "paper-two-link", {"loop.delay": 1, "name": "paper-two-link-delay1"}),
+    # the hardware's one-sample computation delay, same gains (reported, not tuned for) but the declared c_r:
+    # the torque jumps more between samples and d''' of the reduced model reaches 3.7e8 (paper-two-link.toml)
+    ("paper-two-link-delay1", "paper-two-link", {"loop.delay": 1, "name": "paper-two-link-delay1",
+                                                "control.gains.disturbance_derivative_bound": [5.0e8]}),
     # the controller at every RK4 substep, as the paper's continuous-time analysis assumes
     ("paper-single-link-continuous", "paper-single-link", {"loop.mode": "continuous", "name": "paper-single-link-continuous"}),
 )

@@ -19,12 +19,13 @@ import json
 import math
 import os
 import sys
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
 from ..controllers.registry import CONTROLLER_NAMES
-from ..errors import ScenarioError
+from ..errors import BoundExceededWarning, ScenarioError
 from ..files import write_text_atomic
 from ..paths import check_out, component, inside
 from ..scenarios import scenario as load_scenario
@@ -170,7 +171,11 @@ def _job(args):
     sc = loads(scenario_text, "robustness")
     if settings:
         sc = with_settings(sc, {tuple(k.split(".")): v for k, v in settings.items()})
-    return controller, fault_name, _figures(simulate(sc, controller, progress=False))
+    # a fault violates the law's assumptions on purpose (a parameter jump has no bounded derivative, sensor spikes
+    # and delay make the torque jump): the declared c_p, c_r are exceeded by design, so that check stays quiet here
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BoundExceededWarning)
+        return controller, fault_name, _figures(simulate(sc, controller, progress=False))
 
 
 def scenario_and_controllers(scenario, controllers=None, settings=()):

@@ -15,6 +15,7 @@ from ..errors import ScenarioError
 from ..scenarios.plant import Plant
 from ..scenarios.scenario import Scenario
 from ..scenarios.validate import check_loop
+from .bounds import warn_exceeded_bounds
 from .engines import kernel_for, note
 from .result import Result
 from .status import state_message
@@ -80,6 +81,7 @@ def _simulate(scenario: Scenario, controller: str | None, progress: bool | None,
         log["phi_true"] = out.phi_true[:done]
         log["d_true"] = out.d_true[:done]
         V = lyapunov_function(D, plant, times, t0, log, kinetic=out.V_kinetic[:done])
+        warn_exceeded_bounds(D, log["phi_true"], log["d_true"])  # the declared c_p, c_r against the run
     return Result(scenario=scenario, controller=D.name, design=D, t=times, t0=t0,
                   V=V, status=status, message=message, complete=(done == N), **log)
 
