@@ -60,7 +60,9 @@ def test_lookahead_is_the_law_at_the_later_time_and_state(controller, which, see
     """With lookahead = k, the law at t equals the plain law at t + k Ts for a joint motion of constant
     acceleration equal to the desired one (the state prediction (L1) is then exact), its polynomials
     evaluated k samples further into the interval (L2), the update over the sample where the torque
-    applies (L3). The residue window is 'elapsed' on the single link, so the residues move too."""
+    applies (L3). The residue window is 'elapsed' on the single link, so the residues move too. With the interval
+    window the lookahead design's residue bounds are those at T + k Ts (the mutation T + k Ts -> T in
+    controllers/build.py fails this test: applied, seen to fail, reverted), and the plain law is given the same."""
     sc = SCENARIOS[which]()
     D_la = build_design(with_settings(sc, {"control.gains.lookahead": k}), controller)
     D0 = build_design(sc, controller)
