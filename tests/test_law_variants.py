@@ -393,3 +393,38 @@ def test_no_value_continuous_rule_is_non_expansive_in_the_lyapunov_metric(T, g0,
     Gi = np.diag([1 / g0, 1 / g1])
     M = np.array([[1.0, T], [0.0, lam]])
     assert np.linalg.eigvalsh(Gi - M.T @ Gi @ M).min() < 0
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_the_elapsed_window_bounds_the_residue_at_the_end_of_the_held_sample(seed):
+    """residue_window = 'elapsed': the robust term of (10) at sample c of an interval is
+    ``rho = sum_j |Y1_j| c_j tau^p/p! + 1/2 sum_j |Y2_j| c_j tau^(p-1)/(p-1)! + c_d tau^r/r!`` (5), (7), (9) with
+    ``tau = (c + 1) Ts``: the torque computed at ``c Ts`` acts until ``(c + 1) Ts`` under the zero-order hold
+    (docs/method.md). Written from the formulas, with the design model's own regressors; the mutation
+    ``tau_ + D.Ts -> tau_`` in engine/kernel.py fails it (applied, seen to fail, reverted)."""
+    sc = single_link(**{"control.gains.residue_window": "elapsed", "control.gains.interval": 0.02})
+    D = build_design(sc)
+    assert D.residue_elapsed and D.interval_samples > 2
+    rng = np.random.default_rng(seed)
+    theta = random_theta_in_set(D, rng)
+    c = int(rng.integers(0, D.interval_samples - 1))
+    t = 0.5 + c * D.Ts
+    n = D.joints.shape[0]
+    q, dq = rng.uniform(-1, 1, n), rng.uniform(-2, 2, n)
+    _, _, info = step(D, ControllerState(theta, c, 0.5), t, q, dq)
+    qd, dqd, ddqd = (D.desired.derivative(t, k) for k in range(3))
+    e, de = q - qd, dq - dqd
+    s = de + D.lam * e
+    dqr, ddqr = dqd - D.lam * e, ddqd - D.lam * de
+    Y1 = D.model.regressor(q, dq, dqr, ddqr)
+    Y2 = D.model.inertia_regressor(q, dq + dqr)
+    tau = (c + 1) * D.Ts
+    p = np.asarray(D.order_phi)
+    dphi = np.array([cj * tau ** int(pj) / math.factorial(int(pj)) for cj, pj in zip(D.c_phi, p, strict=True)])
+    ddphi = np.array([cj * tau ** int(pj - 1) / math.factorial(int(pj - 1)) for cj, pj in zip(D.c_phi, p, strict=True)])
+    r = int(D.order_d)
+    dd = np.asarray(D.c_d) * (tau ** r / math.factorial(r) if r > 0 else 1.0)
+    rho = np.abs(Y1) @ dphi + 0.5 * np.abs(Y2) @ ddphi + dd
+    assert np.any(rho > 0)
+    np.testing.assert_allclose(info.robust, rho * np.sign(s), rtol=1e-12, atol=1e-15)

@@ -302,7 +302,8 @@ def control_step_into(D, fns, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_f
             x[a] = dq[a] + dqr[a]
         call3(fns[DM_INERTIA], q, x, Y2)
         friction_regressor_into(dq, dqr if D.friction_sign_dqr else dq, Yf)
-    dphi, ddphi, dd = residues(D, tau_, r_dphi, r_ddphi, r_dd)
+    # the elapsed window's bounds at the end of the held sample: the torque computed at tau_ acts until tau_ + Ts
+    dphi, ddphi, dd = residues(D, tau_ + D.Ts, r_dphi, r_ddphi, r_dd)
     law_torque_into(s, Y1, Y2, Yf, theta, basis_into(tau_, D.pmax, wb), D.Kv, D.coef_param, D.coef_order, D.fric_col,
                     D.dist_joint, D.dist_order, dphi, ddphi, dd, D.boundary_layer, Phi, robust, sw, u)
     new = theta
