@@ -49,6 +49,8 @@ def cases(data):
     import json
     seen = set()
     for path, old in numeric_leaves(data):
+        if not _representative(data, path):  # before the copies: the Panda's tables have hundreds of keys
+            continue
         for v in VALUES:
             for p in (path, path + (0,)) if isinstance(old, list) else (path,):
                 d = copy.deepcopy(data)
