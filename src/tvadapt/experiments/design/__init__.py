@@ -19,6 +19,7 @@ parameters are needed), and writes a complete scenario whose controllers are des
 from __future__ import annotations
 
 import copy
+import shlex
 import sys
 import time
 import tomllib
@@ -205,7 +206,7 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
                       f"{reports[c]['runs']} runs, {seconds:.1f} s\n")
     final = _assemble(data, tables)
     final["controller"] = names[0]
-    text = _file_text(final, names, reports, notes, ch, know, where, budget, seed, out)
+    text = _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings)
     # the file must load as a complete scenario, every controller built
     from ...scenarios.io import loads
     loads(text, str(out or "designed scenario"))
@@ -286,14 +287,16 @@ def _note(c, rp, ch, know, budget) -> str:
     return "\n".join(lines)
 
 
-def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out) -> str:
+def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings=()) -> str:
     from ..._version import __version__
     from ...scenarios.io import dumps
     from ...scenarios.scenario import Scenario
     from ...scenarios.schema import from_dict
     from .output import comment, insert_before_table
-    cmd = f"tvadapt design {where} --controller {','.join(names)} --budget {budget}" + (f" --seed {seed}" if seed else "") \
-        + (f" --out {out}" if out is not None else "")
+    sets = [f"{k}={v}" for k, v in settings.items()] if isinstance(settings, dict) else list(settings)
+    cmd = (f"tvadapt design {where}" + "".join(f" --set {shlex.quote(x)}" for x in sets)
+           + f" --controller {','.join(names)} --budget {budget}" + (f" --seed {seed}" if seed else "")
+           + (f" --out {out}" if out is not None else ""))  # every --set: the command re-makes this very file
     head = [f"Designed by `tvadapt design` (tvadapt {__version__}) from {where}:", f"  {cmd}",
             "The controllers' gains, sets and bounds below are the design's; the plant, the loop and the desired",
             "motion are the scenario's. docs/design.md says how each number is made.", "",
