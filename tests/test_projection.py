@@ -383,3 +383,15 @@ def test_multiplier_search_evaluations(monkeypatch):
             assert projection_function(x, c, s, eps, q) <= 1.0
     assert n > 300
     assert calls[0] / n <= 20.0
+
+
+def test_metric_projection_of_an_overflowing_scaled_distance_ends():
+    """A point whose scaled distance (z - c) / sigma overflows (here sigma = 1e-300) made the multiplier's
+    bracket search double mu forever (found by `tvadapt design paper-single-link --set loop.delay=2`, where the
+    compiled loop never returned): it now ends, on the set's centre, a point of the set."""
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        z = metric_projection(np.array([1e10, 1.0]), np.array([1.0, 1.0]), np.array([0.0, 0.0]), np.array([1e-300, 1.0]),
+                              0.1, 8.0)
+    np.testing.assert_array_equal(z, [0.0, 0.0])

@@ -266,7 +266,10 @@ def _kkt_radii(w, a, q, r, v, v_hi):
     if not g_lo > 0.0:
         g_lo = 1e-300
     s = _sum_at(mu_hi, w, a, q, v_hi)
-    while s > r:  # guard against round-off in the bound (rarely, if ever, runs)
+    # guard against round-off in the bound (rarely, if ever, runs); it stops where mu_hi overflows: a radius that
+    # overflowed (a point or a set whose scaled distance |w_j| is inf) keeps s > r at every mu, and the shrink below
+    # then returns a point of the set (the centre at worst)
+    while s > r and mu_hi < math.inf:
         mu_lo = mu_hi
         g_lo = _secant_value(s, r, re, e)
         mu_hi *= 2.0
@@ -357,6 +360,11 @@ def _metric_projection_outside(z, gamma, centre, half_width, eps, q, out, W):
         v_hi[0] = r ** (1.0 / q)
     else:
         _kkt_radii(w, a, q, r, W[2, :m], v_hi)
+    for j in range(m):
+        if not math.isfinite(v_hi[j]):  # an overflowed radius (see _kkt_radii): no nearest point to scale; the centre
+            for i in range(m):
+                out[i] = centre[i]
+            return out
     # Feasible end of the bracket; shrink toward the centre until P <= 1 holds
     # as evaluated (round-off in rho + sigma u).  The centre itself has P < 0.
     scale = 1.0
