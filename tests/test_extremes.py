@@ -90,9 +90,7 @@ def test_every_numeric_key_with_every_extreme_value(name):
     data = tomllib.loads(builtin_text(name))
     t0 = time.monotonic()
     bad, n = [], 0
-    for path, value in cases(data):
-        if not _representative(data, path):
-            continue
+    for path, value in cases(data):  # the representative keys only (cases skips the others)
         n += 1
         why = check(name, data, path, value, allow_diverged=False)
         if why is not None:
