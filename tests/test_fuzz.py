@@ -188,7 +188,7 @@ def test_generated_command_lines(argv, tmp_path_factory):
     if argv and argv[0] in ("reproduce", "robustness"):
         argv += ["--workers", "0"]  # refused before any work: the fuzz checks parsing, not long runs
     if argv and argv[0] == "run":
-        argv += ["--set", "loop.duration=0.004", "--set", "loop.settle_time=0"]
+        argv += ["--set", "loop.duration=0.004", "--set", "loop.settle_time=0", "--json"]
     out, err = io.StringIO(), io.StringIO()
     with alarm(), warnings.catch_warnings(), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         warnings.simplefilter("ignore")

@@ -75,4 +75,4 @@ def test_installed_wheel_runs_outside_the_checkout(dist, tmp_path):
     ran = subprocess.run([str(tvadapt_cli), "run", "my.toml", "--set", "loop.duration=0.2", "--set", "loop.settle_time=0.1"],
                          cwd=work, env=env, capture_output=True, text=True)
     assert ran.returncode == 0, ran.stderr
-    assert "peak_error" in ran.stdout
+    assert "peak err" in ran.stdout and " ok " in ran.stdout  # the short table

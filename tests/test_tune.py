@@ -113,7 +113,7 @@ def test_best_toml_reproduces_the_best_trial_exactly(tmp_path):
     buf = io.StringIO()
     import contextlib
     with contextlib.redirect_stdout(buf):
-        assert main(["run", str(tmp_path / "t" / "best.toml")]) == 0
+        assert main(["run", str(tmp_path / "t" / "best.toml"), "--json"]) == 0
     printed = json.loads(buf.getvalue())
     assert printed["peak_error_settled"][0] == best["energy"]
     # and best is the smallest energy of all trials in the table

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 import traceback
 from pathlib import Path
 
@@ -38,6 +39,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--controller", default=None, help="taylor-adaptive, robust, slotine-li, slotine-li-bias, pd-ff, slotine-li-bias-rate")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key, e.g. loop.delay=1")
     r.add_argument("--out", default=None, help="write metrics.json, result.nc and a figure under this folder")
+    r.add_argument("--json", action="store_true", help="print every metric as JSON instead of the short table")
     w = sub.add_parser("sweep", help="run a scenario over a grid or random samples of its keys into a resumable table",
                        description="Sweep scenario keys (see docs/sweeps.md). Running the same command again resumes.")
     w.add_argument("scenario")
@@ -276,6 +278,7 @@ def _run(args) -> int:
         hint = f" (did you mean {near[0]!r}?)" if near else ""
         raise ScenarioError(f"--controller: unknown controller {args.controller!r}{hint}; allowed: {', '.join(CONTROLLER_NAMES)}")
     controller = args.controller or sc.controller
+    t0 = time.perf_counter()
     if args.out:
         from .experiments.reproduce import run_and_save, run_dir
         result, metrics, seconds = run_and_save(sc, controller, Path(args.out))
@@ -286,11 +289,32 @@ def _run(args) -> int:
     else:
         result = simulate(sc, controller)
         metrics = result.metrics()
-    print(json.dumps(metrics, indent=2, allow_nan=False))
+    if args.json:
+        print(json.dumps(metrics, indent=2, allow_nan=False))
+    else:
+        print(_run_table(sc, controller, result, metrics, time.perf_counter() - t0, args.out), end="")
     if result.status != "ok":
         print(f"tvadapt: run {result.status}: {result.message}", file=sys.stderr)
         return 1
     return 0
+
+
+def _run_table(sc, controller, result, metrics, seconds, out) -> str:
+    """What a person reads of one run: the design's table (per controlled joint), the saturation, where the rest is."""
+    from .experiments.design.margin import figures
+    from .experiments.design.output import figures_table
+    f = figures(result, seconds, metrics)
+    names = [f"q{int(j) + 1}" for j in result.design.joints]
+    text = f"{sc.name}, {controller}: errors after t = {sc.loop.settle_time:g} s (rad), torques (N m) and torque variation " \
+           f"(N m/s) of the controlled joints\n"
+    text += figures_table([(controller, f)], names)
+    sat = [(n, x) for n, x in zip(names, f.get("saturated_fraction") or [], strict=False) if x]
+    if sat:
+        text += "  saturated: " + ", ".join(f"{n} {100 * x:.3g}% of samples (command up to {c:.4g} N m)" for (n, x), c in
+                                            zip(sat, [c for c, x in zip(f["peak_torque_command"], f["saturated_fraction"],
+                                                                        strict=False) if x], strict=False)) + "\n"
+    text += "  every metric: --json" + (f" (and {out}/runs/.../metrics.json)" if out else "") + "\n"
+    return text
 
 
 def _sweep(args) -> int:

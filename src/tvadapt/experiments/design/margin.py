@@ -61,11 +61,13 @@ def margin_data(data: dict, controller: str, which: str, envelope: dict) -> dict
     return d
 
 
-def figures(result, seconds: float) -> dict:
-    """What the design reports of one run (per controlled joint)."""
+def figures(result, seconds: float, metrics: dict | None = None) -> dict:
+    """What the design (and ``tvadapt run``'s table) reports of one run (per controlled joint); ``metrics`` if already computed."""
     import numpy as np
-    with np.errstate(all="ignore"):  # a diverged run's metrics overflow on the way; its status says so
-        m = result.metrics()
+    m = metrics
+    if m is None:
+        with np.errstate(all="ignore"):  # a diverged run's metrics overflow on the way; its status says so
+            m = result.metrics()
     idx = [int(j) for j in result.design.joints]
     finite = bool(all(np.all(np.isfinite(a)) for a in (result.q, result.dq, result.tau, result.theta)))
 
