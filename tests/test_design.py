@@ -197,3 +197,15 @@ def test_cli_errors_exit_2(tmp_path, capsys):
     assert main(["design", "paper-single-link", "--controller", "slotine", "--out", str(tmp_path / "x.toml")]) == 2
     assert "unknown controller" in capsys.readouterr().err
     assert not (tmp_path / "x.toml").exists()
+
+
+def test_without_margins_each_design_is_one_run_and_the_file_says_so(tmp_path):
+    """--no-margins (what the margin constraint costs is measured with it): no margin run is made, the
+    design's run still is, and the file's command and constraints say the design was not held to them."""
+    out = tmp_path / "no-margins.toml"
+    rep = design(str(_partial(tmp_path)), "slotine-li", budget=2, settings=SET, out=out, log=io.StringIO(), margins=False)
+    r = rep["controllers"]["slotine-li"]
+    assert r["runs"] == r["designs"] >= 2 and r["margins"] == {}  # the scan's two, and any re-run of widened sets
+    text = out.read_text()
+    assert "--budget 2 --no-margins --out" in text and "NOT the margin runs" in text
+    tvadapt.scenario(str(out))  # still a complete scenario

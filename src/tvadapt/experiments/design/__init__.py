@@ -99,11 +99,13 @@ def _controllers(spec, data) -> list[str]:
 
 
 def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int = 1, out=None, settings=(), seed: int = 0,
-           log=None) -> dict:
+           log=None, margins: bool = True) -> dict:
     """Design ``controller`` (a name, ``"a,b"``, a list or ``"all"``; default the scenario's) on ``scenario``.
 
     ``budget``: designs evaluated per controller (each one run and its three margin runs; 0 = the
-    rule's design alone, checked). Writes the complete scenario to ``out`` (atomically) when given.
+    rule's design alone, checked). ``margins=False``: without the margin runs (each design one run; to measure
+    what the margin constraint costs: the file and the printed table say it was not held to them).
+    Writes the complete scenario to ``out`` (atomically) when given.
     Returns {"data": the designed scenario dict, "text": the file's text, "controllers": {name: report}}.
     """
     from ...scenarios.schema import to_dict
@@ -152,7 +154,7 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
     reports = {}
     fixed = False  # the velocity filter, once a controller's search has chosen it
     t_all = time.perf_counter()
-    with refine.Pool(workers) as pool:
+    with refine.Pool(workers, MARGINS if margins else ()) as pool:
         for c in names:
             t0 = time.perf_counter()
             d0, r0 = pool.designs, pool.runs
@@ -206,7 +208,7 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
                       f"{reports[c]['runs']} runs, {seconds:.1f} s\n")
     final = _assemble(data, tables)
     final["controller"] = names[0]
-    text = _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings)
+    text = _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings, margins)
     # the file must load as a complete scenario, every controller built
     from ...scenarios.io import loads
     loads(text, str(out or "designed scenario"))
@@ -217,7 +219,7 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
     for c in names:
         rp = reports[c]
         log.write(f"\n{c}: {'accepted' if rp['accepted'] else 'NOT ACCEPTED: ' + rp['why']}\n")
-        rows = [("before", rp["before"]), ("designed", rp["after"])] + [(m, rp["margins"].get(m)) for m in MARGINS]
+        rows = [("before", rp["before"]), ("designed", rp["after"])] + [(m, rp["margins"].get(m)) for m in MARGINS if margins]
         log.write(output.figures_table(rows, joint_names))
     if out is not None:
         log.write(f"\nwritten {out} ({time.perf_counter() - t_all:.1f} s); reproduce the figures: "
@@ -287,7 +289,7 @@ def _note(c, rp, ch, know, budget) -> str:
     return "\n".join(lines)
 
 
-def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings=()) -> str:
+def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings=(), margins=True) -> str:
     from ..._version import __version__
     from ...scenarios.io import dumps
     from ...scenarios.scenario import Scenario
@@ -296,6 +298,7 @@ def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out,
     sets = [f"{k}={v}" for k, v in settings.items()] if isinstance(settings, dict) else list(settings)
     cmd = (f"tvadapt design {where}" + "".join(f" --set {shlex.quote(x)}" for x in sets)
            + f" --controller {','.join(names)} --budget {budget}" + (f" --seed {seed}" if seed else "")
+           + ("" if margins else " --no-margins")
            + (f" --out {out}" if out is not None else ""))  # every --set: the command re-makes this very file
     head = [f"Designed by `tvadapt design` (tvadapt {__version__}) from {where}:", f"  {cmd}",
             "The controllers' gains, sets and bounds below are the design's; the plant, the loop and the desired",
@@ -306,7 +309,8 @@ def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out,
             + ", ".join(f"{x:.4g}" for x in know.inertia) + " kg m^2.",
             "Constraints of every design: the command within loop.torque_limit before saturation, the estimates in their",
             "sets, and the margin runs (one more sample of delay; the parameter sets' centres off by -30% and +30%)",
-            "still running: inside the envelope, the command within the limit, the error at most 10x the design's.", ""]
+            "still running: inside the envelope, the command within the limit, the error at most 10x the design's."
+            if margins else "sets; NOT the margin runs (--no-margins: made to measure what they cost; not a design to ship).", ""]
     for c in names:
         head += notes[c].splitlines() + [f"  reproduce: tvadapt run {out or 'FILE'} --controller {c}"
                                           f"   (one more sample of delay: add --set loop.delay={know.delay + 1})", ""]

@@ -107,13 +107,13 @@ def run_figures(data: dict, controller: str) -> dict:
     return figures(result, time.perf_counter() - t)
 
 
-def evaluate(data: dict, controller: str, envelope: dict) -> dict:
-    """The design's run and its margin runs: {"run": figures, "margins": {name: figures}} (runs in this process)."""
+def evaluate(data: dict, controller: str, envelope: dict, margins=MARGINS) -> dict:
+    """The design's run and its margin runs (``margins``, a subset of :data:`MARGINS`): {"run": figures, "margins": {name: figures}}."""
     run = run_figures(data, controller)
     out = {"run": run, "margins": {}}
     if not _finished(run):
         return out  # no margins for a design that does not run itself
-    for which in MARGINS:
+    for which in margins:
         out["margins"][which] = run_figures(margin_data(data, controller, which, envelope), controller)
     return out
 

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from .margin import evaluate, score
+from .margin import MARGINS, evaluate, score
 
 W0_FACTORS = (1.19, 1.0, 0.84, 0.71, 0.5)
 LAMBDA_RATIOS = (0.25, 0.5, 1.0, 2.0)
@@ -32,8 +32,9 @@ POPULATION = 16
 class Pool:
     """``map(jobs)`` of (data, controller, envelope) -> evaluations, in this process or a local process pool."""
 
-    def __init__(self, workers: int):
+    def __init__(self, workers: int, margins=MARGINS):
         self.workers = int(workers)
+        self.margins = tuple(margins)  # the margin runs every evaluation makes (none: the comparison without them)
         self._pool = None
         if self.workers > 1:
             from concurrent.futures import ProcessPoolExecutor
@@ -44,7 +45,7 @@ class Pool:
         self.runs = 0
 
     def map(self, jobs):
-        jobs = list(jobs)
+        jobs = [(*j, self.margins) for j in jobs]
         if self._pool is None:
             out = [evaluate(*j) for j in jobs]
         else:
