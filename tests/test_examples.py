@@ -29,3 +29,45 @@ def test_tuned_delay_example_meets_the_issue_target():
     assert m["peak_error_settled"][0] <= 2.5e-4
     assert m["peak_torque_command"][0] <= 240.0 and m["saturated_fraction"][0] == 0.0
     assert m["peak_robust_term"][0] > 0.0  # the paper's robust term is on, not tuned away
+
+
+# --- examples/designed: made by `tvadapt design` (the command in each file's first lines) -------------------------
+# Each file is checked by runs of the file itself against the design's constraints (docs/design.md, "Constraints")
+# and against the built-in scenario's shipped gains, run here on the same plant and loop: the designed
+# taylor-adaptive law must do better than the shipped one, and its margin runs must still run.
+# The issue's target where the design meets it (ideal sensing <= 3e-5 rad); the other two targets are not met (docs/design.md).
+DESIGNED = [("paper-two-link-ideal.toml", "paper-two-link-ideal", {}, 3e-5),
+            ("paper-two-link.toml", "paper-two-link", {}, None),
+            ("paper-two-link-delay1.toml", "paper-two-link",
+             {"loop.delay": 1, "control.gains.disturbance_derivative_bound": [5.0e8]}, None)]
+
+
+@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")  # the shipped gains under delay exceed their c_r
+@pytest.mark.parametrize("name,builtin,settings,target", DESIGNED, ids=[d[0] for d in DESIGNED])
+def test_designed_example_beats_the_shipped_gains_and_passes_its_margin_runs(name, builtin, settings, target):
+    from tvadapt.experiments.design.margin import MARGIN_FACTOR, MARGINS, margin_data
+    from tvadapt.experiments.robustness import envelope
+    from tvadapt.scenarios.io import with_settings
+    from tvadapt.scenarios.scenario import Scenario
+    from tvadapt.scenarios.schema import from_dict, to_dict
+    path = EXAMPLES / "designed" / name
+    text = path.read_text()
+    assert text.startswith("# Designed by `tvadapt design`") and f"--out examples/designed/{name}" in text
+    sc = tvadapt.scenario(str(path))
+    shipped = with_settings(tvadapt.scenario(builtin), settings) if settings else tvadapt.scenario(builtin)
+    assert sc.loop.delay == shipped.loop.delay and sc.loop.velocity == shipped.loop.velocity
+    assert sc.loop.counts_per_rev == shipped.loop.counts_per_rev and sc.loop.torque_limit == shipped.loop.torque_limit
+    c, limit = "taylor-adaptive", sc.loop.torque_limit[0]
+    m = tvadapt.simulate(sc, c).metrics()
+    assert m["status"] == "ok" and m["estimates_within_sets"] and m["peak_torque_command"][0] <= limit
+    before = tvadapt.simulate(shipped, c).metrics()["peak_error_settled"][0]
+    err = m["peak_error_settled"][0]
+    assert err < before
+    if target is not None:
+        assert err <= target
+    data = to_dict(sc)
+    env = envelope(sc)
+    for which in MARGINS:
+        mm = tvadapt.simulate(from_dict(Scenario, margin_data(data, c, which, env)), c).metrics()
+        assert mm["status"] == "ok" and mm["peak_torque_command"][0] <= limit, which
+        assert mm["peak_error_settled"][0] <= MARGIN_FACTOR * err, which
