@@ -152,13 +152,15 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
             original_ok[c] = False
             notes[c] = f"not designed here: the gains rule's initial design at w0 = {w0c:.4g} rad/s (not run)"
     reports = {}
+    # the scenario's own gains, each run before any design changes the loop (the velocity filter chosen with the first)
+    befores = {c: run_figures(data, c) if original_ok[c] else None for c in names}
     fixed = False  # the velocity filter, once a controller's search has chosen it
     t_all = time.perf_counter()
     with refine.Pool(workers, MARGINS if margins else ()) as pool:
         for c in names:
             t0 = time.perf_counter()
             d0, r0 = pool.designs, pool.runs
-            before = run_figures(data, c) if original_ok[c] else None
+            before = befores[c]
             r = rule.disturbance_order(c, ch)
             w0_rule, checks = rule.rule_w0(know.inertia, r, ch.N, know.Ts, lag, c, know.inertia_range)
             log.write(f"tvadapt design {c}: {ch.describe(know.Ts) if c == 'taylor-adaptive' else f'r = {r}'}; "
