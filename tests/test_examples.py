@@ -71,3 +71,31 @@ def test_designed_example_beats_the_shipped_gains_and_passes_its_margin_runs(nam
         mm = tvadapt.simulate(from_dict(Scenario, margin_data(data, c, which, env)), c).metrics()
         assert mm["status"] == "ok" and mm["peak_torque_command"][0] <= limit, which
         assert mm["peak_error_settled"][0] <= MARGIN_FACTOR * err, which
+
+
+# --- examples/from-scratch: a scenario written without gains, and what `tvadapt design` made of it ---------------
+@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")
+def test_from_scratch_scenario_has_no_gains_and_its_design_holds_every_controller():
+    import tomllib
+
+    from tvadapt.errors import ScenarioError
+    from tvadapt.experiments.design.margin import MARGIN_FACTOR, MARGINS, margin_data
+    from tvadapt.experiments.robustness import envelope
+    from tvadapt.scenarios.scenario import Scenario
+    from tvadapt.scenarios.schema import from_dict, to_dict
+    bare = EXAMPLES / "from-scratch" / "turntable.toml"
+    raw = tomllib.loads(bare.read_text())
+    assert raw["control"]["gains"] == {"nominal": {"I": 1.5}} and "controllers" not in raw  # nothing else given
+    with pytest.raises(ScenarioError):
+        tvadapt.scenario(str(bare))  # not runnable as written: the design completes it
+    path = EXAMPLES / "from-scratch" / "turntable-designed.toml"
+    assert "--out examples/from-scratch/turntable-designed.toml" in path.read_text()
+    sc = tvadapt.scenario(str(path))
+    data, env, limit = to_dict(sc), envelope(sc), sc.loop.torque_limit[0]
+    for c in ("taylor-adaptive", "robust", "slotine-li", "slotine-li-bias", "pd-ff", "slotine-li-bias-rate"):
+        m = tvadapt.simulate(sc, c).metrics()
+        assert m["status"] == "ok" and m["estimates_within_sets"] and m["peak_torque_command"][0] <= limit, c
+        for which in MARGINS:
+            mm = tvadapt.simulate(from_dict(Scenario, margin_data(data, c, which, env)), c).metrics()
+            assert mm["status"] == "ok" and mm["peak_torque_command"][0] <= limit, (c, which)
+            assert mm["peak_error_settled"][0] <= MARGIN_FACTOR * m["peak_error_settled"][0], (c, which)
