@@ -39,7 +39,8 @@ def test_tuned_delay_example_meets_the_issue_target():
 DESIGNED = [("paper-two-link-ideal.toml", "paper-two-link-ideal", {}, 3e-5),
             ("paper-two-link.toml", "paper-two-link", {}, None),
             ("paper-two-link-delay1.toml", "paper-two-link",
-             {"loop.delay": 1, "control.gains.disturbance_derivative_bound": [5.0e8]}, None)]
+             {"loop.delay": 1, "control.gains.disturbance_derivative_bound": [5.0e8]}, None),
+            ("filling-arm.toml", "filling-arm", {}, None)]
 
 
 @pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")  # the shipped gains under delay exceed their c_r
@@ -57,11 +58,17 @@ def test_designed_example_beats_the_shipped_gains_and_passes_its_margin_runs(nam
     shipped = with_settings(tvadapt.scenario(builtin), settings) if settings else tvadapt.scenario(builtin)
     assert sc.loop.delay == shipped.loop.delay and sc.loop.velocity == shipped.loop.velocity
     assert sc.loop.counts_per_rev == shipped.loop.counts_per_rev and sc.loop.torque_limit == shipped.loop.torque_limit
-    c, limit = "taylor-adaptive", sc.loop.torque_limit[0]
+    c = "taylor-adaptive"
+    joints = [int(j) for j in sc.control.joints] or list(range(len(sc.loop.torque_limit)))  # none listed: every joint
+    assert joints  # the worst controlled joint is scored, as the design scores it
+
+    def within(m):
+        return all(m["peak_torque_command"][j] <= sc.loop.torque_limit[j] for j in joints)
+
     m = tvadapt.simulate(sc, c).metrics()
-    assert m["status"] == "ok" and m["estimates_within_sets"] and m["peak_torque_command"][0] <= limit
-    before = tvadapt.simulate(shipped, c).metrics()["peak_error_settled"][0]
-    err = m["peak_error_settled"][0]
+    assert m["status"] == "ok" and m["estimates_within_sets"] and within(m)
+    before = max(tvadapt.simulate(shipped, c).metrics()["peak_error_settled"])
+    err = max(m["peak_error_settled"])
     assert err < before
     if target is not None:
         assert err <= target
@@ -69,8 +76,8 @@ def test_designed_example_beats_the_shipped_gains_and_passes_its_margin_runs(nam
     env = envelope(sc)
     for which in MARGINS:
         mm = tvadapt.simulate(from_dict(Scenario, margin_data(data, c, which, env)), c).metrics()
-        assert mm["status"] == "ok" and mm["peak_torque_command"][0] <= limit, which
-        assert mm["peak_error_settled"][0] <= MARGIN_FACTOR * err, which
+        assert mm["status"] == "ok" and within(mm), which
+        assert max(mm["peak_error_settled"]) <= MARGIN_FACTOR * err, which
 
 
 # --- examples/from-scratch: a scenario written without gains, and what `tvadapt design` made of it ---------------
