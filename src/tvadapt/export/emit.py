@@ -1,0 +1,268 @@
+"""A designed controller as a C99 header and source: the law (``law.c``), the design's constants, the model's regressors.
+
+The source is, in order: the design struct (one member per field of :data:`tvadapt.engine.pack.DESIGN_FIELDS`, the
+one field table), the law (``law.c``, a transcription of tvadapt's step held to it bit for bit by the tests), the
+model's two regressors (:mod:`.c_model`, translated from the model's own Python source), the design's values as
+``static const`` arrays, and the public functions: ``<prefix>_init``, ``<prefix>_step`` (the desired trajectory from
+its sines, as ``Controller.step``), ``<prefix>_step_desired`` (the desired trajectory given) and accessors. The state
+is one caller-owned struct of fixed size; no globals, no heap, no I/O; only ``<math.h>``.
+"""
+
+from __future__ import annotations
+
+import re
+from importlib import resources
+from typing import NamedTuple
+
+import numpy as np
+
+from ..engine.pack import BOOL, DESIGN_FIELDS, FLOAT, FMAT, FVEC, INT, IVEC, control_work_size, design_arrays, pure_sines
+from .c_model import c_literal, model_function_c
+from .errors import ExportError
+
+# the fields law.c reads (a field added to DESIGN_FIELDS without a change to law.c is refused, not ignored)
+KNOWN_FIELDS = ("joints", "open_loop", "Kv", "lam", "Ts", "interval_samples", "interval", "reset", "coef_param", "coef_order",
+                "fric_col", "friction_sign_dqr", "dist_joint", "dist_order", "theta0", "gamma", "gamma_safe", "centre",
+                "half_width", "group", "eps", "q_exp", "n_groups", "dphi", "ddphi", "dd", "residue_elapsed", "order_phi",
+                "order_d", "boundary_layer", "feedforward", "c_phi", "c_d", "pmax", "adapts", "des_offset", "des_A", "des_w",
+                "des_ph", "lookahead", "reexpand")
+
+
+class ExportedC(NamedTuple):
+    prefix: str
+    header: str  # <prefix>.h
+    source: str  # <prefix>.c
+    n: int  # plant joints (the length of q, dq, tau)
+    nc: int  # controlled joints
+    N: int  # estimates
+    theta_names: tuple[str, ...]
+
+
+def c_prefix(text: str) -> str:
+    """A C identifier from a scenario and controller name (``paper-two-link`` -> ``paper_two_link``)."""
+    s = re.sub(r"[^A-Za-z0-9_]", "_", text).strip("_").lower()
+    return s if s and not s[0].isdigit() else f"c_{s}"
+
+
+def _snippet(name: str) -> str:
+    return resources.files(__package__).joinpath(name).read_text()
+
+
+def _struct() -> str:
+    """The design struct, generated from DESIGN_FIELDS."""
+    unknown = [f.name for f in DESIGN_FIELDS if f.name not in KNOWN_FIELDS]
+    if unknown:
+        raise ExportError(f"design field(s) {', '.join(unknown)}: not read by the C law (tvadapt/export/law.c); "
+                          "the C export does not support them yet")
+    lines = ["/* the design (generated from tvadapt.engine.pack.DESIGN_FIELDS) */", "typedef struct {"]
+    for f in DESIGN_FIELDS:
+        if f.kind == IVEC:
+            lines.append(f"    const long long *{f.name};\n    long long {f.name}_n;")
+        elif f.kind == FVEC:
+            lines.append(f"    const double *{f.name};\n    long long {f.name}_n;")
+        elif f.kind == FMAT:
+            lines.append(f"    const double *{f.name};\n    long long {f.name}_rows, {f.name}_cols;")
+        elif f.kind == FLOAT:
+            lines.append(f"    double {f.name};")
+        else:
+            lines.append(f"    long long {f.name};")
+    lines.append("} tva_design;")
+    return "\n".join(lines) + "\n"
+
+
+def _array(ctype: str, name: str, values) -> str:
+    vals = list(values) or [0]  # C99 has no empty arrays: one unused element, the length member says 0
+    fmt = c_literal if ctype == "double" else (lambda v: f"{int(v)}LL")
+    body = ", ".join(fmt(v) for v in vals)
+    return f"static const {ctype} {name}[{len(vals)}] = {{{body}}};"
+
+
+def _constants(A) -> str:
+    """The design's values as static const arrays and the one static const design."""
+    arrays, inits = [], []
+    for f in DESIGN_FIELDS:
+        v = getattr(A, f.name)
+        if f.kind == IVEC:
+            arrays.append(_array("long long", f"tva_{f.name}", np.asarray(v).reshape(-1)))
+            inits.append(f"tva_{f.name}, {np.asarray(v).size}")
+        elif f.kind == FVEC:
+            arrays.append(_array("double", f"tva_{f.name}", np.asarray(v).reshape(-1)))
+            inits.append(f"tva_{f.name}, {np.asarray(v).size}")
+        elif f.kind == FMAT:
+            a = np.asarray(v)
+            arrays.append(_array("double", f"tva_{f.name}", a.reshape(-1)))
+            inits.append(f"tva_{f.name}, {a.shape[0]}, {a.shape[1]}")
+        elif f.kind == FLOAT:
+            inits.append(c_literal(v))
+        elif f.kind in (INT, BOOL):
+            inits.append(f"{int(v)}LL")
+    body = ",\n    ".join(f"{i} /* {f.name} */" for i, f in zip(inits, DESIGN_FIELDS, strict=True))
+    return "\n".join(arrays) + f"\n\nstatic const tva_design tva_D = {{\n    {body}\n}};\n"
+
+
+def export_design(design, prefix: str, command: str = "") -> ExportedC:
+    """The C header and source of ``design`` (a :class:`tvadapt.controllers.design.Design`)."""
+    if not pure_sines(design.desired):
+        raise ExportError("desired trajectory: the C step evaluates sums of sines only; this one has other signal "
+                          "kinds (ramps, expressions)")
+    A = design_arrays(design)
+    n, nc, N = int(A.open_loop.shape[0]), int(A.joints.shape[0]), int(A.theta0.shape[0])
+    m, p = int(A.order_phi.shape[0]), int(A.pmax)
+    nw = control_work_size(nc, N, m, p)
+    P = prefix.upper()
+    names = tuple(design.theta_names)
+    models = [model_function_c(design.model, "regressor", "tva_regressor"),
+              model_function_c(design.model, "inertia_regressor", "tva_inertia_regressor")]
+    made = f" by `{command}`" if command else ""
+    header = f"""/* {prefix}.h: the controller {design.name!r}, exported from tvadapt{made}.
+ * Generated: do not edit (export again). docs/export.md describes the functions.
+ *
+ * Call {prefix}_init once, then {prefix}_step once per sample period {P}_TS with the measured positions and
+ * velocities of all {n} plant joint(s); it writes the torques of all joints. The state is yours: one struct, no
+ * globals, no heap, no I/O (re-entrant: one state per controller instance).
+ *
+ * Estimates ({N}), in order: {", ".join(names) if names else "(none)"}
+ */
+#ifndef {P}_H
+#define {P}_H
+
+#define {P}_N_JOINTS {n}
+#define {P}_N_CONTROLLED {nc}
+#define {P}_N_ESTIMATES {N}
+#define {P}_TS {c_literal(A.Ts)}
+
+typedef struct {{
+    double theta[{max(N, 1)}];     /* the estimates */
+    double theta_new[{max(N, 1)}];
+    long long count;             /* samples since the interval started */
+    double t0;                   /* the interval's start */
+    double qd[{nc}], dqd[{nc}], ddqd[{nc}]; /* the desired trajectory of the last step */
+    double s[{nc}];                /* s = de + Lambda e of the last step */
+    double robust[{nc}];           /* the robust term rho sgn(s) of the last step */
+    double work[{nw}];
+}} {prefix}_state;
+
+/* the initial estimates, the interval started at t = 0 */
+void {prefix}_init({prefix}_state *st);
+
+/* One sample of law (10) and the update (15)-(17) at time t: tau[{n}] from q[{n}], dq[{n}]. The desired trajectory
+ * is evaluated from its sines at t + lookahead Ts. Returns 1 after a step; 0 when t, q or dq is not finite: then
+ * neither the state nor tau is touched (tvadapt's step refuses the same measurement). */
+int {prefix}_step({prefix}_state *st, double t, const double *q, const double *dq, double *tau);
+
+/* The same with the desired trajectory given: desired[0..{nc - 1}] = qd, [{nc}..{2 * nc - 1}] = dqd,
+ * [{2 * nc}..{3 * nc - 1}] = ddqd, at the time the torque applies (t + lookahead Ts). */
+int {prefix}_step_desired({prefix}_state *st, double t, const double *q, const double *dq, const double *desired, double *tau);
+
+/* the estimates ({P}_N_ESTIMATES), the robust term and s of the last step ({P}_N_CONTROLLED each) */
+const double *{prefix}_estimates(const {prefix}_state *st);
+const double *{prefix}_robust(const {prefix}_state *st);
+const double *{prefix}_sliding(const {prefix}_state *st);
+
+/* the name of estimate i (0 <= i < {P}_N_ESTIMATES), else 0 */
+const char *{prefix}_estimate_name(int i);
+
+#endif
+"""
+    name_list = ", ".join('"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"' for s in names) or '""'
+    api = f"""
+/* ---------------------------------------------------------------------------------------------------------------
+ * the public functions
+ * --------------------------------------------------------------------------------------------------------------- */
+
+static const char *const tva_names[{max(N, 1)}] = {{{name_list}}};
+
+static void tva_carve(double *W, tva_work *K) {{
+    const long long nc = {nc}, N = {N}, m = {m}, p = {p};
+    K->q = W; W += nc;
+    K->dq = W; W += nc;
+    K->e = W; W += nc;
+    K->de = W; W += nc;
+    K->s = W; W += nc;
+    K->dqr = W; W += nc;
+    K->ddqr = W; W += nc;
+    K->x = W; W += nc;
+    K->robust = W; W += nc;
+    K->sw = W; W += nc;
+    K->u = W; W += nc;
+    K->Y1 = W; W += nc * m;
+    K->Y2 = W; W += nc * m;
+    K->Yf = W; W += 2 * nc * nc;
+    K->Phi = W; W += nc * N;
+    K->wb = W; W += p;
+    K->wi = W; W += p;
+    K->delta = W; W += N;
+    K->stepped = W; W += N;
+    K->PW = W; W += TVA_PROJECT_WORK_ROWS * N;
+    K->RW = W; W += (TVA_PROJECT_WORK_ROWS + 3) * N;
+    K->r_dphi = W; W += m;
+    K->r_ddphi = W; W += m;
+    K->r_dd = W;
+}}
+
+void {prefix}_init({prefix}_state *st) {{
+    long long i;
+    for (i = 0; i < {max(N, 1)}; i++) {{
+        st->theta[i] = i < {N} ? tva_theta0[i] : 0.0;
+        st->theta_new[i] = 0.0;
+    }}
+    st->count = 0;
+    st->t0 = 0.0;
+    for (i = 0; i < {nc}; i++) st->qd[i] = st->dqd[i] = st->ddqd[i] = st->s[i] = st->robust[i] = 0.0;
+    for (i = 0; i < {nw}; i++) st->work[i] = 0.0;
+}}
+
+static int tva_step({prefix}_state *st, double t, const double *q, const double *dq, const double *desired, double *tau) {{
+    tva_work K;
+    double t0 = st->t0;
+    long long a, c;
+    int ok = isfinite(t);
+    for (a = 0; a < {n}; a++) ok = ok && isfinite(q[a]) && isfinite(dq[a]);
+    if (!ok) return 0;
+    if (desired == 0) {{
+        double td = t + (double)tva_D.lookahead * tva_D.Ts;
+        tva_sine_values(&tva_D, td, 0, st->qd);
+        tva_sine_values(&tva_D, td, 1, st->dqd);
+        tva_sine_values(&tva_D, td, 2, st->ddqd);
+    }} else {{
+        for (a = 0; a < {nc}; a++) {{
+            st->qd[a] = desired[a];
+            st->dqd[a] = desired[{nc} + a];
+            st->ddqd[a] = desired[{2 * nc} + a];
+        }}
+    }}
+    tva_carve(st->work, &K);
+    st->count = tva_control_step(&tva_D, &K, st->theta_new, st->theta, st->count, &t0, st->qd, st->dqd, st->ddqd, q, dq, tau,
+                                 st->s, st->robust);
+    for (c = 0; c < {N}; c++) st->theta[c] = st->theta_new[c];
+    st->t0 = t0;
+    return 1;
+}}
+
+int {prefix}_step({prefix}_state *st, double t, const double *q, const double *dq, double *tau) {{
+    return tva_step(st, t, q, dq, 0, tau);
+}}
+
+int {prefix}_step_desired({prefix}_state *st, double t, const double *q, const double *dq, const double *desired, double *tau) {{
+    return tva_step(st, t, q, dq, desired, tau);
+}}
+
+const double *{prefix}_estimates(const {prefix}_state *st) {{ return st->theta; }}
+
+const double *{prefix}_robust(const {prefix}_state *st) {{ return st->robust; }}
+
+const double *{prefix}_sliding(const {prefix}_state *st) {{ return st->s; }}
+
+const char *{prefix}_estimate_name(int i) {{ return i >= 0 && i < {N} ? tva_names[i] : 0; }}
+"""
+    model_c = "\n".join(models)
+    ipow = _snippet("ipow.c") if "tva_ipow(" in model_c else ""
+    source = "\n".join([
+        f"/* {prefix}.c: the controller {design.name!r}, exported from tvadapt{made}. Generated: do not edit. */",
+        "#include <math.h>", "", f'#include "{prefix}.h"', "",
+        _struct(),
+        "static void tva_regressor(const double *q, const double *dq, const double *dqr, const double *ddqr, double *out);",
+        "static void tva_inertia_regressor(const double *q, const double *x, double *out);", "",
+        _snippet("law.c"), ipow, model_c,
+        "/* the design's values */", _constants(A), api])
+    return ExportedC(prefix, header, source, n, nc, N, names)

@@ -1,0 +1,618 @@
+/* tvadapt's law in C: a transcription of tvadapt.equations (law.py, projection.py, taylor.py) and of the step of
+ * tvadapt.engine.kernel (control_step_into, realtime_step and what they call), statement by statement and in the
+ * same order of floating-point operations, so that the compiled C gives the same bits as tvadapt's compiled step.
+ * tests/test_export.py holds it to that: every controller on every built-in scenario, inside tvadapt's own
+ * closed loop for the whole run (docs/export.md). A change to the Python law without the same change here fails
+ * those tests.
+ *
+ * The functions here are static and read the design through `const tva_design *D` (the struct is generated from
+ * tvadapt.engine.pack.DESIGN_FIELDS, the one field table); the model's regressors are tva_regressor and
+ * tva_inertia_regressor, generated from the model's own Python source (tvadapt.export.c_model).
+ * Only <math.h>; no globals, no heap, no I/O. */
+
+#define TVA_PROJECT_WORK_ROWS 12
+#define TVA_NEWTON_ITERS 60
+#define TVA_MU_ITERS 200
+#define TVA_SHRINK_ITERS 64
+#define TVA_RECENTRE 0
+#define TVA_HOLD 1
+#define TVA_RESTART 2
+#define TVA_SMOOTH 3
+
+static double tva_maxd(double a, double b) { return b > a ? b : a; }
+
+static double tva_mind(double a, double b) { return b < a ? b : a; }
+
+static double tva_sign(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : (x == 0.0 ? 0.0 : x)); }
+
+/* ---------------------------------------------------------------------------------------------------------------
+ * equations/taylor.py
+ * --------------------------------------------------------------------------------------------------------------- */
+
+static void tva_basis(double tau, long long p, double *out) {
+    double v = 1.0;
+    long long i;
+    for (i = 0; i < p; i++) {
+        out[i] = v;
+        v *= tau;
+    }
+}
+
+static void tva_basis_integral(double tau_a, double tau_b, long long p, double *out) {
+    double pa = tau_a, pb = tau_b;
+    long long i;
+    for (i = 0; i < p; i++) {
+        out[i] = (pb - pa) / (double)(i + 1);
+        pa *= tau_a;
+        pb *= tau_b;
+    }
+}
+
+static void tva_taylor_shift(const double *c, long long p, double dt, double *out) {
+    long long i, j;
+    for (i = 0; i < p; i++) out[i] = 0.0;
+    for (i = 0; i < p; i++) {
+        double w = 1.0; /* C(j, i) dt^(j - i), starting at j = i */
+        for (j = i; j < p; j++) {
+            out[i] += w * c[j];
+            w *= dt * (double)(j + 1) / (double)(j + 1 - i);
+        }
+    }
+}
+
+/* ---------------------------------------------------------------------------------------------------------------
+ * equations/projection.py: the smooth projection (13)-(14) and the metric projection onto {P <= 1}
+ * --------------------------------------------------------------------------------------------------------------- */
+
+static double tva_qpower(double x, double q) {
+    if (1.0 <= q && q <= 64.0 && q == floor(q)) {
+        long long k = (long long)q;
+        double r = 1.0, b = x;
+        for (;;) {
+            if (k & 1) r *= b;
+            k >>= 1;
+            if (k == 0) return r;
+            b *= b;
+        }
+    }
+    return pow(x, q);
+}
+
+/* P(theta) of (13) for one group of m */
+static double tva_projection_function(const double *th, const double *ce, const double *hw, double eps, double q, long long m) {
+    double umax = 0.0, s = 0.0;
+    long long j;
+    for (j = 0; j < m; j++) umax = tva_maxd(umax, fabs((th[j] - ce[j]) / hw[j]));
+    if (umax == 0.0) return (2.0 / eps) * (eps - 1.0);
+    if (umax > 1.0 && q * log(umax) > 700.0) return HUGE_VAL;
+    if (m == 1) return (2.0 / eps) * (tva_qpower(umax, q) * 1.0 - 1.0 + eps);
+    for (j = 0; j < m; j++) s += tva_qpower(fabs((th[j] - ce[j]) / hw[j]) / umax, q);
+    return (2.0 / eps) * (tva_qpower(umax, q) * s - 1.0 + eps);
+}
+
+/* Proj(theta, y) of (14) into out, work: m */
+static void tva_smooth_projection(const double *th, const double *y, const double *ga, const double *ce, const double *hw,
+                                  double eps, double q, long long m, double *out, double *work) {
+    double P, u0, gy = 0.0, gGg = 0.0, a;
+    double *g = work;
+    long long j;
+    for (j = 0; j < m; j++) out[j] = y[j];
+    P = tva_projection_function(th, ce, hw, eps, q, m);
+    if (!(P > 0.0)) return;
+    u0 = (th[0] - ce[0]) / hw[0];
+    if (m == 1 && isfinite(u0)) {
+        g[0] = copysign(1.0, u0) / hw[0];
+    } else {
+        double umax = 0.0;
+        for (j = 0; j < m; j++) umax = tva_maxd(umax, fabs((th[j] - ce[j]) / hw[j]));
+        for (j = 0; j < m; j++) {
+            double u = (th[j] - ce[j]) / hw[j];
+            g[j] = copysign(tva_qpower(fabs(u) / umax, q - 1.0), u) / hw[j];
+        }
+    }
+    for (j = 0; j < m; j++) {
+        gy += g[j] * y[j];
+        gGg += g[j] * ga[j] * g[j];
+    }
+    if (!(gy > 0.0 && gGg > 0.0)) return;
+    a = tva_mind(P, 1.0) * gy / gGg;
+    for (j = 0; j < m; j++) out[j] = y[j] - a * ga[j] * g[j];
+}
+
+static double tva_solve_scalar(double b, double lam, double q) {
+    double lb, ll, hi, lo, v;
+    int it;
+    if (b <= 0.0) return 0.0;
+    if (lam <= 0.0) return b;
+    lb = log(b);
+    ll = log(lam);
+    hi = tva_mind(b, exp((lb - ll) / (q - 1.0)));
+    lo = tva_mind(0.5 * b, exp((lb - ll - log(2.0)) / (q - 1.0)));
+    v = hi;
+    for (it = 0; it < TVA_NEWTON_ITERS; it++) {
+        double g = v + lam * tva_qpower(v, q - 1.0) - b, dg, vn;
+        if (g == 0.0) return v;
+        if (g > 0.0) hi = v;
+        else lo = v;
+        dg = 1.0 + lam * (q - 1.0) * tva_qpower(v, q - 2.0);
+        vn = v - g / dg;
+        if (!(lo < vn && vn < hi)) vn = 0.5 * (lo + hi);
+        if (fabs(vn - v) <= 1e-16 * v || hi - lo <= 1e-16 * hi) {
+            v = vn;
+            break;
+        }
+        v = vn;
+    }
+    return v;
+}
+
+static double tva_sum_at(double mu, const double *w, const double *a, double q, long long m, double *v) {
+    double s = 0.0;
+    long long j;
+    for (j = 0; j < m; j++) {
+        v[j] = tva_solve_scalar(fabs(w[j]), mu * q / (2.0 * a[j]), q);
+        s += tva_qpower(v[j], q);
+    }
+    return s;
+}
+
+static double tva_secant_value(double s, double r, double re, double e) {
+    double g;
+    if (s <= 0.0) return -HUGE_VAL;
+    g = re - pow(s, e);
+    if (s > r) return g > 0.0 ? g : 1e-300;
+    return g <= 0.0 ? g : 0.0;
+}
+
+static void tva_kkt_radii(const double *w, const double *a, double q, double r, long long m, double *v, double *v_hi) {
+    double pc = q / (q - 1.0), big = 0.0, acc = 0.0, mu_hi, mu_lo, e, re, umax = 0.0, t = 0.0, g_lo, g_hi, s;
+    long long j;
+    int side = 0, it;
+    for (j = 0; j < m; j++) big = tva_maxd(big, a[j] * fabs(w[j]));
+    for (j = 0; j < m; j++) acc += pow(a[j] * fabs(w[j]) / big, pc);
+    mu_hi = (2.0 / q) * big * pow(acc / r, 1.0 / pc) * (1.0 + 1e-12);
+    mu_lo = 0.0;
+    e = -1.0 / pc;
+    re = pow(r, e);
+    for (j = 0; j < m; j++) umax = tva_maxd(umax, fabs(w[j]));
+    for (j = 0; j < m; j++) t += tva_qpower(fabs(w[j]) / umax, q);
+    g_lo = re - pow(1.0 / umax, q - 1.0) * pow(t, e);
+    if (!(g_lo > 0.0)) g_lo = 1e-300;
+    s = tva_sum_at(mu_hi, w, a, q, m, v_hi);
+    while (s > r && mu_hi < HUGE_VAL) {
+        mu_lo = mu_hi;
+        g_lo = tva_secant_value(s, r, re, e);
+        mu_hi *= 2.0;
+        s = tva_sum_at(mu_hi, w, a, q, m, v_hi);
+    }
+    g_hi = tva_secant_value(s, r, re, e);
+    for (it = 0; it < TVA_MU_ITERS; it++) {
+        double mu, g;
+        if (mu_hi - mu_lo <= 1e-15 * mu_hi || g_hi == 0.0) break;
+        mu = mu_lo + (mu_hi - mu_lo) * (g_lo / (g_lo - g_hi));
+        if (!(mu_lo < mu && mu < mu_hi)) {
+            mu = 0.5 * (mu_lo + mu_hi);
+            if (!(mu_lo < mu && mu < mu_hi)) break;
+        }
+        s = tva_sum_at(mu, w, a, q, m, v);
+        g = tva_secant_value(s, r, re, e);
+        if (s > r) {
+            mu_lo = mu;
+            g_lo = g;
+            if (side == -1) g_hi *= 0.5;
+            side = -1;
+        } else {
+            mu_hi = mu;
+            g_hi = g;
+            for (j = 0; j < m; j++) v_hi[j] = v[j];
+            if (side == 1) g_lo *= 0.5;
+            side = 1;
+        }
+    }
+}
+
+/* metric projection of z (outside {P <= 1}) into out; W: 4 rows of stride ws */
+static void tva_metric_projection_outside(const double *z, const double *ga, const double *ce, const double *hw, double eps,
+                                          double q, long long m, double *out, double *W, long long ws) {
+    double r, scale;
+    double *w = W, *a = W + ws, *v_hi = W + 3 * ws;
+    long long j, i;
+    int k;
+    for (j = 0; j < m; j++) {
+        if (!isfinite(z[j])) {
+            for (i = 0; i < m; i++) out[i] = z[i];
+            return;
+        }
+    }
+    r = 1.0 - 0.5 * eps;
+    for (j = 0; j < m; j++) {
+        w[j] = (z[j] - ce[j]) / hw[j];
+        a[j] = hw[j] * hw[j] / ga[j];
+    }
+    if (m == 1) v_hi[0] = pow(r, 1.0 / q);
+    else tva_kkt_radii(w, a, q, r, m, W + 2 * ws, v_hi);
+    for (j = 0; j < m; j++) {
+        if (!isfinite(v_hi[j])) {
+            for (i = 0; i < m; i++) out[i] = ce[i];
+            return;
+        }
+    }
+    scale = 1.0;
+    for (k = 0; k < TVA_SHRINK_ITERS; k++) {
+        for (j = 0; j < m; j++) out[j] = ce[j] + hw[j] * copysign(scale * v_hi[j], w[j]);
+        if (tva_projection_function(out, ce, hw, eps, q, m) <= 1.0) return;
+        scale *= 1.0 - ldexp(1.0, k - 52);
+    }
+    for (j = 0; j < m; j++) out[j] = ce[j];
+}
+
+static void tva_metric_projection(const double *z, const double *ga, const double *ce, const double *hw, double eps, double q,
+                                  long long m, double *out, double *W, long long ws) {
+    long long j;
+    if (tva_projection_function(z, ce, hw, eps, q, m) <= 1.0) {
+        for (j = 0; j < m; j++) out[j] = z[j];
+        return;
+    }
+    tva_metric_projection_outside(z, ga, ce, hw, eps, q, m, out, W, ws);
+}
+
+static int tva_contiguous(const long long *group, long long N) {
+    long long j;
+    for (j = 1; j < N; j++)
+        if (group[j] < group[j - 1]) return 0;
+    return 1;
+}
+
+static long long tva_gather(const long long *group, long long N, long long g, const double *src, double *dst) {
+    long long j, k = 0;
+    for (j = 0; j < N; j++)
+        if (group[j] == g) dst[k++] = src[j];
+    return k;
+}
+
+static void tva_scatter(const long long *group, long long N, long long g, const double *src, double *dst) {
+    long long j, k = 0;
+    for (j = 0; j < N; j++)
+        if (group[j] == g) dst[j] = src[k++];
+}
+
+/* one projected estimator step, group by group (project_step_into); W: TVA_PROJECT_WORK_ROWS rows of stride N */
+static void tva_project_step(const tva_design *D, const double *theta, const double *step, double *out, double *W) {
+    const long long N = D->theta0_n;
+    const double *ga = D->gamma_safe, *ce = D->centre, *hw = D->half_width;
+    long long j, g, i;
+    for (j = 0; j < N; j++) out[j] = theta[j];
+    if (tva_contiguous(D->group, N)) {
+        long long a = 0;
+        for (g = 0; g < D->n_groups; g++) {
+            long long b = a, m;
+            double *d = W + 5 * N, *z = W + 6 * N, *work = W + 7 * N;
+            while (b < N && D->group[b] == g) b++;
+            m = b - a;
+            if (m == 0) continue;
+            tva_smooth_projection(theta + a, step + a, ga + a, ce + a, hw + a, D->eps[g], D->q_exp[g], m, d, work);
+            for (i = 0; i < m; i++) z[i] = theta[a + i] + d[i];
+            tva_metric_projection(z, ga + a, ce + a, hw + a, D->eps[g], D->q_exp[g], m, out + a, W + 8 * N, N);
+            a = b;
+        }
+        return;
+    }
+    for (g = 0; g < D->n_groups; g++) {
+        double *th = W, *st = W + N, *gg = W + 2 * N, *cc = W + 3 * N, *hh = W + 4 * N, *d = W + 5 * N, *z = W + 6 * N,
+               *nw = W + 7 * N;
+        long long m = tva_gather(D->group, N, g, theta, th);
+        if (m == 0) continue;
+        tva_gather(D->group, N, g, step, st);
+        tva_gather(D->group, N, g, ga, gg);
+        tva_gather(D->group, N, g, ce, cc);
+        tva_gather(D->group, N, g, hw, hh);
+        tva_smooth_projection(th, st, gg, cc, hh, D->eps[g], D->q_exp[g], m, d, nw);
+        for (i = 0; i < m; i++) z[i] = th[i] + d[i];
+        tva_metric_projection(z, gg, cc, hh, D->eps[g], D->q_exp[g], m, nw, W + 8 * N, N);
+        tva_scatter(D->group, N, g, nw, out);
+    }
+}
+
+/* step (b) alone: each group projected onto {P <= 1} (clip_to_set_into); W as tva_project_step's */
+static void tva_clip_to_set(const tva_design *D, const double *theta, double *out, double *W) {
+    const long long N = D->theta0_n;
+    const double *ga = D->gamma_safe, *ce = D->centre, *hw = D->half_width;
+    long long j, g;
+    for (j = 0; j < N; j++) out[j] = theta[j];
+    if (tva_contiguous(D->group, N)) {
+        long long a = 0;
+        for (g = 0; g < D->n_groups; g++) {
+            long long b = a;
+            while (b < N && D->group[b] == g) b++;
+            if (b > a) tva_metric_projection(theta + a, ga + a, ce + a, hw + a, D->eps[g], D->q_exp[g], b - a, out + a, W + 8 * N, N);
+            a = b;
+        }
+        return;
+    }
+    for (g = 0; g < D->n_groups; g++) {
+        double *th = W, *gg = W + 2 * N, *cc = W + 3 * N, *hh = W + 4 * N, *nw = W + 7 * N;
+        long long m = tva_gather(D->group, N, g, theta, th);
+        if (m == 0) continue;
+        tva_gather(D->group, N, g, ga, gg);
+        tva_gather(D->group, N, g, ce, cc);
+        tva_gather(D->group, N, g, hw, hh);
+        tva_metric_projection(th, gg, cc, hh, D->eps[g], D->q_exp[g], m, nw, W + 8 * N, N);
+        tva_scatter(D->group, N, g, nw, out);
+    }
+}
+
+/* ---------------------------------------------------------------------------------------------------------------
+ * equations/law.py: law (10) and the exact-ZOH update (15)-(17)
+ * --------------------------------------------------------------------------------------------------------------- */
+
+/* Phi (nc x N, row-major) for the power weights w */
+static void tva_design_regressor(const tva_design *D, long long nc, long long m, const double *Y1, const double *Y2,
+                                 const double *Yf, const double *w, double *Phi) {
+    const long long N = D->theta0_n;
+    long long a, e, col = 0;
+    for (a = 0; a < nc * N; a++) Phi[a] = 0.0;
+    for (e = 0; e < D->coef_param_n; e++) {
+        long long j = D->coef_param[e], i = D->coef_order[e];
+        for (a = 0; a < nc; a++) {
+            double v = w[i] * Y1[a * m + j];
+            if (i >= 1) v += 0.5 * (double)i * w[i - 1] * Y2[a * m + j];
+            Phi[a * N + col] = v;
+        }
+        col++;
+    }
+    for (e = 0; e < D->fric_col_n; e++) {
+        long long c = D->fric_col[e];
+        for (a = 0; a < nc; a++) Phi[a * N + col] = w[0] * Yf[a * 2 * nc + c];
+        col++;
+    }
+    for (e = 0; e < D->dist_joint_n; e++) {
+        Phi[D->dist_joint[e] * N + col] = -w[D->dist_order[e]];
+        col++;
+    }
+}
+
+/* ---------------------------------------------------------------------------------------------------------------
+ * engine/kernel.py: one sample of the controller
+ * --------------------------------------------------------------------------------------------------------------- */
+
+static double tva_factorial(long long p) {
+    double f = 1.0;
+    long long i;
+    for (i = 2; i < p + 1; i++) f *= (double)i;
+    return f;
+}
+
+static double tva_power(double x, long long i) {
+    double p = 1.0;
+    long long k;
+    for (k = 0; k < i; k++) p *= x;
+    return p;
+}
+
+static double tva_binomial(long long k, long long j) {
+    double c = 1.0;
+    long long i;
+    for (i = 0; i < j; i++) c = c * (double)(k - i) / (double)(i + 1);
+    return c;
+}
+
+static void tva_smooth_polynomial(const tva_design *D, const long long *owner, const long long *order, long long n_owner,
+                                  long long offset, long long which, long long p, const double *old, double *nw) {
+    double d_old = 0.0, A = 0.0, B = 0.0, top = 0.0, lam;
+    long long e, e_top = -1;
+    for (e = 0; e < n_owner; e++) {
+        if (owner[e] == which) {
+            long long i = order[e];
+            double ce = D->centre[offset + e], ga = D->gamma_safe[offset + e];
+            d_old += (old[i] - ce) * (old[i] - ce) / ga;
+            if (i < p - 1) {
+                A += (nw[i] - ce) * (nw[i] - ce) / ga;
+            } else {
+                B = (old[i] - ce) * (old[i] - ce) / ga;
+                top = ce;
+                e_top = e;
+            }
+        }
+    }
+    if (e_top < 0 || B <= 0.0) return;
+    if (A + B > d_old) {
+        lam = d_old > A ? sqrt((d_old - A) / B) : 0.0;
+        nw[p - 1] = top + lam * (old[p - 1] - top);
+    }
+}
+
+/* the estimates at an interval boundary into out; W: TVA_PROJECT_WORK_ROWS + 3 rows of stride N */
+static void tva_interval_reset(const tva_design *D, const double *theta, double *out, double *W) {
+    const long long N = D->theta0_n, ncoef = D->coef_param_n, base = D->coef_param_n + D->fric_col_n;
+    double *tmp = W + TVA_PROJECT_WORK_ROWS * N, *c = W + (TVA_PROJECT_WORK_ROWS + 1) * N, *sh = W + (TVA_PROJECT_WORK_ROWS + 2) * N;
+    long long k, e, j, a, r;
+    if (D->reset == TVA_HOLD) {
+        for (k = 0; k < N; k++) out[k] = theta[k];
+        return;
+    }
+    if (D->reset == TVA_RESTART) {
+        for (k = 0; k < N; k++) out[k] = theta[k];
+        for (e = 0; e < ncoef; e++) out[e] = D->centre[e];
+        for (e = base; e < N; e++) out[e] = D->centre[e];
+        return;
+    }
+    for (k = 0; k < N; k++) tmp[k] = theta[k];
+    for (j = 0; j < D->order_phi_n; j++) {
+        long long p = D->order_phi[j];
+        if (p > 1) {
+            for (e = 0; e < ncoef; e++)
+                if (D->coef_param[e] == j) c[D->coef_order[e]] = tmp[e];
+            tva_taylor_shift(c, p, D->interval, sh);
+            if (D->reset == TVA_SMOOTH) tva_smooth_polynomial(D, D->coef_param, D->coef_order, ncoef, 0, j, p, c, sh);
+            for (e = 0; e < ncoef; e++)
+                if (D->coef_param[e] == j) tmp[e] = sh[D->coef_order[e]];
+        }
+    }
+    r = D->order_d;
+    if (r > 1) {
+        for (a = 0; a < D->joints_n; a++) {
+            for (e = 0; e < D->dist_joint_n; e++)
+                if (D->dist_joint[e] == a) c[D->dist_order[e]] = tmp[base + e];
+            tva_taylor_shift(c, r, D->interval, sh);
+            if (D->reset == TVA_SMOOTH) tva_smooth_polynomial(D, D->dist_joint, D->dist_order, D->dist_joint_n, base, a, r, c, sh);
+            for (e = 0; e < D->dist_joint_n; e++)
+                if (D->dist_joint[e] == a) tmp[base + e] = sh[D->dist_order[e]];
+        }
+    }
+    tva_clip_to_set(D, tmp, out, W);
+}
+
+/* the drift of a continuously re-expanded disturbance polynomial over one sample (B3), added to delta */
+static void tva_reexpansion_drift(const tva_design *D, const double *theta, double *delta) {
+    const long long base = D->coef_param_n + D->fric_col_n, nd = D->dist_joint_n;
+    long long e, f;
+    for (e = 0; e < nd; e++) {
+        long long a = D->dist_joint[e], j = D->dist_order[e];
+        double v = 0.0;
+        for (f = 0; f < nd; f++) {
+            long long k = D->dist_order[f];
+            if (D->dist_joint[f] == a && k > j) {
+                double c = tva_binomial(k, j) * tva_power(D->Ts, k - j);
+                v += c * theta[base + f] + (c / (double)(k - j + 1)) * delta[base + f];
+            }
+        }
+        delta[base + e] += v;
+    }
+}
+
+/* the work space of one step (the arrays of control_step_into) */
+typedef struct {
+    double *q, *dq, *e, *de, *s, *dqr, *ddqr, *x, *robust, *sw, *u, *Y1, *Y2, *Yf, *Phi, *wb, *wi, *delta, *stepped, *PW,
+        *RW, *r_dphi, *r_ddphi, *r_dd;
+} tva_work;
+
+/* control_step_into: law (10) and the update (15)-(17) for one sample; returns the new count (theta_out, *t0 set) */
+static long long tva_control_step(const tva_design *D, const tva_work *K, double *theta_out, const double *theta, long long count,
+                                  double *t0, const double *qd, const double *dqd, const double *ddqd, const double *q_full,
+                                  const double *dq_full, double *tau_out, double *s_out, double *robust_out) {
+    const long long nc = D->joints_n, N = D->theta0_n, m = D->order_phi_n;
+    double *q = K->q, *dq = K->dq, *s = K->s, *dqr = K->dqr, *ddqr = K->ddqr, *Y1 = K->Y1, *Y2 = K->Y2, *Yf = K->Yf;
+    const double *dphi = D->dphi, *ddphi = D->ddphi, *dd = D->dd, *nw = theta;
+    double tau_;
+    long long a, c, i, j;
+    for (a = 0; a < nc; a++) {
+        q[a] = q_full[D->joints[a]];
+        dq[a] = dq_full[D->joints[a]];
+    }
+    if (D->lookahead > 0) { /* the delay-aware law (L1) */
+        double h = (double)D->lookahead * D->Ts;
+        for (a = 0; a < nc; a++) {
+            q[a] = q[a] + h * dq[a] + (0.5 * h * h) * ddqd[a];
+            dq[a] = dq[a] + h * ddqd[a];
+        }
+    }
+    for (a = 0; a < nc; a++) { /* tracking errors (Section 4) */
+        K->e[a] = q[a] - qd[a];
+        K->de[a] = dq[a] - dqd[a];
+        s[a] = K->de[a] + D->lam[a] * K->e[a];
+        dqr[a] = dqd[a] - D->lam[a] * K->e[a];
+        ddqr[a] = ddqd[a] - D->lam[a] * K->de[a];
+    }
+    tau_ = (D->reexpand ? 0.0 : (double)count * D->Ts) + (double)D->lookahead * D->Ts;
+    if (D->feedforward) {
+        tva_regressor(qd, dqd, dqd, ddqd, Y1);
+        for (i = 0; i < nc * m; i++) Y2[i] = 0.0;
+        for (i = 0; i < 2 * nc * nc; i++) Yf[i] = 0.0;
+        for (j = 0; j < nc; j++) {
+            Yf[j * 2 * nc + j] = dqd[j];
+            Yf[j * 2 * nc + nc + j] = tva_sign(dqd[j]);
+        }
+    } else {
+        const double *dsign = D->friction_sign_dqr ? dqr : dq;
+        tva_regressor(q, dq, dqr, ddqr, Y1);
+        for (a = 0; a < nc; a++) K->x[a] = dq[a] + dqr[a];
+        tva_inertia_regressor(q, K->x, Y2);
+        for (i = 0; i < 2 * nc * nc; i++) Yf[i] = 0.0;
+        for (j = 0; j < nc; j++) {
+            Yf[j * 2 * nc + j] = dq[j];
+            Yf[j * 2 * nc + nc + j] = tva_sign(dsign[j]);
+        }
+    }
+    if (D->residue_elapsed) { /* residue bounds (5), (7), (9) at the end of the held sample */
+        double tt = tau_ + D->Ts, scale;
+        long long r = D->order_d;
+        for (j = 0; j < m; j++) {
+            long long p = D->order_phi[j];
+            K->r_dphi[j] = D->c_phi[j] * pow(tt, (double)p) / tva_factorial(p);
+            K->r_ddphi[j] = D->c_phi[j] * pow(tt, (double)(p - 1)) / tva_factorial(p - 1);
+        }
+        scale = r > 0 ? pow(tt, (double)r) / tva_factorial(r) : 1.0;
+        for (a = 0; a < D->c_d_n; a++) K->r_dd[a] = D->c_d[a] * scale;
+        dphi = K->r_dphi;
+        ddphi = K->r_ddphi;
+        dd = K->r_dd;
+    }
+    /* law (10): u = -Kv s + Phi(w) theta - rho sgn(s) */
+    tva_basis(tau_, D->pmax, K->wb);
+    tva_design_regressor(D, nc, m, Y1, Y2, Yf, K->wb, K->Phi);
+    for (a = 0; a < nc; a++) { /* robust gain rho_a */
+        double r = dd[a];
+        for (j = 0; j < m; j++) r += fabs(Y1[a * m + j]) * dphi[j] + 0.5 * fabs(Y2[a * m + j]) * ddphi[j];
+        K->robust[a] = r;
+    }
+    for (a = 0; a < nc; a++) { /* switching */
+        if (D->boundary_layer > 0.0) {
+            double v = s[a] / D->boundary_layer;
+            K->sw[a] = v > 1.0 ? 1.0 : (v < -1.0 ? -1.0 : v);
+        } else {
+            K->sw[a] = s[a] > 0.0 ? 1.0 : (s[a] < 0.0 ? -1.0 : 0.0);
+        }
+    }
+    for (a = 0; a < nc; a++) {
+        double v;
+        K->robust[a] *= K->sw[a];
+        v = -D->Kv[a] * s[a] - K->robust[a];
+        for (c = 0; c < N; c++) v += K->Phi[a * N + c] * theta[c];
+        K->u[a] = v;
+    }
+    if (D->adapts) { /* (15)-(17) over the sample, then the projection (12)-(14) */
+        if (D->reexpand) {
+            for (i = 0; i < D->pmax; i++) K->wi[i] = D->Ts;
+        } else {
+            tva_basis_integral(tau_, tau_ + D->Ts, D->pmax, K->wi);
+        }
+        tva_design_regressor(D, nc, m, Y1, Y2, Yf, K->wi, K->Phi);
+        for (c = 0; c < N; c++) {
+            double v = 0.0;
+            for (a = 0; a < nc; a++) v += K->Phi[a * N + c] * s[a];
+            K->delta[c] = -D->gamma[c] * v;
+        }
+        if (D->reexpand) tva_reexpansion_drift(D, theta, K->delta);
+        tva_project_step(D, theta, K->delta, K->stepped, K->PW);
+        nw = K->stepped;
+    }
+    count = count + 1;
+    if (D->interval_samples > 0 && count >= D->interval_samples) {
+        tva_interval_reset(D, nw, theta_out, K->RW);
+        count = 0;
+        *t0 = *t0 + D->interval;
+    } else {
+        for (c = 0; c < N; c++) theta_out[c] = nw[c];
+    }
+    for (a = 0; a < D->open_loop_n; a++) tau_out[a] = D->open_loop[a];
+    for (a = 0; a < nc; a++) {
+        tau_out[D->joints[a]] = K->u[a];
+        s_out[a] = s[a];
+        robust_out[a] = K->robust[a];
+    }
+    return count;
+}
+
+/* SineBank components at one time (sine_values) */
+static void tva_sine_values(const tva_design *D, double t, long long order, double *out) {
+    const long long cols = D->des_A_cols;
+    const double shift = (double)order * 3.141592653589793 / 2.0;
+    long long a, j;
+    for (a = 0; a < D->des_offset_n; a++) {
+        double v = 0.0;
+        for (j = 0; j < cols; j++)
+            v += D->des_A[a * cols + j] * pow(D->des_w[a * cols + j], (double)order) *
+                 sin(D->des_w[a * cols + j] * t + D->des_ph[a * cols + j] + shift);
+        out[a] = order == 0 ? v + D->des_offset[a] : v;
+    }
+}
