@@ -23,17 +23,25 @@ CC = shutil.which("gcc") or shutil.which("cc")
 FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
 NO_CONTRACT = FLAGS + ("-ffp-contract=off",)
 
+NO_STEP = r"""
+static int tva_no_step(%s_state *st, double t, const double *q, const double *dq, double *tau) {
+    (void)st; (void)t; (void)q; (void)dq; (void)tau;
+    return 3; /* no desired trajectory of sines in this export */
+}
+
+"""
+
 SHIM = r"""
 #include "{p}.h"
 static {p}_state tva_shim_state;
-
+{nostep}
 long long tva_shim_law(double *F, long long nF, long long *I, long long nI, double *S, long long nS, long long *C, long long nC,
                        double t, double *q, long long nq, double *dq, long long ndq, double *tau, long long ntau,
                        long long *fns, long long nfns, double *desired, long long rows, long long cols) {{
     const int N = {P}_N_ESTIMATES, nc = {P}_N_CONTROLLED;
     int r, i;
     (void)F; (void)nF; (void)I; (void)nI; (void)nS; (void)nC; (void)nq; (void)ndq; (void)ntau; (void)fns; (void)nfns; (void)cols;
-    r = rows ? {p}_step_desired(&tva_shim_state, t, q, dq, desired, tau) : {p}_step(&tva_shim_state, t, q, dq, tau);
+    r = rows ? {p}_step_desired(&tva_shim_state, t, q, dq, desired, tau) : {step}(&tva_shim_state, t, q, dq, tau);
     for (i = 0; i < N; i++) S[i] = tva_shim_state.theta[i];
     S[N] = tva_shim_state.t0;
     C[0] = tva_shim_state.count;
@@ -46,7 +54,7 @@ long long tva_shim_law(double *F, long long nF, long long *I, long long nI, doub
 
 void tva_shim_reset(void) {{ {p}_init(&tva_shim_state); }}
 
-int tva_shim_step(double t, const double *q, const double *dq, double *tau) {{ return {p}_step(&tva_shim_state, t, q, dq, tau); }}
+int tva_shim_step(double t, const double *q, const double *dq, double *tau) {{ return {step}(&tva_shim_state, t, q, dq, tau); }}
 
 const double *tva_shim_estimates(void) {{ return {p}_estimates(&tva_shim_state); }}
 
@@ -67,7 +75,8 @@ def compile_export(ex, workdir: Path, flags=FLAGS, extra=(), shim: bool = True) 
     (d / f"{ex.prefix}.c").write_text(ex.source)
     srcs = [str(d / f"{ex.prefix}.c")]
     if shim:
-        (d / "shim.c").write_text(SHIM.format(p=ex.prefix, P=ex.prefix.upper()))
+        (d / "shim.c").write_text(SHIM.format(p=ex.prefix, P=ex.prefix.upper(), step=f"{ex.prefix}_step" if ex.sines else "tva_no_step",
+                                            nostep="" if ex.sines else NO_STEP % ex.prefix))
         srcs.append(str(d / "shim.c"))
     cmd = [CC, *flags, *extra, "-fPIC", "-shared", "-o", str(lib), *srcs, "-lm"]
     done = subprocess.run(cmd, capture_output=True, text=True)

@@ -36,6 +36,7 @@ class ExportedC(NamedTuple):
     nc: int  # controlled joints
     N: int  # estimates
     theta_names: tuple[str, ...]
+    sines: bool  # <prefix>_step exists (the desired trajectory is a sum of sines)
 
 
 def c_prefix(text: str) -> str:
@@ -102,18 +103,23 @@ def _constants(A) -> str:
 
 def export_design(design, prefix: str, command: str = "") -> ExportedC:
     """The C header and source of ``design`` (a :class:`tvadapt.controllers.design.Design`)."""
-    if not pure_sines(design.desired):
-        raise ExportError("desired trajectory: the C step evaluates sums of sines only; this one has other signal "
-                          "kinds (ramps, expressions)")
+    models = [model_function_c(design.model, "regressor", "tva_regressor"),
+              model_function_c(design.model, "inertia_regressor", "tva_inertia_regressor")]
+    sines = pure_sines(design.desired)  # else only <prefix>_step_desired: the C evaluates sums of sines only
     A = design_arrays(design)
     n, nc, N = int(A.open_loop.shape[0]), int(A.joints.shape[0]), int(A.theta0.shape[0])
     m, p = int(A.order_phi.shape[0]), int(A.pmax)
     nw = control_work_size(nc, N, m, p)
     P = prefix.upper()
     names = tuple(design.theta_names)
-    models = [model_function_c(design.model, "regressor", "tva_regressor"),
-              model_function_c(design.model, "inertia_regressor", "tva_inertia_regressor")]
     made = f" by `{command}`" if command else ""
+    if sines:
+        step_doc = f"""/* {prefix}_step_desired with the scenario's desired trajectory, evaluated from its sines at t + lookahead Ts
+ * (what tvadapt's Controller.step does). */
+int {prefix}_step({prefix}_state *st, double t, const double *q, const double *dq, double *tau);
+"""
+    else:
+        step_doc = ("/* (no <prefix>_step: the scenario's desired trajectory is not a sum of sines, so the caller gives it) */\n")
     header = f"""/* {prefix}.h: the controller {design.name!r}, exported from tvadapt{made}.
  * Generated: do not edit (export again). docs/export.md describes the functions.
  *
@@ -145,13 +151,11 @@ typedef struct {{
 /* the initial estimates, the interval started at t = 0 */
 void {prefix}_init({prefix}_state *st);
 
-/* One sample of law (10) and the update (15)-(17) at time t: tau[{n}] from q[{n}], dq[{n}]. The desired trajectory
- * is evaluated from its sines at t + lookahead Ts. Returns 1 after a step; 0 when t, q or dq is not finite: then
- * neither the state nor tau is touched (tvadapt's step refuses the same measurement). */
-int {prefix}_step({prefix}_state *st, double t, const double *q, const double *dq, double *tau);
-
-/* The same with the desired trajectory given: desired[0..{nc - 1}] = qd, [{nc}..{2 * nc - 1}] = dqd,
- * [{2 * nc}..{3 * nc - 1}] = ddqd, at the time the torque applies (t + lookahead Ts). */
+{step_doc}
+/* One sample of law (10) and the update (15)-(17) at time t, the desired trajectory given: desired[0..{nc - 1}] = qd,
+ * [{nc}..{2 * nc - 1}] = dqd, [{2 * nc}..{3 * nc - 1}] = ddqd, at the time the torque applies (t + lookahead Ts).
+ * tau[{n}] from q[{n}], dq[{n}]. Returns 1 after a step; 0 when t, q or dq is not finite: then neither the state nor
+ * tau is touched (tvadapt's step refuses the same measurement). */
 int {prefix}_step_desired({prefix}_state *st, double t, const double *q, const double *dq, const double *desired, double *tau);
 
 /* the estimates ({P}_N_ESTIMATES), the robust term and s of the last step ({P}_N_CONTROLLED each) */
@@ -164,6 +168,27 @@ const char *{prefix}_estimate_name(int i);
 
 #endif
 """
+    copy = f"""        for (a = 0; a < {nc}; a++) {{
+            st->qd[a] = desired[a];
+            st->dqd[a] = desired[{nc} + a];
+            st->ddqd[a] = desired[{2 * nc} + a];
+        }}"""
+    if sines:
+        desired_code = f"""    if (desired == 0) {{
+        double td = t + (double)tva_D.lookahead * tva_D.Ts;
+        tva_sine_values(&tva_D, td, 0, st->qd);
+        tva_sine_values(&tva_D, td, 1, st->dqd);
+        tva_sine_values(&tva_D, td, 2, st->ddqd);
+    }} else {{
+{copy}
+    }}"""
+        step_def = f"""int {prefix}_step({prefix}_state *st, double t, const double *q, const double *dq, double *tau) {{
+    return tva_step(st, t, q, dq, 0, tau);
+}}
+
+"""
+    else:
+        desired_code, step_def = copy.replace("        ", "    ", 1), ""
     name_list = ", ".join('"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"' for s in names) or '""'
     api = f"""
 /* ---------------------------------------------------------------------------------------------------------------
@@ -219,18 +244,7 @@ static int tva_step({prefix}_state *st, double t, const double *q, const double 
     int ok = isfinite(t);
     for (a = 0; a < {n}; a++) ok = ok && isfinite(q[a]) && isfinite(dq[a]);
     if (!ok) return 0;
-    if (desired == 0) {{
-        double td = t + (double)tva_D.lookahead * tva_D.Ts;
-        tva_sine_values(&tva_D, td, 0, st->qd);
-        tva_sine_values(&tva_D, td, 1, st->dqd);
-        tva_sine_values(&tva_D, td, 2, st->ddqd);
-    }} else {{
-        for (a = 0; a < {nc}; a++) {{
-            st->qd[a] = desired[a];
-            st->dqd[a] = desired[{nc} + a];
-            st->ddqd[a] = desired[{2 * nc} + a];
-        }}
-    }}
+{desired_code}
     tva_carve(st->work, &K);
     st->count = tva_control_step(&tva_D, &K, st->theta_new, st->theta, st->count, &t0, st->qd, st->dqd, st->ddqd, q, dq, tau,
                                  st->s, st->robust);
@@ -239,11 +253,7 @@ static int tva_step({prefix}_state *st, double t, const double *q, const double 
     return 1;
 }}
 
-int {prefix}_step({prefix}_state *st, double t, const double *q, const double *dq, double *tau) {{
-    return tva_step(st, t, q, dq, 0, tau);
-}}
-
-int {prefix}_step_desired({prefix}_state *st, double t, const double *q, const double *dq, const double *desired, double *tau) {{
+{step_def}int {prefix}_step_desired({prefix}_state *st, double t, const double *q, const double *dq, const double *desired, double *tau) {{
     return tva_step(st, t, q, dq, desired, tau);
 }}
 
@@ -263,6 +273,6 @@ const char *{prefix}_estimate_name(int i) {{ return i >= 0 && i < {N} ? tva_name
         _struct(),
         "static void tva_regressor(const double *q, const double *dq, const double *dqr, const double *ddqr, double *out);",
         "static void tva_inertia_regressor(const double *q, const double *x, double *out);", "",
-        _snippet("law.c"), ipow, model_c,
+        _snippet("law.c"), _snippet("sines.c") if sines else "", ipow, model_c,
         "/* the design's values */", _constants(A), api])
-    return ExportedC(prefix, header, source, n, nc, N, names)
+    return ExportedC(prefix, header, source, n, nc, N, names, sines)
