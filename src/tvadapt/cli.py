@@ -126,6 +126,12 @@ def _parser() -> argparse.ArgumentParser:
     v = sub.add_parser("verify", help="check result files: readable, checksum matches; print what made them")
     v.add_argument("files", nargs="+", metavar="RESULT.nc")
     sub.add_parser("list", help="list built-in scenarios and controllers")
+    x = sub.add_parser("export", help="the scenario's controller as dependency-free C99: a header and a source (docs/export.md)")
+    x.add_argument("scenario")
+    x.add_argument("--controller", default=None, help="one of " + ", ".join(CONTROLLER_NAMES) + " (default: the scenario's)")
+    x.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key, e.g. control.gains.Kv=[900.0]")
+    x.add_argument("--prefix", default=None, help="the C names' prefix (default: scenario_controller)")
+    x.add_argument("--out", required=True, help="folder for <prefix>.h and <prefix>.c")
     sub.add_parser("compile", help="compile tvadapt's kernel and the built-in models into the cache now (else on first use)")
     s = sub.add_parser("scenario", help="scenario files")
     ss = s.add_subparsers(dest="action", required=True)
@@ -164,6 +170,8 @@ def _dispatch(args) -> int:
             raise ScenarioError(f"--workers: must be an integer >= 1, got {args.workers}")
         reproduce(args.out, args.workers, settings=args.set, only=args.only)
         return 0
+    if args.command == "export":
+        return _export(args)
     if args.command == "compile":
         from .simulation.warm import warm
         for what, sec in warm().items():
@@ -260,6 +268,21 @@ def _number(text: str, flag: str) -> float:
         return float(text.strip())
     except ValueError:
         raise ScenarioError(f"{flag}: must be a number, got {text!r}") from None
+
+
+def _export(args) -> int:
+    from .export import c_prefix, export_controller
+    if args.controller is not None and args.controller not in CONTROLLER_NAMES:
+        raise ScenarioError(f"--controller: unknown controller {args.controller!r}; allowed: {', '.join(CONTROLLER_NAMES)}")
+    if args.prefix is not None and c_prefix(args.prefix) != args.prefix:
+        raise ScenarioError(f"--prefix: must be a C identifier of lower-case letters, digits and _, got {args.prefix!r}")
+    words = ["tvadapt", "export", args.scenario] + (["--controller", args.controller] if args.controller else [])
+    words += [w for s in args.set for w in ("--set", s)] + (["--prefix", args.prefix] if args.prefix else [])
+    ex, h, c = export_controller(args.scenario, args.controller, args.set, args.out, args.prefix, " ".join(words))
+    print(f"{h}\n{c}")
+    print(f"tvadapt: {ex.prefix}: {ex.n} joint(s), {ex.nc} controlled, {ex.N} estimate(s); "
+          f"compile with: cc -std=c99 -O2 -c {c.name}", file=sys.stderr)
+    return 0
 
 
 def _run(args) -> int:

@@ -1,0 +1,168 @@
+"""The exported C (tvadapt export, docs/export.md) equals tvadapt's own step, bit for bit.
+
+Each case exports a controller, compiles it with the system compiler (``-std=c99 -O2 -Wall -Wextra -Werror
+-pedantic``; the paper's scenarios also with ``-ffp-contract=off``), loads it with ctypes and runs it as the law of
+tvadapt's compiled closed loop for the whole run (tests/export_harness.py): every logged torque (commanded and
+applied), estimate, s, robust term and state is compared with tvadapt's own run of the same scenario with ``==``.
+Bitwise is the claim because both sides do the same IEEE double operations in the same order (law.c is a
+statement-by-statement transcription, the model's regressors are translated from the Python source numba
+compiles, neither side contracts a*b+c into an FMA: x86-64 without -march has no FMA instruction and numba compiles
+without fastmath) and call the same libm for pow, exp, log, sin and cos. The one test of the harness itself
+(test_the_harness_sees_a_one_ulp_change) shows a change of one ulp in one design constant fails the comparison.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import tvadapt
+from export_harness import CC, FLAGS, NO_CONTRACT, Law, assert_same_run, c_run, compile_export
+from test_controller import two_link_same_model
+from tvadapt.controllers.build import build_design
+from tvadapt.engine.build import numba_available
+from tvadapt.export import ExportError, c_prefix, export_design
+from tvadapt.scenarios import builtin_names
+from tvadapt.scenarios.io import with_settings
+
+pytestmark = [pytest.mark.skipif(CC is None, reason="no C compiler (gcc or cc) on PATH: the exported C is not compiled here"),
+              pytest.mark.skipif(not numba_available(), reason="the closed loop around the C law is tvadapt's compiled loop (numba)")]
+
+URDF_SCENARIOS = ("panda-pick-place",)  # the recursive regressor of a robot described as data: not exported (ExportError)
+EXPORTABLE = [n for n in builtin_names() if n not in URDF_SCENARIOS]
+
+
+@pytest.fixture(scope="module")
+def build_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("export")
+
+
+def exported(sc, controller=None):
+    design = build_design(sc, controller, sc.plant)
+    return export_design(design, c_prefix(f"{sc.name}_{controller or sc.controller}"))
+
+
+def law(build_dir, sc, controller=None, flags=FLAGS) -> Law:
+    ex = exported(sc, controller)
+    return Law(compile_export(ex, build_dir, flags), ex)
+
+
+def same_in_loop(monkeypatch, build_dir, sc, controller=None, flags=FLAGS):
+    ref = tvadapt.simulate(sc, controller, engine="compiled")
+    got = c_run(monkeypatch, law(build_dir, sc, controller, flags), sc, controller)
+    assert_same_run(ref, got, f"{sc.name} / {controller or sc.controller} ({' '.join(flags)})")
+    return ref
+
+
+@pytest.mark.parametrize("flags", [FLAGS, NO_CONTRACT], ids=["O2", "fp-contract-off"])
+@pytest.mark.parametrize("name", ["paper-single-link", "paper-two-link", "filling-arm"])
+def test_taylor_adaptive_whole_run_bitwise(monkeypatch, build_dir, name, flags):
+    """The scenario's own controller (taylor-adaptive) for the whole run; the filling arm is a model derived from its
+    Lagrangian (SymPy), its regressors translated from the generated module."""
+    ref = same_in_loop(monkeypatch, build_dir, tvadapt.scenario(name), None, flags)
+    assert ref.complete and ref.status == "ok"
+
+
+# the law's options on the two-link arm with its own two-link design model (both joints controlled): each a setting
+VARIANTS = {
+    "order-3": {"control.gains.order": {"p1": 3, "p2": 2, "p3": 1}, "control.gains.gamma.p1": [1.0, 10.0, 100.0],
+                "control.gains.sets.p1": {"centre": [3.4, 0.0, 0.0], "half_width": [1.0, 5.0, 20.0]}},
+    "disturbance-order-3": {"control.gains.disturbance_order": 3, "control.gains.gamma.d1": [100.0, 1000.0, 1e4],
+                            "control.gains.gamma.d2": [100.0, 1000.0, 1e4],
+                            "control.gains.sets.d1": {"centre": [0.0, 0.0, 0.0], "half_width": [60.0, 500.0, 5000.0]},
+                            "control.gains.sets.d2": {"centre": [0.0, 0.0, 0.0], "half_width": [60.0, 500.0, 5000.0]}},
+    "hold": {"control.gains.reset": "hold"},
+    "restart": {"control.gains.reset": "restart"},
+    "smooth": {"control.gains.reset": "smooth"},
+    "robust-off": {"control.gains.robust": "off"},
+    "residue-elapsed": {"control.gains.residue_window": "elapsed"},
+    "boundary-layer": {"control.gains.boundary_layer": 0.01},
+    "friction-known": {"control.gains.friction": "known"},
+    "friction-none": {"control.gains.friction": "none"},
+    "friction-sign-dqr": {"control.gains.friction_sign": "dqr"},
+    "lookahead": {"loop.delay": 1, "control.gains.lookahead": 1},
+    "q-not-whole": {"control.gains.q_exponent": 5.5},
+    # the sets tight and the gains high: the estimates reach the boundary, the metric projection (b) acts (checked below)
+    "projection-safeguard": {"control.gains.gamma": {"p1": [50.0, 500.0], "p2": [50.0, 500.0], "p3": [50.0], "fv1": [1.0],
+                                                     "fc1": [1.0], "fv2": [1.0], "fc2": [1.0], "d1": [1e4, 1e5], "d2": [1e4, 1e5]},
+                             "control.gains.sets.p1": {"centre": [3.4, 0.0], "half_width": [0.05, 0.2]},
+                             "control.gains.sets.d1": {"centre": [0.0, 0.0], "half_width": [5.0, 20.0]}},
+    "faults": {"loop.position_noise": 1e-4, "loop.spike_probability": 0.01, "loop.spike_size": 0.01,
+               "loop.dropout_probability": 0.05, "loop.counts_per_rev": 100000, "loop.velocity": "difference"},
+}
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")  # a true value outside its set, a bound exceeded: warned, run anyway
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_law_options_on_the_two_link_model(monkeypatch, build_dir, variant):
+    sc = with_settings(two_link_same_model(), VARIANTS[variant])
+    sc = dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=4.0, settle_time=1.0))
+    ref = same_in_loop(monkeypatch, build_dir, sc)
+    if variant == "projection-safeguard":
+        from tvadapt.equations.projection import projection_function
+        D = build_design(sc, None, sc.plant)
+        worst = max(projection_function(th[D.group == g], D.centre[D.group == g], D.half_width[D.group == g], D.eps[g],
+                                        D.q_exp[g]) for th in ref.theta[::10] for g in range(len(D.group_names)))
+        assert worst > 0.999, f"the estimates never reached the set's boundary (max P = {worst}): the case does not test (b)"
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")  # the faults exceed the declared bound c_r: warned, run anyway
+def test_controller_step_and_the_c_step_agree_bitwise(build_dir):
+    """The C's own step (its desired trajectory from its sines, as Controller.step) against tvadapt's compiled
+    Controller.step, fed the measurements of a closed-loop run with faults; then a NaN measurement: both refuse it
+    (tvadapt raises ValueError, the C returns 0) and neither changes its state, and the next step agrees again."""
+    sc = with_settings(tvadapt.scenario("paper-two-link"), VARIANTS["faults"] | {"loop.duration": 1.0})
+    run = tvadapt.simulate(sc)
+    ctl = tvadapt.make_controller(sc)
+    assert ctl.compiled
+    c = law(build_dir, sc)
+    c.reset()
+    for k in range(run.t.shape[0]):
+        tau = ctl.step(float(run.t[k]), run.q_meas[k], run.dq_meas[k])
+        r, tau_c, th_c, _ = c.step(run.t[k], run.q_meas[k], run.dq_meas[k])
+        assert r == 1
+        np.testing.assert_array_equal(tau_c, tau, err_msg=f"torque at sample {k}")
+        np.testing.assert_array_equal(th_c, ctl.state.theta, err_msg=f"estimates at sample {k}")
+    before = ctl.state.theta.copy()
+    for bad in ([np.nan, 0.0], [0.0, np.inf]):
+        with pytest.raises(ValueError, match="finite"):
+            ctl.step(1.0, np.array(bad), np.zeros(2))
+        r, tau_c, th_c, _ = c.step(1.0, np.array(bad), np.zeros(2))
+        assert r == 0 and np.all(tau_c == -12345.0), "a refused step writes no torque"
+        np.testing.assert_array_equal(th_c, before)
+    r, tau_c, th_c, _ = c.step(1.0, run.q_meas[-1], run.dq_meas[-1])
+    np.testing.assert_array_equal(tau_c, ctl.step(1.0, run.q_meas[-1], run.dq_meas[-1]))
+
+
+def test_the_harness_sees_a_one_ulp_change(monkeypatch, build_dir):
+    """The comparison can fail: the export with Kv one ulp larger gives a different run."""
+    sc = tvadapt.scenario("paper-two-link-ideal")
+    design = build_design(sc, None, sc.plant)
+    bumped = dataclasses.replace(design, Kv=np.nextafter(design.Kv, np.inf))
+    ex = export_design(bumped, "bumped")
+    c = Law(compile_export(ex, build_dir), ex)
+    ref = tvadapt.simulate(dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=1.0)), engine="compiled")
+    got = c_run(monkeypatch, c, dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=1.0)))
+    with pytest.raises(AssertionError, match="differs first"):
+        assert_same_run(ref, got, "bumped")
+
+
+@pytest.mark.parametrize("name", URDF_SCENARIOS)
+def test_a_robot_described_as_data_is_a_one_line_error(name):
+    sc = tvadapt.scenario(name)
+    with pytest.raises(ExportError) as err:
+        exported(sc)
+    assert "not supported by the C export" in str(err.value) and "\n" not in str(err.value)
+
+
+def test_the_command_writes_header_and_source(tmp_path, capsys):
+    from tvadapt.cli import main
+    assert main(["export", "paper-single-link", "--controller", "slotine-li", "--prefix", "sl", "--out", str(tmp_path)]) == 0
+    h, c = (tmp_path / "sl.h").read_text(), (tmp_path / "sl.c").read_text()
+    assert "int sl_step(sl_state *st, double t, const double *q, const double *dq, double *tau);" in h
+    assert "tvadapt export paper-single-link --controller slotine-li --prefix sl" in h
+    assert "#include <math.h>" in c and c.count("#include") == 2, "only <math.h> and the export's own header"
+    assert main(["export", "paper-single-link", "--prefix", "Not-C", "--out", str(tmp_path)]) == 2
+    assert "--prefix" in capsys.readouterr().err

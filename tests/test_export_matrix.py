@@ -1,0 +1,35 @@
+"""Every controller on every built-in scenario: the exported C as the law of tvadapt's closed loop, bit for bit.
+
+The comparison, the flags and why bitwise holds: tests/test_export.py (a file of its own so that pytest-xdist runs
+the two files' compiles, about 0.3 s of CPU each, on both workers).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+import tvadapt
+from test_export import EXPORTABLE, pytestmark, same_in_loop  # noqa: F401 - pytestmark: the same skips
+
+
+@pytest.fixture(scope="module")
+def build_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("export-matrix")
+
+@pytest.mark.parametrize("controller", [c for c in tvadapt.CONTROLLER_NAMES if c != "taylor-adaptive"])
+@pytest.mark.parametrize("name", EXPORTABLE)
+def test_every_controller_on_every_builtin_scenario(monkeypatch, build_dir, name, controller):
+    """Whole runs, but the filling arm's (12 s and 8 s, 3 joints) cut to 2 s: the C law is the same, the loop's plant dearer."""
+    sc = tvadapt.scenario(name)
+    if sc.plant_spec.model == "filling-arm":
+        sc = dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=2.0, settle_time=0.5))
+    same_in_loop(monkeypatch, build_dir, sc, controller)
+
+
+@pytest.mark.parametrize("name", EXPORTABLE)
+def test_the_scenarios_own_controller(monkeypatch, build_dir, name):
+    if name in ("paper-single-link", "paper-two-link", "filling-arm"):
+        pytest.skip("run whole with both flag sets by test_taylor_adaptive_whole_run_bitwise")
+    same_in_loop(monkeypatch, build_dir, tvadapt.scenario(name))
