@@ -14,6 +14,8 @@ without fastmath) and call the same libm for pow, exp, log, sin and cos. The one
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -166,3 +168,52 @@ def test_the_command_writes_header_and_source(tmp_path, capsys):
     assert "#include <math.h>" in c and c.count("#include") == 2, "only <math.h> and the export's own header"
     assert main(["export", "paper-single-link", "--prefix", "Not-C", "--out", str(tmp_path)]) == 2
     assert "--prefix" in capsys.readouterr().err
+
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "c"
+
+
+def _sanitizers_work(d: Path) -> bool:
+    (d / "probe.c").write_text("int main(void) { return 0; }\n")
+    done = subprocess.run([CC, "-fsanitize=address,undefined", "-o", str(d / "probe"), str(d / "probe.c")], capture_output=True)
+    return done.returncode == 0 and subprocess.run([str(d / "probe")], capture_output=True).returncode == 0
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")  # the faults exceed the declared bound c_r: warned, run anyway
+def test_sanitizer_run_over_a_faulted_closed_loop(tmp_path):
+    """examples/c/main.c and the export compiled with -fsanitize=address,undefined (every finding fatal), fed a whole
+    closed-loop run of paper-two-link with noise, spikes, drop-outs and a coarse resolver, then a NaN and an inf
+    measurement: no finding, and every torque is tvadapt's commanded torque of that run, bit for bit; the refused
+    samples give NaN torques (main.c's documented output) and the sample after them goes on from the same state."""
+    if not _sanitizers_work(tmp_path):
+        pytest.skip(f"{CC} cannot build and run a program with -fsanitize=address,undefined here")
+    sc = with_settings(tvadapt.scenario("paper-two-link"), VARIANTS["faults"] | {"loop.duration": 4.0})
+    run = tvadapt.simulate(sc)
+    assert run.status == "ok" and run.q_meas.shape[0] == 2000
+    rows = np.column_stack([run.t, run.q_meas, run.dq_meas])
+    last = rows[-1].copy()
+    refused = []
+    for k, v in ((1, np.nan), (3, np.inf)):
+        r = last.copy()
+        r[k] = v
+        refused.append(r)
+    rows = np.vstack([rows, refused, last])
+    (tmp_path / "measurements.txt").write_text("".join(" ".join(f"{v:.17g}" for v in r) + "\n" for r in rows))
+    ex = export_design(build_design(sc, None, sc.plant), "arm")
+    (tmp_path / "arm.h").write_text(ex.header)
+    (tmp_path / "arm.c").write_text(ex.source)
+    exe = tmp_path / "controller"
+    cmd = [CC, *FLAGS, "-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-I", str(tmp_path), "-o", str(exe),
+           str(EXAMPLE / "main.c"), str(tmp_path / "arm.c"), "-lm"]
+    subprocess.run(cmd, check=True, capture_output=True)
+    done = subprocess.run([str(exe), str(tmp_path / "measurements.txt")], capture_output=True, text=True,
+                          env={"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=1"})
+    assert done.returncode == 0 and done.stderr == "", done.stderr
+    tau = np.array([[float(x) for x in line.split()] for line in done.stdout.splitlines()])
+    N = run.t.shape[0]
+    np.testing.assert_array_equal(tau[:N], run.tau_cmd)
+    assert np.isnan(tau[N:N + 2]).all()
+    ctl = tvadapt.make_controller(sc)
+    for r in rows[:N]:
+        ctl.step(float(r[0]), r[1:3].copy(), r[3:5].copy())
+    np.testing.assert_array_equal(tau[N + 2], ctl.step(float(last[0]), last[1:3].copy(), last[3:5].copy()))
