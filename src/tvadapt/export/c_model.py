@@ -15,6 +15,7 @@ from __future__ import annotations
 import ast
 import inspect
 import math
+from typing import NoReturn
 
 from ..engine.models import into_source
 from .errors import ExportError
@@ -47,7 +48,7 @@ class _Translator:
         self.tmp = 0
         self.used: set[str] = set()
 
-    def fail(self, node, what: str):
+    def fail(self, node, what: str) -> NoReturn:
         raise ExportError(f"{self.where}: line {getattr(node, 'lineno', '?')}: {what} is not supported by the C export "
                           "(it translates scalar assignments, np.sin/np.cos/... and constant subscripts)")
 
@@ -60,9 +61,10 @@ class _Translator:
         return 0
 
     def element(self, node: ast.Subscript) -> str:
-        if not isinstance(node.value, ast.Name) or self.alias.get(node.value.id, node.value.id) not in self.arrays:
-            self.fail(node, f"the subscript of {ast.unparse(node.value)!r} (not an input or the output)")
-        name = self.alias.get(node.value.id, node.value.id)  # type: ignore[union-attr]  # checked above
+        base = node.value
+        name = self.alias.get(base.id, base.id) if isinstance(base, ast.Name) else ""
+        if name not in self.arrays:
+            self.fail(node, f"the subscript of {ast.unparse(base)!r} (not an input or the output)")
         shape = self.arrays[name]
         self.used.add(name)
         idx = node.slice.elts if isinstance(node.slice, ast.Tuple) else [node.slice]
@@ -151,7 +153,7 @@ class _Translator:
                 if vals is None or len(vals) != len(tgt[0].elts):
                     self.fail(st, "an unpacking assignment not of a tuple of the same length")
                 tmps = []
-                for v in vals:  # type: ignore[union-attr]  # checked above
+                for v in vals:
                     t = self.fresh()
                     self.lines.append(f"    const double {t} = {self.expr(v)};")
                     tmps.append(t)
@@ -175,8 +177,10 @@ class _Translator:
                 and st.value.func.attr == "fill" and isinstance(st.value.func.value, ast.Name)
                 and self.alias.get(st.value.func.value.id, st.value.func.value.id) == "out"):
             size = math.prod(self.arrays["out"])
-            v = self.expr(st.value.args[0]) if len(st.value.args) == 1 else self.fail(st, "fill without one value")
-            self.lines.append(f"    {{ int i; for (i = 0; i < {size}; i++) out[i] = {v}; }}")
+            if len(st.value.args) != 1:
+                self.fail(st, "fill without one value")
+            fill = self.expr(st.value.args[0])
+            self.lines.append(f"    {{ int i; for (i = 0; i < {size}; i++) out[i] = {fill}; }}")
             return
         self.fail(st, f"the statement {ast.unparse(st).splitlines()[0]!r}")
 

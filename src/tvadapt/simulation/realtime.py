@@ -132,6 +132,13 @@ class Controller:
         tau, self._state, _ = step(self.design, self._state, float(t), q, dq)
         return tau
 
+    def to_iosys(self, name: str = "ctrl"):
+        """This controller as a discrete-time ``control.NonlinearIOSystem`` (python-control; ``dt = Ts``): inputs the
+        measured q and dq of every plant joint, outputs the torques, state the estimates, count and t0
+        (:mod:`tvadapt.export.iosys`; its initial state is ``tvadapt.export.iosys.initial_state(self.design)``)."""
+        from ..export.iosys import controller_iosys
+        return controller_iosys(self.design, name)
+
     @property
     def estimates(self) -> dict[str, float]:
         return dict(zip(self.design.theta_names, self.state.theta.tolist(), strict=True))

@@ -1,0 +1,41 @@
+"""A controller as a python-control system: ``Controller.to_iosys()`` (docs/export.md).
+
+A discrete-time :class:`control.NonlinearIOSystem` with ``dt = Ts``: inputs the measured positions and velocities of
+every plant joint (``q[i]``, then ``dq[i]``), outputs the torques of every plant joint (``tau[i]``), state the
+controller's state (the estimates, then the interval's sample count and its start ``t0``). Its update and output
+functions are tvadapt's own step (:func:`tvadapt.simulation.step.step`, pure: python-control may call either as
+often as it likes), so a loop closed with :func:`control.interconnect` computes what ``tvadapt.simulate`` computes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def controller_iosys(design, name: str = "ctrl"):
+    """The discrete-time python-control system of ``design`` (a :class:`tvadapt.controllers.design.Design`)."""
+    try:
+        import control as ct
+    except ImportError:
+        raise ImportError("Controller.to_iosys needs python-control: pip install 'tvadapt[control]'") from None
+    from ..controllers.design import ControllerState
+    from ..simulation.step import step
+
+    n = int(design.open_loop.shape[0])
+    N = int(design.n_theta)
+
+    def advance(t, x, u):
+        st = ControllerState(np.array(x[:N], dtype=float), int(round(float(x[N]))), float(x[N + 1]))
+        u = np.asarray(u, dtype=float)
+        tau, new, _ = step(design, st, float(t), u[:n].copy(), u[n:].copy())
+        return tau, np.concatenate([new.theta, [float(new.count), new.t0]])
+
+    states = [f"theta[{s}]" for s in design.theta_names] + ["count", "t0"]
+    return ct.nlsys(lambda t, x, u, params: advance(t, x, u)[1], lambda t, x, u, params: advance(t, x, u)[0], dt=design.Ts,
+                    inputs=[f"q[{i}]" for i in range(n)] + [f"dq[{i}]" for i in range(n)],
+                    outputs=[f"tau[{i}]" for i in range(n)], states=states, name=name)
+
+
+def initial_state(design) -> np.ndarray:
+    """The system's initial state: the initial estimates, count 0, t0 = 0."""
+    return np.concatenate([np.asarray(design.theta0, float), [0.0, 0.0]])
