@@ -23,6 +23,7 @@ LAYERS = [
     ("engine", ("tvadapt.engine",)),
     ("scenarios", ("tvadapt.scenarios", "tvadapt._types")),  # _types: the API's argument types (a ScenarioLike names Scenario)
     ("controllers", ("tvadapt.controllers",)),
+    ("export", ("tvadapt.export",)),  # a designed controller as C: its design, its model, the law in C
     ("figures", ("tvadapt.output",)),
     ("simulation", ("tvadapt.simulation",)),
     ("experiments", ("tvadapt.experiments",)),

@@ -20,8 +20,8 @@ ct = pytest.importorskip("control", reason="python-control (the control extra) i
 
 
 def test_the_two_link_closed_loop_in_python_control_is_tvadapts_run():
-    from tvadapt.export.iosys import initial_state
     from tvadapt.simulation.integrate import integrate_held
+    from tvadapt.simulation.iosys import initial_state
     sc = tvadapt.scenario("paper-two-link-ideal")
     sc = dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=0.4, settle_time=0.1))
     ref = tvadapt.simulate(sc)

@@ -135,8 +135,8 @@ class Controller:
     def to_iosys(self, name: str = "ctrl"):
         """This controller as a discrete-time ``control.NonlinearIOSystem`` (python-control; ``dt = Ts``): inputs the
         measured q and dq of every plant joint, outputs the torques, state the estimates, count and t0
-        (:mod:`tvadapt.export.iosys`; its initial state is ``tvadapt.export.iosys.initial_state(self.design)``)."""
-        from ..export.iosys import controller_iosys
+        (:mod:`tvadapt.simulation.iosys`; its initial state is ``tvadapt.simulation.iosys.initial_state(self.design)``)."""
+        from .iosys import controller_iosys
         return controller_iosys(self.design, name)
 
     @property

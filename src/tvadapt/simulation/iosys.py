@@ -19,7 +19,7 @@ def controller_iosys(design, name: str = "ctrl"):
     except ImportError:
         raise ImportError("Controller.to_iosys needs python-control: pip install 'tvadapt[control]'") from None
     from ..controllers.design import ControllerState
-    from ..simulation.step import step
+    from .step import step
 
     n = int(design.open_loop.shape[0])
     N = int(design.n_theta)
