@@ -45,3 +45,13 @@ def test_the_two_link_closed_loop_in_python_control_is_tvadapts_run():
     np.testing.assert_array_equal(out.outputs[:2].T, ref.q)
     np.testing.assert_array_equal(out.outputs[2:].T, ref.tau_cmd)
     np.testing.assert_array_equal(out.states[2 * n:2 * n + ctl.design.n_theta].T, ref.theta)
+
+
+def test_the_docs_example_runs():
+    """docs/export.md's python-control loop, as written (it asserts its own equality with tvadapt's run)."""
+    import re
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[1] / "docs" / "export.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    assert len(blocks) == 1
+    exec(compile(blocks[0], "docs/export.md", "exec"), {})

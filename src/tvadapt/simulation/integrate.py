@@ -8,6 +8,8 @@ is O(h fc / I), i.e. first order locally. ``tests/test_integrate.py`` measures b
 
 from __future__ import annotations
 
+__all__ = ["rk4_substep", "integrate_held"]  # the plant's RK4 (docs/export.md closes a python-control loop with it)
+
 
 def rk4_substep(plant, t: float, q, dq, tau, h: float):
     """Advance (q, dq) by h under constant motor torque ``tau``; returns (q, dq)."""

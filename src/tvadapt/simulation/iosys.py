@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = ["controller_iosys", "initial_state"]
+
 
 def controller_iosys(design, name: str = "ctrl"):
     """The discrete-time python-control system of ``design`` (a :class:`tvadapt.controllers.design.Design`)."""
