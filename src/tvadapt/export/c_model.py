@@ -38,6 +38,16 @@ def c_literal(x: float) -> str:
     return x.hex() if x != int(x) or abs(x) >= 2.0**53 else f"{x:.1f}"
 
 
+def _int_constant(node) -> int | None:
+    """The value of an integer literal, or of a negated one (``x ** -2``), else None."""
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        k = _int_constant(node.operand)
+        return None if k is None else -k
+    if isinstance(node, ast.Constant) and isinstance(node.value, int) and not isinstance(node.value, bool):
+        return node.value
+    return None
+
+
 class _Translator:
     def __init__(self, model_name: str, fname: str, arrays: dict[str, tuple[int, ...]]):
         self.where = f"model {model_name!r}: {fname}"
@@ -103,9 +113,10 @@ class _Translator:
                 return f"({self.expr(node.left)} {_OPS[type(node.op)]} {self.expr(node.right)})"
             if isinstance(node.op, ast.Pow):
                 r = node.right
-                if isinstance(r, ast.Constant) and isinstance(r.value, int) and not isinstance(r.value, bool):
+                k = _int_constant(r)
+                if k is not None:
                     # numba's integer power: exponentiation by squaring (tva_ipow does the same multiplications)
-                    return f"tva_ipow({self.expr(node.left)}, {r.value})"
+                    return f"tva_ipow({self.expr(node.left)}, {k})"
                 return f"pow({self.expr(node.left)}, {self.expr(r)})"
         if isinstance(node, ast.Call) and not node.keywords:
             f = node.func
