@@ -14,6 +14,7 @@ without fastmath) and call the same libm for pow, exp, log, sin and cos. The one
 from __future__ import annotations
 
 import dataclasses
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -217,3 +218,17 @@ def test_sanitizer_run_over_a_faulted_closed_loop(tmp_path):
     for r in rows[:N]:
         ctl.step(float(r[0]), r[1:3].copy(), r[3:5].copy())
     np.testing.assert_array_equal(tau[N + 2], ctl.step(float(last[0]), last[1:3].copy(), last[3:5].copy()))
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="no make on PATH")
+def test_the_c_example_as_its_readme_says(tmp_path):
+    """examples/c/README.md's three commands (the export in-process), then `make check`: the torques main.c writes
+    are the recorded ones of tvadapt's Controller.step, to the last bit (record.py wrote them)."""
+    from tvadapt.cli import main
+    d = tmp_path / "c"
+    shutil.copytree(EXAMPLE, d, ignore=shutil.ignore_patterns("controller", "torques.txt", "arm.*"))
+    assert main(["export", "paper-two-link", "--prefix", "arm", "--out", str(d)]) == 0
+    subprocess.run(["make", "-C", str(d), "controller", f"CC={CC}"], check=True, capture_output=True)
+    done = subprocess.run(["make", "-C", str(d), "check"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "equal to tvadapt's step" in done.stdout
