@@ -11,6 +11,7 @@ is one caller-owned struct of fixed size; no globals, no heap, no I/O; only ``<m
 from __future__ import annotations
 
 import re
+import textwrap
 from importlib import resources
 from typing import NamedTuple
 
@@ -113,6 +114,8 @@ def export_design(design, prefix: str, command: str = "") -> ExportedC:
     P = prefix.upper()
     names = tuple(design.theta_names)
     made = f" by `{command}`" if command else ""
+    first = f"{prefix}_step" if sines else f"{prefix}_step_desired"
+    listed = "".join("\n *   " + line for line in textwrap.wrap(", ".join(names) if names else "(none)", 100))
     if sines:
         step_doc = f"""/* {prefix}_step_desired with the scenario's desired trajectory, evaluated from its sines at t + lookahead Ts
  * (what tvadapt's Controller.step does). */
@@ -123,11 +126,12 @@ int {prefix}_step({prefix}_state *st, double t, const double *q, const double *d
     header = f"""/* {prefix}.h: the controller {design.name!r}, exported from tvadapt{made}.
  * Generated: do not edit (export again). docs/export.md describes the functions.
  *
- * Call {prefix}_init once, then {prefix}_step once per sample period {P}_TS with the measured positions and
- * velocities of all {n} plant joint(s); it writes the torques of all joints. The state is yours: one struct, no
- * globals, no heap, no I/O (re-entrant: one state per controller instance).
+ * Call {prefix}_init once, then {first} once per sample period
+ * {P}_TS with the measured positions and velocities of all {n} plant joint(s); it writes the
+ * torques of all joints. The state is yours: one struct, no globals, no heap, no I/O (re-entrant: one state per
+ * controller instance).
  *
- * Estimates ({N}), in order: {", ".join(names) if names else "(none)"}
+ * Estimates ({N}), in order:{listed}
  */
 #ifndef {P}_H
 #define {P}_H
@@ -135,7 +139,7 @@ int {prefix}_step({prefix}_state *st, double t, const double *q, const double *d
 #define {P}_N_JOINTS {n}
 #define {P}_N_CONTROLLED {nc}
 #define {P}_N_ESTIMATES {N}
-#define {P}_TS {c_literal(A.Ts)}
+#define {P}_TS {c_literal(A.Ts)} /* {float(A.Ts)!r} s, the sample period */
 
 typedef struct {{
     double theta[{max(N, 1)}];     /* the estimates */
