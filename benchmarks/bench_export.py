@@ -2,14 +2,15 @@
 
     .venv/bin/python benchmarks/bench_export.py [--calls 1000000]
 
-For the single link (paper-single-link), the paper's two-link arm (paper-two-link: link 1 controlled with the reduced
-model (33), link 2 open loop) and the filling arm (a 3-joint model derived from its Lagrangian): the controller is
-exported, compiled with ``cc -std=c99 -O2`` into a small timing program, and stepped ``--calls`` times on the
-measurements of a recorded closed-loop run (replayed cyclically, time going on), each call timed with
-``clock_gettime(CLOCK_MONOTONIC)`` (the clock's own cost, printed, is inside each figure). Beside it, tvadapt's
-``Controller.step`` from Python (``make_controller(...).step``, compiled), timed the same way over fewer calls.
-The filling arm's desired trajectory has ramps, so its export has ``_step_desired`` only (the rows given, as the
-loop does) and its Python ``Controller.step`` runs the uncompiled path. Nothing here is asserted; the issue's target
+For the single link (paper-single-link), the paper's two-link arm (paper-two-link: link 1 controlled with the
+reduced model (33), link 2 open loop), the two-link arm with both joints under its two-link model, and the filling
+arm (a 3-joint model derived from its Lagrangian): the controller is exported, compiled with ``cc -std=c99 -O2``
+into a small timing program, and stepped ``--calls`` times on the measurements of a recorded closed-loop run
+(replayed cyclically, time going on), each call timed with ``clock_gettime(CLOCK_MONOTONIC)`` (the clock's own
+cost, printed, is inside each figure). Beside it, tvadapt's ``Controller.step`` from Python
+(``make_controller(...).step``, compiled), timed the same way over fewer calls. The filling arm's desired
+trajectory has ramps, so its export has ``_step_desired`` only (the rows given, as the loop does) and its Python
+``Controller.step`` runs the uncompiled path. Nothing here is asserted; the issue's target
 is the two-link C step <= 1 us median. The load average is printed beside the figures.
 """
 
@@ -29,7 +30,36 @@ import tvadapt
 from tvadapt.controllers.build import build_design
 from tvadapt.export import export_design
 
-CASES = {"single link": "paper-single-link", "two-link": "paper-two-link", "filling arm": "filling-arm"}
+CASES = {"single link": "paper-single-link", "two-link": "paper-two-link", "two-link, both": "two-link-both",
+         "filling arm": "filling-arm"}
+# "two-link, both": the two-link arm with both joints under the two-link model (7 parameters' coefficients, friction and
+# disturbance of both joints: 15 estimates), the settings of tests/test_controller.py's two-link case
+TWO_LINK_BOTH = {
+    "plant.model": "two-link",
+    "plant.parameters": {"p1": {"offset": 3.4, "amplitude": [0.2], "frequency": [1.0]},
+                         "p2": {"offset": 0.4, "amplitude": [0.05], "frequency": [2.0]}, "p3": 0.3},
+    "plant.disturbance": [{"amplitude": [20.0], "frequency": [1.5]}, {"amplitude": [5.0], "frequency": [2.5]}],
+    "plant.viscous": [0.3, 0.2], "plant.coulomb": [1.0, 0.5], "plant.q0": [0.0, 0.0], "plant.dq0": [1.0, 1.0],
+    "control.desired": [{"amplitude": [0.5], "frequency": [0.5]}, {"amplitude": [0.8], "frequency": [0.3]}],
+    "control.gains": {
+        "Kv": [100.0, 20.0], "Lambda": [10.0, 10.0], "interval": 0.02, "order": {"p1": 2, "p2": 2, "p3": 1},
+        "disturbance_order": 2, "friction_sign": "dq", "nominal": {"p1": 3.4, "p2": 0.4, "p3": 0.3},
+        "gamma": {"p1": [1.0, 10.0], "p2": [1.0, 10.0], "p3": [1.0], "fv1": [1.0], "fc1": [1.0], "fv2": [1.0],
+                  "fc2": [1.0], "d1": [100.0, 1000.0], "d2": [100.0, 1000.0]},
+        "sets": {"p1": {"centre": [3.4, 0.0], "half_width": [1.0, 5.0]}, "p2": {"centre": [0.4, 0.0], "half_width": [0.3, 2.0]},
+                 "p3": {"centre": [0.3], "half_width": [0.2]}, "fv1": {"centre": [0.5], "half_width": [1.0]},
+                 "fc1": {"centre": [1.0], "half_width": [2.0]}, "fv2": {"centre": [0.5], "half_width": [1.0]},
+                 "fc2": {"centre": [1.0], "half_width": [2.0]}, "d1": {"centre": [0.0, 0.0], "half_width": [60.0, 500.0]},
+                 "d2": {"centre": [0.0, 0.0], "half_width": [60.0, 500.0]}},
+        "q_exponent": 4.0, "initial": {}},
+    "controllers": {},
+}
+
+
+def scenario(name):
+    if name == "two-link-both":
+        return tvadapt.scenarios.io.with_settings(tvadapt.scenario("paper-single-link"), TWO_LINK_BOTH)
+    return tvadapt.scenario(name)
 
 BENCH_C = r"""
 #include <stdio.h>
@@ -144,11 +174,11 @@ def main():
           f"({args.python_calls} calls); ns per call, median / p99")
     with tempfile.TemporaryDirectory() as tmp:
         for name, scn in CASES.items():
-            sc = tvadapt.scenario(scn)
+            sc = scenario(scn)
             med, p99, clock, run = c_step(name, sc, args.calls, Path(tmp))
             pmed, pp99, compiled = python_step(sc, run, args.python_calls if compiled_ok(sc) else args.python_calls // 100)
             how = "compiled" if compiled else "uncompiled (its trajectory has ramps)"
-            print(f"  {name:<12} C {med:7.0f} / {p99:7.0f} ns | Controller.step ({how}) {pmed:8.0f} / {pp99:8.0f} ns "
+            print(f"  {name:<15} C {med:7.0f} / {p99:7.0f} ns | Controller.step ({how}) {pmed:8.0f} / {pp99:8.0f} ns "
                   f"= {pmed / med:.0f}x the C median   (clock_gettime itself: {clock:.0f} ns)")
     print(f"target: the two-link C step <= 1 us median. load average {load0:.1f} before, {os.getloadavg()[0]:.1f} after "
           f"({os.cpu_count()} cores)")
