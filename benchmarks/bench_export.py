@@ -32,7 +32,7 @@ from tvadapt.export import export_design
 
 CASES = {"single link": "paper-single-link", "two-link": "paper-two-link", "two-link, both": "two-link-both",
          "filling arm": "filling-arm"}
-# "two-link, both": the two-link arm with both joints under the two-link model (7 parameters' coefficients, friction and
+# "two-link, both": the two-link arm with both joints under the two-link model (5 parameter coefficients, friction and
 # disturbance of both joints: 13 estimates), the settings of tests/test_controller.py's two-link case
 TWO_LINK_BOTH = {
     "plant.model": "two-link",
