@@ -32,7 +32,7 @@ static int tva_no_step(%s_state *st, double t, const double *q, const double *dq
 """
 
 SHIM = r"""
-#include "{p}.h"
+#include "{p}.c" /* one translation unit: the export as written, then the shim */
 static {p}_state tva_shim_state;
 {nostep}
 long long tva_shim_law(double *F, long long nF, long long *I, long long nI, double *S, long long nS, long long *C, long long nC,
@@ -75,10 +75,10 @@ def compile_export(ex, workdir: Path, flags=FLAGS, extra=(), shim: bool = True) 
     (d / f"{ex.prefix}.c").write_text(ex.source)
     srcs = [str(d / f"{ex.prefix}.c")]
     if shim:
+        srcs = [str(d / "shim.c")]
         (d / "shim.c").write_text(SHIM.format(p=ex.prefix, P=ex.prefix.upper(), step=f"{ex.prefix}_step" if ex.sines else "tva_no_step",
                                             nostep="" if ex.sines else NO_STEP % ex.prefix))
-        srcs.append(str(d / "shim.c"))
-    cmd = [CC, *flags, *extra, "-fPIC", "-shared", "-o", str(lib), *srcs, "-lm"]
+        cmd = [CC, *flags, *extra, "-fPIC", "-shared", "-o", str(lib), *srcs, "-lm"]
     done = subprocess.run(cmd, capture_output=True, text=True)
     if done.returncode != 0:
         raise AssertionError(f"{' '.join(cmd)} failed:\n{done.stderr}")

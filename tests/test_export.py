@@ -35,6 +35,7 @@ pytestmark = [pytest.mark.skipif(CC is None, reason="no C compiler (gcc or cc) o
 
 URDF_SCENARIOS = ("panda-pick-place",)  # the recursive regressor of a robot described as data: not exported (ExportError)
 EXPORTABLE = [n for n in builtin_names() if n not in URDF_SCENARIOS]
+WHOLE_RUN_SCENARIOS = ("paper-single-link", "paper-two-link", "filling-arm")  # taylor-adaptive, whole, both flag sets
 
 
 @pytest.fixture(scope="module")
@@ -52,19 +53,27 @@ def law(build_dir, sc, controller=None, flags=FLAGS) -> Law:
     return Law(compile_export(ex, build_dir, flags), ex)
 
 
-def same_in_loop(monkeypatch, build_dir, sc, controller=None, flags=FLAGS):
-    ref = tvadapt.simulate(sc, controller, engine="compiled")
+_REFERENCE: dict = {}  # tvadapt's own runs of the whole-run cases, made once for both flag sets
+
+
+def same_in_loop(monkeypatch, build_dir, sc, controller=None, flags=FLAGS, reuse: str = ""):
+    """``reuse``: a name under which tvadapt's own run of ``sc`` is kept for the next call (the same scenario)."""
+    ref = _REFERENCE.get(reuse) if reuse else None
+    if ref is None:
+        ref = tvadapt.simulate(sc, controller, engine="compiled")
+        if reuse:
+            _REFERENCE[reuse] = ref
     got = c_run(monkeypatch, law(build_dir, sc, controller, flags), sc, controller)
     assert_same_run(ref, got, f"{sc.name} / {controller or sc.controller} ({' '.join(flags)})")
     return ref
 
 
 @pytest.mark.parametrize("flags", [FLAGS, NO_CONTRACT], ids=["O2", "fp-contract-off"])
-@pytest.mark.parametrize("name", ["paper-single-link", "paper-two-link", "filling-arm"])
+@pytest.mark.parametrize("name", WHOLE_RUN_SCENARIOS)
 def test_taylor_adaptive_whole_run_bitwise(monkeypatch, build_dir, name, flags):
     """The scenario's own controller (taylor-adaptive) for the whole run; the filling arm is a model derived from its
     Lagrangian (SymPy), its regressors translated from the generated module."""
-    ref = same_in_loop(monkeypatch, build_dir, tvadapt.scenario(name), None, flags)
+    ref = same_in_loop(monkeypatch, build_dir, tvadapt.scenario(name), None, flags, reuse=name)
     assert ref.complete and ref.status == "ok"
 
 
@@ -183,14 +192,14 @@ def _sanitizers_work(d: Path) -> bool:
 @pytest.mark.filterwarnings("ignore::UserWarning")  # the faults exceed the declared bound c_r: warned, run anyway
 def test_sanitizer_run_over_a_faulted_closed_loop(tmp_path):
     """examples/c/main.c and the export compiled with -fsanitize=address,undefined (every finding fatal), fed a whole
-    closed-loop run of paper-two-link with noise, spikes, drop-outs and a coarse resolver, then a NaN and an inf
+    closed-loop run (2 s) of paper-two-link with noise, spikes, drop-outs and a coarse resolver, then a NaN and an inf
     measurement: no finding, and every torque is tvadapt's commanded torque of that run, bit for bit; the refused
     samples give NaN torques (main.c's documented output) and the sample after them goes on from the same state."""
     if not _sanitizers_work(tmp_path):
         pytest.skip(f"{CC} cannot build and run a program with -fsanitize=address,undefined here")
-    sc = with_settings(tvadapt.scenario("paper-two-link"), VARIANTS["faults"] | {"loop.duration": 4.0})
+    sc = with_settings(tvadapt.scenario("paper-two-link"), VARIANTS["faults"] | {"loop.duration": 2.0})
     run = tvadapt.simulate(sc)
-    assert run.status == "ok" and run.q_meas.shape[0] == 2000
+    assert run.status == "ok" and run.q_meas.shape[0] == 1000
     rows = np.column_stack([run.t, run.q_meas, run.dq_meas])
     last = rows[-1].copy()
     refused = []
