@@ -26,15 +26,15 @@ from export_harness import CC, FLAGS, NO_CONTRACT, Law, assert_same_run, c_run, 
 from test_controller import two_link_same_model
 from tvadapt.controllers.build import build_design
 from tvadapt.engine.build import numba_available
-from tvadapt.export import ExportError, c_prefix, export_design
+from tvadapt.export import c_prefix, export_design
 from tvadapt.scenarios import builtin_names
 from tvadapt.scenarios.io import with_settings
 
 pytestmark = [pytest.mark.skipif(CC is None, reason="no C compiler (gcc or cc) on PATH: the exported C is not compiled here"),
               pytest.mark.skipif(not numba_available(), reason="the closed loop around the C law is tvadapt's compiled loop (numba)")]
 
-URDF_SCENARIOS = ("panda-pick-place",)  # the recursive regressor of a robot described as data: not exported (ExportError)
-EXPORTABLE = [n for n in builtin_names() if n not in URDF_SCENARIOS]
+EXPORTABLE = builtin_names()
+SHORT = {"filling-arm": 1.0, "sep-filling-fast": 1.0, "panda-pick-place": 0.3}  # s: the dearer plants' runs cut short
 WHOLE_RUN_SCENARIOS = ("paper-single-link", "paper-two-link", "filling-arm")  # taylor-adaptive, whole, both flag sets
 
 
@@ -159,14 +159,6 @@ def test_the_harness_sees_a_one_ulp_change(monkeypatch, build_dir):
     got = c_run(monkeypatch, c, dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=1.0)))
     with pytest.raises(AssertionError, match="differs first"):
         assert_same_run(ref, got, "bumped")
-
-
-@pytest.mark.parametrize("name", URDF_SCENARIOS)
-def test_a_robot_described_as_data_is_a_one_line_error(name):
-    sc = tvadapt.scenario(name)
-    with pytest.raises(ExportError) as err:
-        exported(sc)
-    assert "not supported by the C export" in str(err.value) and "\n" not in str(err.value)
 
 
 def test_the_command_writes_header_and_source(tmp_path, capsys):

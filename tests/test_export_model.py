@@ -75,7 +75,7 @@ def test_translated_function_is_bitwise_numbas(toy, tmp_path):
     sign = "static double tva_sign(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : (x == 0.0 ? 0.0 : x)); }\n"
     src = "#include <math.h>\n" + _snippet("ipow.c") + sign + c + textwrap.dedent("""
         void call(const double *q, const double *dq, const double *dqr, const double *ddqr, double *out) {
-            tva_regressor(q, dq, dqr, ddqr, out);
+            tva_regressor(0, q, dq, dqr, ddqr, out);
         }
         """)
     (tmp_path / "toy.c").write_text(src)
@@ -93,6 +93,14 @@ def test_translated_function_is_bitwise_numbas(toy, tmp_path):
         lib.call(*(v.ctypes.data_as(P) for v in (q, dq, dqr, ddqr, b)))
         np.testing.assert_array_equal(b, a)
     assert "for (i = 0; i < 4; i++) out[i] = 0.0;" in model_function_c(Toy(toy), "inertia_regressor", "f")
+
+
+def test_a_model_function_without_source_is_a_one_line_error(toy):
+    m = Toy(toy)
+    m.regressor = np.cos  # not a Python function: nothing to translate
+    with pytest.raises(ExportError) as err:
+        model_function_c(m, "regressor", "f")
+    assert "\n" not in str(err.value) and "model 'toy': regressor is not a plain function" in str(err.value)
 
 
 def test_an_unsupported_statement_is_a_one_line_error(toy):

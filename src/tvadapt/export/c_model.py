@@ -202,8 +202,8 @@ def model_function_c(model, fname: str, cname: str) -> str:
     n, m = int(model.n), int(model.m)
     f = getattr(model, fname, None)
     if not inspect.isfunction(f):
-        raise ExportError(f"model {model.name!r}: {fname} is not a plain function with source (a robot described as data, "
-                          "such as a URDF's recursive regressor, is not supported by the C export yet)")
+        raise ExportError(f"model {model.name!r}: {fname} is not a plain function with source, so the C export cannot "
+                          "translate it")
     try:
         src = into_source(f, fname)
     except (OSError, TypeError, SyntaxError):
@@ -220,8 +220,8 @@ def model_function_c(model, fname: str, cname: str) -> str:
     tr.alias["_out"] = "out"
     for st in fn.body:
         tr.statement(st)
-    params = ", ".join(f"const double *{a}" for a in args[:-1])
-    unused = [a for a in args[:-1] if a not in tr.used]
+    params = ", ".join(["double *ctx"] + [f"const double *{a}" for a in args[:-1]])
+    unused = ["ctx"] + [a for a in args[:-1] if a not in tr.used]
     body = [f"    (void){a};" for a in unused] + tr.lines
     return "\n".join([f"/* {model.name}: {fname} (translated from {f.__module__}.{f.__name__}) */",
                       f"static void {cname}({params}, double *out) {{"] + body + ["}", ""])

@@ -104,8 +104,18 @@ def _constants(A) -> str:
 
 def export_design(design, prefix: str, command: str = "") -> ExportedC:
     """The C header and source of ``design`` (a :class:`tvadapt.controllers.design.Design`)."""
-    models = [model_function_c(design.model, "regressor", "tva_regressor"),
-              model_function_c(design.model, "inertia_regressor", "tva_inertia_regressor")]
+    ctx = getattr(design.model, "context", None)
+    if ctx is not None:  # a robot described as data: the recursive regressor (recursive.c) over a copy of its ctx
+        if getattr(design.model, "context_module", "") != "tvadapt.models.recursive":
+            raise ExportError(f"model {design.model.name!r}: its functions are {design.model.context_module} over data; the C "
+                              "export supports tvadapt.models.recursive's only")
+        ctx = np.array(ctx, dtype=float)
+        flags = int(ctx[14])  # tvadapt.models.recursive's H_FLAGS: the caches start empty, as a new model's do
+        ctx[flags:flags + 4] = 0.0
+        models = [_snippet("recursive.c")]
+    else:
+        models = [model_function_c(design.model, "regressor", "tva_regressor"),
+                  model_function_c(design.model, "inertia_regressor", "tva_inertia_regressor")]
     sines = pure_sines(design.desired)  # else only <prefix>_step_desired: the C evaluates sums of sines only
     A = design_arrays(design)
     n, nc, N = int(A.open_loop.shape[0]), int(A.joints.shape[0]), int(A.theta0.shape[0])
@@ -115,6 +125,8 @@ def export_design(design, prefix: str, command: str = "") -> ExportedC:
     names = tuple(design.theta_names)
     made = f" by `{command}`" if command else ""
     first = f"{prefix}_step" if sines else f"{prefix}_step_desired"
+    nctx = 0 if ctx is None else int(ctx.shape[0])
+    ctx_member = f"\n    double ctx[{nctx}];             /* the robot as data: its model's constants, scratch and caches */" if nctx else ""
     listed = "".join("\n *   " + line for line in textwrap.wrap(", ".join(names) if names else "(none)", 100))
     if sines:
         step_doc = f"""/* {prefix}_step_desired with the scenario's desired trajectory, evaluated from its sines at t + lookahead Ts
@@ -149,7 +161,7 @@ typedef struct {{
     double qd[{nc}], dqd[{nc}], ddqd[{nc}]; /* the desired trajectory of the last step */
     double s[{nc}];                /* s = de + Lambda e of the last step */
     double robust[{nc}];           /* the robust term rho sgn(s) of the last step */
-    double work[{nw}];
+    double work[{nw}];{ctx_member}
 }} {prefix}_state;
 
 /* the initial estimates, the interval started at t = 0 */
@@ -193,6 +205,7 @@ const char *{prefix}_estimate_name(int i);
 """
     else:
         desired_code, step_def = copy.replace("        ", "    ", 1), ""
+    ctx_init = f"\n    for (i = 0; i < {nctx}; i++) st->ctx[i] = tva_ctx0[i];" if nctx else ""
     name_list = ", ".join('"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"' for s in names) or '""'
     api = f"""
 /* ---------------------------------------------------------------------------------------------------------------
@@ -201,7 +214,8 @@ const char *{prefix}_estimate_name(int i);
 
 static const char *const tva_names[{max(N, 1)}] = {{{name_list}}};
 
-static void tva_carve(double *W, tva_work *K) {{
+static void tva_carve({prefix}_state *st, tva_work *K) {{
+    double *W = st->work;
     const long long nc = {nc}, N = {N}, m = {m}, p = {p};
     K->q = W; W += nc;
     K->dq = W; W += nc;
@@ -227,6 +241,7 @@ static void tva_carve(double *W, tva_work *K) {{
     K->r_dphi = W; W += m;
     K->r_ddphi = W; W += m;
     K->r_dd = W;
+    K->ctx = {"st->ctx" if nctx else "0"};
 }}
 
 void {prefix}_init({prefix}_state *st) {{
@@ -238,7 +253,7 @@ void {prefix}_init({prefix}_state *st) {{
     st->count = 0;
     st->t0 = 0.0;
     for (i = 0; i < {nc}; i++) st->qd[i] = st->dqd[i] = st->ddqd[i] = st->s[i] = st->robust[i] = 0.0;
-    for (i = 0; i < {nw}; i++) st->work[i] = 0.0;
+    for (i = 0; i < {nw}; i++) st->work[i] = 0.0;{ctx_init}
 }}
 
 static int tva_step({prefix}_state *st, double t, const double *q, const double *dq, const double *desired, double *tau) {{
@@ -249,7 +264,7 @@ static int tva_step({prefix}_state *st, double t, const double *q, const double 
     for (a = 0; a < {n}; a++) ok = ok && isfinite(q[a]) && isfinite(dq[a]);
     if (!ok) return 0;
 {desired_code}
-    tva_carve(st->work, &K);
+    tva_carve(st, &K);
     st->count = tva_control_step(&tva_D, &K, st->theta_new, st->theta, st->count, &t0, st->qd, st->dqd, st->ddqd, q, dq, tau,
                                  st->s, st->robust);
     for (c = 0; c < {N}; c++) st->theta[c] = st->theta_new[c];
@@ -275,8 +290,10 @@ const char *{prefix}_estimate_name(int i) {{ return i >= 0 && i < {N} ? tva_name
         f"/* {prefix}.c: the controller {design.name!r}, exported from tvadapt{made}. Generated: do not edit. */",
         "#include <math.h>", "", f'#include "{prefix}.h"', "",
         _struct(),
-        "static void tva_regressor(const double *q, const double *dq, const double *dqr, const double *ddqr, double *out);",
-        "static void tva_inertia_regressor(const double *q, const double *x, double *out);", "",
+        "static void tva_regressor(double *ctx, const double *q, const double *dq, const double *dqr, const double *ddqr, "
+        "double *out);",
+        "static void tva_inertia_regressor(double *ctx, const double *q, const double *x, double *out);", "",
         _snippet("law.c"), _snippet("sines.c") if sines else "", ipow, model_c,
-        "/* the design's values */", _constants(A), api])
+        "/* the design's values */", _constants(A),
+        _array("double", "tva_ctx0", ctx) + "  /* the robot as data: the model's ctx as exported */" if nctx else "", api])
     return ExportedC(prefix, header, source, n, nc, N, names, sines)

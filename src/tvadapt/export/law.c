@@ -7,7 +7,8 @@
  *
  * The functions here are static and read the design through `const tva_design *D` (the struct is generated from
  * tvadapt.engine.pack.DESIGN_FIELDS, the one field table); the model's regressors are tva_regressor and
- * tva_inertia_regressor, generated from the model's own Python source (tvadapt.export.c_model).
+ * tva_inertia_regressor, generated from the model's own Python source (tvadapt.export.c_model), or, for a robot
+ * described as data, recursive.c.
  * Only <math.h>; no globals, no heap, no I/O. */
 
 #define TVA_PROJECT_WORK_ROWS 12
@@ -484,6 +485,7 @@ static void tva_reexpansion_drift(const tva_design *D, const double *theta, doub
 typedef struct {
     double *q, *dq, *e, *de, *s, *dqr, *ddqr, *x, *robust, *sw, *u, *Y1, *Y2, *Yf, *Phi, *wb, *wi, *delta, *stepped, *PW,
         *RW, *r_dphi, *r_ddphi, *r_dd;
+    double *ctx; /* the model's data and scratch (a robot described as data), else 0 */
 } tva_work;
 
 /* control_step_into: law (10) and the update (15)-(17) for one sample; returns the new count (theta_out, *t0 set) */
@@ -515,7 +517,7 @@ static long long tva_control_step(const tva_design *D, const tva_work *K, double
     }
     tau_ = (D->reexpand ? 0.0 : (double)count * D->Ts) + (double)D->lookahead * D->Ts;
     if (D->feedforward) {
-        tva_regressor(qd, dqd, dqd, ddqd, Y1);
+        tva_regressor(K->ctx, qd, dqd, dqd, ddqd, Y1);
         for (i = 0; i < nc * m; i++) Y2[i] = 0.0;
         for (i = 0; i < 2 * nc * nc; i++) Yf[i] = 0.0;
         for (j = 0; j < nc; j++) {
@@ -524,9 +526,9 @@ static long long tva_control_step(const tva_design *D, const tva_work *K, double
         }
     } else {
         const double *dsign = D->friction_sign_dqr ? dqr : dq;
-        tva_regressor(q, dq, dqr, ddqr, Y1);
+        tva_regressor(K->ctx, q, dq, dqr, ddqr, Y1);
         for (a = 0; a < nc; a++) K->x[a] = dq[a] + dqr[a];
-        tva_inertia_regressor(q, K->x, Y2);
+        tva_inertia_regressor(K->ctx, q, K->x, Y2);
         for (i = 0; i < 2 * nc * nc; i++) Yf[i] = 0.0;
         for (j = 0; j < nc; j++) {
             Yf[j * 2 * nc + j] = dq[j];
