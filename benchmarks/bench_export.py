@@ -4,13 +4,13 @@
 
 For the single link (paper-single-link), the paper's two-link arm (paper-two-link: link 1 controlled with the
 reduced model (33), link 2 open loop), the two-link arm with both joints under its two-link model, and the filling
-arm (a 3-joint model derived from its Lagrangian): the controller is exported, compiled with ``cc -std=c99 -O2``
-into a small timing program, and stepped ``--calls`` times on the measurements of a recorded closed-loop run
-(replayed cyclically, time going on), each call timed with ``clock_gettime(CLOCK_MONOTONIC)`` (the clock's own
-cost, printed, is inside each figure). Beside it, tvadapt's ``Controller.step`` from Python
-(``make_controller(...).step``, compiled), timed the same way over fewer calls. The filling arm's desired
-trajectory has ramps, so its export has ``_step_desired`` only (the rows given, as the loop does) and its Python
-``Controller.step`` runs the uncompiled path. Nothing here is asserted; the issue's target
+arm (a 3-joint model derived from its Lagrangian) and the Panda (7 joints, its URDF's recursive regressor): the
+controller is exported, compiled with ``cc -std=c99 -O2`` into a small timing program, and stepped ``--calls``
+times on the measurements of a recorded closed-loop run (replayed cyclically, time going on), each call timed with
+``clock_gettime(CLOCK_MONOTONIC)`` (the clock's own cost, printed, is inside each figure). Beside it, tvadapt's
+``Controller.step`` from Python (``make_controller(...).step``, compiled), timed the same way over fewer calls. The
+filling arm's and the Panda's desired trajectories have ramps, so their exports have ``_step_desired`` only (the
+rows given, as the loop does) and their Python ``Controller.step`` runs the uncompiled path. Nothing here is asserted; the issue's target
 is the two-link C step <= 1 us median. The load average is printed beside the figures.
 """
 
@@ -31,7 +31,7 @@ from tvadapt.controllers.build import build_design
 from tvadapt.export import export_design
 
 CASES = {"single link": "paper-single-link", "two-link": "paper-two-link", "two-link, both": "two-link-both",
-         "filling arm": "filling-arm"}
+         "filling arm": "filling-arm", "Panda": "panda-pick-place"}
 # "two-link, both": the two-link arm with both joints under the two-link model (5 parameter coefficients, friction and
 # disturbance of both joints: 13 estimates), the settings of tests/test_controller.py's two-link case
 TWO_LINK_BOTH = {
