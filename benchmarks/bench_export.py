@@ -169,6 +169,9 @@ def main():
     ap.add_argument("--calls", type=int, default=1_000_000)
     ap.add_argument("--python-calls", type=int, default=100_000)
     args = ap.parse_args()
+    if not (shutil.which("gcc") or shutil.which("cc")):
+        print("bench_export: skipped: no C compiler (gcc or cc) on PATH")
+        return
     load0 = os.getloadavg()[0]
     print(f"exported C step, {args.calls} calls each (cc -std=c99 -O2), beside Controller.step from Python "
           f"({args.python_calls} calls); ns per call, median / p99")
