@@ -72,6 +72,20 @@ def _struct() -> str:
     return "\n".join(lines) + "\n"
 
 
+def _recursive_constants() -> str:
+    """recursive.c's names for the ctx layout of :mod:`tvadapt.models.recursive`, from its own constants."""
+    from ..models import recursive as R
+    names = {"H_N": R.H_N, "H_M": R.H_M, "H_JOINT": R.H_JOINT, "H_GRAV": R.H_GRAV, "H_GCOL": R.H_GCOL, "H_GSTART": R.H_GSTART,
+             "H_GSEL": R.H_GSEL, "H_E": R.H_E, "H_R": R.H_R, "H_PSI": R.H_PSI, "H_FLAGS": R.H_FLAGS, "H_QKEY": R.H_QKEY,
+             "H_YF": R.H_YF, "H_V": R.H_V, "H_W": R.H_W, "H_A": R.H_A, "H_PHI": R.H_PHI, "JOINT_RECORD": R.JOINT_RECORD,
+             "J_TYPE": R.J_TYPE, "J_AXIS": R.J_AXIS, "J_R": R.J_R, "J_P": R.J_P, "J_E0": R.J_E0, "J_E1": R.J_E1, "J_E2": R.J_E2,
+             "F_KIN": R.F_KIN, "F_IPSI": R.F_IPSI}
+    lines = ["/* the ctx layout of tvadapt.models.recursive (generated from its constants) */"]
+    lines += [f"#define TVA_{k} {int(v)}" for k, v in names.items()]
+    lines.append(f"#define TVA_REVOLUTE {c_literal(R.REVOLUTE)}")
+    return "\n".join(lines) + "\n"
+
+
 def _array(ctype: str, name: str, values) -> str:
     vals = list(values) or [0]  # C99 has no empty arrays: one unused element, the length member says 0
     fmt = c_literal if ctype == "double" else (lambda v: f"{int(v)}LL")
@@ -110,9 +124,10 @@ def export_design(design, prefix: str, command: str = "") -> ExportedC:
             raise ExportError(f"model {design.model.name!r}: its functions are {design.model.context_module} over data; the C "
                               "export supports tvadapt.models.recursive's only")
         ctx = np.array(ctx, dtype=float)
-        flags = int(ctx[14])  # tvadapt.models.recursive's H_FLAGS: the caches start empty, as a new model's do
+        from ..models.recursive import H_FLAGS
+        flags = int(ctx[H_FLAGS])  # the caches start empty, as a new model's do
         ctx[flags:flags + 4] = 0.0
-        models = [_snippet("recursive.c")]
+        models = [_recursive_constants(), _snippet("recursive.c")]
     else:
         models = [model_function_c(design.model, "regressor", "tva_regressor"),
                   model_function_c(design.model, "inertia_regressor", "tva_inertia_regressor")]

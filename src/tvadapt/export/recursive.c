@@ -3,34 +3,7 @@
  * the same order of floating-point operations. ctx (the robot, its scratch space and caches) is the caller's: a copy
  * in the state struct, made by <prefix>_init from the exported constants. */
 
-#define TVA_H_N 1
-#define TVA_H_M 2
-#define TVA_H_JOINT 4
-#define TVA_H_GRAV 5
-#define TVA_H_GCOL 7
-#define TVA_H_GSTART 8
-#define TVA_H_GSEL 9
-#define TVA_H_E 10
-#define TVA_H_R 11
-#define TVA_H_PSI 12
-#define TVA_H_FLAGS 14
-#define TVA_H_QKEY 15
-#define TVA_H_YF 20
-#define TVA_H_V 21
-#define TVA_H_W 22
-#define TVA_H_A 23
-#define TVA_H_PHI 27
-#define TVA_JOINT_RECORD 43
-#define TVA_J_TYPE 0
-#define TVA_J_AXIS 1
-#define TVA_J_R 4
-#define TVA_J_P 13
-#define TVA_J_E0 16
-#define TVA_J_E1 25
-#define TVA_J_E2 34
-#define TVA_REVOLUTE 0.0
-#define TVA_F_KIN 0
-#define TVA_F_IPSI 2
+/* the ctx layout's constants (TVA_H_*, TVA_J_*, ...) are generated from tvadapt.models.recursive's, above */
 
 #define TVA_I(x) ((long long)(x))
 
