@@ -170,6 +170,8 @@ def test_the_command_writes_header_and_source(tmp_path, capsys):
     assert "#include <math.h>" in c and c.count("#include") == 2, "only <math.h> and the export's own header"
     assert main(["export", "paper-single-link", "--prefix", "Not-C", "--out", str(tmp_path)]) == 2
     assert "--prefix" in capsys.readouterr().err
+    assert main(["export", "paper-single-link", "--set", "control.gains.Kv=[123.25]", "--prefix", "kv", "--out", str(tmp_path)]) == 0
+    assert f"static const double tva_Kv[1] = {{{(123.25).hex()}}};" in (tmp_path / "kv.c").read_text()
 
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "c"
