@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_indirect.py
 
-The kernel reaches the models through C function addresses (tvadapt.engine.fnptr), so LLVM cannot inline a
+The kernel reaches the models through C function addresses (tvadapt.engine._fnptr), so LLVM cannot inline a
 model function into it. This times one million evaluations of the two-link arm's mass matrix (30) in a
 compiled loop: through the address, as the kernel calls it, against the same ``_into`` function called
 directly (compiled into the loop, which LLVM may inline), in the same process, best of 7. Nothing is asserted.
@@ -16,8 +16,8 @@ import time
 import numba
 import numpy as np
 
-from tvadapt.engine import fnptr
-from tvadapt.engine.build import engine_for
+from tvadapt.engine import _fnptr as fnptr
+from tvadapt.engine._build import engine_for
 from tvadapt.models import TwoLink
 
 N = 1_000_000

@@ -25,7 +25,7 @@ import numba
 import numpy as np
 
 import tvadapt
-from tvadapt.engine import build
+from tvadapt.engine import _build as build
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import independent_loop  # noqa: E402 - this folder's baseline, written without any tvadapt code
@@ -50,13 +50,13 @@ def python_control_run(sc, duration):
     tvadapt's law.step (pure, so python-control may call the output function as often as it likes)."""
     import control as ct
 
-    from tvadapt.controllers.design import ControllerState, init_state
-    from tvadapt.engine.sensing import quantise
-    from tvadapt.simulation.integrate import integrate_held
-    from tvadapt.simulation.step import step
+    from tvadapt.controllers._design import ControllerState, init_state
+    from tvadapt.engine._sensing import quantise
+    from tvadapt.simulation._integrate import integrate_held
+    from tvadapt.simulation._step import step
     plant = sc.plant
     L = sc.loop
-    D = tvadapt.controllers.build.build_design(sc)
+    D = tvadapt.controllers._build.build_design(sc)
     n, nsub, Ts, nth = plant.n, int(round(L.Ts / L.substep)), L.Ts, D.n_theta
     lim = np.asarray(L.torque_limit, float) if L.torque_limit else None
     diff = L.velocity == "difference"
@@ -236,10 +236,10 @@ def twenty_seconds_against_the_independent_loop(repeat: int = 10):
     best = interleaved({"tvadapt": lambda: tvadapt.simulate(sc), "independent": lambda: independent_loop.run(sc.loop.duration)},
                        repeat)
     # tvadapt's compiled loop alone: the call simulate makes, on the same arrays
-    from tvadapt.controllers.build import build_design
-    from tvadapt.engine import kernel
-    from tvadapt.engine.pack import design_arrays, flat_design, flat_state, log_arrays, loop_arrays
-    from tvadapt.scenarios.plant import Plant
+    from tvadapt.controllers._build import build_design
+    from tvadapt.engine import _kernel as kernel
+    from tvadapt.engine._pack import design_arrays, flat_design, flat_state, log_arrays, loop_arrays
+    from tvadapt.scenarios._plant import Plant
     plant = Plant.from_spec(sc.plant_spec)
     D = build_design(sc, None, plant)
     LA = loop_arrays(sc, plant, D, int(round(sc.loop.Ts / sc.loop.substep)), np.asarray(sc.loop.torque_limit, float))

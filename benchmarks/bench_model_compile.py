@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/bench_model_compile.py [N ...]     (default: 2 3 4 6)
 
 Each model is derived from its Lagrangian (SymPy, ``tvadapt.models.symbolic.planar_chain``) into an empty
-cache, then compiled by the engine as its five C functions (``tvadapt.engine.models``); printed:
+cache, then compiled by the engine as its five C functions (``tvadapt.engine._models``); printed:
 the derivation's time, the generated module's length in lines and the compile's time. The generic
 kernel is not compiled here (it serves every model). Nothing is asserted.
 """
@@ -17,9 +17,9 @@ import tempfile
 
 CODE = """
 import inspect, sys, time
-from tvadapt.engine.models import model_functions
+from tvadapt.engine._models import model_functions
 from tvadapt.models.symbolic import planar_chain
-from tvadapt.models.symbolic.chain import Link
+from tvadapt.models.symbolic._chain import Link
 n = {n}
 t = time.perf_counter()
 m = planar_chain("bench-chain-{n}", [Link(length=0.5, mass=1.0, com=0.25, inertia=0.02) for _ in range(n)])

@@ -28,11 +28,11 @@ import time
 import numpy as np
 
 import tvadapt
-from tvadapt.controllers.build import build_design
-from tvadapt.engine.build import engine_for
-from tvadapt.engine.pack import design_arrays, flat_design, flat_state
+from tvadapt.controllers._build import build_design
+from tvadapt.engine._build import engine_for
+from tvadapt.engine._pack import design_arrays, flat_design, flat_state
 from tvadapt.models import get_model
-from tvadapt.models.urdf_chain import PANDA_FINGERS, PANDA_URDF, example_robot_path
+from tvadapt.models._urdf_chain import PANDA_FINGERS, PANDA_URDF, example_robot_path
 
 
 def load() -> str:
@@ -85,9 +85,9 @@ def from_python(calls: int = 20000) -> None:
 def in_compiled_code(calls: int = 2000, reps: int = 30) -> None:
     import numba
 
-    from tvadapt.engine.context import compiled_module
+    from tvadapt.engine._context import compiled_module
     arm = get_model("panda")
-    mod = compiled_module("tvadapt.models.recursive")
+    mod = compiled_module("tvadapt.models._recursive")
     fM, fC, fg, fY, fY2 = (getattr(mod, f"py_{k}") for k in ("mass_matrix", "coriolis_matrix", "gravity", "regressor",
                                                                "inertia_regressor"))
     ctx = arm.context
@@ -188,10 +188,10 @@ def step_latency(ref, passes: int = 4) -> None:
 def projection_share(runs, calls: int = 640) -> None:
     import numba
 
-    from tvadapt.engine.models import clone_module_into
-    from tvadapt.equations.projection import projection_function
+    from tvadapt.engine._models import clone_module_into
+    from tvadapt.equations._projection import projection_function
     ns: dict = {}
-    clone_module_into(ns, "tvadapt.equations.projection", "")
+    clone_module_into(ns, "tvadapt.equations._projection", "")
     metric = ns["metric_projection_into"]
 
     @numba.njit

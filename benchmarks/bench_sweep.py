@@ -32,10 +32,10 @@ import time
 from pathlib import Path
 
 import tvadapt
-from tvadapt.experiments.sweep.spec import SweepSpec, expand, make_axis
-from tvadapt.scenarios.io import with_settings
-from tvadapt.scenarios.scenario import Scenario
-from tvadapt.scenarios.schema import from_dict, to_dict
+from tvadapt.experiments.sweep._spec import SweepSpec, expand, make_axis
+from tvadapt.scenarios._io import with_settings
+from tvadapt.scenarios._scenario import Scenario
+from tvadapt.scenarios._schema import from_dict, to_dict
 
 
 def _children_cpu() -> float:

@@ -20,8 +20,8 @@ def shortened(name_or_sc, duration=0.5, settle=0.1, **loop):
 @pytest.fixture(scope="session", autouse=True)
 def compiled_kernel():
     """tvadapt's kernel and the built-in models compiled (or loaded from the cache) once, before the first test, so
-    that the tests, and the processes they start, find them compiled (tvadapt.simulation.warm; about 30 s into an empty cache)."""
-    from tvadapt.engine.build import numba_available
+    that the tests, and the processes they start, find them compiled (tvadapt.simulation._warm; about 30 s into an empty cache)."""
+    from tvadapt.engine._build import numba_available
     if numba_available():
-        from tvadapt.simulation.warm import warm
+        from tvadapt.simulation._warm import warm
         warm()

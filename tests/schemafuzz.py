@@ -13,9 +13,9 @@ import warnings
 import numpy as np
 
 import tvadapt
-from tvadapt.errors import ScenarioError
-from tvadapt.scenarios.io import _from_dict
-from tvadapt.scenarios.validate import validate
+from tvadapt._errors import ScenarioError
+from tvadapt.scenarios._io import _from_dict
+from tvadapt.scenarios._validate import validate
 
 
 def set_path(data, path, value):
@@ -65,7 +65,7 @@ def check(name: str, data: dict, path, value, allow_diverged: bool) -> str | Non
 
 
 def short_run(sc, allow_diverged: bool) -> str | None:
-    from tvadapt.controllers.build import control_period
+    from tvadapt.controllers._build import control_period
     Tc = control_period(sc)
     short = dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=min(sc.loop.duration, 2 * Tc)))
     try:
@@ -91,7 +91,7 @@ def short_run(sc, allow_diverged: bool) -> str | None:
 # ---------------------------------------------------------------------------------------
 
 def _hints(cls):
-    from tvadapt.scenarios import schema
+    from tvadapt.scenarios import _schema as schema
     return schema._type_hints(cls)
 
 
@@ -103,9 +103,9 @@ def schema_keys(base: dict, model_names: dict):
     ``[controllers.NAME]``: every controller's table, and each key of Gains under one of them in
     turn. A Signal or a ProjectionSet is a key itself (a number, an expression or a table) and a table of keys.
     """
-    from tvadapt.controllers.registry import CONTROLLER_NAMES
-    from tvadapt.scenarios import schema
-    from tvadapt.scenarios.scenario import Scenario
+    from tvadapt.controllers._registry import CONTROLLER_NAMES
+    from tvadapt.scenarios import _schema as schema
+    from tvadapt.scenarios._scenario import Scenario
     out = []
     turn = [0]
 

@@ -17,7 +17,7 @@ SRC = Path(tvadapt.__file__).parent
 
 # the layers, lowest first: a module belongs to the layer of its longest matching prefix (docs/architecture.md)
 LAYERS = [
-    ("base", ("tvadapt.errors", "tvadapt.paths", "tvadapt.cache", "tvadapt.files", "tvadapt._version", "tvadapt.assets")),
+    ("base", ("tvadapt._errors", "tvadapt._paths", "tvadapt._cache", "tvadapt._files", "tvadapt._version", "tvadapt.assets")),
     ("equations", ("tvadapt.equations",)),
     ("models", ("tvadapt.models",)),
     ("engine", ("tvadapt.engine",)),
@@ -27,8 +27,8 @@ LAYERS = [
     ("simulation", ("tvadapt.simulation",)),
     ("experiments", ("tvadapt.experiments",)),
     ("report", ("tvadapt.output.report",)),
-    ("reproduce", ("tvadapt.experiments.reproduce",)),  # every run, the claims, the figures and the page of its folder
-    ("interface", ("tvadapt", "tvadapt.cli")),
+    ("reproduce", ("tvadapt.experiments._reproduce",)),  # every run, the claims, the figures and the page of its folder
+    ("interface", ("tvadapt", "tvadapt._cli")),
 ]
 # the figures draw arrays they are given: they import base only, so that every layer above may call them and no
 # numerical layer does (the one-way rule: numerics never import a result, a figure, the CLI or the report)
@@ -36,18 +36,18 @@ ONLY = {"figures": {"base", "figures"}}
 # the imports that go up, each with its reason; an entry that no longer occurs fails the test too (the list only shrinks)
 ALLOWED_UP = {
     # a scenario is valid only if each controller it names can be designed on its plant: validation asks the controllers
-    ("tvadapt.scenarios.validate", "tvadapt.controllers.registry"),
-    ("tvadapt.scenarios.validate", "tvadapt.controllers.build"),
-    ("tvadapt.scenarios.validate", "tvadapt.controllers.lyapunov"),
+    ("tvadapt.scenarios._validate", "tvadapt.controllers._registry"),
+    ("tvadapt.scenarios._validate", "tvadapt.controllers._build"),
+    ("tvadapt.scenarios._validate", "tvadapt.controllers._lyapunov"),
     # a robot from its URDF is data (ctx) for one set of generic functions: called from Python, its M, C, g and Y run
     # those functions as the engine compiles them once for every robot (in a function, on the model's first call)
-    ("tvadapt.models.urdf_chain", "tvadapt.engine.context"),
+    ("tvadapt.models._urdf_chain", "tvadapt.engine._context"),
 }
 # module-level cycles left inside one package, each with its reason (the same rule: the list only shrinks)
 ALLOWED_CYCLE_EDGES = {
     # model_functions is the one way to a model's functions: a model that is data (a URDF robot's ctx) goes, in a
     # function, to the generic functions of engine.context, which are compiled with engine.models' own machinery
-    ("tvadapt.engine.models", "tvadapt.engine.context"),
+    ("tvadapt.engine._models", "tvadapt.engine._context"),
 }
 
 

@@ -11,7 +11,7 @@ import pytest
 from tvadapt.models import TwoLink
 
 mujoco = pytest.importorskip("mujoco")
-from tvadapt.simulation.mujoco import dynamics_terms, load_mjcf  # noqa: E402
+from tvadapt.simulation._mujoco import dynamics_terms, load_mjcf  # noqa: E402
 
 TOL = 1e-9
 P = np.array([3.4, 0.4, 0.3])  # (30), Section 6.1
@@ -43,7 +43,7 @@ def set_payload(m, mass):
 def test_filling_arm_urdf_through_pinocchio_equals_mjcf_through_mujoco():
     """Two of the three descriptions of the filling arm (the symbolic builder is the third)."""
     pytest.importorskip("pinocchio")
-    from tvadapt.models.urdf import load
+    from tvadapt.models._urdf import load
 
     urdf = load("filling-arm", {"payload": "m_p"})
     m = load_mjcf("filling-arm")
@@ -68,7 +68,7 @@ def test_filling_arm_urdf_through_pinocchio_equals_mjcf_through_mujoco():
 
 def test_filling_arm_files_carry_the_shared_numbers():
     pytest.importorskip("pinocchio")
-    from tvadapt.models.urdf import load
+    from tvadapt.models._urdf import load
 
     m = load_mjcf("filling-arm")
     urdf = load("filling-arm")

@@ -1,4 +1,4 @@
-"""The run's check of declared derivative bounds (tvadapt.simulation.bounds) against closed forms.
+"""The run's check of declared derivative bounds (tvadapt.simulation._bounds) against closed forms.
 
 Reference: a sinusoid A sin(w t) has sup|f^(p)| = A w^p exactly. The p-th divided difference over samples Ts apart
 equals f^(p) at a point between them, so the measured value is at most A w^p (up to round-off, 1e-9 relative here:
@@ -13,8 +13,8 @@ import warnings
 import numpy as np
 import pytest
 
-from tvadapt.errors import BoundExceededWarning
-from tvadapt.simulation.bounds import realised_sup, warn_exceeded_bounds
+from tvadapt._errors import BoundExceededWarning
+from tvadapt.simulation._bounds import realised_sup, warn_exceeded_bounds
 
 Ts, A, W = 0.002, 2.0, 10.0
 

@@ -14,7 +14,7 @@ import math
 
 import pytest
 
-from tvadapt.experiments.claims import FAILS, HOLDS, NA, bounds_28_verdict, derivative_verdict, printed_tolerance
+from tvadapt.experiments._claims import FAILS, HOLDS, NA, bounds_28_verdict, derivative_verdict, printed_tolerance
 
 C_I, C_D = 1.5 * (4 * math.pi) ** 2, 120 * (3 * math.pi) ** 2
 PRINTED = ("0.002", "0.95", "0.085")

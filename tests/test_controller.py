@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 import tvadapt
-from tvadapt.controllers.build import build_design
-from tvadapt.controllers.design import ControllerState
-from tvadapt.scenarios.io import with_settings
-from tvadapt.simulation.step import estimated_functions, interval_reset, step
+from tvadapt.controllers._build import build_design
+from tvadapt.controllers._design import ControllerState
+from tvadapt.scenarios._io import with_settings
+from tvadapt.simulation._step import estimated_functions, interval_reset, step
 
 
 def single_link(**settings):
@@ -174,7 +174,7 @@ def test_lyapunov_derivative_bounded_by_minus_s_Kv_s(make, rng):
         worst = max(worst, (Vdot - bound) / scale)
         # the projection's share of (20), in the discrete form the applied step has: V_g(theta_next) <=
         # V_g(theta + unprojected step), V_g = |theta - theta*|^2 in Gamma^-1 on each group, for the plant's
-        # coefficients and a random point of the inner set P <= 0 (the lemma in equations/projection.py)
+        # coefficients and a random point of the inner set P <= 0 (the lemma in equations/_projection.py)
         free = step(unprojected, ControllerState(theta, count, t0), t, q, dq)[1].theta
         for star in (theta - err, inner_point(D, rng)):
             for g in range(G):
@@ -368,7 +368,7 @@ def test_order_3_law_is_Y1_phi_hat_plus_half_Y2_phi_hat_dot(rng):
     numpy; the exact-ZOH update ``-Gamma int (d Phi theta / d theta)^T s dt`` with the integral by 4-point
     Gauss-Legendre (exact for the cubic integrands).
 
-    Catches: the (i/2) factor of W_i (equations/law.py ``design_regressor``: ``0.5 * i`` -> ``0.5``) fails torque
+    Catches: the (i/2) factor of W_i (equations/_law.py ``design_regressor``: ``0.5 * i`` -> ``0.5``) fails torque
     and update at i = 2 (applied, seen to fail, reverted); any error in the powers of tau_. Tolerance: the same
     algebra along two routes, 1e-12 relative on the torque; 1e-9 relative (or 1e-9 of the largest increment, for
     entries that are a cancellation of terms up to 1e4 times larger) on the increments. Without this test the

@@ -1,4 +1,4 @@
-"""The registry of named controllers (tvadapt.controllers.registry): each name is one Family of one module, and the
+"""The registry of named controllers (tvadapt.controllers._registry): each name is one Family of one module, and the
 Design that build_design makes for it has exactly the choices its Family states."""
 
 from __future__ import annotations
@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import tvadapt
-from tvadapt.controllers import registry
-from tvadapt.controllers.build import build_design
-from tvadapt.errors import ScenarioError
+from tvadapt._errors import ScenarioError
+from tvadapt.controllers import _registry as registry
+from tvadapt.controllers._build import build_design
 
 
 def test_every_name_is_one_family_of_one_module():

@@ -14,16 +14,16 @@ import numpy as np
 import pytest
 
 import tvadapt
-from tvadapt.cli import main
-from tvadapt.controllers.build import build_design
-from tvadapt.controllers.registry import CONTROLLER_NAMES
-from tvadapt.errors import ScenarioError
+from tvadapt._cli import main
+from tvadapt._errors import ScenarioError
+from tvadapt.controllers._build import build_design
+from tvadapt.controllers._registry import CONTROLLER_NAMES
 from tvadapt.experiments.design import design
-from tvadapt.experiments.design.loop import spectral_radius
-from tvadapt.experiments.design.margin import PENALTY, margin_data, score
-from tvadapt.experiments.study.gains import disturbance_gains, sampled_poles
+from tvadapt.experiments.design._loop import spectral_radius
+from tvadapt.experiments.design._margin import PENALTY, margin_data, score
+from tvadapt.experiments.study._gains import disturbance_gains, sampled_poles
 from tvadapt.scenarios import builtin_text
-from tvadapt.scenarios.schema import to_dict
+from tvadapt.scenarios._schema import to_dict
 
 SET = ["loop.duration=1.0", "loop.settle_time=0.5", "loop.torque_limit=[300.0]"]
 LIMIT = 300.0
@@ -94,8 +94,8 @@ def test_the_design_meets_its_constraints_in_runs_of_the_file(designed):
 
 
 def _from(d):
-    from tvadapt.scenarios.scenario import Scenario
-    from tvadapt.scenarios.schema import from_dict
+    from tvadapt.scenarios._scenario import Scenario
+    from tvadapt.scenarios._schema import from_dict
     return from_dict(Scenario, d)
 
 

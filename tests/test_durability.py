@@ -13,12 +13,12 @@ import pytest
 
 import tvadapt
 from conftest import shortened
-from tvadapt.errors import ScenarioError
-from tvadapt.simulation.result import CHECKSUM_ATTR, DATA_CHECKSUM_ATTR, load_result, open_result
+from tvadapt._errors import ScenarioError
+from tvadapt.simulation._result import CHECKSUM_ATTR, DATA_CHECKSUM_ATTR, load_result, open_result
 
 
 def run_cli(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "tvadapt.cli", *args], capture_output=True, text=True, **kw)
+    return subprocess.run([sys.executable, "-m", "tvadapt._cli", *args], capture_output=True, text=True, **kw)
 
 
 @pytest.fixture(scope="module")
@@ -109,8 +109,8 @@ def test_every_writer_is_atomic():
     # the writers that are durable another way: the sweep's table is an append-only log (one
     # whole line per run, flush + fsync, a CRC per line, a torn last line dropped on open), and
     # its .lock file and the engine's compile locks are empty (held with flock, never read)
-    other_durable = {("table.py", 'open(self.path, "a", encoding="utf-8", newline="")'), ("driver.py", 'open(out / ".lock", "w")'),
-                     ("build.py", 'with open(path, "a") as fh:')}
+    other_durable = {("_table.py", 'open(self.path, "a", encoding="utf-8", newline="")'), ("_driver.py", 'open(out / ".lock", "w")'),
+                     ("_build.py", 'with open(path, "a") as fh:')}
     hits = []
     for p in src.rglob("*.py"):
         for i, line in enumerate(p.read_text().splitlines(), 1):
@@ -125,20 +125,20 @@ FAULTY = ["loop.position_noise=1e-4", "loop.dropout_probability=0.05", "loop.spi
 
 @pytest.mark.parametrize("faults", [False, True], ids=["ideal", "seeded-faults"])
 # seeded faults: the declared c_r is exceeded, and the run says so
-@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")
+@pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")
 def test_same_scenario_and_seed_is_bitwise_identical_across_processes(tmp_path, faults):
     """Another process, same scenario and seed: the same bits (data checksum and every array);
     with seeded random faults too, and another seed then gives other bits."""
     import dataclasses
-    if faults and "position_noise" not in {f.name for f in dataclasses.fields(tvadapt.scenarios.schema.Loop)}:
+    if faults and "position_noise" not in {f.name for f in dataclasses.fields(tvadapt.scenarios._schema.Loop)}:
         pytest.skip("this schema has no random fault keys")
     settings = ["loop.duration=0.2", "loop.settle_time=0.1", "seed=7"] + (FAULTY if faults else [])
-    code = ("import sys, tvadapt; from tvadapt.scenarios.io import with_settings; "
+    code = ("import sys, tvadapt; from tvadapt.scenarios._io import with_settings; "
             f"sc = with_settings(tvadapt.scenario('paper-two-link'), {settings!r}); "
             "tvadapt.simulate(sc).to_netcdf(sys.argv[1])")
     p = subprocess.run([sys.executable, "-c", code, str(tmp_path / "a.nc")], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
-    from tvadapt.scenarios.io import with_settings
+    from tvadapt.scenarios._io import with_settings
     sc = with_settings(tvadapt.scenario("paper-two-link"), settings)
     b = tvadapt.simulate(sc).to_netcdf(tmp_path / "b.nc")
     a, b = open_result(tmp_path / "a.nc"), open_result(b)
@@ -203,7 +203,7 @@ def test_sigkill_at_random_moments_then_resume(tmp_path):
     rng = random.Random(11)
     saved_after_kill, killed = [], 0
     for i in range(10):
-        proc = subprocess.Popen([sys.executable, "-m", "tvadapt.cli", *KILL_ARGS, "--out", str(out)],
+        proc = subprocess.Popen([sys.executable, "-m", "tvadapt._cli", *KILL_ARGS, "--out", str(out)],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         _kill_moment(proc, out, rng, ("after-results", "mid-write", "random-time")[i % 3])
         try:
@@ -232,7 +232,7 @@ def test_sigkill_at_random_moments_then_resume(tmp_path):
 def test_resume_redoes_a_damaged_or_different_run(tmp_path):
     import io
 
-    from tvadapt.experiments.reproduce import reproduce
+    from tvadapt.experiments._reproduce import reproduce
     kw = dict(workers=1, log=io.StringIO(), settings=["loop.duration=0.1", "loop.settle_time=0.05"], only=["paper-single-link"])
     reproduce(tmp_path, **kw)
     f = tmp_path / "runs" / "paper-single-link__robust" / "result.nc"

@@ -14,8 +14,8 @@ import pytest
 
 import tvadapt
 from conftest import shortened
-from tvadapt.errors import ScenarioError
-from tvadapt.scenarios.io import with_settings
+from tvadapt._errors import ScenarioError
+from tvadapt.scenarios._io import with_settings
 
 numba = pytest.importorskip("numba")
 
@@ -38,10 +38,10 @@ def assert_same(a, b):
 @pytest.mark.parametrize("controller", tvadapt.CONTROLLER_NAMES)
 def test_compiled_equals_uncompiled_bitwise(name, controller):
     sc = shortened(name, duration=0.04, settle=0.01)
-    from tvadapt.scenarios.validate import NEEDS_OWN_GAINS
+    from tvadapt.scenarios._validate import NEEDS_OWN_GAINS
     if controller in NEEDS_OWN_GAINS:
         try:
-            from tvadapt.controllers.build import build_design
+            from tvadapt.controllers._build import build_design
             build_design(sc, controller)
         except ScenarioError as exc:  # a scenario need not carry this controller's gains (validate.NEEDS_OWN_GAINS)
             pytest.skip(str(exc))
@@ -57,7 +57,7 @@ def test_compiled_equals_uncompiled_bitwise(name, controller):
     {"loop.mode": "continuous", "loop.duration": 0.01},
 ])
 # its delay, noise and spikes make the torque jump: the run says the declared c_r of paper-two-link is exceeded
-@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")
+@pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")
 def test_compiled_equals_uncompiled_with_every_loop_option(settings):
     sc = with_settings(shortened("paper-two-link", duration=0.04, settle=0.01), settings)
     assert_same(tvadapt.simulate(sc, engine="compiled"), tvadapt.simulate(sc, engine="python"))
@@ -73,7 +73,7 @@ def test_compiled_equals_uncompiled_with_every_loop_option(settings):
     ("taylor-adaptive", {"control.gains.reset": "smooth", "control.gains.interval": 0.004, "control.gains.lookahead": 1}),
 ])
 # the variants' torque jumps at resets and with lookahead exceed the declared c_r of these short runs: the run says so
-@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")
+@pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")
 def test_compiled_equals_uncompiled_with_the_law_variants(controller, settings):
     sc = with_settings(shortened("paper-two-link", duration=0.04, settle=0.01), settings)
     assert_same(tvadapt.simulate(sc, controller, engine="compiled"), tvadapt.simulate(sc, controller, engine="python"))
@@ -82,11 +82,11 @@ def test_compiled_equals_uncompiled_with_the_law_variants(controller, settings):
 def test_engine_matches_the_reference_step_and_integrator():
     """Independent of the kernel's loop: replaying the logged measurements through law.step
     gives the logged commands exactly, and one sample of the plant integrated by
-    tvadapt.simulation.integrate (the reference RK4 on Plant.acceleration) reproduces the next logged state
+    tvadapt.simulation._integrate (the reference RK4 on Plant.acceleration) reproduces the next logged state
     to round-off (1e-12 relative: the reference sums its 2x2 products through BLAS)."""
-    from tvadapt.controllers.design import init_state
-    from tvadapt.simulation.integrate import integrate_held
-    from tvadapt.simulation.step import step
+    from tvadapt.controllers._design import init_state
+    from tvadapt.simulation._integrate import integrate_held
+    from tvadapt.simulation._step import step
     sc = shortened("paper-single-link", duration=0.05)
     r = tvadapt.simulate(sc)
     st = init_state(r.design)
@@ -167,7 +167,7 @@ def test_bad_fault_settings_are_one_line_errors(key, value, words):
 def test_a_model_that_does_not_compile_falls_back_with_a_note(capsys, monkeypatch):
     """A model whose functions are not plain functions (e.g. bound to a C++ library) runs uncompiled."""
     from tvadapt.models import SingleLink
-    from tvadapt.simulation.engines import kernel_for
+    from tvadapt.simulation._engines import kernel_for
 
     class Opaque(SingleLink):
         name = "opaque"
@@ -192,8 +192,8 @@ def test_realtime_step_is_compiled_equals_law_step_and_does_not_allocate_python_
     torque array on the Python side (tracemalloc over 2000 calls: no growth, a peak of one call's objects)."""
     import tracemalloc
 
-    from tvadapt.controllers.design import init_state
-    from tvadapt.simulation.step import step
+    from tvadapt.controllers._design import init_state
+    from tvadapt.simulation._step import step
     rng = np.random.default_rng(4)
     ctrl = tvadapt.make_controller("paper-two-link")
     assert ctrl.compiled
@@ -227,8 +227,8 @@ def test_the_design_data_is_one_field_table():
     value of the wrong dimension for its kind is refused naming the field."""
     import dataclasses
 
-    from tvadapt.controllers.build import build_design
-    from tvadapt.engine import pack
+    from tvadapt.controllers._build import build_design
+    from tvadapt.engine import _pack as pack
     assert pack.DesignArrays._fields == tuple(f.name for f in pack.DESIGN_FIELDS)
     src = pack.design_view_source()
     for k, f in enumerate(pack.DESIGN_FIELDS):
@@ -245,9 +245,9 @@ def test_flat_design_rebuilds_the_design_arrays_exactly(name):
     """The real-time step's flat buffers (engine.pack.flat_design) give back every DesignArrays field,
     value, dtype and shape, through kernel.design_view (run here by Python), and the state views share
     the state buffer (so Controller.state reads what the compiled step writes)."""
-    from tvadapt.controllers.build import build_design
-    from tvadapt.engine import kernel
-    from tvadapt.engine.pack import design_arrays, flat_design, flat_state
+    from tvadapt.controllers._build import build_design
+    from tvadapt.engine import _kernel as kernel
+    from tvadapt.engine._pack import design_arrays, flat_design, flat_state
     sc = tvadapt.scenario(name)
     D = build_design(sc, None, sc.plant)
     A = design_arrays(D)
@@ -302,7 +302,7 @@ def test_the_compiled_kernel_runs_without_numbas_runtime():
             "q, dq, tau, des = np.array([0.01, 0.0]), np.array([1.5, 0.0]), np.empty(2), np.empty((0, 0)); "
             "f = c._step; [f(c._F, c._I, c._S, c._C, k * c.Ts, q, dq, tau, c._fns, des) for k in range(100)]; "
             "empty(c._F, c._I, c._S, c._C, 0.0, q, dq, tau, c._fns, des); "
-            "from tvadapt.scenarios.io import with_settings; "
+            "from tvadapt.scenarios._io import with_settings; "
             "sc = with_settings(tvadapt.scenario('paper-two-link-ideal'), ['loop.duration=0.5']); tvadapt.simulate(sc); "
             "a = rtsys.get_allocation_stats(); [f(c._F, c._I, c._S, c._C, k * c.Ts, q, dq, tau, c._fns, des) for k in range(1000)]; "
             "r = tvadapt.simulate(sc, engine='compiled'); "
@@ -325,8 +325,8 @@ def test_the_compiled_kernel_runs_without_numbas_runtime():
 def test_realtime_step_with_the_law_variants_is_law_step(controller, settings):
     """The compiled real-time step with lookahead (the desired trajectory read k samples ahead), the
     smooth boundary rule and the bias-rate ablation: bitwise law.step, across interval boundaries."""
-    from tvadapt.controllers.design import init_state
-    from tvadapt.simulation.step import step
+    from tvadapt.controllers._design import init_state
+    from tvadapt.simulation._step import step
     rng = np.random.default_rng(5)
     ctrl = tvadapt.make_controller(with_settings(tvadapt.scenario("paper-two-link"), settings), controller)
     assert ctrl.compiled

@@ -15,7 +15,8 @@ import pytest
 
 import tvadapt
 from conftest import shortened
-from tvadapt.engine import models, notice
+from tvadapt.engine import _models as models
+from tvadapt.engine import _notice as notice
 from tvadapt.models import SingleLink, TwoLink, get_model
 
 numba = pytest.importorskip("numba")
@@ -35,7 +36,7 @@ ARGS = {"mass_matrix": ("q", "phi"), "coriolis_matrix": ("q", "dq", "phi"), "gra
 def test_into_forms_and_c_functions_equal_the_model_functions(make, rng):
     """Each of the five functions: its Python ``_into`` form and its compiled C function (called through its
     address, as the kernel calls it) write exactly what the function returns, on random states."""
-    from tvadapt.engine import fnptr
+    from tvadapt.engine import _fnptr as fnptr
     model = make()
     py = models.model_functions(model, compiled=False)
     c = models.model_functions(model, compiled=True)
@@ -102,7 +103,7 @@ def test_one_compiled_kernel_serves_every_model():
     """Issue 7: the kernel is not re-specialised per model. After compiled runs of every built-in scenario (five
     plant/design model pairs), each entry point has exactly one compiled signature, and every pair's engine holds
     the same kernel object."""
-    from tvadapt.engine.build import _ENGINES, generic_kernel
+    from tvadapt.engine._build import _ENGINES, generic_kernel
     K = generic_kernel(True)
     for name in tvadapt.builtin_names():
         sc = shortened(name, duration=0.02, settle=0.0)
@@ -120,9 +121,9 @@ def test_one_compiled_kernel_serves_every_model():
 
 
 def test_the_engine_refuses_arrays_of_another_models_shapes():
-    from tvadapt.controllers.build import build_design
-    from tvadapt.engine.build import engine_for
-    from tvadapt.engine.pack import design_arrays
+    from tvadapt.controllers._build import build_design
+    from tvadapt.engine._build import engine_for
+    from tvadapt.engine._pack import design_arrays
     sc = tvadapt.scenario("paper-two-link")  # link 1 designed on the single-link model
     D = build_design(sc)
     E = engine_for(TwoLink(), TwoLink(), False)  # a design model of n = 2, m = 3
@@ -148,10 +149,10 @@ def test_a_long_compile_says_what_and_where_and_a_short_one_is_silent(monkeypatc
 
 
 def test_tvadapt_compile_reports_each_part(monkeypatch):
-    from tvadapt.simulation.warm import warm
+    from tvadapt.simulation._warm import warm
     log = io.StringIO()
     took = warm(log=log)  # the session's cache is warm: this loads
-    from tvadapt.experiments.reproduce import have_robot_data
+    from tvadapt.experiments._reproduce import have_robot_data
     models_ = "filling-arm, panda, single-link, two-link" if have_robot_data() else "filling-arm, single-link, two-link"
     assert list(took) == ["tvadapt's kernel (run_loop, realtime_step_flat, law_c)", f"models: {models_}"]
     assert all(v >= 0 for v in took.values())
@@ -164,7 +165,7 @@ def test_a_second_process_waits_for_the_first_ones_compile_and_says_so(tmp_path,
     import sys
     from types import SimpleNamespace
 
-    from tvadapt.engine import build
+    from tvadapt.engine import _build as build
     K = SimpleNamespace(path=tmp_path / "kernel_test.py")
     holder = subprocess.Popen([sys.executable, "-c", (
         "import fcntl, sys, time; fh = open(sys.argv[1], 'a'); fcntl.flock(fh, fcntl.LOCK_EX); print('held', flush=True); "
@@ -184,7 +185,7 @@ def test_a_second_process_waits_for_the_first_ones_compile_and_says_so(tmp_path,
 def test_the_second_compile_process_is_started_only_when_it_helps(tmp_path, monkeypatch):
     from types import SimpleNamespace
 
-    from tvadapt.engine import build
+    from tvadapt.engine import _build as build
     started = []
     monkeypatch.setattr(build, "_BESIDE", [])
     monkeypatch.setattr("subprocess.Popen", lambda *a, **k: started.append(a[0]) or SimpleNamespace(poll=lambda: 0))
@@ -208,8 +209,8 @@ def test_the_second_compile_process_is_started_only_when_it_helps(tmp_path, monk
 def test_tvadapt_compile_skips_the_models_an_extra_is_missing_for(monkeypatch):
     """Without SymPy (the 'symbolic' extra) the derived models cannot be built: `tvadapt compile` says which it
     skipped and why, in one line, and compiles the others (a user with only the 'fast' extra)."""
-    import tvadapt.simulation.warm as warm
-    from tvadapt.errors import ScenarioError
+    import tvadapt.simulation._warm as warm
+    from tvadapt._errors import ScenarioError
     real = warm.scenario
 
     def scenario(name):

@@ -19,7 +19,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 # the tuned file's c_r = 6e4 is a tuned gain, not a bound of d''' (3.7e8 with delay): the run says so
-@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")
+@pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")
 def test_tuned_delay_example_meets_the_issue_target():
     sc = tvadapt.scenario(str(EXAMPLES / "paper-two-link-delay-tuned.toml"))
     assert sc.loop.delay == 1 and sc.loop.velocity == "difference" and sc.loop.counts_per_rev == 156400

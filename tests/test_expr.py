@@ -10,11 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tvadapt
-from tvadapt.errors import ScenarioError
+from tvadapt._errors import ScenarioError
+from tvadapt.scenarios import _expr as E
 from tvadapt.scenarios import builtin_text, loads
-from tvadapt.scenarios import expr as E
-from tvadapt.scenarios.io import with_settings
-from tvadapt.scenarios.signals import SineBank
+from tvadapt.scenarios._io import with_settings
+from tvadapt.scenarios._signals import SineBank
 
 HOSTILE = [
     ("__import__('os').system('touch {f}')", "only calls of sin, cos, exp, tanh, sqrt, log by name"),
@@ -105,7 +105,7 @@ def test_source_never_evaluates_text():
     # signatures, into its cache), never text from a scenario: that one line is allowed
     # and the kernel execs kernel.design_view's source, generated from the constant field table engine.pack.DESIGN_FIELDS
     generated = {'exec(compile(path.read_text(), str(path), "exec"), ns)',
-                 'exec(compile(source, f"<tvadapt.engine.pack.DESIGN_FIELDS: {name}>", "exec"), globals())'}
+                 'exec(compile(source, f"<tvadapt.engine._pack.DESIGN_FIELDS: {name}>", "exec"), globals())'}
     hits = [f"{p}:{i}" for p in src.rglob("*.py") for i, line in enumerate(p.read_text().splitlines(), 1)
             if (bad.search(line) and not (p.parent.name == "engine" and line.strip() in generated))
             or (strings.search(line) and "symbolic" not in p.parts)]
@@ -128,7 +128,7 @@ def sine_text(offset, terms):
 def test_sum_of_sines_matches_closed_form(offset, terms, order):
     """Derivatives equal the sines' closed form; the bound is >= every sample and within tolerance of it."""
     ex = E.Expression(sine_text(offset, terms))
-    ref = tvadapt.equations.taylor.Sines(offset, tuple(a for a, _, _ in terms), tuple(f for _, f, _ in terms), tuple(p for _, _, p in terms))
+    ref = tvadapt.equations._taylor.Sines(offset, tuple(a for a, _, _ in terms), tuple(f for _, f, _ in terms), tuple(p for _, _, p in terms))
     H = 4.0
     ts = np.linspace(0.0, H, 20001)
     scale = sum(abs(a) * (2 * math.pi * f) ** order for a, f, _ in terms) + abs(offset) + 1.0
@@ -235,7 +235,7 @@ def test_expression_scenario_equals_the_sines_scenario():
     sx = with_settings(sc, {"plant.parameters.I": "3 + 1.5*sin(4*pi*t)", "plant.disturbance": ["120*sin(3*pi*t)"],
                             "control.desired": ["0.5*sin(pi*t)"]})
     assert loads(tvadapt.scenarios.dumps(sx)) == sx
-    from tvadapt.controllers.build import build_design
+    from tvadapt.controllers._build import build_design
     for c in ("taylor-adaptive", "robust"):
         a, b = build_design(sc, c), build_design(sx, c)
         for k in ("c_phi", "c_d", "dphi", "ddphi", "dd"):

@@ -19,7 +19,7 @@ import tomllib
 import pytest
 
 from schemafuzz import check, label, set_path
-from tvadapt.errors import ScenarioError
+from tvadapt._errors import ScenarioError
 from tvadapt.scenarios import builtin_names, builtin_text
 
 VALUES = [-1e308, -1, 0, 1e-300, 1e308, math.nan, math.inf, -math.inf, True, "x", [], {}]
@@ -102,7 +102,7 @@ def test_every_numeric_key_with_every_extreme_value(name):
 
 def test_the_issue_case_interval(capsys, tmp_path):
     """interval = -1e308: the one-line error of the CLI (exit 2), not an OverflowError traceback."""
-    from tvadapt.cli import main
+    from tvadapt._cli import main
     f = tmp_path / "s.toml"
     f.write_text(builtin_text("paper-single-link").replace("interval = 0.002", "interval = -1e308"))
     assert main(["run", str(f)]) == 2
@@ -112,7 +112,7 @@ def test_the_issue_case_interval(capsys, tmp_path):
 
 def test_cli_gives_one_line(capsys, tmp_path):
     """The same path through the command line: a few of the values, each a one-line error and exit 2."""
-    from tvadapt.cli import main
+    from tvadapt._cli import main
     for raw in ("-1e308", "1e308", "nan", "inf", "true", '"x"', "[]", "{}"):
         code = main(["run", "paper-two-link", "--set", f"control.gains.Kv={raw}", "--set", "loop.duration=0.004"])
         err = capsys.readouterr().err
@@ -120,8 +120,8 @@ def test_cli_gives_one_line(capsys, tmp_path):
 
 
 def _schema_classes():
-    from tvadapt.scenarios import schema
-    from tvadapt.scenarios.scenario import Scenario
+    from tvadapt.scenarios import _schema as schema
+    from tvadapt.scenarios._scenario import Scenario
     seen, todo = [], [Scenario]
     while todo:
         cls = todo.pop()
@@ -144,7 +144,7 @@ def _leaf_types(tp):
 def test_every_numeric_field_of_the_schema_has_a_range():
     """The class closed, not the case: a numeric key added to the schema without a range fails here, and every
     default lies in its range. (The range is what the file is checked against before any arithmetic.)"""
-    from tvadapt.scenarios import schema
+    from tvadapt.scenarios import _schema as schema
     classes = _schema_classes()
     assert {c.__name__ for c in classes} >= {"Scenario", "Plant", "Loop", "Control", "Gains", "Signal", "Ramp", "ProjectionSet"}
     checked = 0
@@ -176,7 +176,7 @@ def _numbers(v):
 
 
 def test_limits_messages():
-    from tvadapt.scenarios.schema import Limits
+    from tvadapt.scenarios._schema import Limits
     with pytest.raises(ScenarioError, match=r"^k: must be an integer >= 1, got 0$"):
         Limits(1, 20).check(0, "k", True)
     with pytest.raises(ScenarioError, match=r"^k: must be <= 1e\+06, got 1e\+308$"):

@@ -6,11 +6,11 @@ import pytest
 pytest.importorskip("sympy")  # the model is derived on first use (then cached)
 
 import tvadapt  # noqa: E402
-from tvadapt.errors import ScenarioError  # noqa: E402
+from tvadapt._errors import ScenarioError  # noqa: E402
 from tvadapt.models import get_model  # noqa: E402
-from tvadapt.models.symbolic.robots import FILLING_ARM_FRICTION, FILLING_ARM_TORQUE_LIMIT  # noqa: E402
+from tvadapt.models.symbolic._robots import FILLING_ARM_FRICTION, FILLING_ARM_TORQUE_LIMIT  # noqa: E402
 from tvadapt.scenarios import builtin_text, loads  # noqa: E402
-from tvadapt.scenarios.io import with_settings  # noqa: E402
+from tvadapt.scenarios._io import with_settings  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +35,7 @@ def test_plant_matches_the_robot_description(sc):
 
 
 def test_container_stays_level_except_while_pouring(sc):
-    from tvadapt.scenarios.signals import SineBank
+    from tvadapt.scenarios._signals import SineBank
     des = SineBank(sc.control.desired)
     t = np.linspace(0, sc.loop.duration, 2401)
     level = des.values(t).sum(axis=1)  # absolute angle of link 3
@@ -45,8 +45,8 @@ def test_container_stays_level_except_while_pouring(sc):
 
 
 def test_gains_follow_the_stated_rule(sc):
-    """Kv, Lambda and every Gamma are the rule of the scenario's comments (tvadapt.scenarios.for_model.gains_by_rule), to 3 digits."""
-    from tvadapt.scenarios.for_model import gains_by_rule
+    """Kv, Lambda and every Gamma are the rule of the scenario's comments (tvadapt.scenarios._for_model.gains_by_rule), to 3 digits."""
+    from tvadapt.scenarios._for_model import gains_by_rule
     arm = get_model("filling-arm")
     g = sc.control.gains
     rule = gains_by_rule(arm, sc.control.desired, g.nominal, w0=100.0, Ts=sc.loop.Ts, duration=sc.loop.duration,
@@ -65,7 +65,7 @@ def test_gains_follow_the_stated_rule(sc):
 
 
 def test_taylor_design_expands_only_the_payload(sc):
-    from tvadapt.controllers.build import build_design
+    from tvadapt.controllers._build import build_design
     D = build_design(sc, "taylor-adaptive")
     assert [n for n in D.theta_names if n.startswith("k1")] == ["k1[m_p]"]
     # c_2 of m_p from its ramps: (10/sqrt 3) * 3 kg / (2 s)^2, the pouring ramp

@@ -22,10 +22,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import tvadapt
-from tvadapt.cli import main
-from tvadapt.errors import ScenarioError
+from tvadapt._cli import main
+from tvadapt._errors import ScenarioError
 from tvadapt.scenarios import builtin_text, loads
-from tvadapt.scenarios.io import with_settings
+from tvadapt.scenarios._io import with_settings
 
 BAD = Path(__file__).parent / "data" / "bad"
 FUZZ = settings(max_examples=80, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
@@ -85,7 +85,7 @@ def leaves(d, prefix=()):
 
 
 # every [loop] key of the schema (fault keys too, which the built-in files leave out)
-LOOP_KEYS = [("loop", f.name) for f in __import__("dataclasses").fields(tvadapt.scenarios.schema.Loop)]
+LOOP_KEYS = [("loop", f.name) for f in __import__("dataclasses").fields(tvadapt.scenarios._schema.Loop)]
 LEAVES = {name: sorted(set(leaves(d)) | set(LOOP_KEYS)) for name, d in BASE.items()}
 
 
@@ -142,7 +142,7 @@ def scenario_files(draw):
 
 def check_result(sc):
     """Run a shortened copy; a finite record unless the status says otherwise, JSON-clean metrics."""
-    from tvadapt.controllers.build import control_period
+    from tvadapt.controllers._build import control_period
     Tc = control_period(sc)
     short = with_settings(sc, {"loop.duration": 25 * Tc, "loop.settle_time": 0.0})
     r = tvadapt.simulate(short, progress=False)
@@ -214,7 +214,7 @@ SCHEMA_BASES = ("paper-single-link", "paper-two-link", "filling-arm")  # filling
 
 
 def _model_names(name):
-    from tvadapt.controllers.build import coefficient_names
+    from tvadapt.controllers._build import coefficient_names
     from tvadapt.models import get_model
     sc = tvadapt.scenario(name)
     design = get_model(sc.control.design_model or sc.plant_spec.model)
@@ -245,8 +245,8 @@ SCHEMA_COUNTS = {}
 
 def test_schema_fuzz_covers_every_field_of_the_schema():
     """A key added to the schema is fuzzed without anyone writing a case: every Class.field is reached."""
-    from tvadapt.scenarios import schema
-    from tvadapt.scenarios.scenario import Scenario
+    from tvadapt.scenarios import _schema as schema
+    from tvadapt.scenarios._scenario import Scenario
     reached = {owner for (_b, _p, _k, owner) in schema_classes()}
     every = set()
     todo, seen = [Scenario], set()

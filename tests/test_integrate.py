@@ -7,10 +7,10 @@ horizon for h and h/2 gives the observed order log2(err(h)/err(h/2)).
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from tvadapt.scenarios.plant import Plant
-from tvadapt.scenarios.schema import Plant as PlantSpec
-from tvadapt.scenarios.schema import Signal
-from tvadapt.simulation.integrate import integrate_held
+from tvadapt.scenarios._plant import Plant
+from tvadapt.scenarios._schema import Plant as PlantSpec
+from tvadapt.scenarios._schema import Signal
+from tvadapt.simulation._integrate import integrate_held
 
 
 def arm(coulomb):

@@ -23,12 +23,12 @@ from scipy.linalg import expm
 import tvadapt
 from conftest import shortened
 from test_controller import random_theta_in_set, single_link, two_link_same_model
-from tvadapt.controllers.build import build_design
-from tvadapt.controllers.design import ControllerState
-from tvadapt.equations.taylor import residue_bound
-from tvadapt.errors import ScenarioError
-from tvadapt.scenarios.io import with_settings
-from tvadapt.simulation.step import step
+from tvadapt._errors import ScenarioError
+from tvadapt.controllers._build import build_design
+from tvadapt.controllers._design import ControllerState
+from tvadapt.equations._taylor import residue_bound
+from tvadapt.scenarios._io import with_settings
+from tvadapt.simulation._step import step
 
 
 def motion(q0, v0, a, t):
@@ -62,7 +62,7 @@ def test_lookahead_is_the_law_at_the_later_time_and_state(controller, which, see
     evaluated k samples further into the interval (L2), the update over the sample where the torque
     applies (L3). The residue window is 'elapsed' on the single link, so the residues move too. With the interval
     window the lookahead design's residue bounds are those at T + k Ts (the mutation T + k Ts -> T in
-    controllers/build.py fails this test: applied, seen to fail, reverted), and the plain law is given the same."""
+    controllers/_build.py fails this test: applied, seen to fail, reverted), and the plain law is given the same."""
     sc = SCENARIOS[which]()
     D_la = build_design(with_settings(sc, {"control.gains.lookahead": k}), controller)
     D0 = build_design(sc, controller)
@@ -138,7 +138,7 @@ BEFORE_LOOKAHEAD = [
 
 
 @pytest.mark.parametrize("name, controller, extra, digest", BEFORE_LOOKAHEAD)
-@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")  # the recorded bounds do not hold (above)
+@pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")  # the recorded bounds do not hold (above)
 def test_lookahead_zero_is_bitwise_the_law_before_it(name, controller, extra, digest):
     sc = with_settings(shortened(name, duration=0.04, settle=0.01), {**extra, "control.gains.lookahead": 0})
     r = tvadapt.simulate(sc, controller, engine="python")
@@ -252,7 +252,7 @@ def test_estimate_excursion_is_the_largest_normalised_distance_per_group():
     max |theta - centre| / half_width per group; entries without a set (the bias-rate's l1) are left out."""
     import dataclasses
 
-    from tvadapt.simulation.metrics import compute_metrics
+    from tvadapt.simulation._metrics import compute_metrics
     sc = shortened("paper-single-link", duration=0.02, settle=0.01)
     r = tvadapt.simulate(sc, "slotine-li-bias-rate", engine="python")
     D = r.design
@@ -272,7 +272,7 @@ def test_estimate_excursion_is_the_largest_normalised_distance_per_group():
 def test_estimate_excursion_stays_inside_the_set_and_reaches_the_sweep_table(tmp_path, controller):
     """P <= 1 (13) bounds each normalised coordinate by (1 - eps/2)^(1/q); the sweep table carries the
     metric's per-group values and maximum, as metrics.json has them."""
-    from tvadapt.experiments.sweep.driver import read_table
+    from tvadapt.experiments.sweep._driver import read_table
     sc_settings = {"loop.duration": 0.3, "loop.settle_time": 0.1}
     tvadapt.sweep("paper-single-link", grid={"control.gains.Lambda": [20.0]}, settings=sc_settings,
                           controllers=[controller], out=tmp_path / "s", workers=1, figures=False, log=io.StringIO())
@@ -315,7 +315,7 @@ def _shifted(theta, polys, T):
 
 
 def _group_P(D, theta):
-    from tvadapt.equations.projection import projection_function
+    from tvadapt.equations._projection import projection_function
     return [projection_function(theta[D.group == g], D.centre[D.group == g], D.half_width[D.group == g], D.eps[g], D.q_exp[g])
             for g in range(len(D.group_names))]
 
@@ -334,7 +334,7 @@ def test_smooth_reset_is_continuous_stays_in_the_set_and_never_moves_away_from_t
     of the old polynomial wherever its group stayed inside its set (the estimated function and its first
     p - 2 derivatives are continuous); the Gamma^-1 distance to the set centres grows by no more than the
     continuity forces (not at all when the highest coefficient can absorb it)."""
-    from tvadapt.simulation.step import interval_reset
+    from tvadapt.simulation._step import interval_reset
     rng = np.random.default_rng(seed)
     sc = single_link(**{"control.gains.reset": "smooth", "control.gains.interval": samples * 0.002,
                         "control.gains.order": {"I": p}, "control.gains.disturbance_order": r,
@@ -372,7 +372,7 @@ def test_smooth_reset_is_continuous_stays_in_the_set_and_never_moves_away_from_t
 def test_smooth_reset_is_recentre_when_the_shift_moves_no_polynomial_away_from_its_centre(seed, samples):
     """Each polynomial's rate points back toward its centre, so its re-expansion is no farther from the
     centres than before: "smooth" then changes nothing beyond the Taylor shift, bit for bit "recentre"."""
-    from tvadapt.simulation.step import interval_reset
+    from tvadapt.simulation._step import interval_reset
     rng = np.random.default_rng(seed)
     sc = single_link(**{"control.gains.interval": samples * 0.002})
     Ds = build_design(with_settings(sc, {"control.gains.reset": "smooth"}))
@@ -402,7 +402,7 @@ def test_the_elapsed_window_bounds_the_residue_at_the_end_of_the_held_sample(see
     ``rho = sum_j |Y1_j| c_j tau^p/p! + 1/2 sum_j |Y2_j| c_j tau^(p-1)/(p-1)! + c_d tau^r/r!`` (5), (7), (9) with
     ``tau = (c + 1) Ts``: the torque computed at ``c Ts`` acts until ``(c + 1) Ts`` under the zero-order hold
     (docs/method.md). Written from the formulas, with the design model's own regressors; the mutation
-    ``tau_ + D.Ts -> tau_`` in engine/kernel.py fails it (applied, seen to fail, reverted)."""
+    ``tau_ + D.Ts -> tau_`` in engine/_kernel.py fails it (applied, seen to fail, reverted)."""
     sc = single_link(**{"control.gains.residue_window": "elapsed", "control.gains.interval": 0.02})
     D = build_design(sc)
     assert D.residue_elapsed and D.interval_samples > 2

@@ -7,8 +7,8 @@ from hypothesis import strategies as st
 
 import tvadapt
 from conftest import shortened
-from tvadapt.scenarios.io import with_settings
-from tvadapt.simulation.metrics import estimates_within_sets, group_P
+from tvadapt.scenarios._io import with_settings
+from tvadapt.simulation._metrics import estimates_within_sets, group_P
 
 
 def test_make_controller_replays_the_simulated_loop_bit_for_bit():

@@ -5,8 +5,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tvadapt
-from tvadapt.equations.projection import projection_function
-from tvadapt.simulation.metrics import estimates_within_sets, group_P, projection_values
+from tvadapt.equations._projection import projection_function
+from tvadapt.simulation._metrics import estimates_within_sets, group_P, projection_values
 
 
 @settings(max_examples=60, deadline=None)

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from tvadapt.models import SingleLink, TwoLink, friction_regressor, friction_torque
-from tvadapt.scenarios.plant import Plant
-from tvadapt.scenarios.schema import Plant as PlantSpec
-from tvadapt.scenarios.schema import Signal
-from tvadapt.simulation.integrate import integrate_held
+from tvadapt.scenarios._plant import Plant
+from tvadapt.scenarios._schema import Plant as PlantSpec
+from tvadapt.scenarios._schema import Signal
+from tvadapt.simulation._integrate import integrate_held
 
 MODELS = [SingleLink(), TwoLink()]
 

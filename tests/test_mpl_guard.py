@@ -1,4 +1,4 @@
-"""The one matplotlib guard (tvadapt.output.mpl): without matplotlib every writer of figures skips them with one line
+"""The one matplotlib guard (tvadapt.output._mpl): without matplotlib every writer of figures skips them with one line
 naming itself and how to install the extra, and a caller that must draw gets one ImportError saying the same."""
 
 from __future__ import annotations
@@ -8,11 +8,11 @@ import sys
 
 import pytest
 
-from tvadapt.experiments import separation
-from tvadapt.experiments.study import maps
-from tvadapt.experiments.tuning import report as tuning_report
-from tvadapt.output import mpl
-from tvadapt.output import sweep as sweep_output
+from tvadapt.experiments import _separation as separation
+from tvadapt.experiments.study import _maps as maps
+from tvadapt.experiments.tuning import _report as tuning_report
+from tvadapt.output import _mpl as mpl
+from tvadapt.output import _sweep as sweep_output
 
 
 @pytest.fixture

@@ -1,4 +1,4 @@
-"""tvadapt.simulation.mujoco: the same closed loop with MuJoCo integrating the plant."""
+"""tvadapt.simulation._mujoco: the same closed loop with MuJoCo integrating the plant."""
 
 import json
 from types import SimpleNamespace
@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 
 import tvadapt
-from tvadapt.errors import ScenarioError
-from tvadapt.scenarios.io import with_settings
-from tvadapt.scenarios.schema import Signal
-from tvadapt.simulation.result import open_result
+from tvadapt._errors import ScenarioError
+from tvadapt.scenarios._io import with_settings
+from tvadapt.scenarios._schema import Signal
+from tvadapt.simulation._result import open_result
 
 mujoco = pytest.importorskip("mujoco")
 from tvadapt.assets import asset_path  # noqa: E402
-from tvadapt.simulation.mujoco import MujocoPlant, load_mjcf  # noqa: E402
+from tvadapt.simulation._mujoco import MujocoPlant, load_mjcf  # noqa: E402
 
 MJ = {"plant.simulator": "mujoco", "plant.mjcf": "two-link"}
 
@@ -81,7 +81,7 @@ def test_mj_setConst_is_needed_after_writing_body_mass():
 def test_F_term_is_M_of_the_mass_rate_times_dq():
     """The F dq of (1) applied by the MuJoCo plant (body Jacobians) against Pinocchio's M(q, dphi) dq."""
     pytest.importorskip("pinocchio")
-    from tvadapt.models.urdf import load
+    from tvadapt.models._urdf import load
 
     urdf = load("filling-arm", {"payload": "m_p"})
     sig = Signal(offset=1.5, amplitude=(1.0,), frequency=(0.4,))
@@ -90,7 +90,7 @@ def test_F_term_is_M_of_the_mass_rate_times_dq():
                            mujoco_bodies={"payload": "m_p"})
     mj = MujocoPlant(spec, 3, 0.0005)
     rng = np.random.default_rng(0)
-    from tvadapt.scenarios.signals import SineBank
+    from tvadapt.scenarios._signals import SineBank
     bank = SineBank([sig])
     for t in rng.uniform(0, 3, 20):
         q, dq = rng.uniform(-np.pi, np.pi, 3), rng.normal(0, 2, 3)
@@ -182,7 +182,7 @@ def test_loop_faults_act_as_in_the_engine():
 
 def test_compiled_and_python_controller_give_the_same_run_bit_for_bit():
     pytest.importorskip("numba")
-    from tvadapt.simulation.mujoco import simulate_mujoco
+    from tvadapt.simulation._mujoco import simulate_mujoco
 
     sc = with_settings(tvadapt.scenario("paper-two-link"), {**MJ, "loop.duration": 0.3, "loop.settle_time": 0.0})
     a, b = simulate_mujoco(sc, engine="python"), simulate_mujoco(sc, engine="compiled")
@@ -191,19 +191,19 @@ def test_compiled_and_python_controller_give_the_same_run_bit_for_bit():
 
 
 # every sensing and actuation fault at once: the declared c_r is exceeded, and the run says so
-@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")
+@pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")
 def test_the_mujoco_loop_is_the_builtin_loop_stage_for_stage(monkeypatch):
     """Issue 7 (one staged chain): with MuJoCo replaced by the built-in plant's own RK4 substeps, the MuJoCo loop gives
     the built-in loop's Result bit for bit: the same sensing (quantiser, differenced and filtered velocity, noise,
     spikes), the same controller step, the same actuation (delay, drop-out, saturation, slew rate) and the same
     divergence checks, stage for stage. Exact equality, not a tolerance: both run the kernel's own stage functions
     (engine="python" on both sides; compiled and uncompiled are bitwise equal, tests/test_engine.py)."""
-    import tvadapt.simulation.mujoco as mp
-    from tvadapt.controllers.build import build_design
-    from tvadapt.engine import kernel
-    from tvadapt.engine.build import engine_for
-    from tvadapt.engine.pack import loop_arrays
-    from tvadapt.scenarios.plant import Plant
+    import tvadapt.simulation._mujoco as mp
+    from tvadapt.controllers._build import build_design
+    from tvadapt.engine import _kernel as kernel
+    from tvadapt.engine._build import engine_for
+    from tvadapt.engine._pack import loop_arrays
+    from tvadapt.scenarios._plant import Plant
 
     faults = {"loop.delay": 1, "loop.position_noise": 1e-4, "loop.spike_probability": 0.05, "loop.spike_size": 0.01,
               "loop.dropout_probability": 0.2, "loop.rate_limit": [20000.0, 5000.0], "loop.duration": 0.3,

@@ -13,9 +13,12 @@ import pytest
 
 numba = pytest.importorskip("numba")
 
-from tvadapt.equations import law as core  # noqa: E402
-from tvadapt.equations import projection, taylor  # noqa: E402
-from tvadapt.models import base, single_link, two_link  # noqa: E402
+from tvadapt.equations import _law as core  # noqa: E402
+from tvadapt.equations import _projection as projection  # noqa: E402
+from tvadapt.equations import _taylor as taylor  # noqa: E402
+from tvadapt.models import _base as base  # noqa: E402
+from tvadapt.models import _single_link as single_link  # noqa: E402
+from tvadapt.models import _two_link as two_link  # noqa: E402
 
 MODULES = (projection, taylor, core, base, single_link, two_link)
 

@@ -10,11 +10,11 @@ import pytest
 
 import tvadapt
 from conftest import shortened
-from tvadapt.errors import ScenarioError
+from tvadapt._errors import ScenarioError
 from tvadapt.scenarios import builtin_text
 
 try:
-    from tvadapt.models.urdf_chain import PANDA_URDF, example_robot_path
+    from tvadapt.models._urdf_chain import PANDA_URDF, example_robot_path
     example_robot_path(PANDA_URDF)
 except ScenarioError as exc:  # pragma: no cover - without the urdf extra
     pytest.skip(str(exc), allow_module_level=True)
@@ -45,11 +45,11 @@ def test_the_torque_limits_are_the_urdfs():
 def test_a_urdf_robot_runs_compiled_with_nothing_compiled_for_it():
     """The Panda's compiled run uses the generic kernel (one signature per entry point) and the recursion's C functions;
     another robot (the UR5) gets the same C functions with its own data: only its ctx differs."""
-    from tvadapt.engine.build import engine_for, generic_kernel, numba_available
+    from tvadapt.engine._build import engine_for, generic_kernel, numba_available
     if not numba_available():
         pytest.skip("numba not available")
     from tvadapt.models import get_model
-    from tvadapt.models.urdf_chain import chain_model
+    from tvadapt.models._urdf_chain import chain_model
     r = tvadapt.simulate(shortened("panda-pick-place", duration=0.02, settle=0.0), engine="compiled")
     assert r.status == "ok" and r.q.shape == (20, 7)
     ur5 = chain_model(example_robot_path("ur_description/urdf/ur5_robot.urdf"))
@@ -71,8 +71,8 @@ def test_a_urdf_robot_runs_compiled_with_nothing_compiled_for_it():
 
 def test_the_end_effector_error_is_pinocchios_forward_kinematics():
     pin = pytest.importorskip("pinocchio")
-    from tvadapt.experiments import pick_place
-    from tvadapt.models.urdf_chain import PANDA_FINGERS
+    from tvadapt.experiments import _pick_place as pick_place
+    from tvadapt.models._urdf_chain import PANDA_FINGERS
     sc = shortened("panda-pick-place", duration=0.03, settle=0.0)
     r = tvadapt.simulate(sc, "pd-ff")
     pm = pin.buildModelFromUrdf(str(example_robot_path(PANDA_URDF)))

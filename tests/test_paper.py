@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import tvadapt
-from tvadapt.scenarios.io import with_settings
+from tvadapt.scenarios._io import with_settings
 
 
 @pytest.fixture(scope="module")

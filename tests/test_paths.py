@@ -3,7 +3,7 @@
 For each writer (run --out, reproduce, sweep, tune, study, robustness, separation, report) a
 scenario named "../../x" (from a file or --set) is a one-line error naming the field ``name``,
 before anything is written, and nothing appears outside --out. Then the checks of
-:mod:`tvadapt.paths` themselves: what a component refuses, links out of the folder, names that
+:mod:`tvadapt._paths` themselves: what a component refuses, links out of the folder, names that
 differ only in case.
 """
 
@@ -14,9 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from tvadapt.cli import main
-from tvadapt.errors import ScenarioError
-from tvadapt.paths import component, component_problem, inside, slug
+from tvadapt._cli import main
+from tvadapt._errors import ScenarioError
+from tvadapt._paths import component, component_problem, inside, slug
 from tvadapt.scenarios import builtin_text
 
 EVIL = "../../x"
@@ -82,7 +82,7 @@ def test_run_with_a_good_name_writes_inside_out(box, capsys):
 
 
 def test_reproduce_refuses_the_name_before_any_run(box):
-    from tvadapt.experiments.reproduce import reproduce
+    from tvadapt.experiments._reproduce import reproduce
     with pytest.raises(ScenarioError) as e:
         reproduce(box.out, workers=1, settings=[f"name={EVIL}"], only=["paper-single-link"])
     assert_name_error(e)
@@ -91,7 +91,7 @@ def test_reproduce_refuses_the_name_before_any_run(box):
 
 def test_reproduce_refuses_one_name_for_every_scenario(box):
     """--set name=same gives every scenario one name: the runs would overwrite each other."""
-    from tvadapt.experiments.reproduce import reproduce
+    from tvadapt.experiments._reproduce import reproduce
     with pytest.raises(ScenarioError, match=r"^--set: two runs would share the folder .*same__taylor-adaptive"):
         reproduce(box.out, workers=1, settings=["name=same"], only=["paper-single-link", "paper-two-link"])
     assert not (box.out / "runs").exists()
@@ -128,7 +128,7 @@ def test_study_refuses_the_name(box):
 
 
 def test_robustness_refuses_the_name(box):
-    from tvadapt.experiments.robustness import robustness
+    from tvadapt.experiments._robustness import robustness
     with pytest.raises(ScenarioError) as e:
         robustness(str(box.evil), ["taylor-adaptive"], box.out, workers=1)
     assert_name_error(e)
@@ -139,7 +139,7 @@ def test_robustness_refuses_the_name(box):
 
 
 def test_separation_refuses_the_name(box):
-    from tvadapt.experiments.separation import separation
+    from tvadapt.experiments._separation import separation
     with pytest.raises(ScenarioError) as e:
         separation(box.out, budget=16, only=["sep-single-link-fast"], settings=[f"name={EVIL}"], figures=False)
     assert_name_error(e)
@@ -207,7 +207,7 @@ def test_component_accepts(good):
 
 
 def test_every_builtin_name_and_controller_is_a_component():
-    from tvadapt.controllers.registry import CONTROLLER_NAMES
+    from tvadapt.controllers._registry import CONTROLLER_NAMES
     from tvadapt.scenarios import builtin_names
     for n in list(builtin_names()) + list(CONTROLLER_NAMES):
         assert component_problem(n) is None
@@ -249,7 +249,7 @@ def test_inside_refuses_names_differing_only_in_case(tmp_path):
 
 
 def test_robustness_refuses_a_report_differing_only_in_case(tmp_path):
-    from tvadapt.experiments.robustness import robustness
+    from tvadapt.experiments._robustness import robustness
     (tmp_path / "Paper-single-link.json").write_text("{}")
     with pytest.raises(ScenarioError, match=r"differs only in case from 'Paper-single-link.json'"):
         robustness("paper-single-link", ["taylor-adaptive"], tmp_path, workers=1)

@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 
 import tvadapt
 from conftest import shortened
-from tvadapt.output import figures as plotting
+from tvadapt.output import _figures as plotting
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

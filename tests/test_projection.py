@@ -1,4 +1,4 @@
-"""Tests for tvadapt.equations.projection: smooth projection (12)-(14) and the
+"""Tests for tvadapt.equations._projection: smooth projection (12)-(14) and the
 discrete safeguard (metric projection onto {P <= 1})."""
 
 import math
@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tvadapt.equations.projection import (
+from tvadapt.equations._projection import (
     clip_to_set,
     metric_projection,
     project_step,
@@ -359,7 +359,7 @@ def test_multiplier_search_evaluations(monkeypatch):
     session-3 algorithm: 103,325 over these 1,982 projections, counted the same way); the secant on the
     transformed value converges superlinearly, so a mean over 20 would mean it had degraded to bisection.
     The points are the KKT test's kind: groups of 2-6, q in {2, 3.5, 4, 8, 16}, far and near the set."""
-    import tvadapt.equations.projection as P
+    import tvadapt.equations._projection as P
     calls = [0]
     inner = P._sum_at
 

@@ -26,6 +26,13 @@ def test_every_package_says_what_a_user_may_import():
             assert not public.startswith("_") or public == "__version__", f"{name}.__all__ lists the private {public!r}"
 
 
+def test_every_module_is_private_by_name():
+    """Packages are the public surface; each module inside one is ``_name`` (docs/architecture.md)."""
+    public = [m.name for m in pkgutil.walk_packages(tvadapt.__path__, "tvadapt.")
+              if not m.ispkg and not m.name.rsplit(".", 1)[1].startswith("_")]
+    assert not public, f"modules with a public name (make them _name, tools/privatise-modules): {public}"
+
+
 def test_the_top_level_api_is_what_the_readme_uses():
     assert {"scenario", "simulate", "make_controller", "Controller", "Scenario", "ScenarioError", "Result", "load_result",
             "CONTROLLER_NAMES", "builtin_names", "scenario_for", "sweep", "report", "tune", "design", "__version__"} == set(tvadapt.__all__)
@@ -46,6 +53,7 @@ def test_the_docs_import_only_public_names():
     found = list(documented_imports())
     assert len(found) >= 10
     for where, module, name in found:
+        assert not any(part.startswith("_") for part in module.split(".")), f"{where}: from {module} import: a private module"
         mod = importlib.import_module(module)
         listed = getattr(mod, "__all__", None)
         assert listed is not None and name in listed, f"{where}: from {module} import {name}: not in {module}.__all__"

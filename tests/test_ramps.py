@@ -13,8 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tvadapt.scenarios.schema import Ramp, Signal
-from tvadapt.scenarios.signals import AffineBank, SineBank
+from tvadapt.scenarios._schema import Ramp, Signal
+from tvadapt.scenarios._signals import AffineBank, SineBank
 
 
 def bank(*signals):

@@ -12,9 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tvadapt
-from tvadapt.cli import main
+from tvadapt._cli import main
 from tvadapt.output.report import build
-from tvadapt.output.report.markdown import render
+from tvadapt.output.report._markdown import render
 
 SHORT = {"loop.duration": 0.2, "loop.settle_time": 0.1}  # 100 samples at Ts = 2 ms: ~0.1 s a run
 
@@ -95,7 +95,7 @@ def test_markdown_subset_matches_markdown_it(name):
 def test_markdown_real_files_match_markdown_it(tmp_path):
     """The Markdown tvadapt writes (a real sweep's summary.md, the claims table's layout) against the reference."""
     markdown_it = pytest.importorskip("markdown_it")
-    from tvadapt.experiments.claims import to_markdown
+    from tvadapt.experiments._claims import to_markdown
     md = markdown_it.MarkdownIt("commonmark", {"html": False}).enable("table")
     claims = [dict(claim="x <= 1.5|q| + 2", where="5.1", paper="a *b*", measured="c_I T^2/2 = 0.0019", verdict="holds", reason="r"),
               dict(claim="<script>x</script>", where="6", paper="p", measured="m", verdict="not-comparable", reason="why", notes_row=3)]
@@ -239,7 +239,7 @@ def test_tune_folder(tmp_path):
 def test_real_tune_folder(tmp_path):
     """A folder `tvadapt.tune` wrote: the best trial's gains from tune.json and its trial count are on the page."""
     from tvadapt.experiments.tuning import tune
-    from tvadapt.output.report.page import esc, fmt
+    from tvadapt.output.report._page import esc, fmt
     m = tune("paper-single-link", "taylor-adaptive", budget=10, population=5, out=tmp_path / "t",
              settings=[f"{k}={v}" for k, v in SHORT.items()], figures=False, log=io.StringIO())
     html, _ = build(tmp_path / "t")

@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from tvadapt.controllers.registry import CONTROLLER_NAMES
-from tvadapt.experiments.reproduce import have_robot_data, reproduce
+from tvadapt.controllers._registry import CONTROLLER_NAMES
+from tvadapt.experiments._reproduce import have_robot_data, reproduce
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +37,7 @@ def test_layout(out):
     for c in CONTROLLER_NAMES:  # beyond the paper
         assert (out / "runs" / f"filling-arm__{c}" / "metrics.json").exists()
     assert "## Beyond the paper: filling-arm" in (out / "summary.md").read_text()
-    if have_robot_data():  # beyond the paper: the Panda from its URDF (tvadapt.experiments.pick_place)
+    if have_robot_data():  # beyond the paper: the Panda from its URDF (tvadapt.experiments._pick_place)
         for c in CONTROLLER_NAMES:
             assert (out / "runs" / f"panda-pick-place__{c}" / "metrics.json").exists()
         assert "## Beyond the paper: panda-pick-place" in (out / "summary.md").read_text()

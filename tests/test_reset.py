@@ -1,4 +1,4 @@
-"""The one list of boundary rules (tvadapt.engine.pack.Reset): the scenario's names, the kernel's codes, and an
+"""The one list of boundary rules (tvadapt.engine._pack.Reset): the scenario's names, the kernel's codes, and an
 unknown name an error wherever it enters (the scenario, or a Design changed by hand), never a silent default."""
 
 from __future__ import annotations
@@ -8,11 +8,11 @@ import dataclasses
 import pytest
 
 import tvadapt
-from tvadapt.controllers.build import build_design
-from tvadapt.engine import kernel
-from tvadapt.engine.pack import Reset, design_arrays
-from tvadapt.errors import ScenarioError
-from tvadapt.scenarios.io import with_settings
+from tvadapt._errors import ScenarioError
+from tvadapt.controllers._build import build_design
+from tvadapt.engine import _kernel as kernel
+from tvadapt.engine._pack import Reset, design_arrays
+from tvadapt.scenarios._io import with_settings
 
 
 def test_the_names_and_the_kernels_codes_are_one_list():

@@ -8,7 +8,7 @@ import xarray as xr
 import tvadapt
 from conftest import shortened
 from tvadapt.scenarios import loads
-from tvadapt.simulation.result import open_result
+from tvadapt.simulation._result import open_result
 
 
 def test_netcdf_round_trip_and_exact_repeat(tmp_path):

@@ -4,9 +4,9 @@ import json
 
 import pytest
 
-from tvadapt.experiments.robustness import FAULTS, available, fault_settings, robustness
+from tvadapt.experiments._robustness import FAULTS, available, fault_settings, robustness
 from tvadapt.scenarios import scenario
-from tvadapt.scenarios.io import with_settings
+from tvadapt.scenarios._io import with_settings
 
 
 @pytest.fixture(scope="module")

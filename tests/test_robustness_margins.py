@@ -8,11 +8,11 @@ import math
 
 import pytest
 
-from tvadapt.experiments.margins import margins, scaled_gains
-from tvadapt.experiments.robustness import envelope
+from tvadapt.experiments._margins import margins, scaled_gains
+from tvadapt.experiments._robustness import envelope
 from tvadapt.scenarios import scenario
-from tvadapt.scenarios.io import with_settings
-from tvadapt.simulation.loop import simulate
+from tvadapt.scenarios._io import with_settings
+from tvadapt.simulation._loop import simulate
 
 SINGLE = "paper-single-link"
 
@@ -97,7 +97,7 @@ def test_scaled_gains_are_the_stated_retuning():
     assert scaled_gains(sc, "slotine-li-bias-rate", 0.5)["controllers.slotine-li-bias-rate.gamma.d1"] == pytest.approx([14400.0, 1.92e5])
     assert scaled_gains(sc, "pd-ff", 1.0) == {}
     # a scaled scenario is valid and the factory sees the new gains
-    from tvadapt.controllers.build import effective_gains
+    from tvadapt.controllers._build import effective_gains
     g = effective_gains(with_settings(sc, s), "taylor-adaptive")
     assert list(g.Kv) == [360.0] and list(g.gamma["d1"]) == pytest.approx([14400.0, 1.92e8])
 
@@ -140,7 +140,7 @@ def test_tolerance_only_shrinks_the_margin(report):
     (["--margins", "2", "--controller", "slotine"], None),
 ])
 def test_bad_margins_argument_is_one_line(args, message, capsys, tmp_path):
-    from tvadapt.cli import main
+    from tvadapt._cli import main
     code = main(["robustness", SINGLE, "--out", str(tmp_path / "o"), *args])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and err.startswith("tvadapt: error: "), err
@@ -150,7 +150,7 @@ def test_bad_margins_argument_is_one_line(args, message, capsys, tmp_path):
 
 
 def test_cli_writes_the_margins(capsys, tmp_path):
-    from tvadapt.cli import main
+    from tvadapt._cli import main
     code = main(["robustness", SINGLE, "--margins", "2", "--controller", "pd-ff", "--gain-factors", "0.5",
                  "--set", "loop.duration=2", "--out", str(tmp_path)])
     assert code == 0
@@ -162,7 +162,7 @@ def test_cli_writes_the_margins(capsys, tmp_path):
 
 def test_margins_refuse_a_name_leaving_out(tmp_path):
     """The margins' report files are named after the scenario: a name that leaves --out is refused before anything runs."""
-    from tvadapt.errors import ScenarioError
+    from tvadapt._errors import ScenarioError
     with pytest.raises(ScenarioError, match="name"):
         margins(SINGLE, ["pd-ff"], max_delay=1, settings=["name=../../x"], out=tmp_path / "o", log=io.StringIO())
     assert list(tmp_path.iterdir()) == []

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import tvadapt
-from tvadapt.errors import ScenarioError
+from tvadapt._errors import ScenarioError
 from tvadapt.scenarios import builtin_names, builtin_text, dumps, loads
-from tvadapt.scenarios.io import with_settings
+from tvadapt.scenarios._io import with_settings
 
 
 @pytest.mark.parametrize("name", builtin_names())
@@ -67,7 +67,7 @@ def test_nothing_in_a_file_is_evaluated(tmp_path):
 
 
 def run_cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "tvadapt.cli", *args], capture_output=True, text=True, cwd=cwd)
+    return subprocess.run([sys.executable, "-m", "tvadapt._cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
 def test_cli_user_error_is_one_line_exit_2(tmp_path):
@@ -125,7 +125,7 @@ def test_a_scenario_built_in_python_is_validated_like_a_file():
     bad = dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, Ts=-1.0))
     with pytest.raises(ScenarioError, match=r"^scenario: loop.Ts: must be > 0, got -1.0$"):
         tvadapt.make_controller(bad)
-    bad = dataclasses.replace(sc, control=dataclasses.replace(sc.control, desired=(tvadapt.scenarios.schema.Signal(expression="sqrt(t - 1)"),)))
+    bad = dataclasses.replace(sc, control=dataclasses.replace(sc.control, desired=(tvadapt.scenarios._schema.Signal(expression="sqrt(t - 1)"),)))
     with pytest.raises(ScenarioError, match=r"^scenario: control.desired\[0\]: the argument of sqrt must be > 0"):
         tvadapt.make_controller(bad)
     assert tvadapt.make_controller(sc).Ts == 0.002
@@ -134,9 +134,9 @@ def test_a_scenario_built_in_python_is_validated_like_a_file():
 def test_validate_only_designs_the_controllers_named():
     """validate(..., only=(name,)) (a sweep's run, which runs one controller) skips the others' designs and
     still checks the named one; the full check finds a bad gain in any controller's table."""
-    from tvadapt.scenarios.scenario import Scenario
-    from tvadapt.scenarios.schema import from_dict, to_dict
-    from tvadapt.scenarios.validate import validate
+    from tvadapt.scenarios._scenario import Scenario
+    from tvadapt.scenarios._schema import from_dict, to_dict
+    from tvadapt.scenarios._validate import validate
     d = to_dict(tvadapt.scenario("paper-two-link"))
     d["controllers"]["robust"]["Kv"] = [500.0, 50.0, 5.0]  # a valid table (typed when read), three gains for one joint
     sc = from_dict(Scenario, d, "scenario")
@@ -154,7 +154,7 @@ def test_validate_only_designs_the_controllers_named():
 def _coefficient_cases():
     import tomllib
 
-    from tvadapt.controllers.build import coefficient_names
+    from tvadapt.controllers._build import coefficient_names
     from tvadapt.models import get_model
     for name in builtin_names():
         sc = tvadapt.scenario(name)
@@ -213,8 +213,8 @@ def test_the_issue_cases_of_coefficient_tables():
 def test_per_controller_overrides_are_typed_when_read():
     """[controllers.NAME] is a GainsOverride: its keys are checked as [control.gains]'s are, when the file is read
     (not when that controller is designed), it holds typed values, and it is written back as it was given."""
-    from tvadapt.scenarios.io import dumps, loads, with_settings
-    from tvadapt.scenarios.schema import Gains, GainsOverride
+    from tvadapt.scenarios._io import dumps, loads, with_settings
+    from tvadapt.scenarios._schema import Gains, GainsOverride
     sc = tvadapt.scenario("paper-two-link")
     own = sc.controllers["slotine-li-bias-rate"]
     assert isinstance(own, GainsOverride) and isinstance(own.gains, Gains)

@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 
 import tvadapt
 from conftest import shortened
-from tvadapt.engine.sensing import lowpass_coefficient, quantise, saturate, velocity_estimate
-from tvadapt.scenarios.io import with_settings
+from tvadapt.engine._sensing import lowpass_coefficient, quantise, saturate, velocity_estimate
+from tvadapt.scenarios._io import with_settings
 
 
 @given(st.floats(-50, 50), st.integers(1000, 1_000_000))
@@ -41,7 +41,7 @@ def test_saturate():
 
 
 # delay and saturation: the declared c_r is exceeded, and the run says so
-@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")
+@pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")
 def test_delay_applies_the_previous_command_and_saturation_clips():
     sc = shortened("paper-two-link", duration=0.2)
     r = tvadapt.simulate(with_settings(sc, {"loop.delay": 1}))

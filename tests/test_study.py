@@ -14,10 +14,10 @@ import pytest
 from scipy.integrate import quad
 
 import tvadapt
-from tvadapt.errors import ScenarioError
+from tvadapt._errors import ScenarioError
 from tvadapt.experiments.study import Axes, study
-from tvadapt.experiments.study.design import VARIANTS, base_scenario, check_axes, parse_only, points, sub_studies
-from tvadapt.experiments.study.gains import NoDesign, disturbance_gains, parameter_gains
+from tvadapt.experiments.study._design import VARIANTS, base_scenario, check_axes, parse_only, points, sub_studies
+from tvadapt.experiments.study._gains import NoDesign, disturbance_gains, parameter_gains
 
 # --- the gains rule ------------------------------------------------------------------------
 
@@ -181,8 +181,8 @@ def test_designs_set_every_list_to_its_order():
                 if r > 0:
                     assert len(d[f"control.gains.gamma.d{a + 1}"]) == r == len(d[f"control.gains.sets.d{a + 1}"]["centre"])
             # and the factory accepts the design (one-line errors otherwise)
-            from tvadapt.controllers.build import build_design
-            from tvadapt.scenarios.io import with_settings
+            from tvadapt.controllers._build import build_design
+            from tvadapt.scenarios._io import with_settings
             D = build_design(with_settings(sc, d), "taylor-adaptive")
             assert D.order_d == r and int(D.order_phi.max()) == p
 
@@ -215,7 +215,7 @@ def test_only_names():
 
 def test_cli_bad_input_one_line(tmp_path):
     for args in (["--only", "bogus"], ["--workers", "0"], ["--set", "loop.durashun=1", "--only", "two-link"]):
-        p = subprocess.run([sys.executable, "-m", "tvadapt.cli", "study", *args, "--out", str(tmp_path / "x")],
+        p = subprocess.run([sys.executable, "-m", "tvadapt._cli", "study", *args, "--out", str(tmp_path / "x")],
                            capture_output=True, text=True, timeout=120)
         assert p.returncode == 2, p.stderr
         assert p.stderr.count("\n") == 1 and p.stderr.startswith("tvadapt: error: "), p.stderr
@@ -237,7 +237,7 @@ def test_tiny_study_end_to_end(tmp_path):
     done = [e for e in man["sweeps"] if e["status"] == "done"]
     assert [e["name"] for e in done][0] == "single-link__recentre"
     assert done[0]["runs"] == 4 and done[0]["statuses"] == {"ok": 4}
-    from tvadapt.engine.pack import Reset
+    from tvadapt.engine._pack import Reset
     smooth = next(e for e in man["sweeps"] if e["rule"] == "smooth")
     assert smooth["status"] == ("done" if "smooth" in tuple(Reset) else "skipped")
     for f in ("study.json", "summary.md", "single-link__recentre/sweep.json", "single-link__recentre/runs.csv"):
@@ -250,14 +250,14 @@ def test_tiny_study_end_to_end(tmp_path):
     assert "## single-link" in text and "figures/single-link__peak_error_settled.png" in text
 
     # a cell of the table is the run a user gets by setting the same keys (bitwise: same loop, same inputs)
-    from tvadapt.experiments.sweep.driver import read_table
+    from tvadapt.experiments.sweep._driver import read_table
     frame = read_table(out / "single-link__recentre")
     row = frame.iloc[0]
     v = VARIANTS["single-link"]
     sc = base_scenario(v, settings)
     d = next(p for p in points(v, sc, axes)[0] if p["control.gains.interval"] == row["control.gains.interval"]
              and p["control.gains.disturbance_order"] == row["control.gains.disturbance_order"])
-    from tvadapt.scenarios.io import with_settings
+    from tvadapt.scenarios._io import with_settings
     direct = tvadapt.simulate(with_settings(sc, {**d, "control.gains.reset": "recentre"}), "taylor-adaptive", progress=False)
     assert direct.metrics()["peak_error_settled"][0] == row["peak_error_settled_joint1"]
 
@@ -270,8 +270,8 @@ def test_tiny_study_end_to_end(tmp_path):
 
 
 def test_sweep_points_expand_and_check():
-    from tvadapt.experiments.sweep.spec import SweepSpec, check_values, expand
-    from tvadapt.scenarios.schema import to_dict
+    from tvadapt.experiments.sweep._spec import SweepSpec, check_values, expand
+    from tvadapt.scenarios._schema import to_dict
     base = to_dict(tvadapt.scenario("paper-single-link"))
     assert "points" not in SweepSpec(base=base, grid={"loop.delay": [0, 1]}).definition()  # old manifests unchanged
     pts = [{"control.gains.interval": 0.002, "control.gains.gamma.d1": [1.0, 2.0]},

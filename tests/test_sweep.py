@@ -9,15 +9,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tvadapt
-from tvadapt.cli import main
-from tvadapt.errors import ScenarioError
+from tvadapt._cli import main
+from tvadapt._errors import ScenarioError
 from tvadapt.experiments.sweep import SweepSpec, parse_grid, parse_random
-from tvadapt.experiments.sweep.driver import read_table
-from tvadapt.experiments.sweep.execute import flatten
-from tvadapt.experiments.sweep.spec import expand, latin_hypercube, make_axis, run_id
-from tvadapt.experiments.sweep.table import RunTable, parse
-from tvadapt.scenarios.io import with_settings
-from tvadapt.scenarios.schema import to_dict
+from tvadapt.experiments.sweep._driver import read_table
+from tvadapt.experiments.sweep._execute import flatten
+from tvadapt.experiments.sweep._spec import expand, latin_hypercube, make_axis, run_id
+from tvadapt.experiments.sweep._table import RunTable, parse
+from tvadapt.scenarios._io import with_settings
+from tvadapt.scenarios._schema import to_dict
 
 SHORT = {"loop.duration": 0.2, "loop.settle_time": 0.1}  # 100 samples: a run costs ~0.1 s in the Python loop
 GRID = {"control.gains.Kv": [[600.0], [1160.0]], "control.gains.Lambda": [20.0, 50.0]}

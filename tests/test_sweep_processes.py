@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import tvadapt
-from tvadapt.experiments.sweep.driver import read_table
+from tvadapt.experiments.sweep._driver import read_table
 
 SETTINGS = ["--set", "loop.duration=0.15", "--set", "loop.settle_time=0.05"]
 # 40 runs of about 0.07 s: a few seconds uninterrupted on 2 workers, so kills land at every stage
@@ -22,7 +22,7 @@ GRID = ["--grid", "control.gains.Lambda=10,20,30,40,50,60,70,80,90,100", "--grid
 
 
 def _cli(out):
-    return [sys.executable, "-m", "tvadapt.cli", "sweep", "paper-two-link", *SETTINGS, *GRID, "--workers", "2",
+    return [sys.executable, "-m", "tvadapt._cli", "sweep", "paper-two-link", *SETTINGS, *GRID, "--workers", "2",
             "--no-figures", "--out", str(out)]
 
 

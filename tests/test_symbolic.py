@@ -16,7 +16,7 @@ sp = pytest.importorskip("sympy")
 
 from tvadapt.models import TwoLink, get_model  # noqa: E402
 from tvadapt.models.symbolic import Link, Payload, SymbolicError, lagrangian_model, planar_chain  # noqa: E402
-from tvadapt.models.symbolic.robots import FILLING_ARM_LINKS, FILLING_ARM_PAYLOAD  # noqa: E402
+from tvadapt.models.symbolic._robots import FILLING_ARM_LINKS, FILLING_ARM_PAYLOAD  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -197,7 +197,7 @@ def test_payload_adds_a_point_mass_at_the_wrist(arm, rng):
 
 
 def test_second_build_loads_the_cache_without_deriving(tmp_path, monkeypatch):
-    import tvadapt.models.symbolic.lagrangian as S
+    import tvadapt.models.symbolic._lagrangian as S
     monkeypatch.setenv("TVADAPT_CACHE_DIR", str(tmp_path))
     links = (Link(0.3, 1.0, 0.15, 0.01),)
     before = S.DERIVATIONS

@@ -1,4 +1,4 @@
-"""Tests for tvadapt.equations.taylor: residue bounds (5)/(7)/(9), Lemma 1, basis,
+"""Tests for tvadapt.equations._taylor: residue bounds (5)/(7)/(9), Lemma 1, basis,
 Taylor shift and derivative bounds of known signals."""
 
 import math
@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
-from tvadapt.equations.taylor import (
+from tvadapt.equations._taylor import (
     Polynomial,
     SignalSum,
     Sines,

@@ -13,8 +13,8 @@ mujoco = pytest.importorskip("mujoco")
 pytest.importorskip("pinocchio")
 
 from tvadapt.models import get_model  # noqa: E402
-from tvadapt.models.urdf import load  # noqa: E402
-from tvadapt.simulation.mujoco import dynamics_terms, load_mjcf  # noqa: E402
+from tvadapt.models._urdf import load  # noqa: E402
+from tvadapt.simulation._mujoco import dynamics_terms, load_mjcf  # noqa: E402
 
 TOL = 1e-9
 

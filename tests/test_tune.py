@@ -13,15 +13,15 @@ import numpy as np
 import pytest
 
 import tvadapt
-from tvadapt.cli import main
-from tvadapt.errors import ScenarioError
-from tvadapt.experiments.sweep import execute
-from tvadapt.experiments.sweep.table import parse
+from tvadapt._cli import main
+from tvadapt._errors import ScenarioError
+from tvadapt.experiments.sweep import _execute as execute
+from tvadapt.experiments.sweep._table import parse
 from tvadapt.experiments.tuning import tune
-from tvadapt.experiments.tuning.objective import PENALTY, objective_column, score
-from tvadapt.experiments.tuning.space import space_for
-from tvadapt.scenarios.io import with_settings
-from tvadapt.scenarios.schema import to_dict
+from tvadapt.experiments.tuning._objective import PENALTY, objective_column, score
+from tvadapt.experiments.tuning._space import space_for
+from tvadapt.scenarios._io import with_settings
+from tvadapt.scenarios._schema import to_dict
 
 SHORT = {"loop.duration": 1.0, "loop.settle_time": 0.5}
 SET = [f"{k}={v}" for k, v in SHORT.items()]
@@ -205,7 +205,7 @@ def test_finite_energies_in_the_manifest(tmp_path):
 
 
 def test_separation_reports_the_ratio_of_the_equally_tuned_bests(tmp_path):
-    from tvadapt.experiments.separation import controllers, separation
+    from tvadapt.experiments._separation import controllers, separation
     m = separation(tmp_path / "s", budget=5, population=5, only="sep-single-link-fast", settings=SET, log=io.StringIO())
     (case,) = m["cases"]
     names = controllers()
@@ -225,7 +225,7 @@ def test_separation_reports_the_ratio_of_the_equally_tuned_bests(tmp_path):
 def test_sep_two_link_delay_is_paper_two_link_with_one_sample_of_delay():
     """Issue 6's delay target is stated on paper-two-link with loop.delay = 1: the separation case is that
     scenario (the same plant, loop and trajectory, and every controller's effective gains the same)."""
-    from tvadapt.controllers.build import effective_gains
+    from tvadapt.controllers._build import effective_gains
     pa = with_settings(tvadapt.scenario("paper-two-link"), {"loop.delay": 1})
     pb = tvadapt.scenario("sep-two-link-delay")
     a, b = to_dict(pa), to_dict(pb)

@@ -1,4 +1,4 @@
-"""tvadapt.models.urdf: the Slotine-Li regressors from Pinocchio's joint-torque regressor.
+"""tvadapt.models._urdf: the Slotine-Li regressors from Pinocchio's joint-torque regressor.
 
 References are Pinocchio's own algorithms (CRBA for M, computeCoriolisMatrix, generalised
 gravity) at the same physical parameters, and the hand-written two-link model (30)-(31). Tolerance
@@ -7,11 +7,11 @@ gravity) at the same physical parameters, and the hand-written two-link model (3
 import numpy as np
 import pytest
 
-from tvadapt.errors import ScenarioError
+from tvadapt._errors import ScenarioError
 from tvadapt.models import TwoLink
 
 pytest.importorskip("pinocchio")
-from tvadapt.models.urdf import load  # noqa: E402
+from tvadapt.models._urdf import load  # noqa: E402
 
 TOL = 1e-9
 
@@ -104,8 +104,8 @@ def test_a_registered_urdf_model_is_a_plant_like_the_symbolic_one():
     """register_model + [plant] physical: the URDF model's phi0/phi_B are the map a plant uses."""
     pytest.importorskip("sympy")
     from tvadapt.models import register_model
-    from tvadapt.scenarios.plant import Plant as SimPlant
-    from tvadapt.scenarios.schema import Plant, Signal
+    from tvadapt.scenarios._plant import Plant as SimPlant
+    from tvadapt.scenarios._schema import Plant, Signal
 
     register_model("filling-arm-urdf-test", load("filling-arm", {"payload": "m_p"}))
     m_p = Signal(offset=1.2, amplitude=(0.8,), frequency=(0.5,))

@@ -13,9 +13,9 @@ factor 1/2 is an O(1) relative error).
 import numpy as np
 import pytest
 
-from tvadapt.errors import ScenarioError
-from tvadapt.models import recursive
-from tvadapt.models.urdf_chain import PANDA_FINGERS, PANDA_URDF, Payload, chain_model, example_robot_path, panda
+from tvadapt._errors import ScenarioError
+from tvadapt.models import _recursive as recursive
+from tvadapt.models._urdf_chain import PANDA_FINGERS, PANDA_URDF, Payload, chain_model, example_robot_path, panda
 
 pin = pytest.importorskip("pinocchio")
 
@@ -25,15 +25,15 @@ REL = 1e-10
 
 
 def _compiled() -> bool:
-    from tvadapt.engine.build import numba_available
+    from tvadapt.engine._build import numba_available
     return numba_available()
 
 
 def _full_regressor():
     """The recursion's regressor on a context of the full 10 n parameters: compiled when numba is available."""
     if _compiled():
-        from tvadapt.engine.context import compiled_module
-        return compiled_module("tvadapt.models.recursive").py_regressor
+        from tvadapt.engine._context import compiled_module
+        return compiled_module("tvadapt.models._recursive").py_regressor
     return recursive.regressor_into
 
 
@@ -171,7 +171,7 @@ def test_the_panda_has_43_base_parameters_and_its_payload_is_one_more():
 def test_compiled_and_python_functions_are_bitwise_equal(rng):
     if not _compiled():
         pytest.skip("numba not available")
-    from tvadapt.engine import context
+    from tvadapt.engine import _context as context
     arm = panda(payload=Payload("panda_hand_tcp", com=(0.02, 0.01, 0.03)))
     c, p = context.model_into(arm, True), context.model_into(arm, False)
     n, m = arm.n, arm.m
@@ -195,8 +195,8 @@ def test_the_caches_never_change_a_result(rng):
     except ScenarioError as exc:
         pytest.skip(str(exc))
     if _compiled():
-        from tvadapt.engine.context import compiled_module
-        mod = compiled_module("tvadapt.models.recursive")
+        from tvadapt.engine._context import compiled_module
+        mod = compiled_module("tvadapt.models._recursive")
         f = {name: getattr(mod, f"py_{name}") for name in recursive.FUNCTIONS}
     else:
         f = {name: getattr(recursive, f"{name}_into") for name in recursive.FUNCTIONS}

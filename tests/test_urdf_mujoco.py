@@ -1,4 +1,4 @@
-"""The MuJoCo plant from the Panda's own URDF (tvadapt.models.urdf_mujoco): MuJoCo's mj_rne and mj_fullM on the same
+"""The MuJoCo plant from the Panda's own URDF (tvadapt.models._urdf_mujoco): MuJoCo's mj_rne and mj_fullM on the same
 URDF against tvadapt's recursion, and panda-pick-place closed on it.
 
 MuJoCo reads the URDF with its own parser, puts each inertia in principal axes and computes with its own
@@ -13,8 +13,8 @@ import pytest
 
 import tvadapt
 from conftest import shortened
-from tvadapt.errors import ScenarioError
-from tvadapt.scenarios.io import with_settings
+from tvadapt._errors import ScenarioError
+from tvadapt.scenarios._io import with_settings
 
 mujoco = pytest.importorskip("mujoco")
 try:
@@ -22,8 +22,8 @@ try:
     ARM = get_model("panda")
 except ScenarioError as exc:  # pragma: no cover - without the urdf extra
     pytest.skip(str(exc), allow_module_level=True)
-from tvadapt.models.urdf_mujoco import PAYLOAD_LINK, mujoco_urdf  # noqa: E402
-from tvadapt.simulation.mujoco import FROM_URDF, load_from_urdf  # noqa: E402
+from tvadapt.models._urdf_mujoco import PAYLOAD_LINK, mujoco_urdf  # noqa: E402
+from tvadapt.simulation._mujoco import FROM_URDF, load_from_urdf  # noqa: E402
 
 REL = 1e-10
 MJ = {"plant.simulator": "mujoco", "plant.mjcf": FROM_URDF, "plant.mujoco_bodies": {PAYLOAD_LINK: "m_p"}}

@@ -10,14 +10,14 @@ import ctypes
 import numpy as np
 import pytest
 
-from tvadapt.engine.views import matrix_view, pointer_array
+from tvadapt.engine._views import matrix_view, pointer_array
 
 numba = pytest.importorskip("numba")
 
 
 @pytest.fixture(scope="module")
 def compiled():
-    from tvadapt.engine import views
+    from tvadapt.engine import _views as views
     views.register()
 
     @numba.njit(_nrt=False)

@@ -3,7 +3,7 @@
     PYTHONPATH=src python tools/panda_pick_place.py > src/tvadapt/scenarios/builtin/panda-pick-place.toml
 
 Every number of the scenario comes from here (the trajectory, the payload, the friction) or from the rule of
-tvadapt.scenarios.for_model.gains_by_rule (docs/models.md); tests/test_panda.py recomputes the gains with it.
+tvadapt.scenarios._for_model.gains_by_rule (docs/models.md); tests/test_panda.py recomputes the gains with it.
 """
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ import sys
 import tomli_w
 
 from tvadapt.models import get_model
-from tvadapt.scenarios.for_model import gains_by_rule
-from tvadapt.scenarios.schema import Ramp, Signal
-from tvadapt.scenarios.signals import SineBank
+from tvadapt.scenarios._for_model import gains_by_rule
+from tvadapt.scenarios._schema import Ramp, Signal
+from tvadapt.scenarios._signals import SineBank
 
 W0, TS, DURATION, INTERVAL = 100.0, 0.001, 10.0, 0.05
 NOMINAL_FACTOR = 0.9  # the controllers' model: every base parameter of the arm 10% low (a CAD model's error)
@@ -75,7 +75,7 @@ def design(model=None) -> dict:
             "gamma": {k: [float(x) for x in v] for k, v in g["gamma"].items()}, "sets": sets}
 
 
-HEADER = f"""# Beyond the paper: a Franka Emika Panda (example-robot-data's URDF, read by tvadapt.models.urdf_chain; the
+HEADER = f"""# Beyond the paper: a Franka Emika Panda (example-robot-data's URDF, read by tvadapt.models._urdf_chain; the
 # fingers locked) picks up a {PAYLOAD_MASS} kg box and puts it down. Written by tools/panda_pick_place.py; every number is
 # explained there and in docs/models.md ("Your robot from a URDF").
 #
@@ -85,7 +85,7 @@ HEADER = f"""# Beyond the paper: a Franka Emika Panda (example-robot-data's URDF
 # ramps. Joint friction (viscous, Coulomb) the controllers do not know; the URDF's torque limits; 1 kHz control.
 # Trajectory: quintic joint-space moves ready pose -> pick (1-3 s), pick -> place (3.5-6 s), place -> ready (6.5-8.5 s).
 #
-# Gains by the rule of tvadapt.scenarios.for_model.gains_by_rule with w0 = {W0} rad/s (w0 Ts = {W0 * TS}): I_a =
+# Gains by the rule of tvadapt.scenarios._for_model.gains_by_rule with w0 = {W0} rad/s (w0 Ts = {W0 * TS}): I_a =
 # 1/(M^-1)_aa at q_d(0), Kv_a = 2 I_a w0, Lambda = w0/4, Gamma_j = min_a I_a w0^2 / (m_a Y_aj^2) (Y_aj the RMS of Y1's
 # column along q_d), Gamma_k1 = 3 Gamma_k0 / T^2 for m_p's rate (T = {INTERVAL} s). The controllers' model has every
 # arm parameter {round((1 - NOMINAL_FACTOR) * 100)}% low and no payload; sets centred on it with half-width {SET_WIDTH} |nominal|; m_p within

@@ -10,17 +10,17 @@ The public API::
     tau = ctrl.step(t, q, dq)
 """
 
+from ._errors import ScenarioError
 from ._version import __version__
-from .controllers.registry import CONTROLLER_NAMES
-from .errors import ScenarioError
+from .controllers._registry import CONTROLLER_NAMES
 from .experiments.design import design  # tvadapt design: the function (the package is tvadapt.experiments.design)
 from .experiments.sweep import sweep  # noqa: E402 - after simulate: the function shadows the subpackage's name on purpose
 from .experiments.tuning import tune  # the package is tvadapt.experiments.tuning, so the function shadows nothing
 from .output.report import report  # noqa: E402 - the function shadows the subpackage's name, as sweep does
 from .scenarios import Scenario, builtin_names, scenario, scenario_for
-from .simulation.loop import simulate
-from .simulation.realtime import Controller, make_controller
-from .simulation.result import Result, load_result
+from .simulation._loop import simulate
+from .simulation._realtime import Controller, make_controller
+from .simulation._result import Result, load_result
 
 __all__ = ["scenario", "simulate", "make_controller", "Controller", "Scenario", "ScenarioError", "Result",
            "load_result", "CONTROLLER_NAMES", "builtin_names", "scenario_for", "sweep", "report", "tune", "design",

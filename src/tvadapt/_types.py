@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any, TypeAlias
 
 if TYPE_CHECKING:
-    from .scenarios.scenario import Scenario
+    from .scenarios._scenario import Scenario
 
 PathLike: TypeAlias = "str | os.PathLike[str]"
 ScenarioLike: TypeAlias = "Scenario | str | os.PathLike[str]"  # a Scenario, a built-in name or a TOML file's path

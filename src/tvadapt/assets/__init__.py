@@ -11,7 +11,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from ..errors import ScenarioError
+from .._errors import ScenarioError
 
 SUFFIXES = {"urdf": ".urdf", "mjcf": ".xml"}
 

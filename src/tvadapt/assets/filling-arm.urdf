@@ -3,7 +3,7 @@
      A three-link planar arm in the vertical x-z plane; joints revolute about (0, -1, 0), so a
      positive angle raises the link; q = 0 puts every link along +x; gravity along -z.
      The link "payload" (the container's contents) is fixed to link3, nominal mass 1.0 kg, inertia
-     0.001 kg m^2 per kg about its centre of mass; tvadapt.models.urdf makes its mass time-varying.
+     0.001 kg m^2 per kg about its centre of mass; tvadapt.models._urdf makes its mass time-varying.
      Joint friction (viscous, Coulomb) in <dynamics>, torque limits in <limit effort>. -->
 <robot name="filling-arm">
   <link name="base"/>

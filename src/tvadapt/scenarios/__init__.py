@@ -10,10 +10,10 @@ if TYPE_CHECKING:
 from importlib import resources
 from pathlib import Path
 
-from ..errors import ScenarioError
-from .for_model import gains_by_rule, scenario_for
-from .io import dumps, load, loads, with_settings
-from .scenario import Scenario
+from .._errors import ScenarioError
+from ._for_model import gains_by_rule, scenario_for
+from ._io import dumps, load, loads, with_settings
+from ._scenario import Scenario
 
 
 def builtin_names() -> list[str]:
@@ -34,7 +34,7 @@ def scenario(name_or_path: ScenarioLike) -> Scenario:
     """A built-in scenario by name, or a scenario TOML file by path; a Scenario built in Python is
     validated like a file (the same one-line ScenarioErrors), then returned as is."""
     if isinstance(name_or_path, Scenario):
-        from .validate import validate
+        from ._validate import validate
         validate(name_or_path, "scenario")
         return name_or_path
     s = str(name_or_path)

@@ -4,16 +4,16 @@
 the loop with its sensing, delay and torque limits, the desired motion and the nominal
 parameters are needed), and writes a complete scenario whose controllers are designed:
 
-1. the sizes of every set and bound from what the scenario states (:mod:`.knowledge`, :mod:`.sets`);
-2. T, p, r and the boundary rule by the study's recommendation (:mod:`.choice`);
+1. the sizes of every set and bound from what the scenario states (:mod:`._knowledge`, :mod:`._sets`);
+2. T, p, r and the boundary rule by the study's recommendation (:mod:`._choice`);
 3. the initial design by the gains rule, w0 checked on the exact sampled loop with the delay and
-   one more sample of it (:mod:`.rule`, :mod:`.loop`);
-4. refinement within the budget (:mod:`.refine`) under the constraints of :mod:`.margin`: the
+   one more sample of it (:mod:`._rule`, :mod:`._loop`);
+4. refinement within the budget (:mod:`._refine`) under the constraints of :mod:`._margin`: the
    command within the torque limits before saturation, the estimates in their sets, and the
    margin runs (one more sample of delay, the parameter sets' centres off by -30% and +30%);
 5. the sets checked along the design's run (widened where the estimates reach their edges);
 6. the file, written atomically with the design, its figures and the commands in its comments
-   (:mod:`.output`).
+   (:mod:`._output`).
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ import time
 import tomllib
 from pathlib import Path
 
-from ...errors import ScenarioError
-from .margin import MARGINS, run_figures, score
+from ..._errors import ScenarioError
+from ._margin import MARGINS, run_figures, score
 
 DEFAULT_BUDGET = 200
 ALL = ("taylor-adaptive", "robust", "slotine-li", "slotine-li-bias", "pd-ff", "slotine-li-bias-rate")
@@ -37,8 +37,8 @@ _STATEMENTS = ("nominal", "parameter_error", "parameter_rate", "disturbance_boun
 def read(scenario, settings=()) -> tuple[dict, str]:
     """The scenario as a plain dict, without validating its controllers (they may be partial); and its label."""
     from ...scenarios import Scenario, builtin_names, builtin_text
-    from ...scenarios.io import parse_set, set_path
-    from ...scenarios.schema import to_dict
+    from ...scenarios._io import parse_set, set_path
+    from ...scenarios._schema import to_dict
     if isinstance(scenario, Scenario):
         data, where = to_dict(scenario), scenario.name
     else:
@@ -67,9 +67,9 @@ def read(scenario, settings=()) -> tuple[dict, str]:
 
 def machine(data: dict, where: str):
     """(Scenario of the machine part only, the raw [control.gains] statements): plant, loop, control checked, no gains."""
-    from ...scenarios.scenario import Scenario
-    from ...scenarios.schema import from_dict
-    from ...scenarios.validate import validate
+    from ...scenarios._scenario import Scenario
+    from ...scenarios._schema import from_dict
+    from ...scenarios._validate import validate
     for key in ("plant", "control"):
         if not isinstance(data.get(key), dict):
             raise ScenarioError(f"{where}: [{key}] needed (the design reads the plant, the loop, the desired motion and the "
@@ -106,16 +106,20 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
     rule's design alone, checked). Writes the complete scenario to ``out`` (atomically) when given.
     Returns {"data": the designed scenario dict, "text": the file's text, "controllers": {name: report}}.
     """
-    from ...scenarios.schema import to_dict
-    from . import choice as choice_mod
-    from . import knowledge, output, refine, rule, sets
+    from ...scenarios._schema import to_dict
+    from . import _choice as choice_mod
+    from . import _knowledge as knowledge
+    from . import _output as output
+    from . import _refine as refine
+    from . import _rule as rule
+    from . import _sets as sets
     log = log or sys.stderr
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
         raise ScenarioError(f"--budget: must be an integer >= 0 (designs per controller), got {budget!r}")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ScenarioError(f"--workers: must be an integer >= 1, got {workers!r}")
     if out is not None:
-        from ...paths import check_out
+        from ..._paths import check_out
         out = Path(out)
         if out.suffix != ".toml":
             raise ScenarioError(f"--out {out}: must be a .toml file (the designed scenario)")
@@ -126,7 +130,7 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
     know = knowledge.gather(sc, raw)
     lag = know.delay + rule.sensing_delay(sc.loop)  # the delay the rule's sampled-loop check counts
     ch = choice_mod.choose(know)
-    from ..robustness import envelope as robustness_envelope
+    from .._robustness import envelope as robustness_envelope
     envelope = robustness_envelope(_with_tables(sc, data, know, ch, rule, sets))
     limit = know.torque_limit
     # every controller gets a complete table: designed ones below; the others keep their own gains if the
@@ -135,10 +139,10 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
     original_ok = {}
     for c in ALL:
         try:
-            from ...controllers.build import effective_gains
-            from ...scenarios.scenario import Scenario
-            from ...scenarios.schema import from_dict
-            from ...scenarios.validate import validate
+            from ...controllers._build import effective_gains
+            from ...scenarios._scenario import Scenario
+            from ...scenarios._schema import from_dict
+            from ...scenarios._validate import validate
             full = from_dict(Scenario, data, where)
             validate(full, where, only=(c,))
             tables[c] = _plain_table(to_dict(effective_gains(full, c)))
@@ -208,10 +212,10 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
     final["controller"] = names[0]
     text = _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings)
     # the file must load as a complete scenario, every controller built
-    from ...scenarios.io import loads
+    from ...scenarios._io import loads
     loads(text, str(out or "designed scenario"))
     if out is not None:
-        from ...files import write_text_atomic
+        from ..._files import write_text_atomic
         write_text_atomic(out, text)
     joint_names = [f"q{j + 1}" for j in know.joints]
     for c in names:
@@ -227,7 +231,7 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
 
 def _plain_table(t: dict) -> dict:
     """A gains table without the empty entries (empty means default)."""
-    from ...scenarios.io import _drop_empty
+    from ...scenarios._io import _drop_empty
     return _drop_empty(copy.deepcopy(t))
 
 
@@ -256,8 +260,8 @@ def _assemble(data: dict, tables: dict) -> dict:
 
 def _with_tables(sc, data, know, ch, rule, sets):
     """A runnable scenario (the rule's taylor-adaptive design) to compute the robustness envelope from."""
-    from ...scenarios.scenario import Scenario
-    from ...scenarios.schema import from_dict
+    from ...scenarios._scenario import Scenario
+    from ...scenarios._schema import from_dict
     w0, _ = rule.rule_w0(know.inertia, ch.r, ch.N, know.Ts, know.delay + rule.sensing_delay(sc.loop), "taylor-adaptive", know.inertia_range)
     t = _table("taylor-adaptive", know, ch, w0, rule.LAMBDA_RATIO, rule, sets, data)
     d = _assemble(data, {"taylor-adaptive": t})
@@ -289,10 +293,10 @@ def _note(c, rp, ch, know, budget) -> str:
 
 def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings=()) -> str:
     from ..._version import __version__
-    from ...scenarios.io import dumps
-    from ...scenarios.scenario import Scenario
-    from ...scenarios.schema import from_dict
-    from .output import comment, insert_before_table
+    from ...scenarios._io import dumps
+    from ...scenarios._scenario import Scenario
+    from ...scenarios._schema import from_dict
+    from ._output import comment, insert_before_table
     sets = [f"{k}={v}" for k, v in settings.items()] if isinstance(settings, dict) else list(settings)
     cmd = (f"tvadapt design {where}" + "".join(f" --set {shlex.quote(x)}" for x in sets)
            + f" --controller {','.join(names)} --budget {budget}" + (f" --seed {seed}" if seed else "")

@@ -1,9 +1,9 @@
 """Parameter sweeps: many runs of one scenario, on a local pool or a Dask cluster, into a durable table.
 
 ``tvadapt sweep`` on the command line, :func:`sweep` from Python; docs/sweeps.md for users.
-Modules: :mod:`.spec` (the definition, its syntax and expansion into runs with stable ids),
-:mod:`.table` (the append-only CSV), :mod:`.execute` (the worker function, the local pool and
-Dask), :mod:`.driver` (manifest, resume, progress), :mod:`.report` (summary and figures).
+Modules: :mod:`._spec` (the definition, its syntax and expansion into runs with stable ids),
+:mod:`._table` (the append-only CSV), :mod:`._execute` (the worker function, the local pool and
+Dask), :mod:`._driver` (manifest, resume, progress), :mod:`.report` (summary and figures).
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ if TYPE_CHECKING:
 
     from ..._types import PathLike, ScenarioLike, Settings
 
-from ...errors import ScenarioError
-from .spec import SweepSpec, make_axis, parse_grid, parse_random
+from ..._errors import ScenarioError
+from ._spec import SweepSpec, make_axis, parse_grid, parse_random
 
 
 def sweep(scenario: ScenarioLike, grid: dict | None = None, random: dict | None = None, samples: int = 0, seed: int = 0,
@@ -38,9 +38,9 @@ def sweep(scenario: ScenarioLike, grid: dict | None = None, random: dict | None 
     import sys
 
     from ...scenarios import scenario as load_scenario
-    from ...scenarios.io import with_settings
-    from ...scenarios.schema import to_dict
-    from .driver import run_sweep
+    from ...scenarios._io import with_settings
+    from ...scenarios._schema import to_dict
+    from ._driver import run_sweep
 
     sc = load_scenario(scenario)
     if settings:

@@ -1,9 +1,9 @@
 """Automatic tuning: ``tvadapt tune`` on the command line, :func:`tune` from Python; docs/tuning.md for users.
 
-Modules: :mod:`.space` (the search space of each controller, in one place), :mod:`.objective`
-(the metric, the constraints, the penalty), :mod:`.evaluate` (the trials on the sweep
-machinery: this process, a local pool, Dask), :mod:`.driver` (differential evolution, the
-durable trials table, resume, ``best.toml``), :mod:`.report` (summary and figures).
+Modules: :mod:`._space` (the search space of each controller, in one place), :mod:`._objective`
+(the metric, the constraints, the penalty), :mod:`._evaluate` (the trials on the sweep
+machinery: this process, a local pool, Dask), :mod:`._driver` (differential evolution, the
+durable trials table, resume, ``best.toml``), :mod:`._report` (summary and figures).
 """
 
 from __future__ import annotations
@@ -18,14 +18,14 @@ import json
 import sys
 from pathlib import Path
 
-from ...errors import ScenarioError
+from ..._errors import ScenarioError
 
 DEFAULT_OBJECTIVE = "peak_error_settled[0]"
 
 
 def controllers_of(spec) -> list[str]:
     """``"all"``, a name, ``"a,b"`` or a list -> the controller names (checked)."""
-    from ...controllers.registry import CONTROLLER_NAMES
+    from ...controllers._registry import CONTROLLER_NAMES
     if isinstance(spec, str):
         spec = [spec]
     names = [c.strip() for item in spec for c in str(item).split(",") if c.strip()]
@@ -51,7 +51,7 @@ def tune(scenario: ScenarioLike, controller: str | Sequence[str] = "taylor-adapt
     """Tune ``controller`` (a name, a list, ``"a,b"`` or ``"all"``) on ``scenario``; return the manifest.
 
     Minimises ``objective`` (``peak_error_settled[0]``: link 1's peak error after settle_time)
-    over the controller's search space (:mod:`tvadapt.experiments.tuning.space`) with ``budget`` trials,
+    over the controller's search space (:mod:`tvadapt.experiments.tuning._space`) with ``budget`` trials,
     subject to the torque command staying within ``loop.torque_limit``, the estimates in their
     sets and the run finishing. One controller: ``out`` is its tune folder (``tune.json``,
     ``trials.csv``, ``best.toml``, ``summary.md``, ``figures/``). Several: each gets
@@ -61,15 +61,15 @@ def tune(scenario: ScenarioLike, controller: str | Sequence[str] = "taylor-adapt
     patterns kept at the scenario's values (e.g. ``["lookahead"]`` with ``control.gains.lookahead``
     set for every controller alike); a pattern that matches none of a controller's variables is an error.
     """
-    from ...files import write_text_atomic
-    from ...paths import inside
+    from ..._files import write_text_atomic
+    from ..._paths import inside
     from ...scenarios import scenario as load_scenario
-    from ...scenarios.io import with_settings
-    from ...scenarios.schema import to_dict
-    from .driver import POPULATION, tune_controller
-    from .evaluate import Evaluator
-    from .objective import objective_column
-    from .space import space_for
+    from ...scenarios._io import with_settings
+    from ...scenarios._schema import to_dict
+    from ._driver import POPULATION, tune_controller
+    from ._evaluate import Evaluator
+    from ._objective import objective_column
+    from ._space import space_for
 
     log = log or sys.stderr
     sc = load_scenario(scenario)
@@ -79,7 +79,7 @@ def tune(scenario: ScenarioLike, controller: str | Sequence[str] = "taylor-adapt
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
         raise ScenarioError(f"--budget: must be an integer >= 1, got {budget!r}")
     population = POPULATION if population is None else population
-    from ..sweep.execute import joints_of
+    from ..sweep._execute import joints_of
     controlled, n = joints_of(to_dict(sc))
     column = objective_column(objective, controlled, n)
     fix = [fix] if isinstance(fix, str) else [p.strip() for item in fix for p in item.split(",") if p.strip()]
@@ -93,7 +93,7 @@ def tune(scenario: ScenarioLike, controller: str | Sequence[str] = "taylor-adapt
                                                      log=log, figures=figures)
     if len(names) == 1:
         return _manifest_of(results[names[0]])
-    from .report import compare_figures, compare_summary
+    from ._report import compare_figures, compare_summary
     manifest = {"tvadapt_tune": 1, "compare": names, "scenario": sc.name, "objective": objective, "objective_column": column,
                 "budget": budget, "seed": seed, "settings": list(settings) if not isinstance(settings, dict) else settings,
                 "results": {c: _compared(c, o, column) for c, o in results.items()}}

@@ -7,14 +7,14 @@
                              parameters=[I, m])
 
 The result is a :class:`tvadapt.models.MechanicalModel` whose functions live in a generated
-Python module in the on-disk cache (:mod:`.codegen`), registered so that
+Python module in the on-disk cache (:mod:`._codegen`), registered so that
 ``tvadapt.models.get_model(name)`` and scenarios (``[plant] model = "pendulum"``) find it. A
 second build with the same input imports the cached module and does no derivation (and, for a
 :func:`planar_chain`, does not even import SymPy). SymPy is the ``symbolic`` extra.
 """
 
-from .chain import Link, Payload, planar_chain
-from .error import SymbolicError
-from .lagrangian import cached_model, lagrangian_model
+from ._chain import Link, Payload, planar_chain
+from ._error import SymbolicError
+from ._lagrangian import cached_model, lagrangian_model
 
 __all__ = ["lagrangian_model", "planar_chain", "Link", "Payload", "SymbolicError", "cached_model"]

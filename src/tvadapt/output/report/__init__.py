@@ -1,8 +1,8 @@
 """``tvadapt report DIR``: a reproduce, sweep, tune or study folder as one self-contained HTML page.
 
-Modules: :mod:`.markdown` (the Markdown subset tvadapt writes, everything escaped),
-:mod:`.page` (headings, table of contents, figures as data URIs, the inline CSS) and
-:mod:`.folders` (what each kind of folder contributes, recognised by its manifest). Users:
+Modules: :mod:`._markdown` (the Markdown subset tvadapt writes, everything escaped),
+:mod:`._page` (headings, table of contents, figures as data URIs, the inline CSS) and
+:mod:`._folders` (what each kind of folder contributes, recognised by its manifest). Users:
 docs/report.md.
 """
 
@@ -17,9 +17,9 @@ import sys
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ...errors import ScenarioError
-from .folders import EXPECTED, KIND_TITLES, has_content, kind, section
-from .page import Page, esc
+from ..._errors import ScenarioError
+from ._folders import EXPECTED, KIND_TITLES, has_content, kind, section
+from ._page import Page, esc
 
 
 def build(folder: PathLike) -> tuple[str, Page]:
@@ -52,8 +52,8 @@ def report(folder: PathLike, out: PathLike | None = None, log: TextIO = sys.stde
     found in it and its sub-folders. A missing, empty or damaged folder is a one-line
     :class:`~tvadapt.ScenarioError` naming the path and what was expected.
     """
-    from ...files import write_text_atomic
-    from ...paths import inside
+    from ..._files import write_text_atomic
+    from ..._paths import inside
 
     if out is not None and Path(out).is_dir():
         raise ScenarioError(f"--out {out}: is a folder; give the page's file name (e.g. {Path(out) / 'report.html'})")

@@ -1,0 +1,11 @@
+"""``taylor-adaptive``: the paper's controller, (10) and (15)-(17): orders p_j and r, the interval T with its boundary
+rule, the robust term from the residue bounds (5), (7), (9)."""
+
+from __future__ import annotations
+
+from ._family import Family
+
+FAMILIES = (
+    Family("taylor-adaptive", "the paper's law (10), (15)-(17): piecewise Taylor estimates on intervals T, robust term (5)-(9)",
+           adaptive=True, taylor_orders=True, intervals=True, robust="taylor"),
+)

@@ -1,0 +1,89 @@
+"""Array views for a kernel compiled without numba's runtime: a vector seen as a matrix, a C pointer seen as an array.
+
+The kernel (:mod:`tvadapt.engine._build`) is compiled with ``_nrt=False``: it allocates nothing (its
+callers pass every buffer) and so needs no reference counts. With the runtime, numba counts references
+on every array and on every view taken of it, and its counting functions are never inlined
+(``NRT_incref``/``NRT_decref`` are ``noinline``): the loop made several hundred such calls per sample.
+Without the runtime, numba refuses any compiled function that returns an array other than one of its
+arguments, so the two views the kernel needs beyond slicing are lowered directly, with no compiled
+implementation function of their own:
+
+* :func:`matrix_view`: a C-contiguous vector as a (rows, cols) matrix (``reshape`` compiled calls a C helper,
+  ``numba_attempt_nocopy_reshape``, about 25 ns, for what is two strides);
+* :func:`pointer_array`: numba's ``carray`` (the law's C function receives its arrays as pointers).
+
+Run by Python, :func:`matrix_view` is ``reshape``; :func:`pointer_array` is compiled only. Compiled code
+has no bounds checks: callers pass exactly ``rows * cols`` entries (the kernel carves them with ``_take``).
+:func:`register` teaches numba their compiled forms; :mod:`tvadapt.engine._build` calls it before it
+compiles anything.
+"""
+
+from __future__ import annotations
+
+
+def matrix_view(v, rows, cols):
+    """The C-contiguous vector ``v`` (of exactly ``rows * cols`` entries) seen as a (rows, cols) matrix: a view."""
+    return v.reshape((rows, cols))
+
+
+def pointer_array(ptr, shape):
+    """The C array at ``ptr`` of ``shape`` (a tuple of one or two ints) as a C-contiguous array with no owner:
+    numba's ``carray`` for code compiled without the runtime (compiled only)."""
+    raise TypeError("tvadapt.engine._views.pointer_array runs compiled only")
+
+
+_registered = False
+
+
+def register() -> None:
+    """Register the compiled forms of :func:`matrix_view` and :func:`pointer_array` with numba."""
+    global _registered
+    if _registered:
+        return
+    from numba.core import types
+    from numba.core.imputils import lower_builtin
+    from numba.extending import type_callable
+    from numba.np.arrayobj import populate_array
+
+    @type_callable(matrix_view)
+    def _matrix_view_type(context):
+        def typer(v, rows, cols):
+            if (isinstance(v, types.Array) and v.ndim == 1 and v.layout == "C" and isinstance(rows, types.Integer)
+                    and isinstance(cols, types.Integer)):
+                return types.Array(v.dtype, 2, "C")
+        return typer
+
+    @lower_builtin(matrix_view, types.Array, types.Integer, types.Integer)
+    def _matrix_view_lower(context, builder, sig, args):
+        vec = context.make_array(sig.args[0])(context, builder, value=args[0])
+        r = context.cast(builder, args[1], sig.args[1], types.intp)
+        c = context.cast(builder, args[2], sig.args[2], types.intp)
+        out = context.make_array(sig.return_type)(context, builder)
+        item = vec.itemsize
+        populate_array(out, data=vec.data, shape=[r, c], strides=[builder.mul(c, item), item], itemsize=item,
+                       meminfo=vec.meminfo)
+        if context.enable_nrt:  # a view shares v's owner (compiled with the runtime, as the tests do)
+            context.nrt.incref(builder, sig.args[0], args[0])
+        return out._getvalue()
+
+    @type_callable(pointer_array)
+    def _pointer_array_type(context):
+        def typer(ptr, shape):
+            if (isinstance(ptr, types.CPointer) and isinstance(shape, types.UniTuple) and shape.count in (1, 2)
+                    and isinstance(shape.dtype, types.Integer)):
+                return types.Array(ptr.dtype, shape.count, "C")
+        return typer
+
+    @lower_builtin(pointer_array, types.CPointer, types.UniTuple)
+    def _pointer_array_lower(context, builder, sig, args):
+        aryty = sig.return_type
+        out = context.make_array(aryty)(context, builder)
+        item = context.get_constant(types.intp, context.get_abi_sizeof(context.get_data_type(aryty.dtype)))
+        shape = [context.cast(builder, builder.extract_value(args[1], k), sig.args[1].dtype, types.intp)
+                 for k in range(aryty.ndim)]
+        strides = [builder.mul(shape[1], item), item] if aryty.ndim == 2 else [item]
+        populate_array(out, data=builder.bitcast(args[0], out.data.type), shape=shape, strides=strides, itemsize=item,
+                       meminfo=None)
+        return out._getvalue()
+
+    _registered = True

@@ -1,7 +1,0 @@
-"""The symbolic builder's error: a bad Lagrangian or chain, named in one line."""
-
-from ...errors import ScenarioError
-
-
-class SymbolicError(ScenarioError):
-    """A Lagrangian tvadapt cannot turn into a linear-in-parameters model (one line, naming the term)."""

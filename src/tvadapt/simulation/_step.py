@@ -1,0 +1,68 @@
+"""One sample of a controller run by Python: law (10) and the exact-ZOH update (15)-(17) through the engine's kernel.
+
+:func:`step` is :func:`tvadapt.engine._kernel.control_step` run by Python, the same function the compiled loop runs
+(the reference the compiled step is tested against).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ..controllers._design import ControllerState, Design
+
+
+class StepInfo(NamedTuple):
+    s: np.ndarray  # e_v per controlled joint
+    e: np.ndarray
+    robust: np.ndarray  # the robust term rho * sgn(s) subtracted
+    tau_elapsed: float  # t - t0
+
+
+
+def step(D: Design, state: ControllerState, t: float, q_full, dq_full):
+    """One sample of law (10) and the exact-ZOH update of (15)-(17).
+
+    Returns ``(tau, new_state, info)``; ``tau`` has one entry per plant joint. This is
+    :func:`tvadapt.engine._kernel.control_step` run by Python, the same function the compiled
+    loop runs.
+    """
+    from ..engine._build import engine_for
+    from ..engine._pack import design_arrays
+
+    K = engine_for(None, D.model, compiled=False)
+    A = design_arrays(D)
+    q = np.asarray(q_full, float)
+    dq = np.asarray(dq_full, float)
+    td = t + D.lookahead * D.Ts  # the desired trajectory when the torque applies (lookahead)
+    qd = D.desired.value(td)
+    dqd = D.desired.derivative(td, 1)
+    ddqd = D.desired.derivative(td, 2)
+    nc = D.joints.shape[0]
+    tau = np.empty(D.open_loop.shape[0])
+    s = np.empty(nc)
+    robust = np.empty(nc)
+    tau_ = state.count * D.Ts
+    theta, count, t0 = K.control_step(A, state.theta, state.count, state.t0, qd, dqd, ddqd, q, dq, tau, s, robust)
+    e = q[D.joints] - (qd if D.lookahead == 0 else D.desired.value(t))
+    return tau, ControllerState(theta, int(count), float(t0)), StepInfo(s, e, robust, tau_)
+
+
+def interval_reset(D: Design, theta: np.ndarray) -> np.ndarray:
+    """The estimates at an interval boundary (docs/method.md; the paper leaves this open)."""
+    from ..engine._build import engine_for
+    from ..engine._pack import design_arrays
+
+    return engine_for(None, D.model, compiled=False).interval_reset(design_arrays(D), theta)
+
+
+def estimated_functions(D: Design, theta: np.ndarray, tau_: float):
+    """phi_hat(t) and d_hat(t): the estimated polynomials evaluated at tau_ = t - t0 (4), (8)."""
+    from ..engine import _kernel as kernel
+    from ..engine._pack import design_arrays
+
+    phi_hat = np.zeros(D.order_phi.shape[0])
+    d_hat = np.zeros(D.joints.shape[0])
+    kernel.estimated_functions(design_arrays(D), np.asarray(theta, float), tau_, phi_hat, d_hat)
+    return phi_hat, d_hat
