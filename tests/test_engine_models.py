@@ -64,6 +64,33 @@ def test_into_forms_and_c_functions_equal_the_model_functions(make, rng):
             np.testing.assert_array_equal(out_c, want, err_msg=f"{model.name}.{name} (C function)")
 
 
+@pytest.mark.parametrize("make", [SingleLink, TwoLink, lambda: get_model("filling-arm")], ids=["single", "two", "filling"])
+def test_plant_terms_equal_the_three_functions(make, rng):
+    """The plant's one call per RK4 stage (M, C and g together; compiled, its q read once from its own copy so that
+    LLVM merges a sine and a cosine of one angle into one ``sincos``) writes exactly what mass_matrix,
+    coriolis_matrix and gravity return: bitwise, Python and C."""
+    from tvadapt.engine import _fnptr as fnptr
+    model = make()
+    n = model.n
+    fnptr.register()
+
+    @numba.njit
+    def through(addr, q, dq, phi, M, C, g):
+        fnptr.call6(addr, q, dq, phi, M, C, g)
+
+    for compiled in (False, True):
+        terms = models.model_functions(model, compiled=compiled).plant_terms
+        for _ in range(20):
+            x = _inputs(model, rng)
+            M, C, g = np.full((n, n), np.nan), np.full((n, n), np.nan), np.full(n, np.nan)
+            (through if compiled else terms)(*((terms,) if compiled else ()), x["q"], x["dq"], x["phi"], M, C, g)
+            q_before = x["q"].copy()
+            np.testing.assert_array_equal(M, model.mass_matrix(x["q"], x["phi"]), err_msg=f"M, compiled={compiled}")
+            np.testing.assert_array_equal(C, model.coriolis_matrix(x["q"], x["dq"], x["phi"]), err_msg=f"C, compiled={compiled}")
+            np.testing.assert_array_equal(g, np.asarray(model.gravity(x["q"], x["phi"]), float), err_msg=f"g, {compiled=}")
+            np.testing.assert_array_equal(x["q"], q_before)
+
+
 def test_into_source_rewrites_the_allocation_and_wraps_other_forms(tmp_path):
     import importlib.util
     path = tmp_path / "shapes_of_model_functions.py"

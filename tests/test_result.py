@@ -31,6 +31,26 @@ def test_netcdf_round_trip_and_exact_repeat(tmp_path):
         assert ds2.sizes["time"] == r.t.shape[0]
 
 
+def test_V_is_computed_on_first_read_and_kept(tmp_path, monkeypatch):
+    """V (18) is a pass over the whole log, made only when read: equal to lyapunov_function on the run's log (the
+    reference), computed once, and stored in the run's file like any series."""
+    from tvadapt.controllers import _lyapunov
+    calls = []
+    real = _lyapunov.lyapunov_function
+    monkeypatch.setattr("tvadapt.simulation._loop.lyapunov_function", lambda *a, **k: calls.append(1) or real(*a, **k))
+    sc = shortened("paper-two-link", duration=0.3)
+    r = tvadapt.simulate(sc)
+    assert calls == []  # not yet read
+    from tvadapt.scenarios._plant import Plant
+    plant = Plant.from_spec(sc.plant_spec)
+    log = {k: getattr(r, k) for k in ("q", "dq", "qd", "dqd", "tau", "theta", "phi_hat", "d_hat", "phi_true", "d_true", "s")}
+    want = real(r.design, plant, r.t, r.t0, log)  # V's kinetic part recomputed from q, dq instead of the kernel's
+    np.testing.assert_allclose(r.V, want, rtol=1e-12, atol=1e-15)  # one formula, s^T M s summed in another order
+    assert r.V is r.V and calls == [1]  # once
+    ds = open_result(r.to_netcdf(tmp_path / "run.nc"))
+    np.testing.assert_array_equal(ds["V"].values, r.V)
+
+
 def test_atomic_write_leaves_no_partial_file(tmp_path, monkeypatch):
     sc = shortened("paper-single-link", duration=0.1)
     r = tvadapt.simulate(sc)

@@ -258,10 +258,15 @@ def model_source(model, fns: dict, modname: str, key: str) -> str:
              "from numba import types as _types",
              "",
              "from tvadapt.engine._models import clone_module_into as _clone",
+             "from tvadapt.engine._views import local_copy as _local_copy",
+             "from tvadapt.engine._views import register as _register_views",
+             "",
+             "_register_views()",
              "",
              f"_clone(globals(), {modname!r}, {str(path)!r})",
              "_P = _types.CPointer(_types.float64)",
              "_jit = _numba.njit(fastmath=False, error_model='numpy')",
+             "_jit_inline = _numba.njit(fastmath=False, error_model='numpy', inline='always')",
              "_cfunc = _numba.cfunc",
              ""]
     for name, f in fns.items():
@@ -269,7 +274,7 @@ def model_source(model, fns: dict, modname: str, key: str) -> str:
             src = into_source(f, name)
         except (OSError, TypeError, SyntaxError):
             raise NotCompilable(f"model {model.name!r}: {name} has no source") from None
-        lines += [src.rstrip(), "", "", f"{name}_into = _jit({name}_into)", ""]
+        lines += [src.rstrip(), "", "", f"{name}_inline = _jit_inline({name}_into)", f"{name}_into = _jit({name}_into)", ""]
     shape = {"n": n, "m": m}
     for name in fns:
         ins = ("q",) + _ARGS[name]
@@ -280,14 +285,16 @@ def model_source(model, fns: dict, modname: str, key: str) -> str:
         lines += [f"@_cfunc(_types.void({sig}), cache=True, error_model='numpy')",
                   f"def c_{name}(ctx, {', '.join(ins)}, out):",
                   f"    {name}_into({views})", "", ""]
-    # the plant's three functions in one C function: one indirect call per RK4 stage instead of three
+    # the plant's three functions in one C function: one indirect call per RK4 stage instead of three, their bodies
+    # inlined into it (numba's inline='always') so that LLVM sees them as one: a cos in M and a sin in C of the same
+    # angle become one sincos
     lines += ["@_cfunc(_types.void(_P, _P, _P, _P, _P, _P, _P), cache=True, error_model='numpy')",
               "def c_plant_terms(ctx, q, dq, phi, M, C, g):",
-              f"    qv = _carray(q, {(n,)!r})",
+              f"    qv = _local_copy(q, {n})",
               f"    pv = _carray(phi, {(m,)!r})",
-              f"    mass_matrix_into(qv, pv, _carray(M, {(n, n)!r}))",
-              f"    coriolis_matrix_into(qv, _carray(dq, {(n,)!r}), pv, _carray(C, {(n, n)!r}))",
-              f"    gravity_into(qv, pv, _carray(g, {(n,)!r}))", "", ""]
+              f"    mass_matrix_inline(qv, pv, _carray(M, {(n, n)!r}))",
+              f"    coriolis_matrix_inline(qv, _carray(dq, {(n,)!r}), pv, _carray(C, {(n, n)!r}))",
+              f"    gravity_inline(qv, pv, _carray(g, {(n,)!r}))", "", ""]
     return "\n".join(lines).rstrip() + "\n"
 
 

@@ -12,7 +12,8 @@ implementation function of their own:
   ``numba_attempt_nocopy_reshape``, about 25 ns, for what is two strides);
 * :func:`pointer_array`: numba's ``carray`` (the law's C function receives its arrays as pointers).
 
-Run by Python, :func:`matrix_view` is ``reshape``; :func:`pointer_array` is compiled only. Compiled code
+Run by Python, :func:`matrix_view` is ``reshape``; :func:`pointer_array` and :func:`local_copy` (a model's C
+function's own copy of ``q``, so that LLVM may merge its sines and cosines) are compiled only. Compiled code
 has no bounds checks: callers pass exactly ``rows * cols`` entries (the kernel carves them with ``_take``).
 :func:`register` teaches numba their compiled forms; :mod:`tvadapt.engine._build` calls it before it
 compiles anything.
@@ -30,6 +31,16 @@ def pointer_array(ptr, shape):
     """The C array at ``ptr`` of ``shape`` (a tuple of one or two ints) as a C-contiguous array with no owner:
     numba's ``carray`` for code compiled without the runtime (compiled only)."""
     raise TypeError("tvadapt.engine._views.pointer_array runs compiled only")
+
+
+def local_copy(ptr, n):
+    """The ``n`` doubles at ``ptr`` copied into the compiled function's own stack frame, as an array (compiled only).
+
+    A model's C function reads ``q`` through this copy so that LLVM knows the outputs it writes (M, C, g, through
+    other pointers) cannot change it: ``cos(q[1])`` in M and ``sin(q[1])`` in C are then of one loaded value, and
+    LLVM computes them as one ``sincos``. The copy lives as long as the function that makes it (an ``alloca`` in
+    its entry block): never return it."""
+    raise TypeError("tvadapt.engine._views.local_copy runs compiled only")
 
 
 _registered = False
@@ -84,6 +95,32 @@ def register() -> None:
         strides = [builder.mul(shape[1], item), item] if aryty.ndim == 2 else [item]
         populate_array(out, data=builder.bitcast(args[0], out.data.type), shape=shape, strides=strides, itemsize=item,
                        meminfo=None)
+        return out._getvalue()
+
+    @type_callable(local_copy)
+    def _local_copy_type(context):
+        def typer(ptr, n):
+            if isinstance(ptr, types.CPointer) and isinstance(n, types.IntegerLiteral):
+                return types.Array(ptr.dtype, 1, "C")
+        return typer
+
+    @lower_builtin(local_copy, types.CPointer, types.IntegerLiteral)
+    def _local_copy_lower(context, builder, sig, args):
+        from numba.core import cgutils
+        aryty = sig.return_type
+        n = sig.args[1].literal_value
+        elem = context.get_data_type(aryty.dtype)
+        import llvmlite.ir as ir
+        buf = cgutils.alloca_once(builder, ir.ArrayType(elem, n), name="local_copy")
+        data = builder.bitcast(buf, elem.as_pointer())
+        src = builder.bitcast(args[0], elem.as_pointer())
+        for k in range(n):
+            idx = context.get_constant(types.intp, k)
+            builder.store(builder.load(builder.gep(src, [idx])), builder.gep(data, [idx]))
+        out = context.make_array(aryty)(context, builder)
+        item = context.get_constant(types.intp, context.get_abi_sizeof(elem))
+        populate_array(out, data=builder.bitcast(data, out.data.type), shape=[context.get_constant(types.intp, n)],
+                       strides=[item], itemsize=item, meminfo=None)
         return out._getvalue()
 
     _registered = True

@@ -80,10 +80,11 @@ def _simulate(scenario: Scenario, controller: str | None, progress: bool | None,
     if LA.view_mode:
         log["phi_true"] = out.phi_true[:done]
         log["d_true"] = out.d_true[:done]
-        V = lyapunov_function(D, plant, times, t0, log, kinetic=out.V_kinetic[:done])
+        kinetic = out.V_kinetic[:done]
+        V = lambda: lyapunov_function(D, plant, times, t0, log, kinetic=kinetic)  # noqa: E731 - read on demand
         warn_exceeded_bounds(D, log["phi_true"], log["d_true"])  # the declared c_p, c_r against the run
     return Result(scenario=scenario, controller=D.name, design=D, t=times, t0=t0,
-                  V=V, status=status, message=message, complete=(done == N), **log)
+                  V=V, status=status, message=message, complete=(done == N), **log)  # type: ignore[arg-type]  # V on demand
 
 
 def _is_numba_error(exc: Exception) -> bool:

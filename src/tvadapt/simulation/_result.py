@@ -29,6 +29,26 @@ SERIES = ("q", "dq", "q_meas", "dq_meas", "qd", "dqd", "tau", "tau_cmd", "robust
           "phi_hat", "d_hat", "phi_true", "d_true")
 
 
+class _OnDemand:
+    """A Result field that may be given as a function of no arguments, called on the first read and its value kept:
+    ``V`` (18) costs a pass over the whole log (0.6 ms of a 20 s two-link run), paid only by a run whose V is read
+    (its metrics, its figure, its file)."""
+
+    def __set_name__(self, owner, name):
+        self.slot = "_" + name
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            return None  # the field's default
+        value = obj.__dict__[self.slot]
+        if callable(value):
+            value = obj.__dict__[self.slot] = value()
+        return value
+
+    def __set__(self, obj, value):
+        obj.__dict__[self.slot] = value
+
+
 @dataclass(eq=False)
 class Result:
     """A run at the control rate.
@@ -46,7 +66,6 @@ class Result:
     design: Design
     t: np.ndarray
     t0: np.ndarray
-    V: np.ndarray | None
     status: str
     message: str
     complete: bool
@@ -65,6 +84,7 @@ class Result:
     d_hat: np.ndarray
     phi_true: np.ndarray | None = None
     d_true: np.ndarray | None = None
+    V: np.ndarray | None = _OnDemand()  # type: ignore[assignment]  # an array, None, or a function giving it
     extra: dict = field(default_factory=dict)
 
     @property
