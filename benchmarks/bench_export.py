@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 import tvadapt
-from tvadapt.controllers.build import build_design
+from tvadapt.controllers._build import build_design
 from tvadapt.export import export_design
 
 CASES = {"single link": "paper-single-link", "two-link": "paper-two-link", "two-link, both": "two-link-both",
@@ -58,7 +58,7 @@ TWO_LINK_BOTH = {
 
 def scenario(name):
     if name == "two-link-both":
-        return tvadapt.scenarios.io.with_settings(tvadapt.scenario("paper-single-link"), TWO_LINK_BOTH)
+        return tvadapt.scenarios._io.with_settings(tvadapt.scenario("paper-single-link"), TWO_LINK_BOTH)
     return tvadapt.scenario(name)
 
 BENCH_C = r"""
@@ -116,7 +116,7 @@ int main(int argc, char **argv) {
 
 def recorded(sc, design):
     """(t, q, dq, desired rows) of a closed-loop run of the scenario (its whole duration, at most 4 s)."""
-    sc = tvadapt.scenarios.io.with_settings(sc, {"loop.duration": min(4.0, sc.loop.duration)})
+    sc = tvadapt.scenarios._io.with_settings(sc, {"loop.duration": min(4.0, sc.loop.duration)})
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -188,7 +188,7 @@ def main():
 
 
 def compiled_ok(sc) -> bool:
-    from tvadapt.engine.pack import pure_sines
+    from tvadapt.engine._pack import pure_sines
     return pure_sines(build_design(sc, None, sc.plant).desired)
 
 

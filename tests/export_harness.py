@@ -1,7 +1,7 @@
 """The exported C, compiled by the system compiler and loaded through ctypes, as the law of tvadapt's own closed loop.
 
 ``law_library`` compiles an export with a small test-only shim: ``tva_shim_law`` has the C signature of the kernel's
-law (``tvadapt.engine.fnptr.LAW_C_ARGS``), steps the exported controller (its state in the shim, the one global of
+law (``tvadapt.engine._fnptr.LAW_C_ARGS``), steps the exported controller (its state in the shim, the one global of
 this test harness, not of the export) and writes its estimates, s and robust term back into the loop's state buffer,
 so the loop logs the C's values. ``c_run`` runs ``tvadapt.simulate`` with that address in the law's slot: the whole
 compiled loop (sensing, faults, delay, actuator, plant RK4) around the C law.
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tvadapt.engine import build as engine_build
+from tvadapt.engine import _build as engine_build
 
 CC = shutil.which("gcc") or shutil.which("cc")
 FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")

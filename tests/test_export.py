@@ -24,11 +24,11 @@ import pytest
 import tvadapt
 from export_harness import CC, FLAGS, NO_CONTRACT, Law, assert_same_run, c_run, compile_export
 from test_controller import two_link_same_model
-from tvadapt.controllers.build import build_design
-from tvadapt.engine.build import numba_available
+from tvadapt.controllers._build import build_design
+from tvadapt.engine._build import numba_available
 from tvadapt.export import c_prefix, export_design
 from tvadapt.scenarios import builtin_names
-from tvadapt.scenarios.io import with_settings
+from tvadapt.scenarios._io import with_settings
 
 pytestmark = [pytest.mark.skipif(CC is None, reason="no C compiler (gcc or cc) on PATH: the exported C is not compiled here"),
               pytest.mark.skipif(not numba_available(), reason="the closed loop around the C law is tvadapt's compiled loop (numba)")]
@@ -113,7 +113,7 @@ def test_law_options_on_the_two_link_model(monkeypatch, build_dir, variant):
     sc = dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=4.0, settle_time=1.0))
     ref = same_in_loop(monkeypatch, build_dir, sc)
     if variant == "projection-safeguard":
-        from tvadapt.equations.projection import projection_function
+        from tvadapt.equations._projection import projection_function
         D = build_design(sc, None, sc.plant)
         worst = max(projection_function(th[D.group == g], D.centre[D.group == g], D.half_width[D.group == g], D.eps[g],
                                         D.q_exp[g]) for th in ref.theta[::10] for g in range(len(D.group_names)))
@@ -162,7 +162,7 @@ def test_the_harness_sees_a_one_ulp_change(monkeypatch, build_dir):
 
 
 def test_the_command_writes_header_and_source(tmp_path, capsys):
-    from tvadapt.cli import main
+    from tvadapt._cli import main
     assert main(["export", "paper-single-link", "--controller", "slotine-li", "--prefix", "sl", "--out", str(tmp_path)]) == 0
     h, c = (tmp_path / "sl.h").read_text(), (tmp_path / "sl.c").read_text()
     assert "int sl_step(sl_state *st, double t, const double *q, const double *dq, double *tau);" in h
@@ -227,7 +227,7 @@ def test_sanitizer_run_over_a_faulted_closed_loop(tmp_path):
 def test_the_c_example_as_its_readme_says(tmp_path):
     """examples/c/README.md's three commands (the export in-process), then `make check`: the torques main.c writes
     are the recorded ones of tvadapt's Controller.step, to the last bit (record.py wrote them)."""
-    from tvadapt.cli import main
+    from tvadapt._cli import main
     d = tmp_path / "c"
     shutil.copytree(EXAMPLE, d, ignore=shutil.ignore_patterns("controller", "torques.txt", "arm.*"))
     assert main(["export", "paper-two-link", "--prefix", "arm", "--out", str(d)]) == 0

@@ -1,4 +1,4 @@
-"""The model translator of the C export (tvadapt.export.c_model): a model function as C, bitwise equal to numba's.
+"""The model translator of the C export (tvadapt.export._c_model): a model function as C, bitwise equal to numba's.
 
 The built-in and the derived models are covered inside the closed loop (tests/test_export.py); this file covers the
 constructs they do not use: integer powers (numba's exponentiation by squaring, negative exponents too), a float
@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from export_harness import CC, FLAGS
-from tvadapt.engine.build import numba_available
-from tvadapt.engine.models import into_source
+from tvadapt.engine._build import numba_available
+from tvadapt.engine._models import into_source
 from tvadapt.export import ExportError
-from tvadapt.export.c_model import model_function_c
+from tvadapt.export._c_model import model_function_c
 
 MODEL = '''
 import numpy as np
@@ -69,7 +69,7 @@ def toy(tmp_path):
 def test_translated_function_is_bitwise_numbas(toy, tmp_path):
     import numba
 
-    from tvadapt.export.emit import _snippet
+    from tvadapt.export._emit import _snippet
     c = model_function_c(Toy(toy), "regressor", "tva_regressor")
     assert "tva_ipow(" in c and "pow(" in c.replace("tva_ipow(", "")
     sign = "static double tva_sign(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : (x == 0.0 ? 0.0 : x)); }\n"

@@ -2,7 +2,7 @@
 control.interconnect, gives tvadapt's own run bit for bit.
 
 The plant is python-control's discrete-time system whose update is the RK4 substeps over one period under the held
-torque (tvadapt.simulation.integrate, as benchmarks/bench_loop.py's baseline), then the actuator's saturation;
+torque (tvadapt.simulation._integrate, as benchmarks/bench_loop.py's baseline), then the actuator's saturation;
 the controller is to_iosys() unchanged. Equal to the last bit because the two loops do the same operations: the same
 step, the same RK4 stage by stage (the test would show a reordered sum).
 """
@@ -20,8 +20,8 @@ ct = pytest.importorskip("control", reason="python-control (the control extra) i
 
 
 def test_the_two_link_closed_loop_in_python_control_is_tvadapts_run():
-    from tvadapt.simulation.integrate import integrate_held
-    from tvadapt.simulation.iosys import initial_state
+    from tvadapt.simulation._integrate import integrate_held
+    from tvadapt.simulation._iosys import initial_state
     sc = tvadapt.scenario("paper-two-link-ideal")
     sc = dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=0.4, settle_time=0.1))
     ref = tvadapt.simulate(sc)

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 import tvadapt
-from tvadapt.files import write_text_atomic
-from tvadapt.scenarios.io import with_settings
+from tvadapt._files import write_text_atomic
+from tvadapt.scenarios._io import with_settings
 
 HERE = Path(__file__).resolve().parent
 FAULTS = {"loop.duration": 1.0, "loop.position_noise": 1e-4, "loop.spike_probability": 0.01, "loop.spike_size": 0.01}
@@ -23,7 +23,7 @@ FAULTS = {"loop.duration": 1.0, "loop.position_noise": 1e-4, "loop.spike_probabi
 def record() -> None:
     sc = with_settings(tvadapt.scenario("paper-two-link"), FAULTS)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", tvadapt.errors.BoundExceededWarning)  # the spikes exceed the declared c_r
+        warnings.simplefilter("ignore", tvadapt._errors.BoundExceededWarning)  # the spikes exceed the declared c_r
         run = tvadapt.simulate(sc)
     rows = np.column_stack([run.t, run.q_meas, run.dq_meas])
     bad = rows[-1].copy()

@@ -1,4 +1,4 @@
-/* used by the model's functions (tvadapt.export.c_model) */
+/* used by the model's functions (tvadapt.export._c_model) */
 /* x^k for a constant integer k of a model's source: exponentiation by squaring, numba's integer power */
 static double tva_ipow(double x, long long k) {
     double r = 1.0, b = x;

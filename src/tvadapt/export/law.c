@@ -1,13 +1,13 @@
 /* tvadapt's law in C: a transcription of tvadapt.equations (law.py, projection.py, taylor.py) and of the step of
- * tvadapt.engine.kernel (control_step_into, realtime_step and what they call), statement by statement and in the
+ * tvadapt.engine._kernel (control_step_into, realtime_step and what they call), statement by statement and in the
  * same order of floating-point operations, so that the compiled C gives the same bits as tvadapt's compiled step.
  * tests/test_export.py holds it to that: every controller on every built-in scenario, inside tvadapt's own
  * closed loop for the whole run (docs/export.md). A change to the Python law without the same change here fails
  * those tests.
  *
  * The functions here are static and read the design through `const tva_design *D` (the struct is generated from
- * tvadapt.engine.pack.DESIGN_FIELDS, the one field table); the model's regressors are tva_regressor and
- * tva_inertia_regressor, generated from the model's own Python source (tvadapt.export.c_model), or, for a robot
+ * tvadapt.engine._pack.DESIGN_FIELDS, the one field table); the model's regressors are tva_regressor and
+ * tva_inertia_regressor, generated from the model's own Python source (tvadapt.export._c_model), or, for a robot
  * described as data, recursive.c.
  * Only <math.h>; no globals, no heap, no I/O. */
 
@@ -27,7 +27,7 @@ static double tva_mind(double a, double b) { return b < a ? b : a; }
 static double tva_sign(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : (x == 0.0 ? 0.0 : x)); }
 
 /* ---------------------------------------------------------------------------------------------------------------
- * equations/taylor.py
+ * equations/_taylor.py
  * --------------------------------------------------------------------------------------------------------------- */
 
 static void tva_basis(double tau, long long p, double *out) {
@@ -62,7 +62,7 @@ static void tva_taylor_shift(const double *c, long long p, double dt, double *ou
 }
 
 /* ---------------------------------------------------------------------------------------------------------------
- * equations/projection.py: the smooth projection (13)-(14) and the metric projection onto {P <= 1}
+ * equations/_projection.py: the smooth projection (13)-(14) and the metric projection onto {P <= 1}
  * --------------------------------------------------------------------------------------------------------------- */
 
 static double tva_qpower(double x, double q) {
@@ -343,7 +343,7 @@ static void tva_clip_to_set(const tva_design *D, const double *theta, double *ou
 }
 
 /* ---------------------------------------------------------------------------------------------------------------
- * equations/law.py: law (10) and the exact-ZOH update (15)-(17)
+ * equations/_law.py: law (10) and the exact-ZOH update (15)-(17)
  * --------------------------------------------------------------------------------------------------------------- */
 
 /* Phi (nc x N, row-major) for the power weights w */
@@ -373,7 +373,7 @@ static void tva_design_regressor(const tva_design *D, long long nc, long long m,
 }
 
 /* ---------------------------------------------------------------------------------------------------------------
- * engine/kernel.py: one sample of the controller
+ * engine/_kernel.py: one sample of the controller
  * --------------------------------------------------------------------------------------------------------------- */
 
 static double tva_factorial(long long p) {

@@ -1,9 +1,9 @@
 /* The recursive Slotine-Li regressor of a serial chain over the robot as data (ctx): a transcription of
- * tvadapt.models.recursive (regressor_into, inertia_regressor_into and what they call), statement by statement in
+ * tvadapt.models._recursive (regressor_into, inertia_regressor_into and what they call), statement by statement in
  * the same order of floating-point operations. ctx (the robot, its scratch space and caches) is the caller's: a copy
  * in the state struct, made by <prefix>_init from the exported constants. */
 
-/* the ctx layout's constants (TVA_H_*, TVA_J_*, ...) are generated from tvadapt.models.recursive's, above */
+/* the ctx layout's constants (TVA_H_*, TVA_J_*, ...) are generated from tvadapt.models._recursive's, above */
 
 #define TVA_I(x) ((long long)(x))
 

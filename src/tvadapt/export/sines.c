@@ -1,4 +1,4 @@
-/* the desired trajectory's sines (engine/kernel.py sine_values), for <prefix>_step */
+/* the desired trajectory's sines (engine/_kernel.py sine_values), for <prefix>_step */
 /* SineBank components at one time (sine_values) */
 static void tva_sine_values(const tva_design *D, double t, long long order, double *out) {
     const long long cols = D->des_A_cols;
