@@ -19,8 +19,8 @@ from tvadapt.equations.projection import (
 )
 
 # Round-off tolerance for the Lyapunov-type inequalities: every quantity is
-# a sum of a few float64 products, the bisection ends within 1e-15 relative of
-# the multiplier and the final feasibility shrink changes the point by
+# a sum of a few float64 products, the multiplier search ends where the sign of
+# sum v^q - r is within round-off ((q + 4) ulp of log s) and the final feasibility shrink changes the point by
 # ~2^-52 relative, so 1e-12 times the problem's squared scale is ample.
 REL = 1e-12
 
@@ -284,6 +284,53 @@ def test_metric_projection_optimality(seed, scale):
             assert best <= wnorm2(z - y, gamma) * (1 + REL) + REL * wnorm2(half_width, gamma)
 
 
+def _kkt_by_bisection(w, a, q, r):
+    """The metric projection's u by plain bisection (the reference): each radius of v + lam v^(q-1) = |w| on
+    [0, |w|], the multiplier mu on a doubled bracket, 200 halvings each (both to the last bit)."""
+    b = np.abs(w)
+
+    def radii(mu):
+        lam, lo, hi = mu * q / (2.0 * a), np.zeros_like(b), b.copy()
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            out = mid + lam * mid ** (q - 1.0) - b > 0.0
+            hi, lo = np.where(out, mid, hi), np.where(out, lo, mid)
+        return hi
+
+    lo, hi = 0.0, 1.0
+    while np.sum(radii(hi) ** q) > r:
+        lo, hi = hi, 2.0 * hi
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if np.sum(radii(mid) ** q) > r else (lo, mid)
+    return np.sign(w) * radii(hi)
+
+
+@pytest.mark.parametrize("spread", [1e-6, 1.0, 4.0])
+def test_metric_projection_of_a_large_group_against_bisection(spread):
+    """44 estimates as the Panda's arm group meets them (panda-pick-place): some inside their set, some up to 10^4
+    half-widths outside (spread 4: |u| from 10^-4 to 10^4), or the whole point 1e-6 outside (spread 1e-6), with
+    gains and widths over six decades. The result is the bisection's to 1e-9 of the displacement: the search stops
+    where the sign of sum v^q - r is round-off, (q + 4) ulp of log s; over the slope d log s / d log mu (0.2-0.4
+    here, ~1e-6 at 1e-6 outside) that moves mu, and the displacement, by ~1e-14 (1e-9 at 1e-6 outside) relative,
+    plus the last bits of x itself."""
+    rng = np.random.default_rng(13)
+    m, q, eps = 44, 8.0, 0.1
+    half_width, gamma = 10.0 ** rng.uniform(-3.5, 1, m), 10.0 ** rng.uniform(-1, 4, m)
+    centre = rng.normal(size=m) * half_width
+    r = 1.0 - eps / 2.0
+    if spread < 1.0:
+        z = centre + (point_with_sum(rng, centre, half_width, q, r) - centre) * (1.0 + spread)
+    else:
+        z = centre + half_width * rng.choice([-1.0, 1.0], m) * 10.0 ** rng.uniform(-spread, spread, m)
+    x = metric_projection(z, gamma, centre, half_width, eps, q)
+    assert projection_function(x, centre, half_width, eps, q) <= 1.0
+    ref = centre + half_width * _kkt_by_bisection((z - centre) / half_width, half_width**2 / gamma, q, r)
+    # plus 4 ulp of each component's rho and sigma u: the rounding of their sum, in both, and the final shrink
+    assert np.all(np.abs(x - ref) <= 1e-9 * np.max(np.abs(z - ref))
+                  + 4.0 * np.spacing(np.abs(centre) + np.abs(ref - centre)))
+
+
 def test_metric_projection_q2_isotropic_is_radial():
     # q = 2, equal widths and gains: the set is a ball; projection is radial.
     c, s, g = np.array([0.5, -1.0, 2.0]), np.full(3, 2.0), np.full(3, 0.7)
@@ -353,12 +400,12 @@ def test_validate_errors(kw, match):
 
 
 def test_multiplier_search_evaluations(monkeypatch):
-    """The multiplier's regula falsi (projection._kkt_radii) needs few evaluations of sum v(mu)^q.
+    """The multiplier's Newton search (projection._kkt_radii) needs few evaluations of sum v(mu)^q.
 
-    Bisection to the same relative bracket width (1e-15) from [0, mu_hi] took about 50 per projection (the
-    session-3 algorithm: 103,325 over these 1,982 projections, counted the same way); the secant on the
-    transformed value converges superlinearly, so a mean over 20 would mean it had degraded to bisection.
-    The points are the KKT test's kind: groups of 2-6, q in {2, 3.5, 4, 8, 16}, far and near the set."""
+    On these 396 projections: 1,618 evaluations (4.1 each, at most 7); the regula falsi it replaced took 3,762
+    (9.5, at most 35), bisection to the same relative bracket width about 50 each. A mean over 8 would mean its
+    start or its steps had degraded. The points are the KKT test's kind: groups of 2-6, q in {2, 3.5, 4, 8, 16},
+    far and near the set."""
     import tvadapt.equations.projection as P
     calls = [0]
     inner = P._sum_at
@@ -382,7 +429,7 @@ def test_multiplier_search_evaluations(monkeypatch):
             n += 1
             assert projection_function(x, c, s, eps, q) <= 1.0
     assert n > 300
-    assert calls[0] / n <= 20.0
+    assert calls[0] / n <= 8.0
 
 
 def test_metric_projection_of_an_overflowing_scaled_distance_ends():

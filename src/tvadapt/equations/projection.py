@@ -47,11 +47,12 @@ Metric projection: in u-coordinates the problem is
 KKT: ``u_j = sign(w_j) v_j`` where ``v_j`` solves the monotone scalar
 equation ``v + lam_j v^(q-1) = |w_j|``, ``lam_j = mu q / (2 a_j)``; the
 multiplier ``mu >= 0`` makes ``sum_j v_j^q = r``.  The scalar equations are
-solved by safeguarded Newton (convex, started from the right end of a
-bracket tight to a factor 2), ``mu`` by regula falsi (Illinois, on a
-transformed value) on ``[0, mu_hi]`` with an explicit feasible ``mu_hi``; the feasible end of the bracket is returned and
-then checked with :func:`projection_function` itself, so the result has
-``P <= 1`` exactly as computed.
+solved by Newton from the right (convex; warm-started from the radii at a
+smaller multiplier), ``mu`` by safeguarded Newton on ``log s`` against
+``log mu`` from a close start (:func:`_kkt_radii`); radii on the feasible
+side of the multiplier are returned and then checked with
+:func:`projection_function` itself, so the result has ``P <= 1`` exactly
+as computed.
 
 All functions are plain loops over float64 arrays (int64 group ids) so that
 ``numba.njit`` can compile them unchanged.  Working with ``u`` (and ratios
@@ -183,136 +184,201 @@ def smooth_projection_into(theta, y, gamma, centre, half_width, eps, q, out, wor
     return out
 
 
-def _solve_scalar(b, lam, q):
-    """Root ``v`` in ``[0, b]`` of ``v + lam v^(q-1) = b`` (``b >= 0``, q >= 2).
+def _solve_scalar(b, lam, q, upper, ntol):
+    """Root ``v`` in ``[0, upper]`` of ``h(v) = v + lam v^(q-1) - b = 0`` (``b >= 0``, ``lam >= 0``, q >= 2), where
+    ``upper`` has ``h(upper) >= 0``: ``b`` itself, or the root at a smaller ``lam`` (the radius at a smaller multiplier,
+    as the multiplier search passes it: each radius shrinks as ``lam`` grows).
 
-    Bracket ``[lo, hi]``: ``hi = min(b, (b/lam)^(1/(q-1)))`` has g(hi) >= 0 and
-    ``lo = min(b/2, (b/(2 lam))^(1/(q-1)))`` has g(lo) <= 0.  g is increasing
-    and convex, so Newton from ``hi`` decreases monotonically; iterates
-    leaving the bracket are replaced by bisection.
+    h is increasing and convex, so Newton from a point with ``h >= 0`` decreases monotonically to the root. It starts
+    from ``upper`` unless the power term there exceeds ``2 b`` (a far start, where Newton would shrink by only a
+    factor (q-2)/(q-1) per step), then from ``(b/lam)^(1/(q-1))``, where ``lam v^(q-1) = b`` (so ``h >= 0``), within
+    ``2^(1/(q-1))`` of ``upper``'s value of that bound: one ``pow``, where the bracket of the earlier algorithm took
+    three logarithms and two exponentials at every call. The error after a Newton step ``dv`` is at most
+    ``(q-2)/2 (dv/v)^2 v`` (h''/2h' <= (q-2)/2v), so a step ``|dv| <= ntol v`` with ``ntol = sqrt(2^-53 / (q-1))``
+    ends the iteration with the root to within the last bit. Iterates that leave the bracket ``[lo, hi]`` (round-off
+    near the root) are replaced by bisection.
     """
     if b <= 0.0:
         return 0.0
     if lam <= 0.0:
         return b
-    lb = math.log(b)
-    ll = math.log(lam)
-    hi = min(b, math.exp((lb - ll) / (q - 1.0)))
-    lo = min(0.5 * b, math.exp((lb - ll - math.log(2.0)) / (q - 1.0)))
+    hi = min(upper, b)
+    if hi > 1.0:  # (the power could overflow: compared by logarithms, the first trials' far components only)
+        if math.log(lam) + (q - 1.0) * math.log(hi) > math.log(2.0 * b):
+            hi = min(hi, math.exp((math.log(b) - math.log(lam)) / (q - 1.0)))
+    elif lam * qpower(hi, q - 1.0) > 2.0 * b:  # (then b / lam < 1/2)
+        hi = min(hi, (b / lam) ** (1.0 / (q - 1.0)))
+    lo = 0.0
     v = hi
     for _ in range(_NEWTON_ITERS):
-        g = v + lam * qpower(v, q - 1.0) - b
+        p = qpower(v, q - 2.0)
+        g = v + lam * (p * v) - b
         if g == 0.0:
             return v
         if g > 0.0:
             hi = v
         else:
             lo = v
-        dg = 1.0 + lam * (q - 1.0) * qpower(v, q - 2.0)
-        vn = v - g / dg
+        vn = v - g / (1.0 + lam * (q - 1.0) * p)
+        if abs(vn - v) <= ntol * v:  # a Newton step this short: the root to the last bit (a bisection's may not be)
+            return vn
         if not (lo < vn < hi):
             vn = 0.5 * (lo + hi)
-        if abs(vn - v) <= 1e-16 * v or hi - lo <= 1e-16 * hi:
-            v = vn
-            break
+        if hi - lo <= 1e-16 * hi:
+            return vn
         v = vn
     return v
 
 
-def _sum_at(mu, w, a, q, v):
-    """Fill ``v`` with the KKT radii for multiplier ``mu``; return ``sum v^q``."""
+def _sum_at(mu, w, a, q, upper, v, ntol):
+    """Fill ``v`` with the KKT radii for multiplier ``mu`` (each Newton solve started from ``upper``, the radii at a
+    smaller multiplier); return ``s = sum v^q`` and ``-mu ds/dmu`` (>= 0, for the Newton step on the multiplier).
+    Differentiating the scalar equation, ``dv_j/dmu = -(q/2a_j) v_j^(q-1) / (1 + lam_j (q-1) v_j^(q-2))``, and with
+    ``lam_j v_j^(q-1) = b_j - v_j`` (the equation itself) ``-mu dv_j^q/dmu = q v_j^q (b_j - v_j) / (v_j + (q-1)(b_j - v_j))``:
+    no power beyond ``v^q`` (nothing overflows that ``s`` does not)."""
     s = 0.0
+    ms = 0.0
     for j in range(w.shape[0]):
-        v[j] = _solve_scalar(abs(w[j]), mu * q / (2.0 * a[j]), q)
-        s += qpower(v[j], q)
-    return s
+        b = abs(w[j])
+        vj = _solve_scalar(b, mu * q / (2.0 * a[j]), q, upper[j], ntol)
+        v[j] = vj
+        vq = qpower(vj, q)
+        s += vq
+        d = b - vj
+        if d > 0.0:
+            ms += q * vq * d / (vj + (q - 1.0) * d)
+    return s, ms
 
 
-def _kkt_radii(w, a, q, r, v, v_hi):
-    """The KKT radii ``v_hi`` of the metric projection (module docstring): the multiplier mu by regula falsi
-    (Illinois) on a bracket ``[mu_lo, mu_hi]`` around the root of ``sum v(mu)^q = r``, returning the feasible end
-    (``sum v_hi^q <= r``); ``v`` is work space.
+def _feasible_multiplier(w, a, q, r, B, K):
+    """A multiplier at which the KKT radii are feasible (``sum v^q <= r``), close above the root when the point is
+    far outside; ``B`` and ``K`` (length m) are work space.
 
-    ``s(mu) = sum v(mu)^q`` is continuous and decreasing (each radius shrinks as mu grows), ``s(0) > r`` (the
-    point is outside) and ``s(mu_hi) <= r``. Which end a trial replaces is decided by ``s > r`` itself; the
-    secant interpolates ``g = r^e - s^e``, ``e = -(q - 1)/q``, which has the same sign and is nearly linear in
-    mu (for large mu each ``v ~ mu^(-1/(q-1))``, so ``s^e ~ mu``), where ``s`` itself is far from it. Every trial
-    stays inside the bracket, and the Illinois halving of the stale end's value makes it shrink from both
-    ends, to the relative width 1e-15 that bisection reached: about 9 evaluations of ``s`` instead of about 50
-    (tests/test_projection.py counts them)."""
+    Each radius is at most ``min(|w_j|, (|w_j|/lam_j)^(1/(q-1)))`` (``h >= 0`` at both, :func:`_solve_scalar`), so
+    ``s(mu) <= sum_j min(|w_j|^q, K_j mu^(-p'))`` with ``K_j = (2 a_j |w_j| / q)^p'``, ``p' = q/(q-1)``, and the
+    multiplier where that bound equals ``r`` is feasible. With ``N = ((2/q) big / mu)^p'`` (``big = max a_j|w_j|``)
+    the bound is ``f(N) = sum_j min(B_j, k_j N)``, ``k_j = (a_j |w_j| / big)^p' <= 1``, ``B_j = min(|w_j|, 1)^q``
+    (capping ``B_j`` at 1 > r changes no root: at the root every term is at most r): piecewise linear, concave and
+    increasing, so Newton from ``N0 = r / sum k_j`` (where ``f <= r``) climbs to its leftmost root in at most m+1
+    steps, staying below it (the feasible side). With every ``k_j`` unsaturated this is the explicit bound
+    ``(2/q) big (sum k_j / r)^(1/p')`` of the earlier algorithm, which is up to 10^8 times the root on the Panda's
+    estimates far outside their set (tools' captures of panda-pick-place); this one is within a few times."""
     m = w.shape[0]
-    # Feasible upper multiplier: with v_j <= (2 a_j |w_j| / (mu q))^(1/(q-1)),
-    # sum v_j^q <= r once mu >= (2/q) (sum (a_j |w_j|)^p' / r)^(1/p'), p' = q/(q-1).
     pc = q / (q - 1.0)
     big = 0.0
     for j in range(m):
         big = max(big, a[j] * abs(w[j]))
     acc = 0.0
     for j in range(m):
-        acc += (a[j] * abs(w[j]) / big) ** pc
-    mu_hi = (2.0 / q) * big * (acc / r) ** (1.0 / pc) * (1.0 + 1e-12)
-    mu_lo = 0.0
-    e = -1.0 / pc
-    re = r**e
-    # at mu = 0 every radius is |w_j| (the point, outside: s(0) > r); s(0)^e without forming s(0), which overflows
-    # for a far point and a large q: s(0)^e = umax^(-(q - 1)) (sum (|w_j| / umax)^q)^e
+        K[j] = (a[j] * abs(w[j]) / big) ** pc
+        B[j] = qpower(min(abs(w[j]), 1.0), q)
+        acc += K[j]
+    N = r / acc
+    for _ in range(m + 1):
+        f = -r
+        slope = 0.0
+        for j in range(m):
+            x = K[j] * N
+            if x >= B[j]:
+                f += B[j]
+            else:
+                f += x
+                slope += K[j]
+        if not (f < 0.0 and slope > 0.0):
+            break
+        Nn = N - f / slope
+        if not Nn > N:
+            break
+        N = Nn
+    return (2.0 / q) * big * N ** (-1.0 / pc)
+
+
+def _kkt_radii(w, a, q, r, v, v_hi, v_lo):
+    """The KKT radii ``v_hi`` of the metric projection (module docstring): the multiplier mu at the root of
+    ``s(mu) = sum v(mu)^q = r``, returning radii on its feasible side (``sum v_hi^q <= r``); ``v`` and ``v_lo``
+    (the radii at the largest infeasible multiplier tried) are work space.
+
+    ``s`` is continuous and decreasing (each radius shrinks as mu grows) and ``s(0) > r`` (the point is outside).
+    The search is Newton's method on ``F = log s - log r`` against ``log mu``, where each far component's
+    ``v_j^q ~ mu^(-q/(q-1))`` is a straight line (``dF/dlog mu = mu s'/s``, :func:`_sum_at`), safeguarded by the
+    bracket ``[mu_lo, mu_hi]`` of the trials so far (a step leaving it is replaced by the bracket's geometric
+    mean, or, before a feasible trial, by :func:`_feasible_multiplier`). It starts, for a point near the set
+    (``s(0) < 2r``), from the Newton step at ``mu = 0`` (``F'(0)`` in closed form) lengthened by 0.1 %, else from
+    :func:`_feasible_multiplier`. It ends at a feasible trial with ``F >= -delta``, ``delta = (q + 4) 2^-52``
+    the round-off in evaluating F (q ulp in each ``v^q`` from its radius's last bit, a few for the sum and the
+    logarithm; closer to the root than that, the sign of ``s - r`` is mostly noise), aiming each
+    step at ``F = -delta/2`` so that the last lands there rather than just outside; or where the bracket's
+    relative width is 1e-15. Every radius is solved by Newton from the radius at ``mu_lo``
+    (:func:`_solve_scalar`), no transcendental function in the usual case.
+
+    Evaluations of ``s`` per projection (tests/test_projection.py counts them): about 5 on the Panda's estimates
+    (panda-pick-place, up to 10^4 half-widths outside), 3 at 1e-6 outside; the regula falsi of the earlier
+    algorithm took 15 on the former, bisection about 50."""
+    m = w.shape[0]
+    ntol = math.sqrt(2.0**-53 / (q - 1.0))
+    delta = (q + 4.0) * 2.0**-52
+    Lr = math.log(r)
     umax = 0.0
     for j in range(m):
         umax = max(umax, abs(w[j]))
-    t = 0.0
-    for j in range(m):
-        t += qpower(abs(w[j]) / umax, q)
-    g_lo = re - (1.0 / umax) ** (q - 1.0) * t**e
-    if not g_lo > 0.0:
-        g_lo = 1e-300
-    s = _sum_at(mu_hi, w, a, q, v_hi)
-    # guard against round-off in the bound (rarely, if ever, runs); it stops where mu_hi overflows: a radius that
-    # overflowed (a point or a set whose scaled distance |w_j| is inf) keeps s > r at every mu, and the shrink below
-    # then returns a point of the set (the centre at worst)
-    while s > r and mu_hi < math.inf:
-        mu_lo = mu_hi
-        g_lo = _secant_value(s, r, re, e)
-        mu_hi *= 2.0
-        s = _sum_at(mu_hi, w, a, q, v_hi)
-    g_hi = _secant_value(s, r, re, e)
-    side = 0
+        v_lo[j] = abs(w[j])  # the radii at mu = 0: upper ends for every Newton solve below
+    if not umax < math.inf:  # an overflowed scaled distance: no nearest point to scale (the caller returns the centre)
+        for j in range(m):
+            v_hi[j] = math.inf
+        return
+    mu_lo = 0.0
+    mu_hi = math.inf
+    mu = -1.0
+    if umax <= 2.0 and q <= 64.0:
+        s0 = 0.0
+        d0 = 0.0
+        for j in range(m):
+            b = abs(w[j])
+            p1 = qpower(b, q - 1.0)
+            s0 += p1 * b
+            d0 += (q * q / (2.0 * a[j])) * p1 * p1  # -s'(0)
+        if s0 < 2.0 * r and d0 > 0.0:
+            mu = (math.log(s0) - Lr) * s0 / d0 * (1.0 + 1e-3)  # Newton on F from mu = 0, lengthened
+    if not (0.0 < mu < math.inf):
+        mu = _feasible_multiplier(w, a, q, r, v, v_hi)
+    mu_f = -1.0  # _feasible_multiplier's value, once computed for a fallback
     for _ in range(_MU_ITERS):
-        if mu_hi - mu_lo <= 1e-15 * mu_hi or g_hi == 0.0:
-            break
-        # the secant's root, as a fraction of the bracket (no overflow of mu * g): inside, as g_lo > 0 >= g_hi
-        mu = mu_lo + (mu_hi - mu_lo) * (g_lo / (g_lo - g_hi))
-        if not (mu_lo < mu < mu_hi):
-            mu = 0.5 * (mu_lo + mu_hi)
-            if not (mu_lo < mu < mu_hi):
-                break
-        s = _sum_at(mu, w, a, q, v)
-        g = _secant_value(s, r, re, e)
+        s, ms = _sum_at(mu, w, a, q, v_lo, v, ntol)
+        F = math.log(s) - Lr if s > 0.0 else -math.inf
         if s > r:
             mu_lo = mu
-            g_lo = g
-            if side == -1:  # the same end replaced twice running: halve the other end's value (Illinois)
-                g_hi *= 0.5
-            side = -1
+            for j in range(m):
+                v_lo[j] = v[j]
         else:
             mu_hi = mu
-            g_hi = g
             for j in range(m):
                 v_hi[j] = v[j]
-            if side == 1:
-                g_lo *= 0.5
-            side = 1
-
-
-def _secant_value(s, r, re, e):
-    """``r^e - s^e`` (``re = r^e``, e < 0): the regula falsi's value, of the sign of ``s - r`` (forced, where
-    round-off in the powers would give the other; ``-inf`` for ``s = 0``, which sends the next trial to the
-    bracket's midpoint)."""
-    if s <= 0.0:
-        return -math.inf
-    g = re - s**e
-    if s > r:
-        return g if g > 0.0 else 1e-300
-    return g if g <= 0.0 else 0.0
+            if F >= -delta:
+                return
+        if mu_hi < math.inf and mu_hi - mu_lo <= 1e-15 * mu_hi:
+            return
+        dF = -ms / s if s > 0.0 else 0.0
+        x = -(F + 0.5 * delta) / dF if dF < 0.0 else 0.0
+        mun = mu * math.exp(max(-50.0, min(50.0, x))) if x == x else mu
+        if not (mu_lo < mun < mu_hi):
+            if mu_hi == math.inf:
+                if mu_f < 0.0:
+                    mu_f = _feasible_multiplier(w, a, q, r, v, v_hi)
+                mun = max(mu_f, 2.0 * mu_lo)
+                if not mun < math.inf:
+                    break
+            elif mu_lo > 0.0:
+                mun = math.sqrt(mu_lo) * math.sqrt(mu_hi)
+                if not (mu_lo < mun < mu_hi):
+                    mun = 0.5 * (mu_lo + mu_hi)
+                    if not (mu_lo < mun < mu_hi):
+                        return
+            else:
+                mun = 0.1 * mu_hi
+        mu = mun
+    if mu_hi == math.inf:  # no feasible multiplier within float64 (an overflowed radius): the caller returns the centre
+        for j in range(m):
+            v_hi[j] = math.inf
 
 
 def metric_projection(z, gamma, centre, half_width, eps, q):
@@ -359,7 +425,7 @@ def _metric_projection_outside(z, gamma, centre, half_width, eps, q, out, W):
         # KKT radius below is its end, v = r^(1/q), in closed form (the bisection would converge to it)
         v_hi[0] = r ** (1.0 / q)
     else:
-        _kkt_radii(w, a, q, r, W[2, :m], v_hi)
+        _kkt_radii(w, a, q, r, W[2, :m], v_hi, out)  # out: work space until the result is written
     for j in range(m):
         if not math.isfinite(v_hi[j]):  # an overflowed radius (see _kkt_radii): no nearest point to scale; the centre
             for i in range(m):
