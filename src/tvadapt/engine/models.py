@@ -202,9 +202,10 @@ def _safe(name: str) -> str:
 # compiled: one generated file of cfuncs per model
 # --------------------------------------------------------------------------------------------
 
-def clone_module_into(ns: dict, modname: str, path: str) -> None:
+def clone_module_into(ns: dict, modname: str, path: str, **options) -> None:
     """The globals of the model's module ``modname`` (imported, or loaded from ``path``) into ``ns``, each of its plain
-    functions cloned to resolve its globals in ``ns`` and wrapped in ``numba.njit`` (called by the generated files)."""
+    functions cloned to resolve its globals in ``ns`` and wrapped in ``numba.njit`` (called by the generated files;
+    ``options``: more of njit's, e.g. ``_nrt=False`` for functions that allocate nothing)."""
     import numba
     mod = sys.modules.get(modname)
     if mod is None:
@@ -216,7 +217,7 @@ def clone_module_into(ns: dict, modname: str, path: str) -> None:
             spec.loader.exec_module(mod)
         else:
             mod = importlib.import_module(modname)
-    jit = numba.njit(fastmath=False, error_model="numpy")
+    jit = numba.njit(fastmath=False, error_model="numpy", **options)
     for name, v in vars(mod).items():
         if name.startswith("__") or name in ns:
             continue
