@@ -107,3 +107,41 @@ def test_physical_is_refused_for_a_model_without_physical_quantities():
     text = builtin_text("paper-single-link").replace("[plant.parameters.I]", "physical = { m_p = 1.0 }\n[plant.parameters.I]")
     with pytest.raises(ScenarioError, match="declares no physical quantities"):
         loads(text, "x")
+
+
+def test_gains_that_follow_the_sets_share_each_joints_stiffness_by_sigma_squared(sc):
+    """gains_by_rule's half_width (the Panda's rule): Gamma_j = g0 sigma_j^2 for the parameters given a set, their
+    summed stiffness sum_j Gamma_j Y_aj^2 equal to their share (n_a / m_a) I_a w0^2 at the binding joint and below it
+    at the others (Y_aj recomputed here as the RMS of Y1's columns along q_d); the other estimates' gains unchanged."""
+    from tvadapt.scenarios.for_model import gains_by_rule
+    arm = get_model("filling-arm")
+    g = sc.control.gains
+    names = arm.parameter_names
+    sized = names[:3]
+    sigma = {k: 0.5 * (i + 1) for i, k in enumerate(sized)}
+    kw = dict(w0=100.0, Ts=sc.loop.Ts, duration=sc.loop.duration, interval=g.interval, order=g.order,
+              inertia_at={"m_p": 0.0})
+    equal = gains_by_rule(arm, sc.control.desired, g.nominal, **kw)
+    rule = gains_by_rule(arm, sc.control.desired, g.nominal, **kw, half_width=sigma)
+    g0 = [rule["gamma"][k][0] / sigma[k] ** 2 for k in sized]
+    np.testing.assert_allclose(g0, g0[0], rtol=1e-12)
+    for k in rule["gamma"]:
+        if k not in sized:
+            assert rule["gamma"][k] == equal["gamma"][k], k
+    t = np.arange(0.0, sc.loop.duration, sc.loop.Ts)
+    t = t[::max(1, t.size // 3000)]
+    from tvadapt.scenarios.signals import SineBank
+    bank = SineBank(sc.control.desired)
+    Q, DQ, DDQ = bank.values(t, 0), bank.values(t, 1), bank.values(t, 2)
+    Y = np.array([arm.regressor(Q[k], DQ[k], DQ[k], DDQ[k]) for k in range(t.size)])
+    rms2 = (Y**2).mean(axis=0)
+    active = rms2 > 1e-24 * max(1.0, rms2.max())
+    ma = active.sum(axis=1) + 2
+    j = [names.index(k) for k in sized]
+    load = np.array([sum(rule["gamma"][k][0] * rms2[a, names.index(k)] for k in sized) for a in range(arm.n)])
+    share = active[:, j].sum(axis=1) / ma * np.array(rule["inertia"]) * 100.0**2
+    # the RMS here samples q_d as gains_by_rule does (every step-th sample), so the sums agree to round-off
+    on = share > 0
+    assert np.all(load[~on] == 0.0) and on.any()
+    assert np.all(load[on] <= share[on] * (1 + 1e-9))
+    assert np.max(load[on] / share[on]) == pytest.approx(1.0, rel=1e-9)

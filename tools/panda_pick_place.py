@@ -21,6 +21,10 @@ from tvadapt.scenarios.signals import SineBank
 W0, TS, DURATION, INTERVAL = 100.0, 0.001, 10.0, 0.05
 NOMINAL_FACTOR = 0.9  # the controllers' model: every base parameter of the arm 10% low (a CAD model's error)
 SET_WIDTH = 3.0  # the arm's sets: nominal +- 3 |nominal| (the estimates wander: a base parameter absorbs what it can)
+# the model parameters' gains follow their sets (gains_by_rule's half_width); "equal" is the rule's equal share, which
+# gives the weakly excited parameters with small sets gains that throw them across their sets at every sample
+# (tools/panda_gain_rules.py compares the two)
+GAIN_RULE = "sets"
 # joint-space waypoints (rad), inside the URDF's limits: ready pose, above the pick, above the place
 HOME = (0.0, -0.5, 0.0, -2.2, 0.0, 1.7, 0.785)
 PICK = (0.55, 0.15, 0.1, -1.9, 0.05, 2.05, 0.785)
@@ -49,18 +53,22 @@ def _sig(d):
     return Signal(offset=d["offset"], ramps=tuple(Ramp(**r) for r in d["ramps"]))
 
 
-def design(model=None) -> dict:
-    """Nominal values, gains, sets and the robust law's bounds, by the rule."""
+def design(model=None, rule: str = GAIN_RULE) -> dict:
+    """Nominal values, gains, sets and the robust law's bounds, by the rule (``rule``: "sets" or "equal", the share
+    of each joint's adaptation stiffness among the parameters, gains_by_rule)."""
     model = model or get_model("panda")
     names = model.parameter_names
     arm = [k for k in names if k != "m_p"]
     phi0 = dict(zip(names, model.phi0, strict=True))
     nominal = {k: float(NOMINAL_FACTOR * phi0[k]) for k in arm} | {"m_p": 0.0}
     bank = SineBank([_sig(d) for d in desired()])
-    g = gains_by_rule(model, bank, nominal, W0, TS, DURATION, INTERVAL, {"m_p": 2})
     peak_rate = 15.0 / 8.0 * PAYLOAD_MASS / HANDOVER  # sup |S'| = 15/8 of a quintic ramp
     sets = {k: {"centre": [nominal[k]], "half_width": [SET_WIDTH * max(abs(nominal[k]), 1e-9)]} for k in arm}
     sets["m_p"] = {"centre": [PAYLOAD_MASS / 2, 0.0], "half_width": [PAYLOAD_MASS, 2.0 * peak_rate]}
+    if rule not in ("sets", "equal"):
+        raise ValueError(f"rule must be 'sets' or 'equal', got {rule!r}")
+    half_width = {k: sets[k]["half_width"][0] for k in names} if rule == "sets" else None
+    g = gains_by_rule(model, bank, nominal, W0, TS, DURATION, INTERVAL, {"m_p": 2}, half_width=half_width)
     for a in range(7):
         sets[f"fv{a + 1}"] = {"centre": [0.0], "half_width": [4.0 * VISCOUS[a]]}
         sets[f"fc{a + 1}"] = {"centre": [0.0], "half_width": [4.0 * COULOMB[a]]}
@@ -86,15 +94,17 @@ HEADER = f"""# Beyond the paper: a Franka Emika Panda (example-robot-data's URDF
 # Trajectory: quintic joint-space moves ready pose -> pick (1-3 s), pick -> place (3.5-6 s), place -> ready (6.5-8.5 s).
 #
 # Gains by the rule of tvadapt.scenarios.for_model.gains_by_rule with w0 = {W0} rad/s (w0 Ts = {W0 * TS}): I_a =
-# 1/(M^-1)_aa at q_d(0), Kv_a = 2 I_a w0, Lambda = w0/4, Gamma_j = min_a I_a w0^2 / (m_a Y_aj^2) (Y_aj the RMS of Y1's
-# column along q_d), Gamma_k1 = 3 Gamma_k0 / T^2 for m_p's rate (T = {INTERVAL} s). The controllers' model has every
+# 1/(M^-1)_aa at q_d(0), Kv_a = 2 I_a w0, Lambda = w0/4; the 44 model parameters' gains follow their sets (half-widths
+# sigma_j): Gamma_j = g0 sigma_j^2, g0 = min_a (n_a / m_a) I_a w0^2 / sum_j sigma_j^2 Y_aj^2 (Y_aj the RMS of Y1's
+# column along q_d, n_a of the m_a estimates on joint a model parameters), the friction estimates'
+# I_a w0^2 / m_a shares as before; Gamma_k1 = 3 Gamma_k0 / T^2 for m_p's rate (T = {INTERVAL} s). The controllers' model has every
 # arm parameter {round((1 - NOMINAL_FACTOR) * 100)}% low and no payload; sets centred on it with half-width {SET_WIDTH} |nominal|; m_p within
 # [{-PAYLOAD_MASS / 2}, {1.5 * PAYLOAD_MASS}] kg, its rate within twice its peak.
 """
 
 
-def scenario_dict() -> dict:
-    gains = design()
+def scenario_dict(rule: str = GAIN_RULE) -> dict:
+    gains = design(rule=rule)
     return {
         "name": "panda-pick-place",
         "description": f"Franka Panda (URDF): picks up a {PAYLOAD_MASS} kg box with an offset centre of mass at {GRASP} s, "

@@ -8,6 +8,12 @@ For the desired motion q_d(t) and the nominal parameters, with w0 the one tuning
   ``I_a s'' + Kv_a s' + sum_j Gamma_j Y_aj^2 s = 0`` has both poles at -w0 when
   ``sum_j Gamma_j Y_aj^2 = I_a w0^2``, shared equally by the m_a estimates acting on joint a:
   ``Gamma_j = min_a I_a w0^2 / (m_a Y_aj^2)``, Y_aj the RMS of Y1's column along q_d;
+* or, for the parameters given a set half-width ``sigma_j`` (``half_width``), the same share of joint a's
+  ``I_a w0^2`` (``n_a / m_a`` of it, n_a of them acting on joint a) split in proportion to ``sigma_j^2 Y_aj^2``
+  instead of equally: ``Gamma_j = g0 sigma_j^2``, ``g0 = min_a (n_a / m_a) I_a w0^2 / sum_j sigma_j^2 Y_aj^2``.
+  The sets act as the estimates' prior spread (Gamma as a prior covariance): an estimate moves, in units of its
+  set, by ``g0 sigma_j Y_aj s``, as much as the parameter can change the torque over its set, where the equal
+  share gives a weakly excited parameter with a small set a gain that throws it across its set at every sample;
 * higher Taylor coefficients adapt at the same speed as the value: ``Gamma_ki = Gamma_k0 (2i + 1) / T^(2i)``
   (the RMS of (t - t0)^i over an interval is T^i / sqrt(2i + 1));
 * friction (when the plant has some) and the constant disturbance estimate of slotine-li-bias:
@@ -27,8 +33,9 @@ from ..errors import ScenarioError
 
 
 def gains_by_rule(model, desired, nominal, w0: float, Ts: float, duration: float, interval: float,
-                  order: dict | None = None, inertia_at: dict | None = None) -> dict:
-    """Kv, Lambda and the gains Gamma of every estimate, by the rule of the module docstring."""
+                  order: dict | None = None, inertia_at: dict | None = None, half_width: dict | None = None) -> dict:
+    """Kv, Lambda and the gains Gamma of every estimate, by the rule of the module docstring (``half_width``:
+    ``{parameter: sigma}`` for the parameters whose gains follow their sets)."""
     from .signals import SineBank
     bank = desired if isinstance(desired, SineBank) else SineBank(desired)
     names = model.parameter_names
@@ -45,10 +52,21 @@ def gains_by_rule(model, desired, nominal, w0: float, Ts: float, duration: float
     active = rms > 1e-12 * max(1.0, rms.max())
     ma = active.sum(axis=1) + 2
     gamma = {}
+    sized = [j for j, k in enumerate(names) if k in (half_width or {})]
+    if sized:
+        sg = np.array([float(half_width[names[j]]) for j in sized])
+        if not np.all(np.isfinite(sg) & (sg > 0)):
+            raise ScenarioError("gains_by_rule: every half_width must be a finite number > 0")
+        load = (sg[None, :] ** 2 * rms[:, sized] ** 2).sum(axis=1)  # sum_j sigma_j^2 Y_aj^2, per joint
+        na = active[:, sized].sum(axis=1)
+        g_set = min(na[a] / ma[a] * inertia[a] * w0**2 / load[a] for a in range(model.n) if na[a] > 0)
     for j, k in enumerate(names):
         if not active[:, j].any():
             raise ScenarioError(f"gains_by_rule: parameter {k} has no effect along the desired motion (its Y1 column is zero)")
-        g0 = min(inertia[a] * w0**2 / (ma[a] * rms[a, j] ** 2) for a in range(model.n) if active[a, j])
+        if j in sized:
+            g0 = g_set * float(half_width[k]) ** 2
+        else:
+            g0 = min(inertia[a] * w0**2 / (ma[a] * rms[a, j] ** 2) for a in range(model.n) if active[a, j])
         p = int((order or {}).get(k, 1))
         gamma[k] = [g0 * (2 * i + 1) / interval ** (2 * i) for i in range(p)]
     dqrms = np.sqrt((DQ**2).mean(axis=0))

@@ -1,0 +1,60 @@
+"""panda-pick-place under the two shares of the gain rule, for the Taylor law and Slotine–Li alike (docs/models.md).
+
+    PYTHONPATH=src python tools/panda_gain_rules.py [builtin|mujoco ...]
+
+"equal": each joint's adaptation stiffness I_a w0^2 shared equally by the estimates acting on it (gains_by_rule
+without half_width; the scenario shipped before); "sets": the model parameters' share split in proportion to
+sigma_j^2 Y_aj^2 (gains_by_rule's half_width, the shipped scenario). Per run: the tool centre point's peak error (mm)
+in the 0.5 s after the grasp and after the release and after settling, its rms after settling, where the peak after
+settling is (the time), and the share of samples at which the 44-estimate arm group ends on its set's boundary.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import tvadapt
+from tvadapt.controllers.build import build_design
+from tvadapt.equations.projection import projection_function
+from tvadapt.experiments.pick_place import ee_error_mm, ee_metrics
+from tvadapt.scenarios.io import _from_dict, with_settings
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import panda_pick_place as tool  # noqa: E402
+
+MUJOCO = {"plant.simulator": "mujoco", "plant.mjcf": "from-urdf", "plant.mujoco_bodies": {"payload": "m_p"}}
+
+
+def boundary_share(r, controller: str) -> float:
+    D = build_design(r.scenario, controller, r.scenario.plant)
+    idx = np.flatnonzero(D.group == 0)
+    th = np.asarray(r.theta)[:, idx]
+    P = np.array([projection_function(x, D.centre[idx], D.half_width[idx], D.eps[0], D.q_exp[0]) for x in th])
+    return float(np.mean(P > 1.0 - 1e-6))
+
+
+def main(plants) -> None:
+    print("| plant | rule | controller | after grasp (mm) | after release (mm) | after settling (mm) | at t (s) "
+          "| rms settled (mm) | arm group on its boundary |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for plant in plants:
+        for rule in ("equal", "sets"):
+            sc = _from_dict(tool.scenario_dict(rule), "panda-pick-place")
+            if plant == "mujoco":
+                sc = with_settings(sc, MUJOCO)
+            for c in ("taylor-adaptive", "slotine-li"):
+                r = tvadapt.simulate(sc, c)
+                e, t = ee_error_mm(r), r.t
+                m = ee_metrics(r)
+                late = t >= sc.loop.settle_time
+                at = float(t[late][np.argmax(e[late])])
+                print(f"| {plant} | {rule} | {c} | {m['ee_peak_after_grasp_mm']:.3g} | {m['ee_peak_after_release_mm']:.3g} "
+                      f"| {m['ee_peak_settled_mm']:.3g} | {at:.2f} | {m['ee_rms_settled_mm']:.3g} | "
+                      f"{boundary_share(r, c):.0%} |", flush=True)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:] or ["builtin", "mujoco"])
