@@ -1,12 +1,14 @@
 """panda-pick-place under the two shares of the gain rule, for the Taylor law and Slotine–Li alike (docs/models.md).
 
     PYTHONPATH=src python tools/panda_gain_rules.py [builtin|mujoco ...]
+    PYTHONPATH=src python tools/panda_gain_rules.py ablations
 
 "equal": each joint's adaptation stiffness I_a w0^2 shared equally by the estimates acting on it (gains_by_rule
 without half_width; the scenario shipped before); "sets": the model parameters' share split in proportion to
 sigma_j^2 Y_aj^2 (gains_by_rule's half_width, the shipped scenario). Per run: the tool centre point's peak error (mm)
 in the 0.5 s after the grasp and after the release and after settling, its rms after settling, where the peak after
 settling is (the time), and the share of samples at which the 44-estimate arm group ends on its set's boundary.
+``ablations``: the shipped Taylor law changed one thing at a time (where its peak after settling comes from).
 """
 
 from __future__ import annotations
@@ -56,5 +58,31 @@ def main(plants) -> None:
                       f"{boundary_share(r, c):.0%} |", flush=True)
 
 
+def ablations() -> None:
+    """The Taylor law's peak after settling on the built-in plant, the shipped design changed one thing at a time."""
+    sc = tvadapt.scenario("panda-pick-place")
+    g = sc.control.gains.gamma["m_p"]
+    runs = (("shipped", "taylor-adaptive", {}), ("shipped", "slotine-li", {}),
+            ("robust term off", "taylor-adaptive", {"control.gains.robust": "off"}),
+            ("robust term off, p = 1 on m_p", "taylor-adaptive",
+             {"control.gains.robust": "off", "control.gains.order.m_p": 1, "control.gains.gamma.m_p": [g[0]],
+              "control.gains.initial.m_p": [0.0], "control.gains.sets.m_p.centre": [1.25],
+              "control.gains.sets.m_p.half_width": [2.5]}),
+            ("m_p's rate gain / 10", "taylor-adaptive", {"control.gains.gamma.m_p": [g[0], g[1] / 10]}),
+            ("m_p's rate gain / 100", "taylor-adaptive", {"control.gains.gamma.m_p": [g[0], g[1] / 100]}),
+            ("reset = hold", "taylor-adaptive", {"control.gains.reset": "hold"}))
+    print("| change | controller | after grasp (mm) | after release (mm) | after settling (mm) | at t (s) |")
+    print("|---|---|---|---|---|---|")
+    for label, c, settings in runs:
+        r = tvadapt.simulate(with_settings(sc, settings) if settings else sc, c)
+        e, t, m = ee_error_mm(r), r.t, ee_metrics(r)
+        late = t >= sc.loop.settle_time
+        print(f"| {label} | {c} | {m['ee_peak_after_grasp_mm']:.3g} | {m['ee_peak_after_release_mm']:.3g} | "
+              f"{m['ee_peak_settled_mm']:.3g} | {float(t[late][np.argmax(e[late])]):.2f} |", flush=True)
+
+
 if __name__ == "__main__":
-    main(sys.argv[1:] or ["builtin", "mujoco"])
+    if sys.argv[1:] == ["ablations"]:
+        ablations()
+    else:
+        main(sys.argv[1:] or ["builtin", "mujoco"])
