@@ -286,12 +286,13 @@ def test_metric_projection_optimality(seed, scale):
 
 def _kkt_by_bisection(w, a, q, r):
     """The metric projection's u by plain bisection (the reference): each radius of v + lam v^(q-1) = |w| on
-    [0, |w|], the multiplier mu on a doubled bracket, 200 halvings each (both to the last bit)."""
+    [0, |w|] (100 halvings: to 2^-100 |w|), the multiplier mu on a doubled bracket from [0, 1] (120 halvings: to
+    2^-120, below the last bit of any mu above 1e-18)."""
     b = np.abs(w)
 
     def radii(mu):
         lam, lo, hi = mu * q / (2.0 * a), np.zeros_like(b), b.copy()
-        for _ in range(200):
+        for _ in range(100):
             mid = 0.5 * (lo + hi)
             out = mid + lam * mid ** (q - 1.0) - b > 0.0
             hi, lo = np.where(out, mid, hi), np.where(out, lo, mid)
@@ -300,7 +301,7 @@ def _kkt_by_bisection(w, a, q, r):
     lo, hi = 0.0, 1.0
     while np.sum(radii(hi) ** q) > r:
         lo, hi = hi, 2.0 * hi
-    for _ in range(200):
+    for _ in range(120):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if np.sum(radii(mid) ** q) > r else (lo, mid)
     return np.sign(w) * radii(hi)
