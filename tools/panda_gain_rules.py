@@ -2,13 +2,15 @@
 
     PYTHONPATH=src python tools/panda_gain_rules.py [builtin|mujoco ...]
     PYTHONPATH=src python tools/panda_gain_rules.py ablations
+    PYTHONPATH=src python tools/panda_gain_rules.py w0 70 140 200
 
 "equal": each joint's adaptation stiffness I_a w0^2 shared equally by the estimates acting on it (gains_by_rule
 without half_width; the scenario shipped before); "sets": the model parameters' share split in proportion to
 sigma_j^2 Y_aj^2 (gains_by_rule's half_width, the shipped scenario). Per run: the tool centre point's peak error (mm)
 in the 0.5 s after the grasp and after the release and after settling, its rms after settling, where the peak after
 settling is (the time), and the share of samples at which the 44-estimate arm group ends on its set's boundary.
-``ablations``: the shipped Taylor law changed one thing at a time (where its peak after settling comes from).
+``ablations``: the shipped Taylor law changed one thing at a time (where its peak after settling comes from);
+``w0 ...``: both laws on both plants with the shipped rule at other w0.
 """
 
 from __future__ import annotations
@@ -81,8 +83,31 @@ def ablations() -> None:
               f"{m['ee_peak_settled_mm']:.3g} | {float(t[late][np.argmax(e[late])]):.2f} |", flush=True)
 
 
+def bandwidths(w0s) -> None:
+    """Both laws on both plants with the shipped rule at other w0 (the rule's one tuning number, w0 Ts <= 0.2)."""
+    print("| w0 (rad/s) | plant | controller | after grasp (mm) | after release (mm) | after settling (mm) | at t (s) |")
+    print("|---|---|---|---|---|---|---|")
+    shipped = tool.W0
+    try:
+        for w0 in w0s:
+            tool.W0 = w0
+            sc = _from_dict(tool.scenario_dict(), "panda-pick-place")
+            for plant in ("builtin", "mujoco"):
+                s2 = with_settings(sc, MUJOCO) if plant == "mujoco" else sc
+                for c in ("taylor-adaptive", "slotine-li"):
+                    r = tvadapt.simulate(s2, c)
+                    e, t, m = ee_error_mm(r), r.t, ee_metrics(r)
+                    late = t >= sc.loop.settle_time
+                    print(f"| {w0:g} | {plant} | {c} | {m['ee_peak_after_grasp_mm']:.3g} | {m['ee_peak_after_release_mm']:.3g} "
+                          f"| {m['ee_peak_settled_mm']:.3g} | {float(t[late][np.argmax(e[late])]):.2f} |", flush=True)
+    finally:
+        tool.W0 = shipped
+
+
 if __name__ == "__main__":
-    if sys.argv[1:] == ["ablations"]:
+    if sys.argv[1:2] == ["w0"]:
+        bandwidths([float(x) for x in sys.argv[2:]])
+    elif sys.argv[1:] == ["ablations"]:
         ablations()
     else:
         main(sys.argv[1:] or ["builtin", "mujoco"])
