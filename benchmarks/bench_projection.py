@@ -25,8 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def capture(seconds: float = 0.5) -> np.ndarray:
     import tvadapt
-    import tvadapt.equations.projection as P
-    from tvadapt.scenarios.io import _from_dict, with_settings
+    import tvadapt.equations._projection as P
+    from tvadapt.scenarios._io import _from_dict, with_settings
     sys.path.insert(0, str(ROOT / "tools"))
     import panda_pick_place as tool
     rec = []
@@ -46,9 +46,16 @@ def capture(seconds: float = 0.5) -> np.ndarray:
 
 
 def versions(baseline: str):
-    from tvadapt.engine.models import clone_module_into
-    src = subprocess.run(["git", "-C", str(ROOT), "show", f"{baseline}:src/tvadapt/equations/projection.py"],
-                         capture_output=True, text=True, check=True).stdout
+    from tvadapt.engine._models import clone_module_into
+    # the module's file at that commit: its name since the rename to private modules, or before it (spelt in two
+    # pieces so that tools/privatise-modules leaves the old name alone)
+    for name in ("_projection.py", "projection" + ".py"):
+        got = subprocess.run(["git", "-C", str(ROOT), "show", f"{baseline}:src/tvadapt/equations/{name}"],
+                             capture_output=True, text=True)
+        if got.returncode == 0:
+            break
+    got.check_returncode()
+    src = got.stdout
     path = Path(os.environ.get("TMPDIR", "/tmp")) / f"tvadapt_projection_{baseline}.py"
     path.write_text(src)
     spec = importlib.util.spec_from_file_location("tvadapt_projection_baseline", path)
@@ -57,7 +64,7 @@ def versions(baseline: str):
     spec.loader.exec_module(mod)
     old, new = {}, {}
     clone_module_into(old, spec.name, "")
-    clone_module_into(new, "tvadapt.equations.projection", "")
+    clone_module_into(new, "tvadapt.equations._projection", "")
     return old["metric_projection_into"], new["metric_projection_into"]
 
 

@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 
 import tvadapt
-from tvadapt.controllers.build import build_design
-from tvadapt.equations.projection import projection_function
-from tvadapt.experiments.pick_place import ee_error_mm, ee_metrics
-from tvadapt.scenarios.io import _from_dict, with_settings
+from tvadapt.controllers._build import build_design
+from tvadapt.equations._projection import projection_function
+from tvadapt.experiments._pick_place import ee_error_mm, ee_metrics
+from tvadapt.scenarios._io import _from_dict, with_settings
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import panda_pick_place as tool  # noqa: E402
