@@ -120,95 +120,146 @@ static void tva_smooth_projection(const double *th, const double *y, const doubl
     for (j = 0; j < m; j++) out[j] = y[j] - a * ga[j] * g[j];
 }
 
-static double tva_solve_scalar(double b, double lam, double q) {
-    double lb, ll, hi, lo, v;
+static double tva_solve_scalar(double b, double lam, double q, double upper, double ntol) {
+    double hi, lo, v;
     int it;
     if (b <= 0.0) return 0.0;
     if (lam <= 0.0) return b;
-    lb = log(b);
-    ll = log(lam);
-    hi = tva_mind(b, exp((lb - ll) / (q - 1.0)));
-    lo = tva_mind(0.5 * b, exp((lb - ll - log(2.0)) / (q - 1.0)));
+    hi = tva_mind(upper, b);
+    if (hi > 1.0) {
+        if (log(lam) + (q - 1.0) * log(hi) > log(2.0 * b)) hi = tva_mind(hi, exp((log(b) - log(lam)) / (q - 1.0)));
+    } else if (lam * tva_qpower(hi, q - 1.0) > 2.0 * b) {
+        hi = tva_mind(hi, pow(b / lam, 1.0 / (q - 1.0)));
+    }
+    lo = 0.0;
     v = hi;
     for (it = 0; it < TVA_NEWTON_ITERS; it++) {
-        double g = v + lam * tva_qpower(v, q - 1.0) - b, dg, vn;
+        double p = tva_qpower(v, q - 2.0);
+        double g = v + lam * (p * v) - b, vn;
         if (g == 0.0) return v;
         if (g > 0.0) hi = v;
         else lo = v;
-        dg = 1.0 + lam * (q - 1.0) * tva_qpower(v, q - 2.0);
-        vn = v - g / dg;
+        vn = v - g / (1.0 + lam * (q - 1.0) * p);
+        if (fabs(vn - v) <= ntol * v) return vn;
         if (!(lo < vn && vn < hi)) vn = 0.5 * (lo + hi);
-        if (fabs(vn - v) <= 1e-16 * v || hi - lo <= 1e-16 * hi) {
-            v = vn;
-            break;
-        }
+        if (hi - lo <= 1e-16 * hi) return vn;
         v = vn;
     }
     return v;
 }
 
-static double tva_sum_at(double mu, const double *w, const double *a, double q, long long m, double *v) {
-    double s = 0.0;
+/* the KKT radii at mu into v (each solve started from upper); returns s = sum v^q, and -mu ds/dmu into *ms */
+static double tva_sum_at(double mu, const double *w, const double *a, double q, long long m, const double *upper, double *v,
+                         double ntol, double *ms_out) {
+    double s = 0.0, ms = 0.0;
     long long j;
     for (j = 0; j < m; j++) {
-        v[j] = tva_solve_scalar(fabs(w[j]), mu * q / (2.0 * a[j]), q);
-        s += tva_qpower(v[j], q);
+        double b = fabs(w[j]), vj, vq, d;
+        vj = tva_solve_scalar(b, mu * q / (2.0 * a[j]), q, upper[j], ntol);
+        v[j] = vj;
+        vq = tva_qpower(vj, q);
+        s += vq;
+        d = b - vj;
+        if (d > 0.0) ms += q * vq * d / (vj + (q - 1.0) * d);
     }
+    *ms_out = ms;
     return s;
 }
 
-static double tva_secant_value(double s, double r, double re, double e) {
-    double g;
-    if (s <= 0.0) return -HUGE_VAL;
-    g = re - pow(s, e);
-    if (s > r) return g > 0.0 ? g : 1e-300;
-    return g <= 0.0 ? g : 0.0;
+/* a multiplier at which the KKT radii are feasible (_feasible_multiplier); B, K: work space of m */
+static double tva_feasible_multiplier(const double *w, const double *a, double q, double r, long long m, double *B, double *K) {
+    double pc = q / (q - 1.0), big = 0.0, acc = 0.0, N;
+    long long j;
+    int it;
+    for (j = 0; j < m; j++) big = tva_maxd(big, a[j] * fabs(w[j]));
+    for (j = 0; j < m; j++) {
+        K[j] = pow(a[j] * fabs(w[j]) / big, pc);
+        B[j] = tva_qpower(tva_mind(fabs(w[j]), 1.0), q);
+        acc += K[j];
+    }
+    N = r / acc;
+    for (it = 0; it < m + 1; it++) {
+        double f = -r, slope = 0.0, Nn;
+        for (j = 0; j < m; j++) {
+            double x = K[j] * N;
+            if (x >= B[j]) f += B[j];
+            else {
+                f += x;
+                slope += K[j];
+            }
+        }
+        if (!(f < 0.0 && slope > 0.0)) break;
+        Nn = N - f / slope;
+        if (!(Nn > N)) break;
+        N = Nn;
+    }
+    return (2.0 / q) * big * pow(N, -1.0 / pc);
 }
 
-static void tva_kkt_radii(const double *w, const double *a, double q, double r, long long m, double *v, double *v_hi) {
-    double pc = q / (q - 1.0), big = 0.0, acc = 0.0, mu_hi, mu_lo, e, re, umax = 0.0, t = 0.0, g_lo, g_hi, s;
+/* the KKT radii v_hi of the metric projection (_kkt_radii); v, v_lo: work space of m */
+static void tva_kkt_radii(const double *w, const double *a, double q, double r, long long m, double *v, double *v_hi,
+                          double *v_lo) {
+    double ntol = sqrt(ldexp(1.0, -53) / (q - 1.0)), delta = (q + 4.0) * ldexp(1.0, -52), Lr = log(r), umax = 0.0;
+    double mu_lo, mu_hi, mu, mu_f;
     long long j;
-    int side = 0, it;
-    for (j = 0; j < m; j++) big = tva_maxd(big, a[j] * fabs(w[j]));
-    for (j = 0; j < m; j++) acc += pow(a[j] * fabs(w[j]) / big, pc);
-    mu_hi = (2.0 / q) * big * pow(acc / r, 1.0 / pc) * (1.0 + 1e-12);
-    mu_lo = 0.0;
-    e = -1.0 / pc;
-    re = pow(r, e);
-    for (j = 0; j < m; j++) umax = tva_maxd(umax, fabs(w[j]));
-    for (j = 0; j < m; j++) t += tva_qpower(fabs(w[j]) / umax, q);
-    g_lo = re - pow(1.0 / umax, q - 1.0) * pow(t, e);
-    if (!(g_lo > 0.0)) g_lo = 1e-300;
-    s = tva_sum_at(mu_hi, w, a, q, m, v_hi);
-    while (s > r && mu_hi < HUGE_VAL) {
-        mu_lo = mu_hi;
-        g_lo = tva_secant_value(s, r, re, e);
-        mu_hi *= 2.0;
-        s = tva_sum_at(mu_hi, w, a, q, m, v_hi);
+    int it;
+    for (j = 0; j < m; j++) {
+        umax = tva_maxd(umax, fabs(w[j]));
+        v_lo[j] = fabs(w[j]);
     }
-    g_hi = tva_secant_value(s, r, re, e);
-    for (it = 0; it < TVA_MU_ITERS; it++) {
-        double mu, g;
-        if (mu_hi - mu_lo <= 1e-15 * mu_hi || g_hi == 0.0) break;
-        mu = mu_lo + (mu_hi - mu_lo) * (g_lo / (g_lo - g_hi));
-        if (!(mu_lo < mu && mu < mu_hi)) {
-            mu = 0.5 * (mu_lo + mu_hi);
-            if (!(mu_lo < mu && mu < mu_hi)) break;
+    if (!(umax < HUGE_VAL)) {
+        for (j = 0; j < m; j++) v_hi[j] = HUGE_VAL;
+        return;
+    }
+    mu_lo = 0.0;
+    mu_hi = HUGE_VAL;
+    mu = -1.0;
+    if (umax <= 2.0 && q <= 64.0) {
+        double s0 = 0.0, d0 = 0.0;
+        for (j = 0; j < m; j++) {
+            double b = fabs(w[j]), p1 = tva_qpower(b, q - 1.0);
+            s0 += p1 * b;
+            d0 += (q * q / (2.0 * a[j])) * p1 * p1;
         }
-        s = tva_sum_at(mu, w, a, q, m, v);
-        g = tva_secant_value(s, r, re, e);
+        if (s0 < 2.0 * r && d0 > 0.0) mu = (log(s0) - Lr) * s0 / d0 * (1.0 + 1e-3);
+    }
+    if (!(0.0 < mu && mu < HUGE_VAL)) mu = tva_feasible_multiplier(w, a, q, r, m, v, v_hi);
+    mu_f = -1.0;
+    for (it = 0; it < TVA_MU_ITERS; it++) {
+        double ms, s, F, dF, x, mun;
+        s = tva_sum_at(mu, w, a, q, m, v_lo, v, ntol, &ms);
+        F = s > 0.0 ? log(s) - Lr : -HUGE_VAL;
         if (s > r) {
             mu_lo = mu;
-            g_lo = g;
-            if (side == -1) g_hi *= 0.5;
-            side = -1;
+            for (j = 0; j < m; j++) v_lo[j] = v[j];
         } else {
             mu_hi = mu;
-            g_hi = g;
             for (j = 0; j < m; j++) v_hi[j] = v[j];
-            if (side == 1) g_lo *= 0.5;
-            side = 1;
+            if (F >= -delta) return;
         }
+        if (mu_hi < HUGE_VAL && mu_hi - mu_lo <= 1e-15 * mu_hi) return;
+        dF = s > 0.0 ? -ms / s : 0.0;
+        x = dF < 0.0 ? -(F + 0.5 * delta) / dF : 0.0;
+        mun = x == x ? mu * exp(tva_maxd(-50.0, tva_mind(50.0, x))) : mu;
+        if (!(mu_lo < mun && mun < mu_hi)) {
+            if (mu_hi == HUGE_VAL) {
+                if (mu_f < 0.0) mu_f = tva_feasible_multiplier(w, a, q, r, m, v, v_hi);
+                mun = tva_maxd(mu_f, 2.0 * mu_lo);
+                if (!(mun < HUGE_VAL)) break;
+            } else if (mu_lo > 0.0) {
+                mun = sqrt(mu_lo) * sqrt(mu_hi);
+                if (!(mu_lo < mun && mun < mu_hi)) {
+                    mun = 0.5 * (mu_lo + mu_hi);
+                    if (!(mu_lo < mun && mun < mu_hi)) return;
+                }
+            } else {
+                mun = 0.1 * mu_hi;
+            }
+        }
+        mu = mun;
+    }
+    if (mu_hi == HUGE_VAL) {
+        for (j = 0; j < m; j++) v_hi[j] = HUGE_VAL;
     }
 }
 
@@ -231,7 +282,7 @@ static void tva_metric_projection_outside(const double *z, const double *ga, con
         a[j] = hw[j] * hw[j] / ga[j];
     }
     if (m == 1) v_hi[0] = pow(r, 1.0 / q);
-    else tva_kkt_radii(w, a, q, r, m, W + 2 * ws, v_hi);
+    else tva_kkt_radii(w, a, q, r, m, W + 2 * ws, v_hi, out); /* out: work space until the result is written */
     for (j = 0; j < m; j++) {
         if (!isfinite(v_hi[j])) {
             for (i = 0; i < m; i++) out[i] = ce[i];
