@@ -52,9 +52,10 @@ def gains_by_rule(model, desired, nominal, w0: float, Ts: float, duration: float
     active = rms > 1e-12 * max(1.0, rms.max())
     ma = active.sum(axis=1) + 2
     gamma = {}
-    sized = [j for j, k in enumerate(names) if k in (half_width or {})]
+    widths = half_width or {}
+    sized = [j for j, k in enumerate(names) if k in widths]
     if sized:
-        sg = np.array([float(half_width[names[j]]) for j in sized])
+        sg = np.array([float(widths[names[j]]) for j in sized])
         if not np.all(np.isfinite(sg) & (sg > 0)):
             raise ScenarioError("gains_by_rule: every half_width must be a finite number > 0")
         load = (sg[None, :] ** 2 * rms[:, sized] ** 2).sum(axis=1)  # sum_j sigma_j^2 Y_aj^2, per joint
@@ -64,7 +65,7 @@ def gains_by_rule(model, desired, nominal, w0: float, Ts: float, duration: float
         if not active[:, j].any():
             raise ScenarioError(f"gains_by_rule: parameter {k} has no effect along the desired motion (its Y1 column is zero)")
         if j in sized:
-            g0 = g_set * float(half_width[k]) ** 2
+            g0 = g_set * float(widths[k]) ** 2
         else:
             g0 = min(inertia[a] * w0**2 / (ma[a] * rms[a, j] ** 2) for a in range(model.n) if active[a, j])
         p = int((order or {}).get(k, 1))
