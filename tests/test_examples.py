@@ -19,7 +19,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 # the tuned file's c_r = 6e4 is a tuned gain, not a bound of d''' (3.7e8 with delay): the run says so
-@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")
+@pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")
 def test_tuned_delay_example_meets_the_issue_target():
     sc = tvadapt.scenario(str(EXAMPLES / "paper-two-link-delay-tuned.toml"))
     assert sc.loop.delay == 1 and sc.loop.velocity == "difference" and sc.loop.counts_per_rev == 156400
@@ -43,14 +43,14 @@ DESIGNED = [("paper-two-link-ideal.toml", "paper-two-link-ideal", {}, 3e-5),
             ("filling-arm.toml", "filling-arm", {}, None)]
 
 
-@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")  # the shipped gains under delay exceed their c_r
+@pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")  # the shipped gains under delay exceed their c_r
 @pytest.mark.parametrize("name,builtin,settings,target", DESIGNED, ids=[d[0] for d in DESIGNED])
 def test_designed_example_beats_the_shipped_gains_and_passes_its_margin_runs(name, builtin, settings, target):
-    from tvadapt.experiments.design.margin import MARGIN_FACTOR, MARGINS, margin_data
-    from tvadapt.experiments.robustness import envelope
-    from tvadapt.scenarios.io import with_settings
-    from tvadapt.scenarios.scenario import Scenario
-    from tvadapt.scenarios.schema import from_dict, to_dict
+    from tvadapt.experiments._robustness import envelope
+    from tvadapt.experiments.design._margin import MARGIN_FACTOR, MARGINS, margin_data
+    from tvadapt.scenarios._io import with_settings
+    from tvadapt.scenarios._scenario import Scenario
+    from tvadapt.scenarios._schema import from_dict, to_dict
     path = EXAMPLES / "designed" / name
     text = path.read_text()
     assert text.startswith("# Designed by `tvadapt design`") and f"--out examples/designed/{name}" in text
@@ -81,15 +81,15 @@ def test_designed_example_beats_the_shipped_gains_and_passes_its_margin_runs(nam
 
 
 # --- examples/from-scratch: a scenario written without gains, and what `tvadapt design` made of it ---------------
-@pytest.mark.filterwarnings("ignore::tvadapt.errors.BoundExceededWarning")
+@pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")
 def test_from_scratch_scenario_has_no_gains_and_its_design_holds_every_controller():
     import tomllib
 
-    from tvadapt.errors import ScenarioError
-    from tvadapt.experiments.design.margin import MARGIN_FACTOR, MARGINS, margin_data
-    from tvadapt.experiments.robustness import envelope
-    from tvadapt.scenarios.scenario import Scenario
-    from tvadapt.scenarios.schema import from_dict, to_dict
+    from tvadapt._errors import ScenarioError
+    from tvadapt.experiments._robustness import envelope
+    from tvadapt.experiments.design._margin import MARGIN_FACTOR, MARGINS, margin_data
+    from tvadapt.scenarios._scenario import Scenario
+    from tvadapt.scenarios._schema import from_dict, to_dict
     bare = EXAMPLES / "from-scratch" / "turntable.toml"
     raw = tomllib.loads(bare.read_text())
     assert raw["control"]["gains"] == {"nominal": {"I": 1.5}} and "controllers" not in raw  # nothing else given

@@ -5,7 +5,7 @@ import io
 import json
 import warnings
 
-from tvadapt.cli import main
+from tvadapt._cli import main
 
 SHORT = ["--set", "loop.duration=0.4", "--set", "loop.settle_time=0.2"]
 
