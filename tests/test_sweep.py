@@ -232,8 +232,10 @@ def test_cli_sweep_writes_table_manifest_summary_and_figures(tmp_path, capsys):
     frame = read_table(out)
     assert len(frame) == 8 and set(frame["controller"]) == {"taylor-adaptive", "robust"}
     summary = (out / "summary.md").read_text()
-    best = frame.loc[frame["peak_error_settled_joint1"].idxmin()]
-    assert f"| peak_error_settled_joint1 | {best['peak_error_settled_joint1']:.4g} | {best['run_id']} |" in summary
+    col = frame["peak_error_settled_joint1"]
+    best = frame[col == col.min()]  # eps does not act in 0.2 s: runs that differ only in it tie exactly, and which
+    # of them the table lists first depends on which worker finished first
+    assert any(f"| peak_error_settled_joint1 | {col.min():.4g} | {rid} |" in summary for rid in best["run_id"]), summary
     figs = sorted(p.name for p in (out / "figures").iterdir())
     assert figs == ["heatmap_control.gains.Kv__control.gains.eps.png", "vs_control.gains.Kv.png", "vs_control.gains.eps.png"]
 
