@@ -20,6 +20,7 @@ import argparse
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -33,27 +34,9 @@ from tvadapt.export import export_design
 CASES = {"single link": "paper-single-link", "two-link": "paper-two-link", "two-link, both": "two-link-both",
          "filling arm": "filling-arm", "Panda": "panda-pick-place"}
 # "two-link, both": the two-link arm with both joints under the two-link model (5 parameter coefficients, friction and
-# disturbance of both joints: 13 estimates), the settings of tests/test_controller.py's two-link case
-TWO_LINK_BOTH = {
-    "plant.model": "two-link",
-    "plant.parameters": {"p1": {"offset": 3.4, "amplitude": [0.2], "frequency": [1.0]},
-                         "p2": {"offset": 0.4, "amplitude": [0.05], "frequency": [2.0]}, "p3": 0.3},
-    "plant.disturbance": [{"amplitude": [20.0], "frequency": [1.5]}, {"amplitude": [5.0], "frequency": [2.5]}],
-    "plant.viscous": [0.3, 0.2], "plant.coulomb": [1.0, 0.5], "plant.q0": [0.0, 0.0], "plant.dq0": [1.0, 1.0],
-    "control.desired": [{"amplitude": [0.5], "frequency": [0.5]}, {"amplitude": [0.8], "frequency": [0.3]}],
-    "control.gains": {
-        "Kv": [100.0, 20.0], "Lambda": [10.0, 10.0], "interval": 0.02, "order": {"p1": 2, "p2": 2, "p3": 1},
-        "disturbance_order": 2, "friction_sign": "dq", "nominal": {"p1": 3.4, "p2": 0.4, "p3": 0.3},
-        "gamma": {"p1": [1.0, 10.0], "p2": [1.0, 10.0], "p3": [1.0], "fv1": [1.0], "fc1": [1.0], "fv2": [1.0],
-                  "fc2": [1.0], "d1": [100.0, 1000.0], "d2": [100.0, 1000.0]},
-        "sets": {"p1": {"centre": [3.4, 0.0], "half_width": [1.0, 5.0]}, "p2": {"centre": [0.4, 0.0], "half_width": [0.3, 2.0]},
-                 "p3": {"centre": [0.3], "half_width": [0.2]}, "fv1": {"centre": [0.5], "half_width": [1.0]},
-                 "fc1": {"centre": [1.0], "half_width": [2.0]}, "fv2": {"centre": [0.5], "half_width": [1.0]},
-                 "fc2": {"centre": [1.0], "half_width": [2.0]}, "d1": {"centre": [0.0, 0.0], "half_width": [60.0, 500.0]},
-                 "d2": {"centre": [0.0, 0.0], "half_width": [60.0, 500.0]}},
-        "q_exponent": 4.0, "initial": {}},
-    "controllers": {},
-}
+# disturbance of both joints: 13 estimates), the settings of tests/test_controller.py's two-link case, read from there
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from test_controller import TWO_LINK_SAME_MODEL as TWO_LINK_BOTH  # noqa: E402
 
 
 def scenario(name):
