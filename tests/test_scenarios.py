@@ -147,6 +147,22 @@ def test_validate_only_designs_the_controllers_named():
         validate(sc, only=("robust",))
 
 
+def test_validate_checks_a_controller_named_even_if_a_scenario_need_not_carry_its_gains():
+    """The full check skips slotine-li-bias-rate on a scenario without its table (NEEDS_OWN_GAINS), but naming it
+    checks it: a scenario without gains (what `tvadapt design` completes) is refused for it as for the others."""
+    from tvadapt.scenarios._scenario import Scenario
+    from tvadapt.scenarios._schema import from_dict, to_dict
+    from tvadapt.scenarios._validate import validate
+    d = to_dict(tvadapt.scenario("paper-single-link"))
+    d["control"]["gains"]["Kv"] = []
+    d["controllers"].pop("slotine-li-bias-rate", None)  # no table of its own: the full check skips it
+    sc = from_dict(Scenario, d, "scenario")
+    assert sc.controller != "slotine-li-bias-rate" and "slotine-li-bias-rate" not in sc.controllers
+    for name in ("taylor-adaptive", "slotine-li-bias-rate"):
+        with pytest.raises(ScenarioError, match=r"^scenario: control\.gains\.Kv: needs 1 value\(s\)"):
+            validate(sc, only=(name,))
+
+
 # ---------------------------------------------------------------------------------------
 # per-coefficient tables accept exactly the design model's names (generated: every table, both places)
 # ---------------------------------------------------------------------------------------

@@ -90,8 +90,8 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
         plant = Plant.from_spec(p)
         _check_inertia(plant, sc.loop.duration, where)
         for name in CONTROLLER_NAMES if only is None else only:
-            if name in NEEDS_OWN_GAINS and name != sc.controller and name not in sc.controllers:
-                continue  # checked when it runs: a scenario written before it need not carry its gains
+            if only is None and name in NEEDS_OWN_GAINS and name != sc.controller and name not in sc.controllers:
+                continue  # checked when it runs (or is asked for by name): an older scenario need not carry its gains
             D = build_design(sc, name, plant)
             _warn_outside_sets(D, plant, sc)
     except ScenarioError as exc:
