@@ -209,3 +209,26 @@ def test_without_margins_each_design_is_one_run_and_the_file_says_so(tmp_path):
     text = out.read_text()
     assert "--budget 2 --no-margins --out" in text and "NOT the margin runs" in text
     tvadapt.scenario(str(out))  # still a complete scenario
+
+
+def test_a_stated_disturbance_order_is_the_designs_r_and_the_file_says_so(tmp_path, capsys):
+    """--disturbance-order R replaces the recommendation's r = 3: the designed table has r = R, the file's command
+    re-makes it and its choice line says r was asked for; a bad R is a one-line error naming the option."""
+    out = tmp_path / "r2.toml"
+    rep = design(str(_partial(tmp_path)), "taylor-adaptive", budget=0, settings=SET, out=out, log=io.StringIO(),
+                 disturbance_order=2)
+    assert rep["controllers"]["taylor-adaptive"]["accepted"] is not None
+    sc = tvadapt.scenario(str(out))
+    assert sc.control.gains.disturbance_order == 2
+    text = out.read_text()
+    assert "--disturbance-order 2 --out" in text and "r = 2 as asked (--disturbance-order), not the recommended 3" in text
+    for bad in ("0", "9", "two"):
+        argv = ["design", "paper-single-link", "--disturbance-order", bad, "--out", str(tmp_path / "bad.toml")]
+        try:
+            code = main(argv)
+        except SystemExit as exc:  # argparse's own check of an int ("two"): the same one-line usage error, exit 2
+            code = exc.code
+        assert code == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and "--disturbance-order" in err, err
+    assert not (tmp_path / "bad.toml").exists()

@@ -35,9 +35,11 @@ def test_tuned_delay_example_meets_the_issue_target():
 # Each file is checked by runs of the file itself against the design's constraints (docs/design.md, "Constraints")
 # and against the built-in scenario's shipped gains, run here on the same plant and loop: the designed
 # taylor-adaptive law must do better than the shipped one, and its margin runs must still run.
-# The issue's target where the design meets it (ideal sensing <= 3e-5 rad); the other two targets are not met (docs/design.md).
+# The issue's target where the design meets it (ideal sensing <= 3e-5 rad; the resolver twin <= 1.2e-4 with r = 2); the
+# delayed one is not met (docs/design.md).
 DESIGNED = [("paper-two-link-ideal.toml", "paper-two-link-ideal", {}, 3e-5),
             ("paper-two-link.toml", "paper-two-link", {}, None),
+            ("paper-two-link-r2.toml", "paper-two-link", {}, 1.2e-4),  # the resolver twin with r = 2 (--disturbance-order)
             ("paper-two-link-delay1.toml", "paper-two-link",
              {"loop.delay": 1, "control.gains.disturbance_derivative_bound": [5.0e8]}, None),
             ("filling-arm.toml", "filling-arm", {}, None)]

@@ -19,6 +19,7 @@ parameters are needed), and writes a complete scenario whose controllers are des
 from __future__ import annotations
 
 import copy
+import dataclasses
 import shlex
 import sys
 import time
@@ -99,12 +100,14 @@ def _controllers(spec, data) -> list[str]:
 
 
 def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int = 1, out=None, settings=(), seed: int = 0,
-           log=None, margins: bool = True) -> dict:
+           log=None, margins: bool = True, disturbance_order: int | None = None) -> dict:
     """Design ``controller`` (a name, ``"a,b"``, a list or ``"all"``; default the scenario's) on ``scenario``.
 
     ``budget``: designs evaluated per controller (each one run and its three margin runs; 0 = the
     rule's design alone, checked). ``margins=False``: without the margin runs (each design one run; to measure
     what the margin constraint costs: the file and the printed table say it was not held to them).
+    ``disturbance_order``: r instead of the recommendation's (the file says so; docs/design.md measures r = 2 against
+    r = 3 on the resolver twin).
     Writes the complete scenario to ``out`` (atomically) when given.
     Returns {"data": the designed scenario dict, "text": the file's text, "controllers": {name: report}}.
     """
@@ -118,6 +121,10 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
     log = log or sys.stderr
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
         raise ScenarioError(f"--budget: must be an integer >= 0 (designs per controller), got {budget!r}")
+    if disturbance_order is not None and (isinstance(disturbance_order, bool) or not isinstance(disturbance_order, int)
+                                          or not 1 <= disturbance_order <= MAX_DISTURBANCE_ORDER):
+        raise ScenarioError(f"--disturbance-order: must be an integer from 1 to {MAX_DISTURBANCE_ORDER} (r, the "
+                            f"disturbance polynomial's terms), got {disturbance_order!r}")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ScenarioError(f"--workers: must be an integer >= 1, got {workers!r}")
     if out is not None:
@@ -132,6 +139,9 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
     know = knowledge.gather(sc, raw)
     lag = know.delay + rule.sensing_delay(sc.loop)  # the delay the rule's sampled-loop check counts
     ch = choice_mod.choose(know)
+    if disturbance_order is not None and disturbance_order != ch.r:
+        ch = dataclasses.replace(ch, r=disturbance_order,
+                                 why=f"{ch.why}; r = {disturbance_order} as asked (--disturbance-order), not the recommended {ch.r}")
     from .._robustness import envelope as robustness_envelope
     envelope = robustness_envelope(_with_tables(sc, data, know, ch, rule, sets))
     limit = know.torque_limit
@@ -214,7 +224,7 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
                       f"{reports[c]['runs']} runs, {seconds:.1f} s\n")
     final = _assemble(data, tables)
     final["controller"] = names[0]
-    text = _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings, margins)
+    text = _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings, margins, disturbance_order)
     # the file must load as a complete scenario, every controller built
     from ...scenarios._io import loads
     loads(text, str(out or "designed scenario"))
@@ -295,7 +305,8 @@ def _note(c, rp, ch, know, budget) -> str:
     return "\n".join(lines)
 
 
-def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings=(), margins=True) -> str:
+def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings=(), margins=True,
+               disturbance_order=None) -> str:
     from ..._version import __version__
     from ...scenarios._io import dumps
     from ...scenarios._scenario import Scenario
@@ -305,6 +316,7 @@ def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out,
     cmd = (f"tvadapt design {where}" + "".join(f" --set {shlex.quote(x)}" for x in sets)
            + f" --controller {','.join(names)} --budget {budget}" + (f" --seed {seed}" if seed else "")
            + ("" if margins else " --no-margins")
+           + (f" --disturbance-order {disturbance_order}" if disturbance_order is not None else "")
            + (f" --out {out}" if out is not None else ""))  # every --set: the command re-makes this very file
     head = [f"Designed by `tvadapt design` (tvadapt {__version__}) from {where}:", f"  {cmd}",
             "The controllers' gains, sets and bounds below are the design's; the plant, the loop and the desired",
@@ -326,5 +338,7 @@ def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out,
             text = insert_before_table(text, f"controllers.{c}", comment(notes[c]))
     return comment("\n".join(head)) + text
 
+
+MAX_DISTURBANCE_ORDER = 5  # the study measured r = 1-3 (docs/recommendation.md); beyond 5 is a polynomial no sample fixes
 
 __all__ = ["design", "DEFAULT_BUDGET"]
