@@ -51,7 +51,8 @@ def register() -> None:
     global _registered
     if _registered:
         return
-    from numba.core import types
+    import llvmlite.ir as ir
+    from numba.core import cgutils, types
     from numba.core.imputils import lower_builtin
     from numba.extending import type_callable
     from numba.np.arrayobj import populate_array
@@ -106,11 +107,9 @@ def register() -> None:
 
     @lower_builtin(local_copy, types.CPointer, types.IntegerLiteral)
     def _local_copy_lower(context, builder, sig, args):
-        from numba.core import cgutils
         aryty = sig.return_type
         n = sig.args[1].literal_value
         elem = context.get_data_type(aryty.dtype)
-        import llvmlite.ir as ir
         buf = cgutils.alloca_once(builder, ir.ArrayType(elem, n), name="local_copy")
         data = builder.bitcast(buf, elem.as_pointer())
         src = builder.bitcast(args[0], elem.as_pointer())

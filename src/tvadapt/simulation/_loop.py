@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import sys
 import time
 
@@ -81,7 +82,7 @@ def _simulate(scenario: Scenario, controller: str | None, progress: bool | None,
         log["phi_true"] = out.phi_true[:done]
         log["d_true"] = out.d_true[:done]
         kinetic = out.V_kinetic[:done]
-        V = lambda: lyapunov_function(D, plant, times, t0, log, kinetic=kinetic)  # noqa: E731 - read on demand
+        V = functools.partial(lyapunov_function, D, plant, times, t0, log, kinetic=kinetic)  # computed when read
         warn_exceeded_bounds(D, log["phi_true"], log["d_true"])  # the declared c_p, c_r against the run
     return Result(scenario=scenario, controller=D.name, design=D, t=times, t0=t0,
                   V=V, status=status, message=message, complete=(done == N), **log)  # type: ignore[arg-type]  # V on demand

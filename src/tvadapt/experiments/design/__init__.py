@@ -30,6 +30,7 @@ from ..._errors import ScenarioError
 from ._margin import MARGINS, run_figures, score
 
 DEFAULT_BUDGET = 200
+MAX_DISTURBANCE_ORDER = 5  # the study measured r = 1-3 (docs/recommendation.md); beyond 5 is a polynomial no sample fixes
 ALL = ("taylor-adaptive", "robust", "slotine-li", "slotine-li-bias", "pd-ff", "slotine-li-bias-rate")
 _STATEMENTS = ("nominal", "parameter_error", "parameter_rate", "disturbance_bound", "derivative_bound",
                "disturbance_derivative_bound", "friction_sign", "eps", "q_exponent")
@@ -338,7 +339,5 @@ def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out,
             text = insert_before_table(text, f"controllers.{c}", comment(notes[c]))
     return comment("\n".join(head)) + text
 
-
-MAX_DISTURBANCE_ORDER = 5  # the study measured r = 1-3 (docs/recommendation.md); beyond 5 is a polynomial no sample fixes
 
 __all__ = ["design", "DEFAULT_BUDGET"]
