@@ -95,6 +95,8 @@ VARIANTS = {
     "friction-none": {"control.gains.friction": "none"},
     "friction-sign-dqr": {"control.gains.friction_sign": "dqr"},
     "lookahead": {"loop.delay": 1, "control.gains.lookahead": 1},
+    # the model prediction over the delay (L4): the commands in flight through the two-link design model (a 2 x 2 solve)
+    "model-prediction": {"loop.delay": 2, "control.gains.lookahead": 2, "control.gains.prediction": "model"},
     "q-not-whole": {"control.gains.q_exponent": 5.5},
     # the sets tight and the gains high: the estimates reach the boundary, the metric projection (b) acts (checked below)
     "projection-safeguard": {"control.gains.gamma": {"p1": [50.0, 500.0], "p2": [50.0, 500.0], "p3": [50.0], "fv1": [1.0],

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import ScenarioError
-from ..engine._pack import Reset
+from ..engine._pack import MAX_SENT, Reset
 from ..equations._projection import projection_function
 from ..equations._taylor import residue_bound, residue_rate_bound
 from ..models import get_model
@@ -190,6 +190,10 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         interval_samples, T, reset = 0, math.inf, Reset.parse(g.reset, wk("reset"))
     if isinstance(g.lookahead, bool) or g.lookahead < 0:
         raise ScenarioError(f"{wk('lookahead')}: must be an integer >= 0 (samples), got {g.lookahead!r}")
+    if g.prediction not in ("desired", "model"):
+        raise ScenarioError(f"{wk('prediction')}: must be 'desired' or 'model', got {g.prediction!r}")
+    if g.prediction == "model" and g.lookahead > MAX_SENT:
+        raise ScenarioError(f"{wk('lookahead')}: at most {MAX_SENT} samples with prediction = 'model', got {g.lookahead}")
     # with lookahead = k the polynomials are evaluated up to tau_ = T - Ts + k Ts and that torque acts for one more
     # sample: the residues must be bounded over [0, T + k Ts], not [0, T] (docs/method.md (L2))
     T_residue = T + int(g.lookahead) * Ts
@@ -254,7 +258,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         residue_elapsed=(g.residue_window == "elapsed" and robust_mode == "bounds"),
         order_phi=order, order_d=r, boundary_layer=g.boundary_layer,
         feedforward_desired=fam.feedforward_desired, theta_names=tuple(names), c_phi=c_phi, c_d=c_d,
-        lookahead=int(g.lookahead), reexpand=fam.reexpand,
+        lookahead=int(g.lookahead), prediction=g.prediction, reexpand=fam.reexpand,
     )
 
 

@@ -64,6 +64,7 @@ class Design:
     c_phi: np.ndarray  # c_p per parameter (for "elapsed" residue window)
     c_d: np.ndarray
     lookahead: int = 0  # samples: the law computed for the time its torque applies (docs/method.md (L1)-(L3))
+    prediction: str = "desired"  # over the lookahead: "desired" (L1) or "model" (L4)
     reexpand: bool = False  # d_hat re-expanded at every sample, no intervals (slotine-li-bias-rate, (B1)-(B3))
 
     @property
@@ -92,7 +93,16 @@ class ControllerState(NamedTuple):
     theta: np.ndarray  # the estimates
     count: int  # type: ignore[assignment]  # samples since the start of the current interval (shadows tuple.count)
     t0: float  # start of the current interval
+    # the commands in flight, oldest first (lookahead x controlled joints, flattened): the state of
+    # prediction = "model" (docs/method.md (L4)); empty (None) otherwise
+    sent: np.ndarray | None = None
+
+
+def sent_length(D: Design) -> int:
+    """How many numbers the commands in flight hold (ControllerState.sent): lookahead x controlled joints with the
+    model prediction, else none."""
+    return int(D.lookahead) * int(D.joints.shape[0]) if D.prediction == "model" else 0
 
 
 def init_state(D: Design, t0: float = 0.0) -> ControllerState:
-    return ControllerState(D.theta0.copy(), 0, t0)
+    return ControllerState(D.theta0.copy(), 0, t0, np.zeros(sent_length(D)))

@@ -28,14 +28,19 @@ from ..models._reduction import reduced_link1
 from ._fnptr import DM_INERTIA, DM_MASS, DM_REGRESSOR, LAW, PM_MASS, PM_TERMS, call3, call5, call6, call_law
 from ._pack import (
     FLAT_HEADER,
+    MAX_SENT,
+    PREDICT_WORK_ROWS,
     DesignArrays,  # noqa: F401 - the generated design_view builds it
     RealtimeState,
     Reset,
     control_work_size,
     design_view_source,
+    sent_offset,
 )
 from ._views import matrix_view
 
+# the law's prediction over the delay (Design.prediction): kinematic (L1) or through the design model (L4)
+DESIRED, MODEL = 0, 1
 # status codes of run_loop
 OK, NONFINITE_TORQUE, NONFINITE_STATE, POSITION_LIMIT, VELOCITY_LIMIT = 0, 1, 2, 3, 4
 # reset codes (Design.reset)
@@ -223,17 +228,25 @@ def reexpansion_drift(D, theta, delta):
         delta[base + e] += v
 
 
-def control_step(D, fns, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out, robust_out):
+def control_step(D, fns, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out, robust_out, sent):
     """One sample of law (10) and the exact-ZOH update of (15)-(17).
 
     Fills ``tau_out`` (all plant joints), ``s_out`` and ``robust_out`` (controlled joints);
-    returns the new ``(theta, count, t0)`` (a new array). :func:`control_step_into` with its work
+    returns the new ``(theta, count, t0)`` (a new array). ``sent``: the commands in flight with
+    ``prediction = "model"`` (``lookahead`` rows of the controlled joints' commands, oldest first; the
+    model prediction's state (L4)), updated in place. :func:`control_step_into` with its work
     space allocated here (two allocations per call).
     """
     N = D.theta0.shape[0]
-    W = np.empty(control_work_size(D.joints.shape[0], N, D.order_phi.shape[0], D.pmax))
-    return control_step_into(D, fns, W, np.empty(N), theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out,
-                             robust_out)
+    nc = D.joints.shape[0]
+    W = np.zeros(control_work_size(nc, N, D.order_phi.shape[0], D.pmax))
+    o = sent_offset(nc, N, D.order_phi.shape[0], D.pmax)
+    k = sent.shape[0]
+    W[o:o + k] = sent
+    out = control_step_into(D, fns, W, np.empty(N), theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out,
+                            robust_out)
+    sent[:] = W[o:o + k]
+    return out
 
 
 def _take(W, o, k):
@@ -283,7 +296,11 @@ def control_step_into(D, fns, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_f
     for a in range(nc):
         q[a] = q_full[D.joints[a]]
         dq[a] = dq_full[D.joints[a]]
-    if D.lookahead > 0:  # the delay-aware law: the state predicted to t + k Ts (docs/method.md (L1))
+    sent, o = _take(W, o, MAX_SENT * nc)
+    PR, o = _take(W, o, PREDICT_WORK_ROWS * nc + 2 * m + nc * nc)
+    if D.lookahead > 0 and D.prediction == MODEL:  # the commands in flight through the design model (docs/method.md (L4))
+        model_prediction_into(D, fns, theta, (0.0 if D.reexpand else count * D.Ts), sent, q, dq, Y1, Y2, Yf, PR)
+    elif D.lookahead > 0:  # the delay-aware law: the state predicted to t + k Ts (docs/method.md (L1))
         h = D.lookahead * D.Ts
         for a in range(nc):
             q[a] = q[a] + h * dq[a] + (0.5 * h * h) * ddqd[a]
@@ -333,7 +350,120 @@ def control_step_into(D, fns, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_f
         tau_out[D.joints[a]] = u[a]
         s_out[a] = s[a]
         robust_out[a] = robust[a]
+    if D.lookahead > 0 and D.prediction == MODEL:  # the commands in flight, oldest first
+        for j in range(D.lookahead - 1):
+            for a in range(nc):
+                sent[j * nc + a] = sent[(j + 1) * nc + a]
+        for a in range(nc):
+            sent[(D.lookahead - 1) * nc + a] = u[a]
     return theta_out, count, t0
+
+
+def solve_spd_into(A, b, out):
+    """out = A^-1 b by Gaussian elimination without pivoting (A symmetric positive definite, a mass matrix), in place
+    on ``A`` and ``b`` (export/law.c tva_solve_spd: the same operations)."""
+    n = b.shape[0]
+    for k in range(n):
+        for i in range(k + 1, n):
+            f = A[i, k] / A[k, k]
+            for j in range(k, n):
+                A[i, j] = A[i, j] - f * A[k, j]
+            b[i] = b[i] - f * b[k]
+    for i in range(n - 1, -1, -1):
+        v = b[i]
+        for j in range(i + 1, n):
+            v -= A[i, j] * out[j]
+        out[i] = v / A[i, i]
+
+
+def model_acceleration_into(D, fns, theta, tau_, q, dq, u, Y1, Y2, Yf, phi, dphi, zero, dh, rhs, Mh, out):
+    """The design model's acceleration under the held command ``u``, with the current estimates at ``tau_`` (L4):
+    ``M(q, phi_hat) ddq = u + d_hat - (C(q, dq) dq + g(q, phi_hat)) - M(q, dphi_hat/dt) dq - friction_hat(dq)``, into ``out``.
+
+    ``M`` column by column from the inertia regressor, ``Y2(q, e_b) phi = M e_b``; ``C dq + g`` is ``Y1(q, dq, dq, 0) phi``."""
+    nc = q.shape[0]
+    m = D.order_phi.shape[0]
+    for j in range(m):
+        phi[j] = 0.0
+        dphi[j] = 0.0
+    for e in range(D.coef_param.shape[0]):
+        i = D.coef_order[e]
+        phi[D.coef_param[e]] += theta[e] * power(tau_, i)
+        if i > 0:
+            dphi[D.coef_param[e]] += i * theta[e] * power(tau_, i - 1)
+    ncoef = D.coef_param.shape[0]
+    base = ncoef + D.fric_col.shape[0]
+    for a in range(nc):
+        dh[a] = 0.0
+        zero[a] = 0.0
+    for e in range(D.dist_joint.shape[0]):
+        dh[D.dist_joint[e]] += theta[base + e] * power(tau_, D.dist_order[e])
+    call5(fns[DM_REGRESSOR], q, dq, dq, zero, Y1)
+    call3(fns[DM_INERTIA], q, dq, Y2)
+    friction_regressor_into(dq, dq, Yf)
+    for a in range(nc):
+        v = u[a] + dh[a]
+        for j in range(m):
+            v -= Y1[a, j] * phi[j] + Y2[a, j] * dphi[j]
+        for c in range(D.fric_col.shape[0]):
+            v -= Yf[a, D.fric_col[c]] * theta[ncoef + c]
+        rhs[a] = v
+    for b in range(nc):
+        zero[b] = 1.0
+        call3(fns[DM_INERTIA], q, zero, Y2)
+        zero[b] = 0.0
+        for a in range(nc):
+            v = 0.0
+            for j in range(m):
+                v += Y2[a, j] * phi[j]
+            Mh[a, b] = v
+    solve_spd_into(Mh, rhs, out)
+
+
+def model_prediction_into(D, fns, theta, tau0, sent, q, dq, Y1, Y2, Yf, PR):
+    """The state at ``t + lookahead Ts`` predicted through the design model (L4), in place on ``q``, ``dq``: one RK4
+    step per sample, each under the command sent for it (``sent``: the last ``lookahead`` commands, oldest first),
+    the estimates of the current sample with their polynomials at ``tau0 + `` the stage's time (L5). ``PR``: work."""
+    nc = q.shape[0]
+    m = D.order_phi.shape[0]
+    Ts = D.Ts
+    q1 = PR[0:nc]
+    v1 = PR[nc:2 * nc]
+    a1 = PR[2 * nc:3 * nc]
+    a2 = PR[3 * nc:4 * nc]
+    a3 = PR[4 * nc:5 * nc]
+    a4 = PR[5 * nc:6 * nc]
+    v2 = PR[6 * nc:7 * nc]
+    v3 = PR[7 * nc:8 * nc]
+    v4 = PR[8 * nc:9 * nc]
+    zero = PR[9 * nc:10 * nc]
+    dh = PR[10 * nc:11 * nc]
+    rhs = PR[11 * nc:12 * nc]
+    o = PREDICT_WORK_ROWS * nc
+    phi = PR[o:o + m]
+    dphi = PR[o + m:o + 2 * m]
+    o = o + 2 * m
+    Mh = matrix_view(PR[o:o + nc * nc], nc, nc)
+    for j in range(D.lookahead):
+        u = sent[j * nc:(j + 1) * nc]
+        tj = tau0 + j * Ts
+        model_acceleration_into(D, fns, theta, tj, q, dq, u, Y1, Y2, Yf, phi, dphi, zero, dh, rhs, Mh, a1)
+        for a in range(nc):
+            q1[a] = q[a] + (0.5 * Ts) * dq[a]
+            v2[a] = dq[a] + (0.5 * Ts) * a1[a]
+        model_acceleration_into(D, fns, theta, tj + 0.5 * Ts, q1, v2, u, Y1, Y2, Yf, phi, dphi, zero, dh, rhs, Mh, a2)
+        for a in range(nc):
+            q1[a] = q[a] + (0.5 * Ts) * v2[a]
+            v3[a] = dq[a] + (0.5 * Ts) * a2[a]
+        model_acceleration_into(D, fns, theta, tj + 0.5 * Ts, q1, v3, u, Y1, Y2, Yf, phi, dphi, zero, dh, rhs, Mh, a3)
+        for a in range(nc):
+            q1[a] = q[a] + Ts * v3[a]
+            v4[a] = dq[a] + Ts * a3[a]
+        model_acceleration_into(D, fns, theta, tj + Ts, q1, v4, u, Y1, Y2, Yf, phi, dphi, zero, dh, rhs, Mh, a4)
+        for a in range(nc):
+            v1[a] = dq[a]
+            q[a] = q[a] + (Ts / 6.0) * (v1[a] + 2.0 * v2[a] + 2.0 * v3[a] + v4[a])
+            dq[a] = dq[a] + (Ts / 6.0) * (a1[a] + 2.0 * a2[a] + 2.0 * a3[a] + a4[a])
 
 
 def sine_values(offset, A, w, ph, t, order, out):

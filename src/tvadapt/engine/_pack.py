@@ -82,7 +82,8 @@ DESIGN_FIELDS: tuple[Field, ...] = (
     Field("des_w", FMAT, lambda D: D.desired.w),
     Field("des_ph", FMAT, lambda D: D.desired.ph),
     Field("lookahead", INT, lambda D: D.lookahead),  # samples: the law computed for t + lookahead Ts ((L1)-(L3))
-    Field("reexpand", BOOL, lambda D: D.reexpand),  # the disturbance re-expanded at every sample ((B1)-(B3))
+    Field("reexpand", BOOL, lambda D: D.reexpand),
+    Field("prediction", INT, lambda D: {"desired": 0, "model": 1}[D.prediction]),  # the disturbance re-expanded at every sample ((B1)-(B3))
 )
 _CONVERT: dict[str, Callable[[Any], Any]] = {IVEC: lambda v: _i(v), FVEC: lambda v: _f(v), FMAT: lambda v: _f(v),
                                              FLOAT: float, INT: int, BOOL: bool}
@@ -298,11 +299,22 @@ def log_arrays(N: int, n: int, nc: int, n_theta: int, m: int) -> LogArrays:
     return LogArrays(**views)
 
 
+# the model prediction over the delay (L4): the commands in flight (at most MAX_SENT samples of lookahead) and the
+# rows of its RK4 work space (kernel.model_prediction_into)
+MAX_SENT, PREDICT_WORK_ROWS = 8, 12
+
+
 def control_work_size(nc, N, m, p):
     """Length of the float64 work buffer of :func:`tvadapt.engine._kernel.control_step_into` for nc controlled joints, N estimates,
     m model parameters and basis length p (the layout is in kernel.control_step_into)."""
     return (11 * nc + 2 * nc * m + 2 * nc * nc + nc * N + 2 * p + 2 * N + PROJECT_WORK_ROWS * N + (PROJECT_WORK_ROWS + 3) * N
-            + 2 * m + nc)
+            + 2 * m + nc + MAX_SENT * nc + PREDICT_WORK_ROWS * nc + 2 * m + nc * nc)
+
+
+def sent_offset(nc, N, m, p):
+    """Where the commands in flight (MAX_SENT * nc of them, the model prediction's state (L4)) start in the work
+    buffer of :func:`control_work_size`: after the step's scratch, before the prediction's own."""
+    return control_work_size(nc, N, m, p) - MAX_SENT * nc - PREDICT_WORK_ROWS * nc - 2 * m - nc * nc
 
 
 def realtime_state(D) -> RealtimeState:
@@ -310,7 +322,7 @@ def realtime_state(D) -> RealtimeState:
     N = _f(D.theta0).shape[0]
     return RealtimeState(theta=_f(D.theta0).copy(), count=np.zeros(1, np.int64), t0=np.zeros(1), qd=np.empty(nc),
                          dqd=np.empty(nc), ddqd=np.empty(nc), s=np.empty(nc), robust=np.empty(nc), theta_new=np.empty(N),
-                         work=np.empty(control_work_size(nc, N, len(D.order_phi), int(D.pmax))))
+                         work=np.zeros(control_work_size(nc, N, len(D.order_phi), int(D.pmax))))  # zeros: no command sent yet
 
 
 # --------------------------------------------------------------------------------------------

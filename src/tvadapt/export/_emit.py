@@ -26,7 +26,7 @@ KNOWN_FIELDS = ("joints", "open_loop", "Kv", "lam", "Ts", "interval_samples", "i
                 "fric_col", "friction_sign_dqr", "dist_joint", "dist_order", "theta0", "gamma", "gamma_safe", "centre",
                 "half_width", "group", "eps", "q_exp", "n_groups", "dphi", "ddphi", "dd", "residue_elapsed", "order_phi",
                 "order_d", "boundary_layer", "feedforward", "c_phi", "c_d", "pmax", "adapts", "des_offset", "des_A", "des_w",
-                "des_ph", "lookahead", "reexpand")
+                "des_ph", "lookahead", "reexpand", "prediction")
 
 
 class ExportedC(NamedTuple):
@@ -255,7 +255,9 @@ static void tva_carve({prefix}_state *st, tva_work *K) {{
     K->RW = W; W += (TVA_PROJECT_WORK_ROWS + 3) * N;
     K->r_dphi = W; W += m;
     K->r_ddphi = W; W += m;
-    K->r_dd = W;
+    K->r_dd = W; W += nc;
+    K->sent = W; W += TVA_MAX_SENT * nc;
+    K->PR = W;
     K->ctx = {"st->ctx" if nctx else "0"};
 }}
 

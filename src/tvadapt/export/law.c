@@ -19,6 +19,9 @@
 #define TVA_HOLD 1
 #define TVA_RESTART 2
 #define TVA_SMOOTH 3
+#define TVA_MODEL 1 /* prediction = "model" (L4) */
+#define TVA_MAX_SENT 8
+#define TVA_PREDICT_WORK_ROWS 12
 
 static double tva_maxd(double a, double b) { return b > a ? b : a; }
 
@@ -535,9 +538,110 @@ static void tva_reexpansion_drift(const tva_design *D, const double *theta, doub
 /* the work space of one step (the arrays of control_step_into) */
 typedef struct {
     double *q, *dq, *e, *de, *s, *dqr, *ddqr, *x, *robust, *sw, *u, *Y1, *Y2, *Yf, *Phi, *wb, *wi, *delta, *stepped, *PW,
-        *RW, *r_dphi, *r_ddphi, *r_dd;
+        *RW, *r_dphi, *r_ddphi, *r_dd, *sent, *PR;
     double *ctx; /* the model's data and scratch (a robot described as data), else 0 */
 } tva_work;
+
+/* solve_spd_into: out = A^-1 b by Gaussian elimination without pivoting, in place on A (n x n, row-major) and b */
+static void tva_solve_spd(long long n, double *A, double *b, double *out) {
+    long long i, j, k;
+    for (k = 0; k < n; k++) {
+        for (i = k + 1; i < n; i++) {
+            double f = A[i * n + k] / A[k * n + k];
+            for (j = k; j < n; j++) A[i * n + j] = A[i * n + j] - f * A[k * n + j];
+            b[i] = b[i] - f * b[k];
+        }
+    }
+    for (i = n - 1; i >= 0; i--) {
+        double v = b[i];
+        for (j = i + 1; j < n; j++) v -= A[i * n + j] * out[j];
+        out[i] = v / A[i * n + i];
+    }
+}
+
+/* model_acceleration_into: the design model's acceleration under the held command u (L4) */
+static void tva_model_acceleration(const tva_design *D, const tva_work *K, const double *theta, double tau_, const double *q,
+                                   const double *dq, const double *u, double *phi, double *dphi, double *zero, double *dh,
+                                   double *rhs, double *Mh, double *out) {
+    const long long nc = D->joints_n, m = D->order_phi_n, ncoef = D->coef_param_n, nf = D->fric_col_n;
+    const long long base = ncoef + nf;
+    double *Y1 = K->Y1, *Y2 = K->Y2, *Yf = K->Yf;
+    long long a, b, c, e, j;
+    for (j = 0; j < m; j++) {
+        phi[j] = 0.0;
+        dphi[j] = 0.0;
+    }
+    for (e = 0; e < ncoef; e++) {
+        long long i = D->coef_order[e];
+        phi[D->coef_param[e]] += theta[e] * tva_power(tau_, i);
+        if (i > 0) dphi[D->coef_param[e]] += (double)i * theta[e] * tva_power(tau_, i - 1);
+    }
+    for (a = 0; a < nc; a++) {
+        dh[a] = 0.0;
+        zero[a] = 0.0;
+    }
+    for (e = 0; e < D->dist_joint_n; e++) dh[D->dist_joint[e]] += theta[base + e] * tva_power(tau_, D->dist_order[e]);
+    tva_regressor(K->ctx, q, dq, dq, zero, Y1);
+    tva_inertia_regressor(K->ctx, q, dq, Y2);
+    for (c = 0; c < 2 * nc * nc; c++) Yf[c] = 0.0;
+    for (j = 0; j < nc; j++) {
+        Yf[j * 2 * nc + j] = dq[j];
+        Yf[j * 2 * nc + nc + j] = tva_sign(dq[j]);
+    }
+    for (a = 0; a < nc; a++) {
+        double v = u[a] + dh[a];
+        for (j = 0; j < m; j++) v -= Y1[a * m + j] * phi[j] + Y2[a * m + j] * dphi[j];
+        for (c = 0; c < nf; c++) v -= Yf[a * 2 * nc + D->fric_col[c]] * theta[ncoef + c];
+        rhs[a] = v;
+    }
+    for (b = 0; b < nc; b++) {
+        zero[b] = 1.0;
+        tva_inertia_regressor(K->ctx, q, zero, Y2);
+        zero[b] = 0.0;
+        for (a = 0; a < nc; a++) {
+            double v = 0.0;
+            for (j = 0; j < m; j++) v += Y2[a * m + j] * phi[j];
+            Mh[a * nc + b] = v;
+        }
+    }
+    tva_solve_spd(nc, Mh, rhs, out);
+}
+
+/* model_prediction_into: the state at t + lookahead Ts through the design model (L4), in place on q, dq: RK4 per sample */
+static void tva_model_prediction(const tva_design *D, const tva_work *K, const double *theta, double tau0, double *q, double *dq) {
+    const long long nc = D->joints_n, m = D->order_phi_n;
+    const double Ts = D->Ts;
+    double *PR = K->PR;
+    double *q1 = PR, *v1 = PR + nc, *a1 = PR + 2 * nc, *a2 = PR + 3 * nc, *a3 = PR + 4 * nc, *a4 = PR + 5 * nc;
+    double *v2 = PR + 6 * nc, *v3 = PR + 7 * nc, *v4 = PR + 8 * nc, *zero = PR + 9 * nc, *dh = PR + 10 * nc, *rhs = PR + 11 * nc;
+    double *phi = PR + TVA_PREDICT_WORK_ROWS * nc, *dphi = phi + m, *Mh = phi + 2 * m;
+    long long a, j;
+    for (j = 0; j < D->lookahead; j++) {
+        const double *u = K->sent + j * nc;
+        double tj = tau0 + (double)j * Ts;
+        tva_model_acceleration(D, K, theta, tj, q, dq, u, phi, dphi, zero, dh, rhs, Mh, a1);
+        for (a = 0; a < nc; a++) {
+            q1[a] = q[a] + (0.5 * Ts) * dq[a];
+            v2[a] = dq[a] + (0.5 * Ts) * a1[a];
+        }
+        tva_model_acceleration(D, K, theta, tj + 0.5 * Ts, q1, v2, u, phi, dphi, zero, dh, rhs, Mh, a2);
+        for (a = 0; a < nc; a++) {
+            q1[a] = q[a] + (0.5 * Ts) * v2[a];
+            v3[a] = dq[a] + (0.5 * Ts) * a2[a];
+        }
+        tva_model_acceleration(D, K, theta, tj + 0.5 * Ts, q1, v3, u, phi, dphi, zero, dh, rhs, Mh, a3);
+        for (a = 0; a < nc; a++) {
+            q1[a] = q[a] + Ts * v3[a];
+            v4[a] = dq[a] + Ts * a3[a];
+        }
+        tva_model_acceleration(D, K, theta, tj + Ts, q1, v4, u, phi, dphi, zero, dh, rhs, Mh, a4);
+        for (a = 0; a < nc; a++) {
+            v1[a] = dq[a];
+            q[a] = q[a] + (Ts / 6.0) * (v1[a] + 2.0 * v2[a] + 2.0 * v3[a] + v4[a]);
+            dq[a] = dq[a] + (Ts / 6.0) * (a1[a] + 2.0 * a2[a] + 2.0 * a3[a] + a4[a]);
+        }
+    }
+}
 
 /* control_step_into: law (10) and the update (15)-(17) for one sample; returns the new count (theta_out, *t0 set) */
 static long long tva_control_step(const tva_design *D, const tva_work *K, double *theta_out, const double *theta, long long count,
@@ -552,7 +656,9 @@ static long long tva_control_step(const tva_design *D, const tva_work *K, double
         q[a] = q_full[D->joints[a]];
         dq[a] = dq_full[D->joints[a]];
     }
-    if (D->lookahead > 0) { /* the delay-aware law (L1) */
+    if (D->lookahead > 0 && D->prediction == TVA_MODEL) { /* the commands in flight through the design model (L4) */
+        tva_model_prediction(D, K, theta, D->reexpand ? 0.0 : (double)count * D->Ts, q, dq);
+    } else if (D->lookahead > 0) { /* the delay-aware law (L1) */
         double h = (double)D->lookahead * D->Ts;
         for (a = 0; a < nc; a++) {
             q[a] = q[a] + h * dq[a] + (0.5 * h * h) * ddqd[a];
@@ -652,6 +758,11 @@ static long long tva_control_step(const tva_design *D, const tva_work *K, double
         tau_out[D->joints[a]] = K->u[a];
         s_out[a] = s[a];
         robust_out[a] = K->robust[a];
+    }
+    if (D->lookahead > 0 && D->prediction == TVA_MODEL) { /* the commands in flight, oldest first */
+        for (j = 0; j < D->lookahead - 1; j++)
+            for (a = 0; a < nc; a++) K->sent[j * nc + a] = K->sent[(j + 1) * nc + a];
+        for (a = 0; a < nc; a++) K->sent[(D->lookahead - 1) * nc + a] = K->u[a];
     }
     return count;
 }

@@ -190,6 +190,7 @@ class Gains:
     parameter_rate: dict[str, float] = field(default_factory=dict, metadata=limits(0.0, BIG))  # robust: sup|dphi/dt|
     disturbance_bound: tuple[float, ...] = field(default=(), metadata=limits(0.0, BIG))  # robust: sup|d| per controlled joint
     lookahead: int = field(default=0, metadata=limits(0, 10**6))  # samples: the law for t + lookahead Ts (= loop.delay)
+    prediction: str = "desired"  # the state over the lookahead: "desired" (L1) or "model" (the commands in flight, (L4))
 
 
 @dataclass(frozen=True)

@@ -89,7 +89,15 @@ class Controller:
         if self._K is None:
             return self._state
         R = self._R
-        return ControllerState(R.theta.copy(), int(R.count[0]), float(R.t0[0]))
+        o, k = self._sent_slice()
+        return ControllerState(R.theta.copy(), int(R.count[0]), float(R.t0[0]), R.work[o:o + k].copy())
+
+    def _sent_slice(self) -> tuple[int, int]:
+        """Where the commands in flight (ControllerState.sent) live in the compiled step's work buffer, and how many."""
+        from ..controllers._design import sent_length
+        from ..engine._pack import sent_offset
+        D = self.design
+        return sent_offset(D.joints.shape[0], D.n_theta, len(D.order_phi), int(D.pmax)), sent_length(D)
 
     @state.setter
     def state(self, value: ControllerState) -> None:
@@ -98,6 +106,8 @@ class Controller:
             self._R.theta[:] = value.theta
             self._R.count[0] = value.count
             self._R.t0[0] = value.t0
+            o, k = self._sent_slice()
+            self._R.work[o:o + k] = 0.0 if value.sent is None else value.sent
 
     def reset(self, t0: float = 0.0) -> None:
         self.state = init_state(self.design, t0)

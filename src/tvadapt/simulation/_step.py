@@ -44,9 +44,13 @@ def step(D: Design, state: ControllerState, t: float, q_full, dq_full):
     s = np.empty(nc)
     robust = np.empty(nc)
     tau_ = state.count * D.Ts
-    theta, count, t0 = K.control_step(A, state.theta, state.count, state.t0, qd, dqd, ddqd, q, dq, tau, s, robust)
+    from ..controllers._design import sent_length
+    sent = np.zeros(sent_length(D)) if state.sent is None else np.array(state.sent, dtype=float)
+    if sent.shape[0] != sent_length(D):
+        raise ValueError(f"ControllerState.sent: {sent_length(D)} commands in flight for this design, got {sent.shape[0]}")
+    theta, count, t0 = K.control_step(A, state.theta, state.count, state.t0, qd, dqd, ddqd, q, dq, tau, s, robust, sent)
     e = q[D.joints] - (qd if D.lookahead == 0 else D.desired.value(t))
-    return tau, ControllerState(theta, int(count), float(t0)), StepInfo(s, e, robust, tau_)
+    return tau, ControllerState(theta, int(count), float(t0), sent), StepInfo(s, e, robust, tau_)
 
 
 def interval_reset(D: Design, theta: np.ndarray) -> np.ndarray:
