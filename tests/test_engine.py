@@ -70,6 +70,8 @@ def test_compiled_equals_uncompiled_with_every_loop_option(settings):
     ("slotine-li-bias-rate", {"loop.delay": 1, "control.gains.lookahead": 1}),
     ("pd-ff", {"control.gains.lookahead": 1}),
     ("taylor-adaptive", {"control.gains.reset": "smooth"}),
+    ("taylor-adaptive", {"loop.delay": 2, "control.gains.lookahead": 2, "control.gains.prediction": "model"}),
+    ("slotine-li-bias", {"loop.delay": 1, "control.gains.lookahead": 1, "control.gains.prediction": "model"}),
     ("taylor-adaptive", {"control.gains.reset": "smooth", "control.gains.interval": 0.004, "control.gains.lookahead": 1}),
 ])
 # the variants' torque jumps at resets and with lookahead exceed the declared c_r of these short runs: the run says so

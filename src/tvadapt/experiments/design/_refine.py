@@ -106,7 +106,7 @@ def search(data: dict, controller: str, envelope: dict, limit, pool: Pool, budge
     lo, hi = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
     init = lo + latin_hypercube(POPULATION, len(bounds), seed) * (hi - lo)
     init[0] = [v.start() for v in space.vars]
-    integrality = np.array([v.scale == "int" for v in space.vars])
+    integrality = np.array([v.integral for v in space.vars])
     found = []
     gen = [0]
 

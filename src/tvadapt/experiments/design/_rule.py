@@ -123,6 +123,10 @@ def initial_table(controller: str, know, choice, w0: float, lam_ratio: float = L
     r = disturbance_order(controller, choice)
     n = know.model.n
     table: dict = {"Lambda": [lam_ratio * w0] * n, "lookahead": 0}
+    if know.delay > 0:  # predict over the stated delay with the commands in flight (docs/method.md (L4)): on the delayed
+        # twin the rule's scan reached 8.7e-4 rad so, against 1.4e-3 with (L1) and 2.5e-3 without lookahead (docs/design.md)
+        table["lookahead"] = int(know.delay)
+        table["prediction"] = "model"
     kvs, dg = [], {}
     for a in range(n):
         kv, gl = loop_gains(know.inertia[a], w0, r, choice.N, know.Ts, controller)

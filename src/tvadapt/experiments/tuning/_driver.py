@@ -144,7 +144,7 @@ def tune_controller(space: Space, objective: str, budget: int, out, evaluator, s
         lo, hi = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
         init = lo + latin_hypercube(population, len(bounds), seed) * (hi - lo)
         init[0] = [v.start() for v in space.vars]  # the scenario's own gains compete from the start
-        integrality = np.array([v.scale == "int" for v in space.vars])
+        integrality = np.array([v.integral for v in space.vars])
         gen = [0]
 
         def batch(_func, xs):

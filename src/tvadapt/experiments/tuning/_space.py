@@ -19,6 +19,8 @@ it (the interval in samples, the velocity filter's cutoff against the sampling r
   leaves alpha = 4e-6 (unfiltered); 10 Hz lags the 0.5 Hz trajectory by 3 degrees.
 - ``lookahead`` (all, with ``loop.delay > 0``, where the version has the delay-aware law), whole
   samples in [0, delay + 1]: the law predicts the sample at which its torque is applied.
+- ``prediction`` (all, with ``loop.delay > 0``), a choice of ``desired`` (L1) and ``model`` (L4): how the
+  state is predicted over the lookahead (kinematically, or through the design model with the commands in flight).
 
 The orders p and r are not searched: a changed order needs the derivative bound c_p (c_r) of
 that order, which the scenario states for its own order only (the study, ``tvadapt study``,
@@ -45,6 +47,7 @@ GAMMA_FACTOR = 1e2
 INTERVAL_SAMPLES = (1, 16)
 BOUNDARY_LAYER = (1e-5, 1e-1)  # rad/s
 VELOCITY_CUTOFF = (10.0, 1000.0)  # Hz
+PREDICTIONS = ("desired", "model")  # the prediction over the lookahead: (L1), (L4)
 ROBUST_TERM = ("taylor-adaptive", "robust")  # the controllers whose law has a robust term (boundary layer)
 
 
@@ -64,6 +67,7 @@ class Var:
     scale: str
     unit: float = 1.0
     base: float | None = None  # the scenario's own value (in the variable's unit), clamped into [lo, hi]
+    choices: tuple[str, ...] = ()  # scale "choice": the value is choices[x], x a whole number in [0, len - 1]
 
     def start(self) -> float:
         """The search coordinate of the scenario's own value (the first member of the initial population)."""
@@ -79,9 +83,14 @@ class Var:
     def from_search(self, u: float):
         if self.scale == "log":
             return float(10.0 ** u)
-        if self.scale == "int":
+        if self.scale in ("int", "choice"):
             return int(round(u))
         return float(u)
+
+    @property
+    def integral(self) -> bool:
+        """Searched over whole numbers (an integer, or the index of a choice)."""
+        return self.scale in ("int", "choice")
 
 
 @dataclass(frozen=True)
@@ -96,6 +105,8 @@ class Space:
         for v, u in zip(self.vars, x, strict=True):
             val = v.from_search(float(u))
             val = val * v.unit if v.unit != 1.0 else val
+            if v.scale == "choice":
+                val = v.choices[int(val)]
             if v.index is None:
                 out[v.key] = val
             else:
@@ -124,6 +135,11 @@ def _get(data: dict, key: str):
 def has_lookahead() -> bool:
     """Whether the delay-aware law (``[control.gains] lookahead``) exists in this version."""
     return any(f.name == "lookahead" for f in dataclasses.fields(Gains))
+
+
+def has_prediction() -> bool:
+    """Whether the law's prediction over the lookahead can be chosen (``[control.gains] prediction``) in this version."""
+    return any(f.name == "prediction" for f in dataclasses.fields(Gains))
 
 
 def space_for(sc: Scenario, base: dict, controller: str, fix=()) -> Space:
@@ -179,6 +195,9 @@ def space_for(sc: Scenario, base: dict, controller: str, fix=()) -> Space:
                       base=sc.loop.velocity_cutoff if sc.loop.velocity_cutoff > 0 else VELOCITY_CUTOFF[1]))
     if sc.loop.delay > 0 and has_lookahead():
         vs.append(Var("lookahead", f"{pre}.lookahead", None, 0, sc.loop.delay + 1, "int", base=getattr(g, "lookahead", 0)))
+        if has_prediction():
+            vs.append(Var("prediction", f"{pre}.prediction", None, 0, len(PREDICTIONS) - 1, "choice",
+                          base=PREDICTIONS.index(g.prediction), choices=PREDICTIONS))
     if fix:
         import fnmatch
         names = [v.name for v in vs]
