@@ -422,48 +422,41 @@ def model_acceleration_into(D, fns, theta, tau_, q, dq, u, Y1, Y2, Yf, phi, dphi
 
 def model_prediction_into(D, fns, theta, tau0, sent, q, dq, Y1, Y2, Yf, PR):
     """The state at ``t + lookahead Ts`` predicted through the design model (L4), in place on ``q``, ``dq``: one RK4
-    step per sample, each under the command sent for it (``sent``: the last ``lookahead`` commands, oldest first),
-    the estimates of the current sample with their polynomials at ``tau0 + `` the stage's time (L5). ``PR``: work."""
+    step per sample (L6), each under the command sent for it (``sent``: the last ``lookahead`` commands, oldest
+    first), the estimates of the current sample with their polynomials at ``tau0 +`` the stage's time (L5).
+    ``PR``: work (:data:`tvadapt.engine._pack.PREDICT_WORK_ROWS` rows of nc, then 2 m + nc^2). The four stages are one
+    loop (one call of the acceleration: the compiled law stays small)."""
     nc = q.shape[0]
     m = D.order_phi.shape[0]
     Ts = D.Ts
     q1 = PR[0:nc]
-    v1 = PR[nc:2 * nc]
-    a1 = PR[2 * nc:3 * nc]
-    a2 = PR[3 * nc:4 * nc]
-    a3 = PR[4 * nc:5 * nc]
-    a4 = PR[5 * nc:6 * nc]
-    v2 = PR[6 * nc:7 * nc]
-    v3 = PR[7 * nc:8 * nc]
-    v4 = PR[8 * nc:9 * nc]
+    V = matrix_view(PR[nc:5 * nc], 4, nc)  # the stages' velocities
+    Acc = matrix_view(PR[5 * nc:9 * nc], 4, nc)  # and accelerations
     zero = PR[9 * nc:10 * nc]
     dh = PR[10 * nc:11 * nc]
     rhs = PR[11 * nc:12 * nc]
     o = PREDICT_WORK_ROWS * nc
     phi = PR[o:o + m]
     dphi = PR[o + m:o + 2 * m]
-    o = o + 2 * m
-    Mh = matrix_view(PR[o:o + nc * nc], nc, nc)
+    Mh = matrix_view(PR[o + 2 * m:o + 2 * m + nc * nc], nc, nc)
     for j in range(D.lookahead):
         u = sent[j * nc:(j + 1) * nc]
         tj = tau0 + j * Ts
-        model_acceleration_into(D, fns, theta, tj, q, dq, u, Y1, Y2, Yf, phi, dphi, zero, dh, rhs, Mh, a1)
         for a in range(nc):
-            q1[a] = q[a] + (0.5 * Ts) * dq[a]
-            v2[a] = dq[a] + (0.5 * Ts) * a1[a]
-        model_acceleration_into(D, fns, theta, tj + 0.5 * Ts, q1, v2, u, Y1, Y2, Yf, phi, dphi, zero, dh, rhs, Mh, a2)
+            q1[a] = q[a]
+            V[0, a] = dq[a]
+        for st in range(4):  # the stages at tj + (0, 1/2, 1/2, 1) Ts (L6)
+            node = 0.0 if st == 0 else (1.0 if st == 3 else 0.5)
+            model_acceleration_into(D, fns, theta, tj + node * Ts, q1, V[st], u, Y1, Y2, Yf, phi, dphi, zero, dh, rhs, Mh,
+                                    Acc[st])
+            if st < 3:
+                hs = (1.0 if st == 2 else 0.5) * Ts
+                for a in range(nc):
+                    q1[a] = q[a] + hs * V[st, a]
+                    V[st + 1, a] = dq[a] + hs * Acc[st, a]
         for a in range(nc):
-            q1[a] = q[a] + (0.5 * Ts) * v2[a]
-            v3[a] = dq[a] + (0.5 * Ts) * a2[a]
-        model_acceleration_into(D, fns, theta, tj + 0.5 * Ts, q1, v3, u, Y1, Y2, Yf, phi, dphi, zero, dh, rhs, Mh, a3)
-        for a in range(nc):
-            q1[a] = q[a] + Ts * v3[a]
-            v4[a] = dq[a] + Ts * a3[a]
-        model_acceleration_into(D, fns, theta, tj + Ts, q1, v4, u, Y1, Y2, Yf, phi, dphi, zero, dh, rhs, Mh, a4)
-        for a in range(nc):
-            v1[a] = dq[a]
-            q[a] = q[a] + (Ts / 6.0) * (v1[a] + 2.0 * v2[a] + 2.0 * v3[a] + v4[a])
-            dq[a] = dq[a] + (Ts / 6.0) * (a1[a] + 2.0 * a2[a] + 2.0 * a3[a] + a4[a])
+            q[a] = q[a] + (Ts / 6.0) * (V[0, a] + 2.0 * V[1, a] + 2.0 * V[2, a] + V[3, a])
+            dq[a] = dq[a] + (Ts / 6.0) * (Acc[0, a] + 2.0 * Acc[1, a] + 2.0 * Acc[2, a] + Acc[3, a])
 
 
 def sine_values(offset, A, w, ph, t, order, out):

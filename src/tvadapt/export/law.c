@@ -607,38 +607,36 @@ static void tva_model_acceleration(const tva_design *D, const tva_work *K, const
     tva_solve_spd(nc, Mh, rhs, out);
 }
 
-/* model_prediction_into: the state at t + lookahead Ts through the design model (L4), in place on q, dq: RK4 per sample */
+/* model_prediction_into: the state at t + lookahead Ts through the design model (L4), in place on q, dq: RK4 per sample
+ * (L6), its four stages one loop */
 static void tva_model_prediction(const tva_design *D, const tva_work *K, const double *theta, double tau0, double *q, double *dq) {
     const long long nc = D->joints_n, m = D->order_phi_n;
     const double Ts = D->Ts;
     double *PR = K->PR;
-    double *q1 = PR, *v1 = PR + nc, *a1 = PR + 2 * nc, *a2 = PR + 3 * nc, *a3 = PR + 4 * nc, *a4 = PR + 5 * nc;
-    double *v2 = PR + 6 * nc, *v3 = PR + 7 * nc, *v4 = PR + 8 * nc, *zero = PR + 9 * nc, *dh = PR + 10 * nc, *rhs = PR + 11 * nc;
+    double *q1 = PR, *V = PR + nc, *Acc = PR + 5 * nc, *zero = PR + 9 * nc, *dh = PR + 10 * nc, *rhs = PR + 11 * nc;
     double *phi = PR + TVA_PREDICT_WORK_ROWS * nc, *dphi = phi + m, *Mh = phi + 2 * m;
-    long long a, j;
+    long long a, j, st;
     for (j = 0; j < D->lookahead; j++) {
         const double *u = K->sent + j * nc;
         double tj = tau0 + (double)j * Ts;
-        tva_model_acceleration(D, K, theta, tj, q, dq, u, phi, dphi, zero, dh, rhs, Mh, a1);
         for (a = 0; a < nc; a++) {
-            q1[a] = q[a] + (0.5 * Ts) * dq[a];
-            v2[a] = dq[a] + (0.5 * Ts) * a1[a];
+            q1[a] = q[a];
+            V[a] = dq[a];
         }
-        tva_model_acceleration(D, K, theta, tj + 0.5 * Ts, q1, v2, u, phi, dphi, zero, dh, rhs, Mh, a2);
-        for (a = 0; a < nc; a++) {
-            q1[a] = q[a] + (0.5 * Ts) * v2[a];
-            v3[a] = dq[a] + (0.5 * Ts) * a2[a];
+        for (st = 0; st < 4; st++) { /* the stages at tj + (0, 1/2, 1/2, 1) Ts */
+            double node = st == 0 ? 0.0 : (st == 3 ? 1.0 : 0.5);
+            tva_model_acceleration(D, K, theta, tj + node * Ts, q1, V + st * nc, u, phi, dphi, zero, dh, rhs, Mh, Acc + st * nc);
+            if (st < 3) {
+                double hs = (st == 2 ? 1.0 : 0.5) * Ts;
+                for (a = 0; a < nc; a++) {
+                    q1[a] = q[a] + hs * V[st * nc + a];
+                    V[(st + 1) * nc + a] = dq[a] + hs * Acc[st * nc + a];
+                }
+            }
         }
-        tva_model_acceleration(D, K, theta, tj + 0.5 * Ts, q1, v3, u, phi, dphi, zero, dh, rhs, Mh, a3);
         for (a = 0; a < nc; a++) {
-            q1[a] = q[a] + Ts * v3[a];
-            v4[a] = dq[a] + Ts * a3[a];
-        }
-        tva_model_acceleration(D, K, theta, tj + Ts, q1, v4, u, phi, dphi, zero, dh, rhs, Mh, a4);
-        for (a = 0; a < nc; a++) {
-            v1[a] = dq[a];
-            q[a] = q[a] + (Ts / 6.0) * (v1[a] + 2.0 * v2[a] + 2.0 * v3[a] + v4[a]);
-            dq[a] = dq[a] + (Ts / 6.0) * (a1[a] + 2.0 * a2[a] + 2.0 * a3[a] + a4[a]);
+            q[a] = q[a] + (Ts / 6.0) * (V[a] + 2.0 * V[nc + a] + 2.0 * V[2 * nc + a] + V[3 * nc + a]);
+            dq[a] = dq[a] + (Ts / 6.0) * (Acc[a] + 2.0 * Acc[nc + a] + 2.0 * Acc[2 * nc + a] + Acc[3 * nc + a]);
         }
     }
 }
