@@ -94,8 +94,9 @@ def test_prediction_is_the_design_model_integrated_over_the_delay(count):
     dq = np.array([2.0, -1.5])  # no joint crosses dq = 0 within 4 ms: the Coulomb term stays smooth for SciPy
     tau0 = count * D.Ts
     got_q, got_dq = q.copy(), dq.copy()
-    kernel.model_prediction_into(A, fns, theta, tau0, sent, got_q, got_dq, np.zeros((nc, m)), np.zeros((nc, m)),
-                                 np.zeros((nc, 2 * nc)), np.zeros(PREDICT_WORK_ROWS * nc + 2 * m + nc * nc))
+    kernel.model_prediction_into(A.coef_param, A.coef_order, A.fric_col, A.dist_joint, A.dist_order, A.Ts, A.lookahead, fns,
+                                 theta, tau0, sent, got_q, got_dq, np.zeros((nc, m)), np.zeros((nc, m)),
+                                 np.zeros(PREDICT_WORK_ROWS * nc + 2 * m + nc * nc))
     ref_q, ref_dq = _reference(D, theta, tau0, sent, q, dq)
     assert np.max(np.abs(got_q - q)) > 1e-3  # the prediction moves the state (the comparison below is not trivial)
     np.testing.assert_allclose(got_q, ref_q, rtol=0, atol=1e-9)

@@ -299,7 +299,8 @@ def control_step_into(D, fns, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_f
     sent, o = _take(W, o, MAX_SENT * nc)
     PR, o = _take(W, o, PREDICT_WORK_ROWS * nc + 2 * m + nc * nc)
     if D.lookahead > 0 and D.prediction == MODEL:  # the commands in flight through the design model (docs/method.md (L4))
-        model_prediction_into(D, fns, theta, (0.0 if D.reexpand else count * D.Ts), sent, q, dq, Y1, Y2, Yf, PR)
+        model_prediction_into(D.coef_param, D.coef_order, D.fric_col, D.dist_joint, D.dist_order, D.Ts, D.lookahead, fns, theta,
+                              (0.0 if D.reexpand else count * D.Ts), sent, q, dq, Y1, Y2, PR)
     elif D.lookahead > 0:  # the delay-aware law: the state predicted to t + k Ts (docs/method.md (L1))
         h = D.lookahead * D.Ts
         for a in range(nc):
@@ -376,38 +377,42 @@ def solve_spd_into(A, b, out):
         out[i] = v / A[i, i]
 
 
-def model_acceleration_into(D, fns, theta, tau_, q, dq, u, Y1, Y2, Yf, phi, dphi, zero, dh, rhs, Mh, out):
+def model_acceleration_into(coef_param, coef_order, fric_col, dist_joint, dist_order, fns, theta, tau_, q, dq, u, Y1, Y2,
+                            phi, dphi, zero, dh, rhs, Mh, out):
     """The design model's acceleration under the held command ``u``, with the current estimates at ``tau_`` (L4):
     ``M(q, phi_hat) ddq = u + d_hat - (C(q, dq) dq + g(q, phi_hat)) - M(q, dphi_hat/dt) dq - friction_hat(dq)``, into ``out``.
 
     ``M`` column by column from the inertia regressor, ``Y2(q, e_b) phi = M e_b``; ``C dq + g`` is ``Y1(q, dq, dq, 0) phi``."""
     nc = q.shape[0]
-    m = D.order_phi.shape[0]
+    m = phi.shape[0]
     for j in range(m):
         phi[j] = 0.0
         dphi[j] = 0.0
-    for e in range(D.coef_param.shape[0]):
-        i = D.coef_order[e]
-        phi[D.coef_param[e]] += theta[e] * power(tau_, i)
+    for e in range(coef_param.shape[0]):
+        i = coef_order[e]
+        phi[coef_param[e]] += theta[e] * power(tau_, i)
         if i > 0:
-            dphi[D.coef_param[e]] += i * theta[e] * power(tau_, i - 1)
-    ncoef = D.coef_param.shape[0]
-    base = ncoef + D.fric_col.shape[0]
+            dphi[coef_param[e]] += i * theta[e] * power(tau_, i - 1)
+    ncoef = coef_param.shape[0]
+    base = ncoef + fric_col.shape[0]
     for a in range(nc):
         dh[a] = 0.0
         zero[a] = 0.0
-    for e in range(D.dist_joint.shape[0]):
-        dh[D.dist_joint[e]] += theta[base + e] * power(tau_, D.dist_order[e])
+    for e in range(dist_joint.shape[0]):
+        dh[dist_joint[e]] += theta[base + e] * power(tau_, dist_order[e])
     call5(fns[DM_REGRESSOR], q, dq, dq, zero, Y1)
     call3(fns[DM_INERTIA], q, dq, Y2)
-    friction_regressor_into(dq, dq, Yf)
     for a in range(nc):
         v = u[a] + dh[a]
         for j in range(m):
             v -= Y1[a, j] * phi[j] + Y2[a, j] * dphi[j]
-        for c in range(D.fric_col.shape[0]):
-            v -= Yf[a, D.fric_col[c]] * theta[ncoef + c]
         rhs[a] = v
+    for c in range(fric_col.shape[0]):  # the friction regressor's columns (models.base.friction_regressor), sgn(dq)
+        col = fric_col[c]
+        if col < nc:
+            rhs[col] -= theta[ncoef + c] * dq[col]
+        else:
+            rhs[col - nc] -= theta[ncoef + c] * np.sign(dq[col - nc])
     for b in range(nc):
         zero[b] = 1.0
         call3(fns[DM_INERTIA], q, zero, Y2)
@@ -420,15 +425,15 @@ def model_acceleration_into(D, fns, theta, tau_, q, dq, u, Y1, Y2, Yf, phi, dphi
     solve_spd_into(Mh, rhs, out)
 
 
-def model_prediction_into(D, fns, theta, tau0, sent, q, dq, Y1, Y2, Yf, PR):
+def model_prediction_into(coef_param, coef_order, fric_col, dist_joint, dist_order, Ts, lookahead, fns, theta, tau0, sent, q,
+                          dq, Y1, Y2, PR):
     """The state at ``t + lookahead Ts`` predicted through the design model (L4), in place on ``q``, ``dq``: one RK4
     step per sample (L6), each under the command sent for it (``sent``: the last ``lookahead`` commands, oldest
     first), the estimates of the current sample with their polynomials at ``tau0 +`` the stage's time (L5).
     ``PR``: work (:data:`tvadapt.engine._pack.PREDICT_WORK_ROWS` rows of nc, then 2 m + nc^2). The four stages are one
     loop (one call of the acceleration: the compiled law stays small)."""
     nc = q.shape[0]
-    m = D.order_phi.shape[0]
-    Ts = D.Ts
+    m = Y1.shape[1]
     q1 = PR[0:nc]
     V = matrix_view(PR[nc:5 * nc], 4, nc)  # the stages' velocities
     Acc = matrix_view(PR[5 * nc:9 * nc], 4, nc)  # and accelerations
@@ -439,7 +444,7 @@ def model_prediction_into(D, fns, theta, tau0, sent, q, dq, Y1, Y2, Yf, PR):
     phi = PR[o:o + m]
     dphi = PR[o + m:o + 2 * m]
     Mh = matrix_view(PR[o + 2 * m:o + 2 * m + nc * nc], nc, nc)
-    for j in range(D.lookahead):
+    for j in range(lookahead):
         u = sent[j * nc:(j + 1) * nc]
         tj = tau0 + j * Ts
         for a in range(nc):
@@ -447,8 +452,8 @@ def model_prediction_into(D, fns, theta, tau0, sent, q, dq, Y1, Y2, Yf, PR):
             V[0, a] = dq[a]
         for st in range(4):  # the stages at tj + (0, 1/2, 1/2, 1) Ts (L6)
             node = 0.0 if st == 0 else (1.0 if st == 3 else 0.5)
-            model_acceleration_into(D, fns, theta, tj + node * Ts, q1, V[st], u, Y1, Y2, Yf, phi, dphi, zero, dh, rhs, Mh,
-                                    Acc[st])
+            model_acceleration_into(coef_param, coef_order, fric_col, dist_joint, dist_order, fns, theta, tj + node * Ts, q1, V[st],
+                                    u, Y1, Y2, phi, dphi, zero, dh, rhs, Mh, Acc[st])
             if st < 3:
                 hs = (1.0 if st == 2 else 0.5) * Ts
                 for a in range(nc):

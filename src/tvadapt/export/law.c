@@ -565,7 +565,7 @@ static void tva_model_acceleration(const tva_design *D, const tva_work *K, const
                                    double *rhs, double *Mh, double *out) {
     const long long nc = D->joints_n, m = D->order_phi_n, ncoef = D->coef_param_n, nf = D->fric_col_n;
     const long long base = ncoef + nf;
-    double *Y1 = K->Y1, *Y2 = K->Y2, *Yf = K->Yf;
+    double *Y1 = K->Y1, *Y2 = K->Y2;
     long long a, b, c, e, j;
     for (j = 0; j < m; j++) {
         phi[j] = 0.0;
@@ -583,16 +583,17 @@ static void tva_model_acceleration(const tva_design *D, const tva_work *K, const
     for (e = 0; e < D->dist_joint_n; e++) dh[D->dist_joint[e]] += theta[base + e] * tva_power(tau_, D->dist_order[e]);
     tva_regressor(K->ctx, q, dq, dq, zero, Y1);
     tva_inertia_regressor(K->ctx, q, dq, Y2);
-    for (c = 0; c < 2 * nc * nc; c++) Yf[c] = 0.0;
-    for (j = 0; j < nc; j++) {
-        Yf[j * 2 * nc + j] = dq[j];
-        Yf[j * 2 * nc + nc + j] = tva_sign(dq[j]);
-    }
     for (a = 0; a < nc; a++) {
         double v = u[a] + dh[a];
         for (j = 0; j < m; j++) v -= Y1[a * m + j] * phi[j] + Y2[a * m + j] * dphi[j];
-        for (c = 0; c < nf; c++) v -= Yf[a * 2 * nc + D->fric_col[c]] * theta[ncoef + c];
         rhs[a] = v;
+    }
+    for (c = 0; c < nf; c++) { /* the friction regressor's columns, sgn(dq) */
+        long long col = D->fric_col[c];
+        if (col < nc)
+            rhs[col] -= theta[ncoef + c] * dq[col];
+        else
+            rhs[col - nc] -= theta[ncoef + c] * tva_sign(dq[col - nc]);
     }
     for (b = 0; b < nc; b++) {
         zero[b] = 1.0;
