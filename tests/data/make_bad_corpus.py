@@ -41,7 +41,7 @@ CASES = [
  ("negative_half_width", rep("fv1 = { centre = [0.0], half_width = [1.0] }", "fv1 = { centre = [0.0], half_width = [-1.0] }"), "control.gains.sets.fv1.half_width[0]: must be > 0, got -1.0"),
  ("missing_gamma", rep("d1 = [57600.0, 1.536e9]", ""), "control.gains.gamma.d1: needs a gain for coefficient 0 (a list indexed by order)"),
  ("bad_reset", rep('reset = "recentre"', 'reset = "sometimes"'), "control.gains.reset: must be one of recentre, hold, restart, smooth, got 'sometimes'"),
- ("bad_override", rep('friction_sign = "dq"', 'friction_sign = "dq"\nKvv = [1.0]'), "controllers.robust: unknown key 'Kvv' (did you mean 'Kv'?); allowed: Kv, Lambda, boundary_layer, derivative_bound, disturbance_bound, disturbance_derivative_bound, disturbance_order, eps, friction, friction_sign, gamma, initial, interval, lookahead, nominal, order, parameter_error, parameter_rate, q_exponent, reset, residue, residue_window, robust, sets"),
+ ("bad_override", rep('friction_sign = "dq"', 'friction_sign = "dq"\nKvv = [1.0]'), "controllers.robust: unknown key 'Kvv' (did you mean 'Kv'?); allowed: Kv, Lambda, boundary_layer, derivative_bound, disturbance_bound, disturbance_derivative_bound, disturbance_order, eps, friction, friction_sign, gamma, initial, interval, lookahead, nominal, order, parameter_error, parameter_rate, prediction, q_exponent, reset, residue, residue_window, robust, sets"),
  ("zero_duration", rep("duration = 10.0", "duration = 0.0"), "loop.duration: must be > 0, got 0.0"),
 ]
 d = Path("tests/data/bad")
