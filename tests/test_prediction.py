@@ -160,3 +160,18 @@ def test_design_model_prediction_runs_the_delayed_single_link():
                                                                "control.gains.prediction": "model", "loop.duration": 2.0})
     r = tvadapt.simulate(sc)
     assert r.status == "ok" and r.complete and np.all(np.isfinite(r.tau))
+
+
+def test_the_design_searches_the_prediction_and_tune_keeps_the_scenarios():
+    from tvadapt.experiments.tuning._space import space_for
+    from tvadapt.scenarios._schema import to_dict
+    sc = with_settings(tvadapt.scenario("paper-two-link"), {"loop.delay": 1})
+    tune = space_for(sc, to_dict(sc), "taylor-adaptive")
+    design = space_for(sc, to_dict(sc), "taylor-adaptive", prediction=True)
+    assert "prediction" not in {v.name for v in tune.vars}
+    var = next(v for v in design.vars if v.name == "prediction")
+    x = [v.start() for v in design.vars]
+    i = design.vars.index(var)
+    for k, name in enumerate(("desired", "model")):
+        x[i] = float(k)
+        assert design.settings(x)["controllers.taylor-adaptive.prediction"] == name

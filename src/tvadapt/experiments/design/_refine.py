@@ -100,8 +100,8 @@ def search(data: dict, controller: str, envelope: dict, limit, pool: Pool, budge
     sc = from_dict(Scenario, data, "scenario")
     validate(sc, "scenario", only=(controller,))
     base = copy.deepcopy(data)
-    names = {v.name for v in space_for(sc, copy.deepcopy(data), controller).vars}
-    space = space_for(sc, base, controller, fix=[f for f in ["interval_samples", *fix] if f in names])
+    names = {v.name for v in space_for(sc, copy.deepcopy(data), controller, prediction=True).vars}
+    space = space_for(sc, base, controller, fix=[f for f in ["interval_samples", *fix] if f in names], prediction=True)
     bounds = [v.bounds() for v in space.vars]
     lo, hi = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
     init = lo + latin_hypercube(POPULATION, len(bounds), seed) * (hi - lo)

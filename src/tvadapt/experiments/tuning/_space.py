@@ -19,8 +19,9 @@ it (the interval in samples, the velocity filter's cutoff against the sampling r
   leaves alpha = 4e-6 (unfiltered); 10 Hz lags the 0.5 Hz trajectory by 3 degrees.
 - ``lookahead`` (all, with ``loop.delay > 0``, where the version has the delay-aware law), whole
   samples in [0, delay + 1]: the law predicts the sample at which its torque is applied.
-- ``prediction`` (all, with ``loop.delay > 0``), a choice of ``desired`` (L1) and ``model`` (L4): how the
-  state is predicted over the lookahead (kinematically, or through the design model with the commands in flight).
+- ``prediction`` (all, with ``loop.delay > 0``; ``tvadapt design``'s search only), a choice of ``desired`` (L1) and
+  ``model`` (L4): how the state is predicted over the lookahead (kinematically, or through the design model with
+  the commands in flight).
 
 The orders p and r are not searched: a changed order needs the derivative bound c_p (c_r) of
 that order, which the scenario states for its own order only (the study, ``tvadapt study``,
@@ -142,10 +143,12 @@ def has_prediction() -> bool:
     return any(f.name == "prediction" for f in dataclasses.fields(Gains))
 
 
-def space_for(sc: Scenario, base: dict, controller: str, fix=()) -> Space:
+def space_for(sc: Scenario, base: dict, controller: str, fix=(), prediction: bool = False) -> Space:
     """The search space of ``controller`` on scenario ``sc`` (``base`` its plain dict): the table above.
 
     ``fix``: variable names or glob patterns (``lookahead``, ``gamma.fv*``) kept at the scenario's value.
+    ``prediction``: search the prediction over the lookahead too (``tvadapt design``'s search; ``tvadapt tune`` keeps
+    the scenario's, so that the tunes recorded in docs/tuning.md reproduce).
 
     Gains are written to ``controllers.NAME.*`` (the controller's own override table), so the
     best point is a scenario file whose other controllers keep their settings.
@@ -195,7 +198,7 @@ def space_for(sc: Scenario, base: dict, controller: str, fix=()) -> Space:
                       base=sc.loop.velocity_cutoff if sc.loop.velocity_cutoff > 0 else VELOCITY_CUTOFF[1]))
     if sc.loop.delay > 0 and has_lookahead():
         vs.append(Var("lookahead", f"{pre}.lookahead", None, 0, sc.loop.delay + 1, "int", base=getattr(g, "lookahead", 0)))
-        if has_prediction():
+        if prediction and has_prediction():
             vs.append(Var("prediction", f"{pre}.prediction", None, 0, len(PREDICTIONS) - 1, "choice",
                           base=PREDICTIONS.index(g.prediction), choices=PREDICTIONS))
     if fix:
