@@ -19,7 +19,8 @@ from tvadapt.simulation._step import estimated_functions, interval_reset, step
 
 
 def single_link(**settings):
-    sc = tvadapt.scenario("paper-single-link")
+    from tvadapt.experiments.study import hand_made  # the paper's Section 5 law with its hand-made gains (r = 2)
+    sc = hand_made("paper-single-link")
     return with_settings(sc, settings) if settings else sc
 
 

@@ -33,11 +33,13 @@ def test_tuned_delay_example_meets_the_issue_target():
 
 # --- examples/designed: made by `tvadapt design` (the command in each file's first lines) -------------------------
 # Each file is checked by runs of the file itself against the design's constraints (docs/design.md, "Constraints")
-# and against the built-in scenario's shipped gains, run here on the same plant and loop: the designed
-# taylor-adaptive law must do better than the shipped one, and its margin runs must still run.
+# and against the hand-made gains the built-in scenario carried before its designs
+# (tvadapt.experiments.study.hand_made), run here on the same plant and loop: the designed taylor-adaptive law must
+# do better than the hand-made one, and its margin runs must still run.
 # The issue's target where the design meets it (ideal sensing <= 3e-5 rad; the resolver twin <= 1.2e-4 with r = 2); the
 # delayed one is not met (docs/design.md).
-DESIGNED = [("paper-two-link-ideal.toml", "paper-two-link-ideal", {}, 3e-5),
+DESIGNED = [("paper-single-link.toml", "paper-single-link", {}, None),
+            ("paper-two-link-ideal.toml", "paper-two-link-ideal", {}, 3e-5),
             ("paper-two-link.toml", "paper-two-link", {}, None),
             ("paper-two-link-r2.toml", "paper-two-link", {}, 1.2e-4),  # the resolver twin with r = 2 (--disturbance-order)
             ("paper-two-link-delay1.toml", "paper-two-link",
@@ -45,9 +47,9 @@ DESIGNED = [("paper-two-link-ideal.toml", "paper-two-link-ideal", {}, 3e-5),
             ("filling-arm.toml", "filling-arm", {}, None)]
 
 
-@pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")  # the shipped gains under delay exceed their c_r
+@pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")  # the hand-made gains under delay exceed their c_r
 @pytest.mark.parametrize("name,builtin,settings,target", DESIGNED, ids=[d[0] for d in DESIGNED])
-def test_designed_example_beats_the_shipped_gains_and_passes_its_margin_runs(name, builtin, settings, target):
+def test_designed_example_beats_the_hand_made_gains_and_passes_its_margin_runs(name, builtin, settings, target):
     from tvadapt.experiments._robustness import envelope
     from tvadapt.experiments.design._margin import MARGIN_FACTOR, MARGINS, margin_data
     from tvadapt.scenarios._io import with_settings
@@ -57,19 +59,20 @@ def test_designed_example_beats_the_shipped_gains_and_passes_its_margin_runs(nam
     text = path.read_text()
     assert text.startswith("# Designed by `tvadapt design`") and f"--out examples/designed/{name}" in text
     sc = tvadapt.scenario(str(path))
-    shipped = with_settings(tvadapt.scenario(builtin), settings) if settings else tvadapt.scenario(builtin)
-    assert sc.loop.delay == shipped.loop.delay and sc.loop.velocity == shipped.loop.velocity
-    assert sc.loop.counts_per_rev == shipped.loop.counts_per_rev and sc.loop.torque_limit == shipped.loop.torque_limit
+    from tvadapt.experiments.study import hand_made
+    hand = with_settings(hand_made(builtin), settings) if settings else hand_made(builtin)
+    assert sc.loop.delay == hand.loop.delay and sc.loop.velocity == hand.loop.velocity
+    assert sc.loop.counts_per_rev == hand.loop.counts_per_rev and sc.loop.torque_limit == hand.loop.torque_limit
     c = "taylor-adaptive"
-    joints = [int(j) for j in sc.control.joints] or list(range(len(sc.loop.torque_limit)))  # none listed: every joint
+    joints = [int(j) for j in sc.control.joints] or list(range(len(sc.plant_spec.q0)))  # none listed: every joint
     assert joints  # the worst controlled joint is scored, as the design scores it
 
-    def within(m):
-        return all(m["peak_torque_command"][j] <= sc.loop.torque_limit[j] for j in joints)
+    def within(m):  # no torque limit stated (the single link): nothing to exceed
+        return all(m["peak_torque_command"][j] <= sc.loop.torque_limit[j] for j in joints) if sc.loop.torque_limit else True
 
     m = tvadapt.simulate(sc, c).metrics()
     assert m["status"] == "ok" and m["estimates_within_sets"] and within(m)
-    before = max(tvadapt.simulate(shipped, c).metrics()["peak_error_settled"])
+    before = max(tvadapt.simulate(hand, c).metrics()["peak_error_settled"])
     err = max(m["peak_error_settled"])
     assert err < before
     if target is not None:
@@ -81,6 +84,42 @@ def test_designed_example_beats_the_shipped_gains_and_passes_its_margin_runs(nam
         assert mm["status"] == "ok" and within(mm), which
         assert max(mm["peak_error_settled"]) <= MARGIN_FACTOR * err, which
 
+
+
+# The built-in scenarios carry these designs (docs/design.md): each builds every controller with its design file's
+# gains, and the rest of the scenario is the file's, so the figures and margin runs checked above are the built-in
+# scenario's. The resolver twin ships the r = 2 design (the better). The design's [controllers.taylor-adaptive]
+# repeats [control.gains]; the built-in files leave it out (so that --set control.gains.KEY reaches the Taylor law),
+# and the twins state in [control.gains] the ranges the design reads (so that `tvadapt design NAME` runs on them).
+CARRIED = {"paper-single-link": "paper-single-link.toml", "paper-two-link-ideal": "paper-two-link-ideal.toml",
+           "paper-two-link": "paper-two-link-r2.toml", "filling-arm": "filling-arm.toml"}
+
+
+@pytest.mark.parametrize("builtin", sorted(CARRIED))
+def test_builtin_scenario_carries_its_design_for_every_controller(builtin):
+    import tomllib
+
+    from tvadapt.controllers._build import effective_gains
+    from tvadapt.controllers._registry import CONTROLLER_NAMES
+    from tvadapt.scenarios import builtin_text
+    from tvadapt.scenarios._schema import to_dict
+    path = EXAMPLES / "designed" / CARRIED[builtin]
+    ours, designed = tvadapt.scenario(builtin), tvadapt.scenario(str(path))
+    stated = ("parameter_error", "parameter_rate", "disturbance_bound")  # the twins state them for the design (robust's)
+    for c in CONTROLLER_NAMES:
+        a, b = to_dict(effective_gains(ours, c)), to_dict(effective_gains(designed, c))
+        for k in stated if c != "robust" else ():
+            a.pop(k, None), b.pop(k, None)
+        assert a == b, c
+    a, b = to_dict(ours), to_dict(designed)
+    for d in (a, b):
+        d.pop("controllers")
+        for k in stated:
+            d["control"]["gains"].pop(k, None)
+    assert a == b
+    text = builtin_text(builtin)
+    assert f"--controller {','.join(CONTROLLER_NAMES)} " in text and "hand-made" in text  # every controller, the command
+    assert set(tomllib.loads(text)["controllers"]) == set(CONTROLLER_NAMES) - {"taylor-adaptive"}
 
 # --- examples/from-scratch: a scenario written without gains, and what `tvadapt design` made of it ---------------
 @pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")

@@ -1,4 +1,9 @@
-"""The filling-arm scenario: its plant, its gains rule, its trajectory, its errors, a short closed loop."""
+"""The filling-arm scenario: its plant, its hand-made gains rule, its trajectory, its errors, a short closed loop.
+
+The built-in filling-arm carries designs from ``tvadapt design`` (tests/test_examples.py checks them); the rule of
+the hand-made gains it carried before, which the study builds on, is checked here on that file
+(tvadapt.experiments.study.hand_made): the plant, the loop and the motion are the same in both.
+"""
 
 import numpy as np
 import pytest
@@ -15,7 +20,8 @@ from tvadapt.scenarios._io import with_settings  # noqa: E402
 
 @pytest.fixture(scope="module")
 def sc():
-    return tvadapt.scenario("filling-arm")
+    from tvadapt.experiments.study import hand_made
+    return hand_made("filling-arm")
 
 
 def test_plant_matches_the_robot_description(sc):

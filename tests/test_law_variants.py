@@ -274,9 +274,11 @@ def test_estimate_excursion_stays_inside_the_set_and_reaches_the_sweep_table(tmp
     metric's per-group values and maximum, as metrics.json has them."""
     from tvadapt.experiments.sweep._driver import read_table
     sc_settings = {"loop.duration": 0.3, "loop.settle_time": 0.1}
-    tvadapt.sweep("paper-single-link", grid={"control.gains.Lambda": [20.0]}, settings=sc_settings,
+    from conftest import fixture_scenario
+    base = fixture_scenario("paper-single-link")
+    tvadapt.sweep(base, grid={"control.gains.Lambda": [20.0]}, settings=sc_settings,
                           controllers=[controller], out=tmp_path / "s", workers=1, figures=False, log=io.StringIO())
-    r = tvadapt.simulate(with_settings(tvadapt.scenario("paper-single-link"), sc_settings), controller)
+    r = tvadapt.simulate(with_settings(base, sc_settings), controller)
     m = r.metrics()
     bound = (1 - r.design.eps[0] / 2) ** (1 / r.design.q_exp[0])
     assert m["estimates_within_sets"] and 0 < m["estimate_excursion_max"] <= bound + 1e-12

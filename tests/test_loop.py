@@ -39,7 +39,8 @@ def test_slotine_li_converges_when_its_assumptions_hold():
     (accepted 4 to 6), so they vanish in the limit the theory describes."""
     out = []
     for sub in (0.0005, 0.0001):
-        sc = with_settings(tvadapt.scenario("paper-single-link"), {
+        from conftest import fixture_scenario
+        sc = with_settings(fixture_scenario("paper-single-link"), {
             "plant.parameters.I": 3.5, "plant.disturbance": [0.0], "plant.coulomb": [0.0], "plant.viscous": [0.0],
             "control.gains.friction": "none", "control.gains.initial": {"I": [2.0]},
             "control.gains.gamma": {"I": [2000.0, 1.0], "d1": [1.0, 1.0]},

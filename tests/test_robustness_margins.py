@@ -1,6 +1,9 @@
 """`tvadapt robustness --margins`: the reported margins are re-run independently (the largest delay
 survives, one more fails; the slew bisection's ends survive and fail, and its sense is monotone), the
-lower-gain design is the stated re-tuning, bad arguments are one-line errors."""
+lower-gain design is the stated re-tuning, bad arguments are one-line errors.
+
+On the single link's hand-made gains (the file the built-in carried before its designs): the re-tuning below is
+written out from them by hand."""
 
 import io
 import json
@@ -8,13 +11,15 @@ import math
 
 import pytest
 
+from conftest import hand_made_path
 from tvadapt.experiments._margins import margins, scaled_gains
 from tvadapt.experiments._robustness import envelope
 from tvadapt.scenarios import scenario
 from tvadapt.scenarios._io import with_settings
 from tvadapt.simulation._loop import simulate
 
-SINGLE = "paper-single-link"
+NAME = "paper-single-link"
+SINGLE = hand_made_path(NAME)
 
 
 @pytest.fixture(scope="module")
@@ -104,12 +109,12 @@ def test_scaled_gains_are_the_stated_retuning():
 
 def test_report_files(report):
     out, r = report
-    md = (out / f"{SINGLE}-margins.md").read_text()
-    stored = json.loads((out / f"{SINGLE}-margins.json").read_text())
+    md = (out / f"{NAME}-margins.md").read_text()
+    stored = json.loads((out / f"{NAME}-margins.json").read_text())
     assert stored["scenario"] == SINGLE and stored["max_delay"] == 4 and stored["factors"] == [0.5]
     assert [row["controller"] for row in stored["controllers"]] == ["taylor-adaptive", "pd-ff"]
     assert "| taylor-adaptive | 1 (" in md and "| pd-ff |" in md and "| gains x0.5 | lookahead, gains x0.5 |" in md
-    assert sorted(p.name for p in out.iterdir()) == [f"{SINGLE}-margins.json", f"{SINGLE}-margins.md"]
+    assert sorted(p.name for p in out.iterdir()) == [f"{NAME}-margins.json", f"{NAME}-margins.md"]
 
 
 def test_tolerance_only_shrinks_the_margin(report):
@@ -154,7 +159,7 @@ def test_cli_writes_the_margins(capsys, tmp_path):
     code = main(["robustness", SINGLE, "--margins", "2", "--controller", "pd-ff", "--gain-factors", "0.5",
                  "--set", "loop.duration=2", "--out", str(tmp_path)])
     assert code == 0
-    stored = json.loads((tmp_path / f"{SINGLE}-margins.json").read_text())
+    stored = json.loads((tmp_path / f"{NAME}-margins.json").read_text())
     assert stored["duration"] == 2.0 and stored["max_delay"] == 2
     assert all(math.isfinite(x) for x in stored["controllers"][0]["slew"][0]["rate_limit"])
     assert "largest delay: own >= 2" in capsys.readouterr().err

@@ -39,7 +39,7 @@ def test_the_table_shows_the_json_metrics_of_the_same_run():
 
 
 def test_a_diverged_run_shows_its_status_and_message():
-    code, table = _out(["run", "paper-single-link", "--controller", "pd-ff", "--set", "control.gains.Kv=[1e6]",
+    code, table = _out(["run", "paper-single-link", "--controller", "pd-ff", "--set", "controllers.pd-ff.Kv=[1e6]",
                         "--set", "loop.duration=0.4", "--set", "loop.settle_time=0.1"])
     assert code == 1
     assert "diverged" in table and "non-finite" in table

@@ -78,14 +78,15 @@ def test_one_sample_interval_closed_form(r):
     np.testing.assert_allclose(gam, want, rtol=1e-12)  # a few roundings of the same products
 
 
-def test_rule_gives_the_builtin_scenarios_gains():
-    # the gains written by hand in the scenario files (their comments derive them for T = Ts)
+def test_rule_gives_the_hand_made_scenarios_gains():
+    # the gains written by hand in the study's base files (their comments derive them for T = Ts)
+    from tvadapt.experiments.study import hand_made
     kv, gam = disturbance_gains(3.0, 80.0, 2, 1, 0.002)
-    sc = tvadapt.scenario("paper-single-link").control.gains
+    sc = hand_made("paper-single-link").control.gains
     assert [kv] == pytest.approx(sc.Kv, rel=1e-12)
     assert gam == pytest.approx(sc.gamma["d1"], rel=1e-12)
     kv, gam = disturbance_gains(2.9, 100.0, 3, 1, 0.002)
-    sc = tvadapt.scenario("paper-two-link").control.gains
+    sc = hand_made("paper-two-link").control.gains
     assert [kv] == pytest.approx(sc.Kv, rel=1e-12)
     assert gam == pytest.approx(sc.gamma["d1"], rel=1e-3)  # the file rounds 1.0875e14 to 5 digits
 
@@ -270,9 +271,10 @@ def test_tiny_study_end_to_end(tmp_path):
 
 
 def test_sweep_points_expand_and_check():
+    from tvadapt.experiments.study import hand_made
     from tvadapt.experiments.sweep._spec import SweepSpec, check_values, expand
     from tvadapt.scenarios._schema import to_dict
-    base = to_dict(tvadapt.scenario("paper-single-link"))
+    base = to_dict(hand_made("paper-single-link"))  # r = 2: two disturbance gains
     assert "points" not in SweepSpec(base=base, grid={"loop.delay": [0, 1]}).definition()  # old manifests unchanged
     pts = [{"control.gains.interval": 0.002, "control.gains.gamma.d1": [1.0, 2.0]},
            {"control.gains.interval": 0.004, "control.gains.gamma.d1": [3.0, 4.0]}]

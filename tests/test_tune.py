@@ -45,7 +45,8 @@ def _rows(folder):
 
 
 def test_search_space_covers_the_gains_and_starts_at_the_scenario():
-    sc = with_settings(tvadapt.scenario("paper-two-link"), {"loop.delay": 1})
+    from conftest import fixture_scenario
+    sc = with_settings(fixture_scenario("paper-two-link"), {"loop.delay": 1})
     sp = space_for(sc, to_dict(sc), "taylor-adaptive")
     names = {v.name for v in sp.vars}
     # Kv, Lambda, every adapting Gamma entry (k0, k1 of I; friction; l0..l2), T, boundary layer, velocity filter
@@ -224,9 +225,11 @@ def test_separation_reports_the_ratio_of_the_equally_tuned_bests(tmp_path):
 
 def test_sep_two_link_delay_is_paper_two_link_with_one_sample_of_delay():
     """Issue 6's delay target is stated on paper-two-link with loop.delay = 1: the separation case is that
-    scenario (the same plant, loop and trajectory, and every controller's effective gains the same)."""
+    scenario with the hand-made gains it then carried (the same plant, loop and trajectory, and every controller's
+    effective gains the same)."""
+    from conftest import fixture_scenario
     from tvadapt.controllers._build import effective_gains
-    pa = with_settings(tvadapt.scenario("paper-two-link"), {"loop.delay": 1})
+    pa = with_settings(fixture_scenario("paper-two-link"), {"loop.delay": 1})
     pb = tvadapt.scenario("sep-two-link-delay")
     a, b = to_dict(pa), to_dict(pb)
     for d in (a, b):

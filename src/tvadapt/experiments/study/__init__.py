@@ -6,7 +6,7 @@ resumable sweeps, the manifest), :mod:`._maps` (the heat maps and the summary). 
 docs/recommendation.md.
 """
 
-from ._design import RULES, VARIANTS, Axes
+from ._design import RULES, VARIANTS, Axes, hand_made
 from ._run import study
 
-__all__ = ["study", "Axes", "RULES", "VARIANTS"]
+__all__ = ["study", "Axes", "RULES", "VARIANTS", "hand_made"]

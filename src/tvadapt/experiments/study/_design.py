@@ -147,11 +147,27 @@ def variant_axes(v: Variant, axes: Axes) -> tuple[tuple, tuple, tuple]:
     return tuple(T), tuple(p), tuple(r)
 
 
+def hand_made(name: str):
+    """The built-in scenario ``name`` with the hand-made gains it carried before its designs (``tvadapt design``).
+
+    The study's base: its cells replace the interval, the orders and the disturbance gains, the rest (Lambda, the
+    parameter and friction gains, the sets) is the hand-made file's, so the maps measured on it stay what they were
+    (docs/recommendation.md). ``scenarios/builtin/hand-made/NAME.toml`` in the package.
+    """
+    from importlib import resources
+
+    from ...scenarios import loads
+    files = resources.files("tvadapt.scenarios").joinpath("builtin", "hand-made")
+    names = sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
+    if name not in names:
+        raise ScenarioError(f"hand_made: no hand-made scenario {name!r}; allowed: {', '.join(names)}")
+    return loads(files.joinpath(f"{name}.toml").read_text(encoding="utf-8"), f"hand-made/{name}.toml")
+
+
 def base_scenario(v: Variant, settings=()):
-    """The variant's scenario: the built-in one with the variant's settings, then the user's ``settings``."""
-    from ...scenarios import scenario
+    """The variant's scenario: the hand-made one (:func:`hand_made`) with the variant's settings, then the user's ``settings``."""
     from ...scenarios._io import with_settings
-    sc = scenario(v.scenario)
+    sc = hand_made(v.scenario)
     if v.settings:
         sc = with_settings(sc, dict(v.settings))
     if settings:
