@@ -87,8 +87,15 @@ def evaluate(runs: dict) -> list[dict]:
     out = []
     sl_r, sl_rm = runs[("paper-single-link", "robust")]
     sl_a, sl_am = runs[("paper-single-link", "taylor-adaptive")]
+    # (23)'s coefficients from the plant's own signals (sup|I_hat - I| about the robust law's nominal, sup|dI/dt|,
+    # sup|d|): what the paper computes them from, whatever sizes the robust law was given (the built-in one is designed,
+    # its sizes with the design's margins: reported beside them)
+    from ..controllers._build import effective_gains
     Dr = sl_r.design
-    coeffs = (float(Dr.dphi[0]), float(Dr.ddphi[0]), float(Dr.dd[0]))
+    nominal = float(effective_gains(sl_r.scenario, "robust").nominal["I"])
+    inertia_sl = sl_r.phi_true[:, 0]
+    coeffs = (float(np.abs(nominal - inertia_sl).max()), float(np.abs(np.gradient(inertia_sl, sl_r.t)).max()),
+              float(np.abs(sl_r.d_true[:, 0]).max()))
     ok = _within(coeffs[0], 1.5, 0.01) and _within(coeffs[1], 18.8, 0.01) and _within(coeffs[2], 120, 0.01)
     tv_r, tv_a = sl_rm["torque_variation_per_s"][0], sl_am["torque_variation_per_s"][0]
     out.append(dict(
@@ -96,12 +103,17 @@ def evaluate(runs: dict) -> list[dict]:
         notes_row=1,
         where="5.1, Fig. 3",
         paper="U_delta >= 1.5|ddq_r| + 18.8|dq| + 120 (23); significant chattering",
-        measured=(f"bounds computed from the signals: sup|I_hat - I| = {coeffs[0]:.3f}, sup|dI/dt| = {coeffs[1]:.2f}, "
-                  f"sup|d| = {coeffs[2]:.1f}; torque variation {tv_r:.3g} N m/s, the robust term switching "
-                  f"+-{sl_rm['peak_robust_term'][0]:.0f} N m"),
+        measured=(f"bounds from the plant's signals: sup|I_hat - I| = {coeffs[0]:.3f}, sup|dI/dt| = {coeffs[1]:.2f}, "
+                  f"sup|d| = {coeffs[2]:.1f} (the designed robust law's own, with its margins: {float(Dr.dphi[0]):.3g}, "
+                  f"{float(Dr.ddphi[0]):.3g}, {float(Dr.dd[0]):.3g}; boundary layer {float(Dr.boundary_layer):.3g}); "
+                  f"torque variation {tv_r:.3g} N m/s against the Taylor law's {tv_a:.3g} ({tv_r / tv_a:.0f}x), the robust "
+                  f"term up to {sl_rm['peak_robust_term'][0]:.0f} N m"),
         verdict=HOLDS if ok and tv_r > 50 * tv_a else FAILS,
-        reason=("tolerance 1% on each coefficient; tvadapt's n-DOF robust law weighs sup|dI/dt| by "
-                "1/2 |dq + dq_r| (from V = 1/2 s^T M s) where (22) uses |dq|: the same along the trajectory"),
+        reason=("tolerance 1% on each coefficient; 'significant chattering' read as a torque variation at least 50x "
+                "the adaptive law's; both laws as the built-in scenario carries them (designed by tvadapt design, "
+                "which chose the robust law's boundary layer: (22) itself switches with sgn); tvadapt's n-DOF "
+                "robust law weighs sup|dI/dt| by 1/2 |dq + dq_r| (from V = 1/2 s^T M s) where (22) uses |dq|: the "
+                "same along the trajectory"),
     ))
     ratio = tv_r / tv_a
     rob_ratio = sl_rm["peak_robust_term"][0] / sl_am["peak_robust_term"][0]

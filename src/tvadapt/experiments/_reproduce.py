@@ -40,10 +40,11 @@ if have_robot_data():
     BEYOND_SCENARIOS += ("panda-pick-place",)
 # (label, base scenario, settings): variants reported beside the paper's runs
 VARIANTS = (
-    # the hardware's one-sample computation delay, same gains (reported, not tuned for) but the declared c_r:
-    # the torque jumps more between samples and d''' of the reduced model reaches 3.7e8 (paper-two-link.toml)
+    # the hardware's one-sample computation delay, same gains (designed without it, but held to still run with one more
+    # sample: its margin run) but the declared c_r: the Taylor law's r = 2 bounds |d''|, which the delayed
+    # loop's torque jumps raise to 3.5e5 (tvadapt's check along the run) over the design's 2.4e5: 5e5 declared
     ("paper-two-link-delay1", "paper-two-link", {"loop.delay": 1, "name": "paper-two-link-delay1",
-                                                "control.gains.disturbance_derivative_bound": [5.0e8]}),
+                                                "control.gains.disturbance_derivative_bound": [5.0e5]}),
     # the controller at every RK4 substep, as the paper's continuous-time analysis assumes
     ("paper-single-link-continuous", "paper-single-link", {"loop.mode": "continuous", "name": "paper-single-link-continuous"}),
 )
