@@ -111,7 +111,7 @@ def test_report_files(report):
     out, r = report
     md = (out / f"{NAME}-margins.md").read_text()
     stored = json.loads((out / f"{NAME}-margins.json").read_text())
-    assert stored["scenario"] == SINGLE and stored["max_delay"] == 4 and stored["factors"] == [0.5]
+    assert stored["scenario"] == NAME and stored["max_delay"] == 4 and stored["factors"] == [0.5]
     assert [row["controller"] for row in stored["controllers"]] == ["taylor-adaptive", "pd-ff"]
     assert "| taylor-adaptive | 1 (" in md and "| pd-ff |" in md and "| gains x0.5 | lookahead, gains x0.5 |" in md
     assert sorted(p.name for p in out.iterdir()) == [f"{NAME}-margins.json", f"{NAME}-margins.md"]
