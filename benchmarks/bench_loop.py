@@ -227,7 +227,7 @@ def met(ok: bool) -> str:
 def twenty_seconds_against_the_independent_loop(repeat: int = 10):
     """20 s of paper-two-link-ideal: tvadapt's ``simulate`` (fixed costs included) against the independent numba loop
     (its Python wrapper included), best of ``repeat`` interleaved; and where each spends its time."""
-    sc = tvadapt.scenario("paper-two-link-ideal")
+    sc = tvadapt.scenario(independent_loop.DEFAULT_TOML)  # the hand-made gains, which the independent loop reads
     ref = tvadapt.simulate(sc)
     ind = independent_loop.run(sc.loop.duration)
     err_t = float(ref.metrics()["peak_error_settled"][0])

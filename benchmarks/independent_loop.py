@@ -44,7 +44,10 @@ import numpy as np
 from numba import njit
 
 # the scenario file of this checkout, read as data (tvadapt itself is not imported)
-DEFAULT_TOML = str(Path(__file__).resolve().parents[1] / "src" / "tvadapt" / "scenarios" / "builtin" / "paper-two-link-ideal.toml")
+# the hand-made gains the built-in carried before its designs (sgn robust term, no boundary layer: what this loop
+# implements); the built-in paper-two-link-ideal now carries a design with a boundary layer
+DEFAULT_TOML = str(Path(__file__).resolve().parents[1] / "src" / "tvadapt" / "scenarios" / "builtin" / "hand-made"
+                   / "paper-two-link-ideal.toml")
 
 # ---------------------------------------------------------------------------------------------
 # configuration: everything numeric comes from the scenario file
