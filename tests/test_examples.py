@@ -112,6 +112,10 @@ def test_builtin_scenario_carries_its_design_for_every_controller(builtin):
             a.pop(k, None), b.pop(k, None)
         assert a == b, c
     a, b = to_dict(ours), to_dict(designed)
+    if ours.control.design_model:  # a twin: the ranges `tvadapt design` reads are stated, as the hand-made file has them
+        from tvadapt.experiments.study import hand_made
+        hand = to_dict(hand_made(builtin))["control"]["gains"]
+        assert all(a["control"]["gains"][k] == hand[k] for k in stated)
     for d in (a, b):
         d.pop("controllers")
         for k in stated:
