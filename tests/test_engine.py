@@ -223,17 +223,22 @@ def test_realtime_step_is_compiled_equals_law_step_and_does_not_allocate_python_
 
 def test_the_design_data_is_one_field_table():
     """engine.pack.DESIGN_FIELDS is the one description of the design data: the named tuple's fields are its names
-    in its order, kernel.design_view's generated source reads each with its kind's getter at its index, and a Design
-    value of the wrong dimension for its kind is refused naming the field."""
+    in its order, kernel.design_view's generated source reads each from its kind's buffer at its header's offset
+    (FLAT_HEADER k), and a Design value of the wrong dimension for its kind is refused naming the field."""
     import dataclasses
 
     from tvadapt.controllers._build import build_design
     from tvadapt.engine import _pack as pack
     assert pack.DesignArrays._fields == tuple(f.name for f in pack.DESIGN_FIELDS)
-    src = pack.design_view_source()
-    for k, f in enumerate(pack.DESIGN_FIELDS):
-        args = "I" if f.kind in (pack.IVEC, pack.INT, pack.BOOL) else "F, I"
-        assert f"({args}, {k}){' != 0' if f.kind == pack.BOOL else ''},  # {f.name}" in src, f.name
+    lines = [ln.strip() for ln in pack.design_view_source().splitlines() if "  # " in ln]
+    assert [ln.rsplit("  # ", 1)[1] for ln in lines] == [f.name for f in pack.DESIGN_FIELDS]
+    for k, (f, ln) in enumerate(zip(pack.DESIGN_FIELDS, lines, strict=True)):
+        buf = "I" if f.kind in (pack.IVEC, pack.INT, pack.BOOL) else "F"
+        h = pack.FLAT_HEADER * k
+        start = {pack.FMAT: f"matrix_view({buf}[I[{h}]:I[{h}] + I[{h + 1}] * I[{h + 2}]], I[{h + 1}], I[{h + 2}])",
+                 pack.IVEC: f"{buf}[I[{h}]:I[{h}] + I[{h + 1}]]", pack.FVEC: f"{buf}[I[{h}]:I[{h}] + I[{h + 1}]]",
+                 pack.BOOL: f"{buf}[I[{h}]] != 0"}.get(f.kind, f"{buf}[I[{h}]]")
+        assert ln == f"{start},  # {f.name}", f.name
     D = build_design(tvadapt.scenario("paper-single-link"))
     bad = dataclasses.replace(D, Kv=np.array([[1.0]]))
     with pytest.raises(ValueError, match="Design field Kv: a fvec needs 1 dimension"):

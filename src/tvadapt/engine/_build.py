@@ -19,12 +19,14 @@ fraction of a second in a new process. ``<cache>`` is :func:`tvadapt._cache.cach
 
 from __future__ import annotations
 
+import ast
 import contextlib
 import hashlib
 import inspect
 import os
 import platform
 import sys
+import textwrap
 import types
 from pathlib import Path
 from typing import Any
@@ -52,9 +54,8 @@ KERNEL_MODULES = (taylor, projection, law, base, two_link, reduction, pack, kern
 # kernel functions that take the Design or loop struct, inlined into their callers (numba IR): numba passes a struct
 # of ~40 arrays as some 300 machine words, with a reference-count test per array, at every call. The core's per-sample
 # functions of arrays (FORCEINLINE) are inlined by LLVM instead: no second type inference (measured: docs/engine.md)
-INLINE = ("design_view", "state_view", "_fvec", "_fmat", "_ivec", "_fsc", "_isc", "law_flat",
-          "realtime_step", "control_step_into", "interval_reset_into", "residues", "estimated_functions", "reexpansion_drift",
-          "smooth_polynomial", "sense", "actuate", "state_status")
+INLINE = ("design_view", "state_view", "control_step_into", "interval_reset_into", "residues", "estimated_functions",
+          "reexpansion_drift", "smooth_polynomial", "sense", "actuate", "state_status")
 # the compiled entry points: the loop, and the one flat step (the real-time controller's and the MuJoCo loop's); both
 # call the law, compiled apart as a C function (law_c) by address, so that the loop and the law compile at the same time
 ENTRIES = ("run_loop", "realtime_step_flat", "law_c")
@@ -164,8 +165,7 @@ def generic_kernel(compiled: bool) -> types.SimpleNamespace:
     for name, f in entries.items():
         ns[name] = f  # run_loop calls realtime_step_flat: the cached entry point, compiled apart (it is small)
     ns["carray"] = views.pointer_array
-    law_c = types.FunctionType(_law_c.__code__, ns, "law_c")
-    law_c.__qualname__ = "law_c"
+    law_c = _law_c(ns, path)
     law_box: list = []
 
     def law_address() -> int:
@@ -343,11 +343,33 @@ def _compile_or_load(K, name: str, do, beside: bool = False):
             return do()
 
 
-def _law_c(F, nF, I, nI, S, nS, C, nC, t, q, nq, dq, ndq, tau, ntau, fns, nfns, desired, rows, cols):
-    """The law's C function (``fnptr.law_signature``): :func:`tvadapt.engine._kernel.law_flat` on ``carray`` views."""
-    return law_flat(carray(F, (nF,)), carray(I, (nI,)), carray(S, (nS,)), carray(C, (nC,)), t,  # noqa: F821
-                    carray(q, (nq,)), carray(dq, (ndq,)), carray(tau, (ntau,)), carray(fns, (nfns,)),  # noqa: F821
-                    carray(desired, (rows, cols)))  # noqa: F821 - views.pointer_array: carray without the runtime
+def _law_c(ns: dict, path: Path):
+    """The law's C function (``fnptr.law_signature``): :func:`tvadapt.engine._kernel.law_flat`'s own body, after each
+    array argument is rebuilt from its pointer and size(s) as a ``carray`` view, defined in ``ns`` with its code naming
+    ``path`` (the cache's file).
+
+    law_flat's body, not a call of it: numba inlines a function at its IR level by deep-copying the callee's whole,
+    already inlined, IR, and each level's copy cost seconds of the law's compile (docs/engine.md)."""
+    fn = ast.parse(textwrap.dedent(inspect.getsource(kernel.law_flat))).body[0]
+    assert isinstance(fn, ast.FunctionDef)
+    body = fn.body
+    if isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+        body = body[1:]  # the docstring
+    params, prologue = [], []
+    for a in fn.args.args:
+        if a.arg == "t":  # the one scalar argument
+            params.append("t")
+            continue
+        dims = ("rows", "cols") if a.arg == "desired" else (f"n_{a.arg}",)
+        params += [f"{a.arg}_ptr", *dims]
+        prologue.append(f"    {a.arg} = carray({a.arg}_ptr, ({', '.join(dims)},))\n")
+    if len(params) != len(fnptr.law_signature().args):  # law_flat's arguments and the C signature must agree
+        raise AssertionError(f"law_flat's arguments give {len(params)} C arguments, fnptr.law_signature has "
+                             f"{len(fnptr.law_signature().args)}")
+    source = (f"def law_c({', '.join(params)}):\n" + "".join(prologue)
+              + textwrap.indent("\n".join(ast.unparse(stmt) for stmt in body), "    ") + "\n")
+    exec(compile(source, str(path), "exec"), ns)  # law_flat's own source, rewritten (not text from a file)
+    return ns.pop("law_c")
 
 
 def engine_for(plant_model, design_model, compiled: bool) -> Engine:

@@ -27,7 +27,6 @@ from ..models._base import friction_regressor_into
 from ..models._reduction import reduced_link1
 from ._fnptr import DM_INERTIA, DM_MASS, DM_REGRESSOR, LAW, PM_MASS, PM_TERMS, call3, call5, call6, call_law
 from ._pack import (
-    FLAT_HEADER,
     DesignArrays,  # noqa: F401 - the generated design_view builds it
     RealtimeState,
     Reset,
@@ -346,67 +345,6 @@ def sine_values(offset, A, w, ph, t, order, out):
         out[a] = v + offset[a] if order == 0 else v
 
 
-def realtime_step(D, R, fns, t, q, dq, tau_out, desired):
-    """``Controller.step`` compiled: the desired trajectory at ``t``, then the law.
-
-    ``desired``: the rows qd, dqd, ddqd at ``t + lookahead Ts`` (3, nc), or an empty array: then the
-    trajectory is evaluated here from its sines. ``R`` holds the state (``theta``, ``count``, ``t0``)
-    and the work arrays; returns False (and leaves the state) when ``t``, ``q`` or ``dq`` is not finite.
-    """
-    ok = math.isfinite(t)
-    for a in range(q.shape[0]):
-        ok = ok and math.isfinite(q[a]) and math.isfinite(dq[a])
-    if not ok:
-        return False
-    if desired.shape[0] == 0:
-        td = t + D.lookahead * D.Ts  # the desired trajectory when the torque applies (lookahead, (L1))
-        sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 0, R.qd)
-        sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 1, R.dqd)
-        sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 2, R.ddqd)
-    else:
-        for a in range(R.qd.shape[0]):
-            R.qd[a] = desired[0, a]
-            R.dqd[a] = desired[1, a]
-            R.ddqd[a] = desired[2, a]
-    theta, count, t0 = control_step_into(D, fns, R.work, R.theta_new, R.theta, R.count[0], R.t0[0], R.qd, R.dqd, R.ddqd, q, dq,
-                                         tau_out, R.s, R.robust)
-    for c in range(theta.shape[0]):
-        R.theta[c] = theta[c]
-    R.count[0] = count
-    R.t0[0] = t0
-    return True
-
-
-def _fvec(F, I, k):
-    """Float array field ``k`` of the flat design (engine.pack.flat_design): a 1-D view of ``F``."""
-    o = I[FLAT_HEADER * k]
-    return F[o:o + I[FLAT_HEADER * k + 1]]
-
-
-def _fmat(F, I, k):
-    """Float 2-D field ``k`` of the flat design: a (rows, cols) view of ``F``."""
-    o = I[FLAT_HEADER * k]
-    r = I[FLAT_HEADER * k + 1]
-    c = I[FLAT_HEADER * k + 2]
-    return matrix_view(F[o:o + r * c], r, c)
-
-
-def _ivec(I, k):
-    """Int array field ``k`` of the flat design: a 1-D view of ``I``."""
-    o = I[FLAT_HEADER * k]
-    return I[o:o + I[FLAT_HEADER * k + 1]]
-
-
-def _fsc(F, I, k):
-    """Float scalar field ``k`` of the flat design."""
-    return F[I[FLAT_HEADER * k]]
-
-
-def _isc(I, k):
-    """Int (or bool, as 0/1) scalar field ``k`` of the flat design."""
-    return I[I[FLAT_HEADER * k]]
-
-
 def _generated(name, source):
     """The function ``name`` defined by ``source`` in this module's namespace (numba compiles it like the others)."""
     exec(compile(source, f"<tvadapt.engine._pack.DESIGN_FIELDS: {name}>", "exec"), globals())
@@ -441,7 +379,16 @@ def realtime_step_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
 
 
 def law_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
-    """:func:`realtime_step` on the flat buffers (what :func:`realtime_step_flat` calls; see there)."""
+    """``Controller.step``: the desired trajectory at ``t``, then the law, on the flat buffers of
+    ``engine.pack.flat_design`` / ``flat_state`` (what :func:`realtime_step_flat` calls; see there).
+
+    ``desired``: the rows qd, dqd, ddqd at ``t + lookahead Ts`` (3, nc), or an empty array: then the
+    trajectory is evaluated here from its sines. The state (``theta``, ``count``, ``t0``) and the work
+    arrays are ``S`` and ``C`` (:func:`state_view`). Returns 1 after a step, 0 (the state left) when
+    ``t``, ``q`` or ``dq`` is not finite, 2 when an array has the wrong shape.
+
+    One function, not a call of a step on the named tuples: compiled, this body is the law's C function
+    itself (``engine._build._law_c``), and each level of numba's IR inlining deep-copies the whole callee."""
     D = design_view(F, I)
     n = D.open_loop.shape[0]
     if q.shape[0] != n or dq.shape[0] != n or tau_out.shape[0] != n:
@@ -449,7 +396,28 @@ def law_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
     if desired.shape[0] != 0 and (desired.shape[0] != 3 or desired.shape[1] != D.joints.shape[0]):
         return 2
     R = state_view(S, C, D)
-    return 1 if realtime_step(D, R, fns, t, q, dq, tau_out, desired) else 0
+    ok = math.isfinite(t)
+    for a in range(q.shape[0]):
+        ok = ok and math.isfinite(q[a]) and math.isfinite(dq[a])
+    if not ok:
+        return 0
+    if desired.shape[0] == 0:
+        td = t + D.lookahead * D.Ts  # the desired trajectory when the torque applies (lookahead, (L1))
+        sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 0, R.qd)
+        sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 1, R.dqd)
+        sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 2, R.ddqd)
+    else:
+        for a in range(R.qd.shape[0]):
+            R.qd[a] = desired[0, a]
+            R.dqd[a] = desired[1, a]
+            R.ddqd[a] = desired[2, a]
+    theta, count, t0 = control_step_into(D, fns, R.work, R.theta_new, R.theta, R.count[0], R.t0[0], R.qd, R.dqd, R.ddqd, q, dq,
+                                         tau_out, R.s, R.robust)
+    for c in range(theta.shape[0]):
+        R.theta[c] = theta[c]
+    R.count[0] = count
+    R.t0[0] = t0
+    return 1
 
 
 # --------------------------------------------------------------------------------------------
