@@ -18,14 +18,19 @@ def single_link():
     return {c: tvadapt.simulate(sc, c).metrics() for c in ("taylor-adaptive", "robust")}
 
 
-def test_single_link_adaptive_torque_is_50x_smoother_than_robust():
-    """Section 5's claim on the paper's own laws: (22) switching with sgn and (25) with the pole-placement gains, the
-    hand-made file. The built-in scenario's designed robust law has a boundary layer that (22) does not, and its
-    torque varies 14x the adaptive law's, not 50x: `tvadapt reproduce` reports the claim as not holding there."""
-    from tvadapt.experiments.study import hand_made
-    sc = hand_made("paper-single-link")
-    a, r = (tvadapt.simulate(sc, c).metrics() for c in ("taylor-adaptive", "robust"))
+@pytest.mark.parametrize("gains", ["hand-made", "designed"])
+def test_single_link_adaptive_torque_is_50x_smoother_than_robust(gains):
+    """Section 5's claim on the paper's own laws: (22) switching with sgn against (25), with the hand-made
+    pole-placement gains and with the built-in designed gains (the boundary layer the robust law's design chose
+    removed, as `tvadapt reproduce`'s variant paper-single-link-22 does: (22) has none)."""
     from tvadapt.controllers._build import effective_gains
+    from tvadapt.experiments.study import hand_made
+    from tvadapt.scenarios._io import with_settings
+    if gains == "hand-made":
+        sc = hand_made("paper-single-link")
+    else:
+        sc = with_settings(tvadapt.scenario("paper-single-link"), {("controllers", "robust", "boundary_layer"): 0.0})
+    a, r = (tvadapt.simulate(sc, c).metrics() for c in ("taylor-adaptive", "robust"))
     assert effective_gains(sc, "robust").boundary_layer == 0.0  # (22) as the paper writes it: sgn
     assert a["settle_time"] == 1.0
     assert a["torque_variation_per_s"][0] <= r["torque_variation_per_s"][0] / 50

@@ -85,7 +85,10 @@ def derivative_verdict(stated, measured, amplitude, frequency, rel=DERIVATIVE_TO
 def evaluate(runs: dict) -> list[dict]:
     """``runs[(scenario, controller)] = (result, metrics)``; returns the claims table."""
     out = []
-    sl_r, sl_rm = runs[("paper-single-link", "robust")]
+    # (22) as the paper states it (sgn; tvadapt.experiments._reproduce.VARIANTS), and the built-in designed robust law,
+    # whose design chose a boundary layer (22) does not have: reported beside it
+    sl_r, sl_rm = runs[("paper-single-link-22", "robust")]
+    _, sl_bm = runs[("paper-single-link", "robust")]
     sl_a, sl_am = runs[("paper-single-link", "taylor-adaptive")]
     # (23)'s coefficients from the plant's own signals (sup|I_hat - I| about the robust law's nominal, sup|dI/dt|,
     # sup|d|): what the paper computes them from, whatever sizes the robust law was given (the built-in one is designed,
@@ -98,6 +101,7 @@ def evaluate(runs: dict) -> list[dict]:
               float(np.abs(sl_r.d_true[:, 0]).max()))
     ok = _within(coeffs[0], 1.5, 0.01) and _within(coeffs[1], 18.8, 0.01) and _within(coeffs[2], 120, 0.01)
     tv_r, tv_a = sl_rm["torque_variation_per_s"][0], sl_am["torque_variation_per_s"][0]
+    tv_b = sl_bm["torque_variation_per_s"][0]
     out.append(dict(
         claim="robust control (22) chatters; its bound is 1.5|ddq_r| + 18.8|dq| + 120",
         notes_row=1,
@@ -105,15 +109,16 @@ def evaluate(runs: dict) -> list[dict]:
         paper="U_delta >= 1.5|ddq_r| + 18.8|dq| + 120 (23); significant chattering",
         measured=(f"bounds from the plant's signals: sup|I_hat - I| = {coeffs[0]:.3f}, sup|dI/dt| = {coeffs[1]:.2f}, "
                   f"sup|d| = {coeffs[2]:.1f} (the designed robust law's own, with its margins: {float(Dr.dphi[0]):.3g}, "
-                  f"{float(Dr.ddphi[0]):.3g}, {float(Dr.dd[0]):.3g}; boundary layer {float(Dr.boundary_layer):.3g}); "
+                  f"{float(Dr.ddphi[0]):.3g}, {float(Dr.dd[0]):.3g}); (22) switching with sgn: "
                   f"torque variation {tv_r:.3g} N m/s against the Taylor law's {tv_a:.3g} ({tv_r / tv_a:.0f}x), the robust "
-                  f"term up to {sl_rm['peak_robust_term'][0]:.0f} N m"),
+                  f"term up to {sl_rm['peak_robust_term'][0]:.0f} N m; the built-in robust law, designed with a boundary "
+                  f"layer, {tv_b:.3g} N m/s ({tv_b / tv_a:.0f}x)"),
         verdict=HOLDS if ok and tv_r > 50 * tv_a else FAILS,
         reason=("tolerance 1% on each coefficient; 'significant chattering' read as a torque variation at least 50x "
-                "the adaptive law's; both laws as the built-in scenario carries them (designed by tvadapt design, "
-                "which chose the robust law's boundary layer: (22) itself switches with sgn); tvadapt's n-DOF "
-                "robust law weighs sup|dI/dt| by 1/2 |dq + dq_r| (from V = 1/2 s^T M s) where (22) uses |dq|: the "
-                "same along the trajectory"),
+                "the adaptive law's; (22) as stated (sgn, the variant paper-single-link-22: the built-in designed "
+                "gains with the boundary layer its design chose removed) against the built-in Taylor law; tvadapt's "
+                "n-DOF robust law weighs sup|dI/dt| by 1/2 |dq + dq_r| (from V = 1/2 s^T M s) where (22) uses |dq|: "
+                "the same along the trajectory"),
     ))
     ratio = tv_r / tv_a
     rob_ratio = sl_rm["peak_robust_term"][0] / sl_am["peak_robust_term"][0]
@@ -127,7 +132,7 @@ def evaluate(runs: dict) -> list[dict]:
                   f"peak error after {sl_am['settle_time']:g} s {sl_am['peak_error_settled'][0]:.2e} rad vs "
                   f"{sl_rm['peak_error_settled'][0]:.2e} rad"),
         verdict=HOLDS if ratio >= 50 and rob_ratio >= 50 else FAILS,
-        reason="'far smaller' and 'much smoother' read as at least 50x",
+        reason="'far smaller' and 'much smoother' read as at least 50x; (22) as stated (sgn: paper-single-link-22)",
     ))
     cI, cd = 1.5 * (4 * math.pi) ** 2, 120 * (3 * math.pi) ** 2
     b4 = (residue_bound(cI, 0.004, 2), residue_rate_bound(cI, 0.004, 2), residue_bound(cd, 0.004, 2))

@@ -38,15 +38,20 @@ def have_robot_data() -> bool:
 
 if have_robot_data():
     BEYOND_SCENARIOS += ("panda-pick-place",)
-# (label, base scenario, settings): variants reported beside the paper's runs
-VARIANTS = (
+# (label, base scenario, settings, controllers): variants reported beside the paper's runs
+VARIANTS: tuple[tuple[str, str, dict, tuple[str, ...]], ...] = (
+    # the paper's robust law (22) as it states it, switching with sgn: the built-in robust controller is designed, and
+    # its design chose a boundary layer, which (22) does not have; claims 1 and 2 are about (22)
+    ("paper-single-link-22", "paper-single-link", {"controllers.robust.boundary_layer": 0.0, "name": "paper-single-link-22"},
+     ("robust",)),
     # the hardware's one-sample computation delay, same gains (designed without it, but held to still run with one more
     # sample: its margin run) but the declared c_r: the Taylor law's r = 2 bounds |d''|, which the delayed
     # loop's torque jumps raise to 3.5e5 (tvadapt's check along the run) over the design's 2.4e5: 5e5 declared
     ("paper-two-link-delay1", "paper-two-link", {"loop.delay": 1, "name": "paper-two-link-delay1",
-                                                "control.gains.disturbance_derivative_bound": [5.0e5]}),
+                                                "control.gains.disturbance_derivative_bound": [5.0e5]}, ("taylor-adaptive",)),
     # the controller at every RK4 substep, as the paper's continuous-time analysis assumes
-    ("paper-single-link-continuous", "paper-single-link", {"loop.mode": "continuous", "name": "paper-single-link-continuous"}),
+    ("paper-single-link-continuous", "paper-single-link", {"loop.mode": "continuous", "name": "paper-single-link-continuous"},
+     ("taylor-adaptive",)),
 )
 
 # beyond the paper: the same closed loops with MuJoCo integrating the plant (extra 'mujoco'; skipped
@@ -140,9 +145,10 @@ def jobs(out: Path, common=(), only=None):
         for c in CONTROLLER_NAMES:
             if only is None or name in only:
                 yield (name, None, c, str(out), list(common))
-    for label, base, settings in VARIANTS:
+    for label, base, settings, controllers in VARIANTS:
         if only is None or label in only:
-            yield (base, settings, "taylor-adaptive", str(out), list(common))
+            for c in controllers:
+                yield (base, settings, c, str(out), list(common))
     if have_mujoco():
         for label, base, mj_settings, _cmp, controllers in MUJOCO_VARIANTS:
             if only is None or label in only:
@@ -244,6 +250,7 @@ def make_figures(runs, fig_dir: Path, log) -> list[str]:
         return []
     fig_dir.mkdir(parents=True, exist_ok=True)
     sl = {c: runs[("paper-single-link", c)][0] for c in CONTROLLER_NAMES}
+    sl22 = runs[("paper-single-link-22", "robust")][0]  # (22) as the paper states it (sgn): its figures
     tl = runs[("paper-two-link", "taylor-adaptive")][0]
     made = []
 
@@ -252,16 +259,16 @@ def make_figures(runs, fig_dir: Path, log) -> list[str]:
         fn(*a, path=path, **k)
         made.append(name)
 
-    save("fig1_robust_states.png", P.figure_states, sl["robust"], title="Robust control (22): position, velocity, tracking error (cf. paper Fig. 1)")
+    save("fig1_robust_states.png", P.figure_states, sl22, title="Robust control (22): position, velocity, tracking error (cf. paper Fig. 1)")
     save("fig2_inertia_disturbance.png", P.figure_parameters, sl["taylor-adaptive"])
-    save("fig3_robust_torque.png", P.figure_torque, sl["robust"], title="Robust control (22): control effort (cf. paper Fig. 3)")
+    save("fig3_robust_torque.png", P.figure_torque, sl22, title="Robust control (22): control effort (cf. paper Fig. 3)")
     save("fig4_adaptive_states.png", P.figure_states, sl["taylor-adaptive"],
          title="Adaptive control (25): position, velocity, tracking error (cf. paper Fig. 4)")
     save("fig5_adaptive_torque.png", P.figure_torque, sl["taylor-adaptive"], title="Adaptive control (25): control effort (cf. paper Fig. 5)")
     save("fig7_two_link.png", P.figure_two_link, tl)
     save("fig8_computed_I_d.png", P.figure_computed_I_d, tl)
     save("fig9_estimates.png", P.figure_estimates, tl)
-    save("compare_robust_adaptive.png", P.figure_comparison, {"robust": sl["robust"], "taylor-adaptive": sl["taylor-adaptive"]},
+    save("compare_robust_adaptive.png", P.figure_comparison, {"robust": sl22, "taylor-adaptive": sl["taylor-adaptive"]},
          title="paper-single-link: robust (22) vs adaptive (25)")
     for name in PAPER_SCENARIOS:
         save(f"controllers_{name}.png", P.figure_controller_bars, {c: runs[(name, c)][1] for c in CONTROLLER_NAMES},
