@@ -69,11 +69,15 @@ MANY_JOINTS = 4  # the joints' tables of an arm with more joints ([[control.desi
 
 
 def _representative(data, path) -> bool:
-    """False for a key of a per-coefficient table with more than BIG_TABLE keys beyond its first three, and for a
-    joint's table of [[control.desired]] beyond the second of more than MANY_JOINTS: the schema treats all of them
-    alike, and every case of the Panda's would take minutes on the uncompiled loop."""
+    """False for a key of a per-coefficient table with more than BIG_TABLE keys beyond its first three, for a
+    joint's table of [[control.desired]] beyond the second of more than MANY_JOINTS, and in a designed
+    controller's own per-coefficient tables ([controllers.NAME.gamma], .sets, .nominal, ...) for every
+    coefficient but the first (each controller's scalar keys all stay, and [control.gains] is tested whole): the
+    schema treats all of them alike, and every case of the Panda's would take minutes on the uncompiled loop."""
     node = data
     for i, p in enumerate(path):
+        if path[0] == "controllers" and i == 3 and isinstance(node, dict):
+            return p == next(iter(node))
         if isinstance(node, dict) and len(node) > BIG_TABLE and i > 0:
             return p in list(node)[:3]
         if isinstance(node, list) and len(node) > MANY_JOINTS and all(isinstance(x, dict) for x in node):
