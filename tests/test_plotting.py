@@ -119,3 +119,29 @@ def test_empty_inputs_are_errors():
         plotting.figure_comparison({})
     with pytest.raises(ValueError):
         plotting.figure_controller_bars({})
+
+
+def test_plot_result_of_a_diverged_run(tmp_path):
+    """A run that diverges grows toward the float limits before its state turns non-finite (PD with Kv = 1e6 at
+    Ts = 2 ms: unstable as sampled). Its summary figure is still drawn, every line without its samples beyond
+    DRAWN_LIMIT (matplotlib cannot place ticks near 1e308), and says DIVERGED in its title."""
+    import numpy as np
+
+    from tvadapt.scenarios._io import with_settings
+    sc = with_settings(tvadapt.scenario("paper-single-link"), {("controllers", "pd-ff", "Kv"): [1e6]})
+    import warnings
+    # the overflow on the way and the metrics' NaN after it warn (numpy's RuntimeWarning, as the CLI shows them)
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        r = tvadapt.simulate(sc, "pd-ff", progress=False)
+        assert r.status == "diverged"
+        path = tmp_path / "summary.png"
+        fig = plotting.plot_result(r, path=path)
+    assert path.read_bytes().startswith(PNG_MAGIC)
+    assert "DIVERGED" in fig._suptitle.get_text()
+    for ax in fig.axes:
+        for line in ax.get_lines():
+            y = np.asarray(line.get_ydata(), dtype=float)
+            assert not (np.abs(y[np.isfinite(y)]) > plotting.DRAWN_LIMIT).any()
+            lo, hi = ax.get_ylim()
+            assert np.isfinite(lo) and np.isfinite(hi) and max(abs(lo), abs(hi)) < 10 * plotting.DRAWN_LIMIT

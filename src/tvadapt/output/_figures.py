@@ -337,8 +337,30 @@ def plot_result(result, path=None) -> Figure:
                 col_axes[-1].set_xlabel(_TIME)
                 col_axes[-1].xaxis.set_tick_params(labelbottom=True)
         status = "" if result.status == "ok" else f" — {result.status.upper()}: {result.message}"
+        if result.status != "ok":
+            _drop_overflow(fig)
         fig.suptitle(f"{result.scenario.name}: {result.controller}{status}", fontweight="bold")
     return _save(fig, path)
+
+
+DRAWN_LIMIT = 1e30  # a diverged run's samples beyond this magnitude are not drawn: matplotlib cannot place ticks near 1e308
+
+
+def _drop_overflow(fig: Figure) -> None:
+    """A run that stopped (diverged, say) grows its records toward the float limits before they turn non-finite:
+    every line's samples beyond :data:`DRAWN_LIMIT` (or non-finite) left out, each axis rescaled to what remains."""
+    for ax in fig.axes:
+        changed = False
+        for line in ax.get_lines():
+            y = np.asarray(line.get_ydata(), dtype=float)
+            bad = ~(np.abs(y) <= DRAWN_LIMIT)
+            if bad.any():
+                line.set_ydata(np.where(bad, np.nan, y))
+                changed = True
+        if changed:  # limits a panel set from its data (the error's, say) were set from the overflow too
+            ax.set_autoscaley_on(True)
+            ax.relim()
+            ax.autoscale_view(scalex=False)
 
 
 # ---------------------------------------------------------------------------------------
