@@ -84,6 +84,13 @@ class Controller:
     def compiled(self) -> bool:
         return self._K is not None
 
+    def _sent_slice(self) -> tuple[int, int]:
+        """Where the commands in flight (ControllerState.sent) live in the compiled step's work buffer, and how many."""
+        from ..controllers._design import sent_length
+        from ..engine._pack import sent_offset
+        D = self.design
+        return sent_offset(D.joints.shape[0], D.n_theta, len(D.order_phi), int(D.pmax)), sent_length(D)
+
     @property
     def state(self) -> ControllerState:
         if self._K is None:
@@ -91,13 +98,6 @@ class Controller:
         R = self._R
         o, k = self._sent_slice()
         return ControllerState(R.theta.copy(), int(R.count[0]), float(R.t0[0]), R.work[o:o + k].copy())
-
-    def _sent_slice(self) -> tuple[int, int]:
-        """Where the commands in flight (ControllerState.sent) live in the compiled step's work buffer, and how many."""
-        from ..controllers._design import sent_length
-        from ..engine._pack import sent_offset
-        D = self.design
-        return sent_offset(D.joints.shape[0], D.n_theta, len(D.order_phi), int(D.pmax)), sent_length(D)
 
     @state.setter
     def state(self, value: ControllerState) -> None:
