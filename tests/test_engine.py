@@ -345,3 +345,42 @@ def test_realtime_step_with_the_law_variants_is_law_step(controller, settings):
         tau, st, _ = step(D, st, t, q, dq)
         np.testing.assert_array_equal(ctrl.step(t, q, dq), tau)
         np.testing.assert_array_equal(ctrl.state.theta, st.theta)
+
+
+def test_rare_paths_compiled_apart_equal_python_bitwise():
+    """The projection's rare paths (a point outside its set; groups not stored contiguously) are compiled apart as C
+    functions the kernel calls through slots (engine._fnptr.APART). The kernel's compiled projection step and clip,
+    on interleaved groups pushed far outside their sets, equal equations._projection's run by Python bit for bit."""
+    pytest.importorskip("numba")
+    from tvadapt.engine import _build as build
+    from tvadapt.equations import _projection as P
+    K = build.generic_kernel(True)
+    K.apart_addresses()
+    ns = build._module("tvadapt.engine._kernel_compiled").__dict__
+    rng = np.random.default_rng(7)
+    N = 7
+    group = np.array([0, 1, 0, 2, 1, 0, 2], dtype=np.int64)  # interleaved: the gathered paths
+    gamma = rng.uniform(0.5, 5.0, N)
+    centre = rng.normal(0.0, 1.0, N)
+    half_width = rng.uniform(0.5, 2.0, N)
+    eps, q = np.array([0.1, 0.2, 0.1]), np.array([8.0, 4.0, 2.0])
+    for scale in (0.5, 3.0, 50.0):  # inside, outside, far outside
+        theta = centre + scale * half_width * rng.uniform(-1, 1, N)
+        step = scale * half_width * rng.normal(0.0, 1.0, N)
+        want = P.project_step_into(theta, step, gamma, centre, half_width, eps, q, group, 3, np.empty(N),
+                                   np.empty((P.PROJECT_WORK_ROWS, N)))
+        got = ns["project_step_into"](theta, step, gamma, centre, half_width, eps, q, group, 3, np.empty(N),
+                                      np.empty((P.PROJECT_WORK_ROWS, N)))
+        assert np.array_equal(got, want), scale
+        want = P.clip_to_set_into(theta + step, gamma, centre, half_width, eps, q, group, 3, np.empty(N),
+                                  np.empty((P.PROJECT_WORK_ROWS, N)))
+        got = ns["clip_to_set_into"](theta + step, gamma, centre, half_width, eps, q, group, 3, np.empty(N),
+                                     np.empty((P.PROJECT_WORK_ROWS, N)))
+        assert np.array_equal(got, want), scale
+    contiguous = np.array([0, 0, 0, 1, 1, 2, 2], dtype=np.int64)  # and the outside path on contiguous groups
+    theta = centre + 20.0 * half_width
+    want = P.clip_to_set_into(theta, gamma, centre, half_width, eps, q, contiguous, 3, np.empty(N),
+                              np.empty((P.PROJECT_WORK_ROWS, N)))
+    got = ns["clip_to_set_into"](theta, gamma, centre, half_width, eps, q, contiguous, 3, np.empty(N),
+                                 np.empty((P.PROJECT_WORK_ROWS, N)))
+    assert np.array_equal(got, want) and P.projection_function(got[:3], centre[:3], half_width[:3], 0.1, 8.0) <= 1.0 + 1e-12

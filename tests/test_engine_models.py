@@ -181,7 +181,9 @@ def test_tvadapt_compile_reports_each_part(monkeypatch):
     took = warm(log=log)  # the session's cache is warm: this loads
     from tvadapt.experiments._reproduce import have_robot_data
     models_ = "filling-arm, panda, single-link, two-link" if have_robot_data() else "filling-arm, single-link, two-link"
-    assert list(took) == ["tvadapt's kernel (run_loop, realtime_step_flat, law_c)", f"models: {models_}"]
+    from tvadapt.engine._build import ENTRIES
+    assert ENTRIES[:3] == ("run_loop", "realtime_step_flat", "law_c") and all(e.startswith("apart_") for e in ENTRIES[3:])
+    assert list(took) == [f"tvadapt's kernel ({', '.join(ENTRIES)})", f"models: {models_}"]
     assert all(v >= 0 for v in took.values())
 
 

@@ -58,7 +58,10 @@ INLINE = ("design_view", "state_view", "control_step_into", "interval_reset_into
           "reexpansion_drift", "smooth_polynomial", "sense", "actuate", "state_status")
 # the compiled entry points: the loop, and the one flat step (the real-time controller's and the MuJoCo loop's); both
 # call the law, compiled apart as a C function (law_c) by address, so that the loop and the law compile at the same time
-ENTRIES = ("run_loop", "realtime_step_flat", "law_c")
+# and the projection's rare paths (fnptr.APART), compiled apart as C functions that the law calls through slots
+APART_ENTRIES = tuple(f"apart{name}" for name in fnptr.APART)
+ENTRIES = ("run_loop", "realtime_step_flat", "law_c") + APART_ENTRIES
+C_ENTRIES = ("law_c",) + APART_ENTRIES  # C functions (cfunc, called by address), not dispatchers
 FORCEINLINE = ("power", "qpower", "basis_into", "basis_integral_into", "switching", "_contiguous", "projection_function",
                "smooth_projection_into", "tracking_errors_into", "design_regressor", "robust_gain", "friction_regressor_into",
                "quantise_value", "solve_small", "plant_acceleration", "factorial_f", "taylor_shift_into", "rk4_substep",
@@ -138,12 +141,13 @@ def generic_kernel(compiled: bool) -> types.SimpleNamespace:
     if got is not None:
         return got
     if not compiled:
-        out = types.SimpleNamespace(compiled=False, **{name: getattr(kernel, name) for name in ENTRIES if name != "law_c"})
+        out = types.SimpleNamespace(compiled=False, **{name: getattr(kernel, name) for name in ENTRIES if name not in C_ENTRIES})
         _KERNELS[compiled] = out
         return out
     import numba
     views.register()
     fnptr.register()
+    fnptr.register_apart()  # before the law is compiled or loaded: its code reads the slots by their symbols
     # _nrt=False: the kernel allocates nothing (its callers pass every buffer), so it runs without numba's
     # reference-counting runtime: no reference count on any array or view (docs/engine.md)
     opts: dict[str, Any] = dict(fastmath=False, error_model="numpy", _nrt=False)
@@ -157,16 +161,37 @@ def generic_kernel(compiled: bool) -> types.SimpleNamespace:
     ns = _module("tvadapt.engine._kernel_compiled").__dict__
     for mod in KERNEL_MODULES:
         _clone_module(mod, ns, jit)
+    # the projection's rare paths (a point outside its set; groups not stored contiguously) compiled apart: the kernel
+    # reaches each through its slot instead of compiling it in (about 4 s of the law's compile, docs/engine.md)
+    for name, by_slot in _BY_SLOT.items():
+        ns[f"{name}_real"] = ns[name]
+        ns[fnptr.APART_CALLS[name].__name__] = fnptr.APART_CALLS[name]
+        ns[name] = numba.njit(forceinline=True, **opts)(types.FunctionType(by_slot.__code__, ns, name))
     key = kernel_key()
     path = _entry_file(key)
     # the entry points are the clones themselves (no wrapper: a wrapper's library would link and optimise the whole
     # kernel once more, about 4 s per entry), their code naming the generated file that keys the cache
-    entries = {name: numba.njit(cache=True, **opts)(_as_entry(ns[name].py_func, path)) for name in ENTRIES if name != "law_c"}
+    entries = {name: numba.njit(cache=True, **opts)(_as_entry(ns[name].py_func, path)) for name in ENTRIES
+               if name not in C_ENTRIES}
     for name, f in entries.items():
         ns[name] = f  # run_loop calls realtime_step_flat: the cached entry point, compiled apart (it is small)
     ns["carray"] = views.pointer_array
     law_c = _law_c(ns, path)
     law_box: list = []
+    apart_box: dict = {}
+
+    def apart_addresses() -> None:
+        """Each of the projection's rare paths as a C function, loaded from numba's cache or compiled (once per
+        installation; with an empty cache in the first process, while the second compiles the law), its address
+        written into the slot the compiled law calls it through (fnptr.APART_CELLS)."""
+        for name, fn in _APART_C.items():
+            entry = f"apart{name}"
+            if entry not in apart_box:
+                f = types.FunctionType(fn.__code__, ns, entry)
+                f.__qualname__ = entry
+                apart_box[entry] = _compile_or_load(out, entry, lambda f=f, name=name: numba.cfunc(
+                    fnptr.apart_signature(name), cache=True, **opts)(_as_entry(f, path)))
+            fnptr.APART_CELLS[name].value = apart_box[entry].address
 
     def law_address() -> int:
         """The address of the law's C function: loaded from numba's cache or compiled (about 25 s, once per
@@ -177,7 +202,7 @@ def generic_kernel(compiled: bool) -> types.SimpleNamespace:
         return law_box[0].address
 
     out = types.SimpleNamespace(compiled=True, path=path, key=key, law_address=law_address, law_ready=lambda: bool(law_box),
-                                **entries)
+                                apart_addresses=apart_addresses, **entries)
     _KERNELS[compiled] = out
     return out
 
@@ -221,7 +246,9 @@ def compile_beside(K, entry: str) -> bool:
     if any(p.poll() is None for p, _ in _BESIDE) or os.environ.get("TVADAPT_COMPILE_BESIDE", "1") == "0" or (os.cpu_count() or 1) < 2:
         return False
     # the law first: it is the longest compile (about 25 s), and the loop needs it only when it runs
-    others = sorted((e for e in ENTRIES if e != entry and not kernel_is_cached(K, e)), key=lambda e: e != "law_c")
+    # not the rare paths: the first process compiles those itself while it waits for the law (Engine.fns)
+    others = sorted((e for e in ENTRIES if e != entry and e not in APART_ENTRIES and not kernel_is_cached(K, e)),
+                    key=lambda e: e != "law_c")
     if not others:
         return False
     import atexit
@@ -269,6 +296,7 @@ class Engine:
         functions in Python."""
         if self._fns is None:
             if self.compiled:
+                self.kernel.apart_addresses()  # first: with an empty cache they compile here while the law compiles beside
                 self._fns = np.array(tuple(self._models) + (self.kernel.law_address(),), dtype=np.int64)
             else:
                 self._fns = tuple(self._models) + (kernel.law_flat,)
@@ -370,6 +398,49 @@ def _law_c(ns: dict, path: Path):
               + textwrap.indent("\n".join(ast.unparse(stmt) for stmt in body), "    ") + "\n")
     exec(compile(source, str(path), "exec"), ns)  # law_flat's own source, rewritten (not text from a file)
     return ns.pop("law_c")
+
+
+# the kernel's forms of the fnptr.APART functions: one indirect call through the slot (fnptr.call_*), then ``out``
+def _metric_outside_by_slot(z, gamma, centre, half_width, eps, q, out, W):
+    call_metric_projection_outside(z, gamma, centre, half_width, eps, q, out, W)  # noqa: F821 - the kernel's namespace
+    return out
+
+
+def _project_gathered_by_slot(theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W):
+    call_project_step_gathered(theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W)  # noqa: F821
+    return out
+
+
+def _clip_gathered_by_slot(theta, gamma, centre, half_width, eps, q, group, n_groups, out, W):
+    call_clip_to_set_gathered(theta, gamma, centre, half_width, eps, q, group, n_groups, out, W)  # noqa: F821
+    return out
+
+
+# and their C functions (fnptr.apart_signature): the real function (``NAME_real`` in the kernel's namespace) on views
+def _metric_outside_c(z, nz, gamma, ng, centre, nc, half_width, nh, eps, q, out, no, W, rows, cols):
+    _metric_projection_outside_real(carray(z, (nz,)), carray(gamma, (ng,)), carray(centre, (nc,)),  # noqa: F821
+                                    carray(half_width, (nh,)), eps, q, carray(out, (no,)), carray(W, (rows, cols)))  # noqa: F821
+
+
+def _project_gathered_c(theta, nt, step, ns_, gamma, ng, centre, nc, half_width, nh, eps, ne, q, nq, group, ngr, n_groups,
+                        out, no, W, rows, cols):
+    _project_step_gathered_real(carray(theta, (nt,)), carray(step, (ns_,)), carray(gamma, (ng,)),  # noqa: F821
+                                carray(centre, (nc,)), carray(half_width, (nh,)), carray(eps, (ne,)),  # noqa: F821
+                                carray(q, (nq,)), carray(group, (ngr,)), n_groups, carray(out, (no,)),  # noqa: F821
+                                carray(W, (rows, cols)))  # noqa: F821
+
+
+def _clip_gathered_c(theta, nt, gamma, ng, centre, nc, half_width, nh, eps, ne, q, nq, group, ngr, n_groups, out, no, W,
+                     rows, cols):
+    _clip_to_set_gathered_real(carray(theta, (nt,)), carray(gamma, (ng,)), carray(centre, (nc,)),  # noqa: F821
+                               carray(half_width, (nh,)), carray(eps, (ne,)), carray(q, (nq,)),  # noqa: F821
+                               carray(group, (ngr,)), n_groups, carray(out, (no,)), carray(W, (rows, cols)))  # noqa: F821
+
+
+_BY_SLOT = {"_metric_projection_outside": _metric_outside_by_slot, "_project_step_gathered": _project_gathered_by_slot,
+            "_clip_to_set_gathered": _clip_gathered_by_slot}
+_APART_C = {"_metric_projection_outside": _metric_outside_c, "_project_step_gathered": _project_gathered_c,
+            "_clip_to_set_gathered": _clip_gathered_c}
 
 
 def engine_for(plant_model, design_model, compiled: bool) -> Engine:

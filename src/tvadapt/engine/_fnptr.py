@@ -25,6 +25,8 @@ The callee knows the shapes (they are compiled into it), so the kernel checks th
 
 from __future__ import annotations
 
+import ctypes
+
 # the handles' order in the tuple the kernel receives (pm: the plant's model, dm: the design model)
 # and, last, the law: the controller's flat step (kernel.law_flat), compiled on its own as a C function too
 # and the plant's mass matrix, Coriolis matrix and gravity in one call (its RK4 stage: one indirect call, not three)
@@ -57,6 +59,57 @@ def call6(f, a, b, c, out1, out2, out3):
 def call_law(f, F, I, S, C, t, q, dq, tau_out, fns, desired):
     """``f(F, I, S, C, t, q, dq, tau_out, fns, desired)``: the law's flat step (kernel.law_flat); its return code."""
     return f(F, I, S, C, t, q, dq, tau_out, fns, desired)
+
+
+# The rare paths of the projection, compiled apart as C functions (engine._build, "apart") and called by the law through
+# a slot: a cell of this process's memory whose address the law's code knows by a symbol before either is compiled, and
+# which holds the C function's address once it is. So the law and they compile at the same time, in two processes.
+# name -> argument kinds: "f1" float64 1-D, "i1" int64 1-D, "f2" float64 2-D (C-contiguous), "f" float64, "i" int64
+APART = {
+    "_metric_projection_outside": ("f1", "f1", "f1", "f1", "f", "f", "f1", "f2"),
+    "_project_step_gathered": ("f1", "f1", "f1", "f1", "f1", "f1", "f1", "i1", "i", "f1", "f2"),
+    "_clip_to_set_gathered": ("f1", "f1", "f1", "f1", "f1", "f1", "i1", "i", "f1", "f2"),
+}
+APART_CELLS = {name: ctypes.c_int64(0) for name in APART}
+
+
+def apart_symbol(name: str) -> str:
+    return f"tvadapt_apart{name}"
+
+
+def register_apart() -> None:
+    """Make each :data:`APART` function's slot symbol resolve to its cell, for code compiled or loaded in this process."""
+    import llvmlite.binding as llvm
+    for name, cell in APART_CELLS.items():
+        llvm.add_symbol(apart_symbol(name), ctypes.addressof(cell))
+
+
+def apart_signature(name: str):
+    """numba's C signature of the :data:`APART` function ``name``: each array as its data pointer and its dimensions."""
+    from numba.core import types
+    f8, i8 = types.float64, types.int64
+    args: list = []
+    for kind in APART[name]:
+        if kind in ("f1", "i1", "f2"):
+            args += [types.CPointer(f8 if kind[0] == "f" else i8)] + [i8] * int(kind[1])
+        else:
+            args.append(f8 if kind == "f" else i8)
+    return types.void(*args)
+
+
+def _apart_stub(name):
+    def stub(*args):
+        raise TypeError(f"tvadapt.engine._fnptr: {name} through its slot runs compiled only")
+    stub.__name__ = f"call{name}"
+    return stub
+
+
+# the functions the kernel calls in place of the APART ones: compiled, one indirect call through the slot
+call_metric_projection_outside = _apart_stub("_metric_projection_outside")
+call_project_step_gathered = _apart_stub("_project_step_gathered")
+call_clip_to_set_gathered = _apart_stub("_clip_to_set_gathered")
+APART_CALLS = {"_metric_projection_outside": call_metric_projection_outside, "_project_step_gathered": call_project_step_gathered,
+               "_clip_to_set_gathered": call_clip_to_set_gathered}
 
 
 # the C signature of the law's function: each array as (data pointer, length), ``desired`` as (pointer, rows, cols)
@@ -166,6 +219,77 @@ def register() -> None:
         if isinstance(f, types.Integer):
             return lambda f, F, I, S, C, t, q, dq, tau_out, fns, desired: icall_law(f, F, I, S, C, t, q, dq, tau_out, fns,
                                                                                    desired)
+
+    def _apart_typed(name, args):
+        want = {"f1": (types.float64, 1), "i1": (types.int64, 1), "f2": (types.float64, 2)}
+        ok = len(args) == len(APART[name])
+        for kind, a in zip(APART[name], args, strict=False):
+            if kind in want:
+                ok = ok and _law_array(a, *want[kind])
+            else:
+                ok = ok and isinstance(a, (types.Float, types.Integer)) and not isinstance(a, types.Boolean)
+        return types.void(*args) if ok else None
+
+    def _apart_codegen(name):
+        symbol = apart_symbol(name)
+
+        def codegen(context, builder, sig, args):
+            """``((void (*)(...)) *slot)(a.data, a.shape..., x, ...)``, ``slot`` the external symbol of ``name``."""
+            i64 = ir.IntType(64)
+            vals, tys = [], []
+            for ty, v in zip(sig.args, args, strict=True):
+                if isinstance(ty, types.Array):
+                    ary = context.make_array(ty)(context, builder, value=v)
+                    elem = ir.PointerType(context.get_data_type(ty.dtype))
+                    vals.append(builder.bitcast(ary.data, elem))
+                    tys.append(elem)
+                    for k in range(ty.ndim):
+                        vals.append(builder.extract_value(ary.shape, k))
+                        tys.append(i64)
+                elif isinstance(ty, types.Float):
+                    vals.append(context.cast(builder, v, ty, types.float64))
+                    tys.append(ir.DoubleType())
+                else:
+                    vals.append(context.cast(builder, v, ty, types.int64))
+                    tys.append(i64)
+            slot = builder.module.globals.get(symbol)
+            if slot is None:
+                slot = ir.GlobalVariable(builder.module, i64, name=symbol)  # a declaration: the cell is defined elsewhere
+            fnty = ir.FunctionType(ir.VoidType(), tys)
+            builder.call(builder.inttoptr(builder.load(slot), fnty.as_pointer()), vals)
+            return context.get_dummy_value()
+        return codegen
+
+    M, P, Q = "_metric_projection_outside", "_project_step_gathered", "_clip_to_set_gathered"
+
+    @intrinsic
+    def icall_metric(typingctx, z, gamma, centre, half_width, eps, q, out, W):
+        sig = _apart_typed(M, (z, gamma, centre, half_width, eps, q, out, W))
+        return None if sig is None else (sig, _apart_codegen(M))
+
+    @intrinsic
+    def icall_project(typingctx, theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W):
+        sig = _apart_typed(P, (theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W))
+        return None if sig is None else (sig, _apart_codegen(P))
+
+    @intrinsic
+    def icall_clip(typingctx, theta, gamma, centre, half_width, eps, q, group, n_groups, out, W):
+        sig = _apart_typed(Q, (theta, gamma, centre, half_width, eps, q, group, n_groups, out, W))
+        return None if sig is None else (sig, _apart_codegen(Q))
+
+    @overload(call_metric_projection_outside)
+    def _call_metric(z, gamma, centre, half_width, eps, q, out, W):
+        return lambda z, gamma, centre, half_width, eps, q, out, W: icall_metric(z, gamma, centre, half_width, eps, q, out, W)
+
+    @overload(call_project_step_gathered)
+    def _call_project(theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W):
+        return (lambda theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W:
+                icall_project(theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W))
+
+    @overload(call_clip_to_set_gathered)
+    def _call_clip(theta, gamma, centre, half_width, eps, q, group, n_groups, out, W):
+        return (lambda theta, gamma, centre, half_width, eps, q, group, n_groups, out, W:
+                icall_clip(theta, gamma, centre, half_width, eps, q, group, n_groups, out, W))
 
     @overload(call3)
     def _call3(f, a, b, out):

@@ -39,6 +39,9 @@ def compile_entry(name: str) -> None:
     elif name == "law_c":
         from ..engine._build import generic_kernel
         generic_kernel(True).law_address()
+    elif name.startswith("apart_"):
+        from ..engine._build import generic_kernel
+        generic_kernel(True).apart_addresses()
     elif name == "realtime_step_flat":
         c = make_controller(sc)
         n = c.design.open_loop.shape[0]
