@@ -104,9 +104,10 @@ def test_source_never_evaluates_text():
     # the compiled engine execs the entry-point source it generates itself (from its own kernel's
     # signatures, into its cache), never text from a scenario: that one line is allowed
     # and the kernel execs kernel.design_view's source, generated from the constant field table engine.pack.DESIGN_FIELDS
-    # and the law's C function is law_flat's own source with its arguments rebuilt from pointers (engine._build._law_c)
+    # and the law's C function and the projection's rare paths' two forms, generated from tvadapt's own functions
+    # (engine._build._define: law_flat's source with its arguments rebuilt from pointers, _apart_sources)
     generated = {'exec(compile(path.read_text(), str(path), "exec"), ns)',
-                 'exec(compile(source, str(path), "exec"), ns)  # law_flat\'s own source, rewritten (not text from a file)',
+                 'exec(compile(source, str(path), "exec"), ns)  # generated from tvadapt\'s own functions (not text from a file)',
                  'exec(compile(source, f"<tvadapt.engine._pack.DESIGN_FIELDS: {name}>", "exec"), globals())'}
     hits = [f"{p}:{i}" for p in src.rglob("*.py") for i, line in enumerate(p.read_text().splitlines(), 1)
             if (bad.search(line) and not (p.parent.name == "engine" and line.strip() in generated))

@@ -161,14 +161,14 @@ def generic_kernel(compiled: bool) -> types.SimpleNamespace:
     ns = _module("tvadapt.engine._kernel_compiled").__dict__
     for mod in KERNEL_MODULES:
         _clone_module(mod, ns, jit)
-    # the projection's rare paths (a point outside its set; groups not stored contiguously) compiled apart: the kernel
-    # reaches each through its slot instead of compiling it in (about 4 s of the law's compile, docs/engine.md)
-    for name, by_slot in _BY_SLOT.items():
-        ns[f"{name}_real"] = ns[name]
-        ns[fnptr.APART_CALLS[name].__name__] = fnptr.APART_CALLS[name]
-        ns[name] = numba.njit(forceinline=True, **opts)(types.FunctionType(by_slot.__code__, ns, name))
     key = kernel_key()
     path = _entry_file(key)
+    # the projection's rare paths (a point outside its set; groups not stored contiguously) compiled apart: the kernel
+    # reaches each through its slot instead of compiling it in (about 4 s of the law's compile, docs/engine.md)
+    for name in fnptr.APART:
+        ns[f"{name}_real"] = ns[name]
+        ns[fnptr.APART_CALLS[name].__name__] = fnptr.APART_CALLS[name]
+        ns[name] = numba.njit(forceinline=True, **opts)(_define(_apart_sources(name)[0], path, ns, name))
     # the entry points are the clones themselves (no wrapper: a wrapper's library would link and optimise the whole
     # kernel once more, about 4 s per entry), their code naming the generated file that keys the cache
     entries = {name: numba.njit(cache=True, **opts)(_as_entry(ns[name].py_func, path)) for name in ENTRIES
@@ -184,13 +184,12 @@ def generic_kernel(compiled: bool) -> types.SimpleNamespace:
         """Each of the projection's rare paths as a C function, loaded from numba's cache or compiled (once per
         installation; with an empty cache in the first process, while the second compiles the law), its address
         written into the slot the compiled law calls it through (fnptr.APART_CELLS)."""
-        for name, fn in _APART_C.items():
+        for name in fnptr.APART:
             entry = f"apart{name}"
             if entry not in apart_box:
-                f = types.FunctionType(fn.__code__, ns, entry)
-                f.__qualname__ = entry
+                f = _define(_apart_sources(name)[1], path, ns, entry)
                 apart_box[entry] = _compile_or_load(out, entry, lambda f=f, name=name: numba.cfunc(
-                    fnptr.apart_signature(name), cache=True, **opts)(_as_entry(f, path)))
+                    fnptr.apart_signature(name), cache=True, **opts)(f))
             fnptr.APART_CELLS[name].value = apart_box[entry].address
 
     def law_address() -> int:
@@ -396,51 +395,41 @@ def _law_c(ns: dict, path: Path):
                              f"{len(fnptr.law_signature().args)}")
     source = (f"def law_c({', '.join(params)}):\n" + "".join(prologue)
               + textwrap.indent("\n".join(ast.unparse(stmt) for stmt in body), "    ") + "\n")
-    exec(compile(source, str(path), "exec"), ns)  # law_flat's own source, rewritten (not text from a file)
-    return ns.pop("law_c")
+    return _define(source, path, ns, "law_c")
 
 
-# the kernel's forms of the fnptr.APART functions: one indirect call through the slot (fnptr.call_*), then ``out``
-def _metric_outside_by_slot(z, gamma, centre, half_width, eps, q, out, W):
-    call_metric_projection_outside(z, gamma, centre, half_width, eps, q, out, W)  # noqa: F821 - the kernel's namespace
-    return out
+def _define(source: str, path: Path, ns: dict, name: str):
+    """The function ``name`` that ``source`` (generated here from tvadapt's own functions) defines in the kernel's
+    namespace ``ns``, its code naming ``path`` (the file numba files the cache under)."""
+    exec(compile(source, str(path), "exec"), ns)  # generated from tvadapt's own functions (not text from a file)
+    return ns.pop(name)
 
 
-def _project_gathered_by_slot(theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W):
-    call_project_step_gathered(theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W)  # noqa: F821
-    return out
+def _apart_sources(name: str) -> tuple[str, str]:
+    """The sources of the fnptr.APART function ``name``'s two forms, from its argument kinds:
 
-
-def _clip_gathered_by_slot(theta, gamma, centre, half_width, eps, q, group, n_groups, out, W):
-    call_clip_to_set_gathered(theta, gamma, centre, half_width, eps, q, group, n_groups, out, W)  # noqa: F821
-    return out
-
-
-# and their C functions (fnptr.apart_signature): the real function (``NAME_real`` in the kernel's namespace) on views
-def _metric_outside_c(z, nz, gamma, ng, centre, nc, half_width, nh, eps, q, out, no, W, rows, cols):
-    _metric_projection_outside_real(carray(z, (nz,)), carray(gamma, (ng,)), carray(centre, (nc,)),  # noqa: F821
-                                    carray(half_width, (nh,)), eps, q, carray(out, (no,)), carray(W, (rows, cols)))  # noqa: F821
-
-
-def _project_gathered_c(theta, nt, step, ns_, gamma, ng, centre, nc, half_width, nh, eps, ne, q, nq, group, ngr, n_groups,
-                        out, no, W, rows, cols):
-    _project_step_gathered_real(carray(theta, (nt,)), carray(step, (ns_,)), carray(gamma, (ng,)),  # noqa: F821
-                                carray(centre, (nc,)), carray(half_width, (nh,)), carray(eps, (ne,)),  # noqa: F821
-                                carray(q, (nq,)), carray(group, (ngr,)), n_groups, carray(out, (no,)),  # noqa: F821
-                                carray(W, (rows, cols)))  # noqa: F821
-
-
-def _clip_gathered_c(theta, nt, gamma, ng, centre, nc, half_width, nh, eps, ne, q, nq, group, ngr, n_groups, out, no, W,
-                     rows, cols):
-    _clip_to_set_gathered_real(carray(theta, (nt,)), carray(gamma, (ng,)), carray(centre, (nc,)),  # noqa: F821
-                               carray(half_width, (nh,)), carray(eps, (ne,)), carray(q, (nq,)),  # noqa: F821
-                               carray(group, (ngr,)), n_groups, carray(out, (no,)), carray(W, (rows, cols)))  # noqa: F821
-
-
-_BY_SLOT = {"_metric_projection_outside": _metric_outside_by_slot, "_project_step_gathered": _project_gathered_by_slot,
-            "_clip_to_set_gathered": _clip_gathered_by_slot}
-_APART_C = {"_metric_projection_outside": _metric_outside_c, "_project_step_gathered": _project_gathered_c,
-            "_clip_to_set_gathered": _clip_gathered_c}
+    * the kernel's: one indirect call through its slot (``fnptr.call<name>``), then its ``out`` argument (the one
+      before the work array ``W``, last, in each);
+    * its C function ``apart<name>`` (``fnptr.apart_signature``): the real function (``<name>_real`` in the kernel's
+      namespace) on ``carray`` views of its pointers."""
+    kinds = fnptr.APART[name]
+    if kinds[-2:] != ("f1", "f2"):
+        raise AssertionError(f"fnptr.APART[{name!r}]: its last two arguments must be out (f1) and W (f2)")
+    args = [f"a{i}" for i in range(len(kinds))]
+    by_slot = f"def {name}({', '.join(args)}):\n    call{name}({', '.join(args)})\n    return {args[-2]}\n"
+    params, views_ = [], []
+    for i, kind in enumerate(kinds):
+        if kind in ("f1", "i1"):
+            params += [f"a{i}", f"n{i}"]
+            views_.append(f"carray(a{i}, (n{i},))")
+        elif kind == "f2":
+            params += [f"a{i}", f"r{i}", f"c{i}"]
+            views_.append(f"carray(a{i}, (r{i}, c{i}))")
+        else:
+            params.append(f"a{i}")
+            views_.append(f"a{i}")
+    c_function = f"def apart{name}({', '.join(params)}):\n    {name}_real({', '.join(views_)})\n"
+    return by_slot, c_function
 
 
 def engine_for(plant_model, design_model, compiled: bool) -> Engine:
