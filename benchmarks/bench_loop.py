@@ -85,14 +85,19 @@ def python_control_run(sc, duration):
 
 
 # ------------------------------------------------------------------------------------------
-def interleaved(fns: dict, repeat: int = 10) -> dict:
-    """Best time of each function, the calls alternating (a shared, loaded machine drifts; this keeps ratios honest)."""
+def interleaved(fns: dict, repeat: int = 10, cpu: dict | None = None) -> dict:
+    """Best wall time of each function, the calls alternating (a shared, loaded machine drifts; this keeps ratios
+    honest). With ``cpu`` (a dict), also each one's best CPU time of this thread (``time.thread_time``: the time
+    the machine's other jobs take the core away is not counted) into it."""
     best = {k: math.inf for k in fns}
     for _ in range(repeat):
         for k, f in fns.items():
+            c = time.thread_time()
             t = time.perf_counter()
             f()
             best[k] = min(best[k], time.perf_counter() - t)
+            if cpu is not None:
+                cpu[k] = min(cpu.get(k, math.inf), time.thread_time() - c)
     return best
 
 
@@ -224,7 +229,7 @@ def met(ok: bool) -> str:
     return "met" if ok else "NOT MET"
 
 
-def twenty_seconds_against_the_independent_loop(repeat: int = 10):
+def twenty_seconds_against_the_independent_loop(repeat: int = 30):
     """20 s of paper-two-link-ideal: tvadapt's ``simulate`` (fixed costs included) against the independent numba loop
     (its Python wrapper included), best of ``repeat`` interleaved; and where each spends its time."""
     sc = tvadapt.scenario(independent_loop.DEFAULT_TOML)  # the hand-made gains, which the independent loop reads
@@ -233,8 +238,9 @@ def twenty_seconds_against_the_independent_loop(repeat: int = 10):
     err_t = float(ref.metrics()["peak_error_settled"][0])
     err_i = independent_loop.peak_error_link1_after(sc.loop.settle_time, ind)
     agree = float(np.abs(ind["tau"][:, 0] - ref.tau[:, 0]).max())
+    cpu: dict = {}
     best = interleaved({"tvadapt": lambda: tvadapt.simulate(sc), "independent": lambda: independent_loop.run(sc.loop.duration)},
-                       repeat)
+                       repeat, cpu)
     # tvadapt's compiled loop alone: the call simulate makes, on the same arrays
     from tvadapt.controllers._build import build_design
     from tvadapt.engine import _kernel as kernel
@@ -263,6 +269,8 @@ def twenty_seconds_against_the_independent_loop(repeat: int = 10):
     print(f"  independent numba loop {1e3 * best['independent']:.1f} ms (run() with its wrapper) = its loop {1e3 * st['loop_s']:.1f} ms "
           f"({st['loop_per_sample_us']:.2f} us per sample): plant RK4 alone {st['plant_per_sample_us']:.2f} us, "
           f"law alone {st['law_per_sample_us']:.2f} us per sample")
+    print(f"  in CPU time of this thread (what the machine's other jobs do not move): tvadapt {1e3 * cpu['tvadapt']:.1f} ms, "
+          f"independent {1e3 * cpu['independent']:.1f} ms, ratio {cpu['tvadapt'] / cpu['independent']:.2f}")
     print(f"  the same problem: link-1 peak error after 10 s {err_t:.3e} (tvadapt) and {err_i:.3e} rad (independent); "
           f"link-1 torques agree to {agree:.1e} N m")
     return best["tvadapt"] / best["independent"]
