@@ -229,6 +229,49 @@ def met(ok: bool) -> str:
     return "met" if ok else "NOT MET"
 
 
+def tvadapt_stage_times(E, DA, LA, F, I, ref, repeat):
+    """tvadapt's two stages timed apart, as ``independent_loop.stage_times`` times the baseline's: the law alone (the
+    kernel's compiled step, on the recorded measurements of ``ref`` and the desired tables), and the plant alone (the
+    kernel's RK4 substeps under a fixed torque: the open-loop torque on link 2, 0 on link 1). Best of ``repeat``, in s."""
+    from tvadapt.engine._pack import flat_state
+    ns = sys.modules["tvadapt.engine._kernel_compiled"].__dict__  # the kernel's compiled functions (engine._build)
+    step, rk4 = E.kernel.realtime_step_flat, ns["rk4_substep"]
+    opts = dict(error_model="numpy", _nrt=False)
+
+    @numba.njit(**opts)
+    def law_only(F, I, S, C, T, Q, DQ, desired, fns, tau):
+        for k in range(T.shape[0]):
+            step(F, I, S, C, T[k], Q[k], DQ[k], tau, fns, desired[k])
+
+    @numba.njit(**opts)
+    def plant_only(fns, L, q, dq, tau, q_new, dq_new, W, WM):
+        for k in range(L.N):
+            for i in range(L.nsub):
+                rk4(fns, q, dq, tau, L.h, L.phi_tab, L.phi_step, L.dphi_tab, L.dphi_step, False, L.dist_tab, L.dist_step,
+                    L.friction, 3 * (k * L.nsub + i), q_new, dq_new, W, WM)
+                for j in range(q.shape[0]):
+                    q[j] = q_new[j]
+                    dq[j] = dq_new[j]
+
+    N, n = ref.t.shape[0], LA.q0.shape[0]
+    Q, DQ = np.ascontiguousarray(ref.q_meas), np.ascontiguousarray(ref.dq_meas)
+    desired = np.ascontiguousarray(np.stack([LA.qd_tab[:N], LA.dqd_tab[:N], LA.ddqd_tab[:N]], axis=1))
+    tau, hold = np.zeros(n), np.array([0.0, float(ref.tau[0, 1])])
+    work = (np.zeros(n), np.zeros(n), np.zeros((11, n)), np.zeros((4, n, n)))
+
+    def law():
+        S, C, _ = flat_state(DA)
+        law_only(F, I, S, C, ref.t, Q, DQ, desired, E.fns, tau)
+
+    def plant():
+        plant_only(E.fns, LA, LA.q0.copy(), LA.dq0.copy(), hold, *work)
+
+    law()
+    plant()
+    best = interleaved({"law": law, "plant": plant}, repeat)
+    return best["law"], best["plant"]
+
+
 def twenty_seconds_against_the_independent_loop(repeat: int = 30):
     """20 s of paper-two-link-ideal: tvadapt's ``simulate`` (fixed costs included) against the independent numba loop
     (its Python wrapper included), best of ``repeat`` interleaved; and where each spends its time."""
@@ -263,9 +306,13 @@ def twenty_seconds_against_the_independent_loop(repeat: int = 30):
     st = independent_loop.stage_times(sc.loop.duration, reps=repeat)
     N = ref.t.shape[0]
     k = min(kernel_time)
+    law_s, plant_s = tvadapt_stage_times(E, DA, LA, F, I, ref, repeat)
     print(f"20 s paper-two-link-ideal ({N} samples, 4 RK4 substeps each), best of {repeat} interleaved:")
     print(f"  tvadapt.simulate {1e3 * best['tvadapt']:.1f} ms = its compiled loop {1e3 * k:.1f} ms ({1e6 * k / N:.2f} us per sample) "
           f"+ {1e3 * (best['tvadapt'] - k):.1f} ms in Python around it (design, signal tables, result, V)")
+    print(f"    its stages, as the independent loop's are timed: plant RK4 alone {1e6 * plant_s / N:.2f} us, law alone "
+          f"{1e6 * law_s / N:.2f} us per sample; the rest of the loop (sensing, actuator, logging about 30 values, the "
+          f"link-1 view, checks) {1e6 * (k - law_s - plant_s) / N:.2f} us")
     print(f"  independent numba loop {1e3 * best['independent']:.1f} ms (run() with its wrapper) = its loop {1e3 * st['loop_s']:.1f} ms "
           f"({st['loop_per_sample_us']:.2f} us per sample): plant RK4 alone {st['plant_per_sample_us']:.2f} us, "
           f"law alone {st['law_per_sample_us']:.2f} us per sample")
