@@ -223,6 +223,48 @@ def test_separation_reports_the_ratio_of_the_equally_tuned_bests(tmp_path):
         separation(tmp_path / "s2", only="sep-nothing", log=io.StringIO())
 
 
+# sha256 of each sep-* file as the built-in scenario was when docs/tuning.md's separation figures were measured
+# (before it carried `tvadapt design`'s designs; git show 41dfb45:src/tvadapt/scenarios/builtin/NAME.toml | sha256sum)
+SEPARATION_BASE = {
+    "sep-single-link-fast": "8d41de5b21d473c9049b90a1ac21921e1aa2487c4bd1b5506584f61589584daa",
+    "sep-single-link-payload": "95dd029f0b6c1a418bbb27396235dd9d29cab1b29ebaec7a1a10c897253e0bd9",
+    "sep-two-link-fast": "6a116b815e36ef73be462d62fcbda8cb58d2b7cfbbf016ff40959e30ccc81a54",
+    "sep-two-link-delay": "52914d858a7c3d3feabf62ab86389188c233f4b010e8f164f1b37817d41485a1",
+    "sep-filling-fast": "be96ba08f662c21fbc13ff9597d05cb55489a58a64c177a6c3e1bcbaa1ac6215",
+}
+
+
+def test_separation_starts_every_case_from_the_hand_made_gains_it_was_measured_from(monkeypatch):
+    """`tvadapt separation` tunes each case from its hand-made file (tvadapt.experiments.study.hand_made), not from the
+    designed built-in, and that file is, below its header, byte for byte the built-in file docs/tuning.md's figures
+    were measured from: so those figures stay reproducible."""
+    import hashlib
+    from importlib import resources
+
+    from tvadapt.experiments import _separation, tuning
+    from tvadapt.experiments.study import hand_made
+    assert {c.scenario for c in _separation.CASES} == set(SEPARATION_BASE)
+    seen = {}
+
+    class Started(Exception):
+        pass
+
+    def fake_tune(scenario, *args, **kwargs):
+        seen["scenario"] = scenario
+        raise Started
+
+    monkeypatch.setattr(tuning, "tune", fake_tune)
+    for name, digest in SEPARATION_BASE.items():
+        text = resources.files("tvadapt.scenarios").joinpath("builtin", "hand-made", f"{name}.toml").read_text(encoding="utf-8")
+        header, body = text.split("\n#\n", 1)  # the header says why the file is kept; the body is the old built-in file
+        assert "hand-made" in header and hashlib.sha256(body.encode()).hexdigest() == digest, name
+        with pytest.raises(Started):
+            _separation.separation("unused", only=name, figures=False, log=io.StringIO())
+        started = seen.pop("scenario")
+        assert to_dict(started) == to_dict(hand_made(name)), name
+        assert to_dict(started)["controllers"] != to_dict(tvadapt.scenario(name))["controllers"], name  # not the design
+
+
 def test_sep_two_link_delay_is_paper_two_link_with_one_sample_of_delay():
     """Issue 6's delay target is stated on paper-two-link with loop.delay = 1: the separation case is that
     scenario with the hand-made gains it then carried (the same plant, loop and trajectory, and every controller's
@@ -230,7 +272,8 @@ def test_sep_two_link_delay_is_paper_two_link_with_one_sample_of_delay():
     from conftest import fixture_scenario
     from tvadapt.controllers._build import effective_gains
     pa = with_settings(fixture_scenario("paper-two-link"), {"loop.delay": 1})
-    pb = tvadapt.scenario("sep-two-link-delay")
+    from tvadapt.experiments.study import hand_made
+    pb = hand_made("sep-two-link-delay")
     a, b = to_dict(pa), to_dict(pb)
     for d in (a, b):
         for k in ("name", "description", "controllers"):

@@ -1,7 +1,9 @@
 """Where the polynomial terms pay, measured: the Taylor law against equally tuned ablations, case by case.
 
 ``tvadapt separation --out DIR`` tunes, on each separation case (the built-in ``sep-*``
-scenarios, each file's comment says what it tests), the Taylor-polynomial law and the ablations
+scenarios, each file's comment says what it tests; each tune starts from the hand-made gains the case carried
+before the built-in file carried ``tvadapt design``'s designs, :func:`tvadapt.experiments.study.hand_made`, so that
+docs/tuning.md's figures, measured from them, stay reproducible), the Taylor-polynomial law and the ablations
 with the same budget, objective and seed (:func:`tvadapt.experiments.tuning.tune`), and reports the ratio of
 their best feasible peak errors, ablation / Taylor: above 1 the Taylor law wins, 2 is the
 issue's bar. The ablations: ``slotine-li-bias`` (Slotine-Li with a constant disturbance
@@ -32,7 +34,7 @@ ABLATIONS = ("slotine-li-bias", "slotine-li-bias-rate")
 
 @dataclass(frozen=True)
 class Case:
-    scenario: str  # a built-in sep-* scenario
+    scenario: str  # a built-in sep-* scenario, tuned from its hand-made file (scenarios/builtin/hand-made/)
     objective: str = "peak_error_settled[0]"
     default: bool = True  # in the default set (False: too slow for a routine run; --only NAME runs it)
     what: str = ""
@@ -77,6 +79,7 @@ def separation(out="out/separation", budget: int = 200, workers: int = 1, schedu
 
     ``settings`` (``KEY=VALUE`` strings) change every case's scenario first (e.g. a shorter run).
     """
+    from .study import hand_made
     from .tuning import tune
 
     log = log or sys.stderr
@@ -85,7 +88,7 @@ def separation(out="out/separation", budget: int = 200, workers: int = 1, schedu
     rows = []
     for case in cases_of(only):
         log.write(f"tvadapt separation: {case.scenario} ({case.what}), {', '.join(names)}, budget {budget} each\n")
-        m = tune(case.scenario, names, objective=case.objective, budget=budget, workers=workers, scheduler=scheduler,
+        m = tune(hand_made(case.scenario), names, objective=case.objective, budget=budget, workers=workers, scheduler=scheduler,
                  seed=seed, population=population, settings=settings, out=inside(out, case.scenario, field="--only"), figures=figures, log=log)
         best = {c: (r["best"]["energy"] if r["feasible"] else None) for c, r in m["results"].items()}
         cmd = {c: r["best"]["metrics"].get(f"peak_torque_command_joint{_joint(r)}") for c, r in m["results"].items()}

@@ -152,7 +152,9 @@ def hand_made(name: str):
 
     The study's base: its cells replace the interval, the orders and the disturbance gains, the rest (Lambda, the
     parameter and friction gains, the sets) is the hand-made file's, so the maps measured on it stay what they were
-    (docs/recommendation.md). ``scenarios/builtin/hand-made/NAME.toml`` in the package.
+    (docs/recommendation.md). Also the separation study's base (:mod:`tvadapt.experiments._separation` tunes each
+    ``sep-*`` case from it, so docs/tuning.md's figures stay reproducible). ``scenarios/builtin/hand-made/NAME.toml``
+    in the package.
     """
     from importlib import resources
 
