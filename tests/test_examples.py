@@ -46,7 +46,8 @@ DESIGNED = [("paper-single-link.toml", "paper-single-link", {}, None),
              {"loop.delay": 1, "control.gains.disturbance_derivative_bound": [5.0e8]}, None),
             ("filling-arm.toml", "filling-arm", {}, None),
             ("sep-single-link-fast.toml", "sep-single-link-fast", {}, None),
-            ("sep-single-link-payload.toml", "sep-single-link-payload", {}, None)]
+            ("sep-single-link-payload.toml", "sep-single-link-payload", {}, None),
+            ("sep-two-link-delay.toml", "sep-two-link-delay", {}, None)]
 
 
 @pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")  # the hand-made gains under delay exceed their c_r
@@ -95,7 +96,8 @@ def test_designed_example_beats_the_hand_made_gains_and_passes_its_margin_runs(n
 # and the twins state in [control.gains] the ranges the design reads (so that `tvadapt design NAME` runs on them).
 CARRIED = {"paper-single-link": "paper-single-link.toml", "paper-two-link-ideal": "paper-two-link-ideal.toml",
            "paper-two-link": "paper-two-link-r2.toml", "filling-arm": "filling-arm.toml",
-           "sep-single-link-fast": "sep-single-link-fast.toml", "sep-single-link-payload": "sep-single-link-payload.toml"}
+           "sep-single-link-fast": "sep-single-link-fast.toml", "sep-single-link-payload": "sep-single-link-payload.toml",
+           "sep-two-link-delay": "sep-two-link-delay.toml"}
 
 
 @pytest.mark.parametrize("builtin", sorted(CARRIED))

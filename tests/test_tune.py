@@ -243,6 +243,7 @@ def test_separation_starts_every_case_from_the_hand_made_gains_it_was_measured_f
 
     from tvadapt.experiments import _separation, tuning
     from tvadapt.experiments.study import hand_made
+    from tvadapt.scenarios import builtin_text
     assert {c.scenario for c in _separation.CASES} == set(SEPARATION_BASE)
     seen = {}
 
@@ -262,7 +263,8 @@ def test_separation_starts_every_case_from_the_hand_made_gains_it_was_measured_f
             _separation.separation("unused", only=name, figures=False, log=io.StringIO())
         started = seen.pop("scenario")
         assert to_dict(started) == to_dict(hand_made(name)), name
-        assert to_dict(started)["controllers"] != to_dict(tvadapt.scenario(name))["controllers"], name  # not the design
+        if "Designed by `tvadapt design`" in builtin_text(name):  # the built-in carries a design: not that one
+            assert to_dict(started)["controllers"] != to_dict(tvadapt.scenario(name))["controllers"], name
 
 
 def test_sep_two_link_delay_is_paper_two_link_with_one_sample_of_delay():
