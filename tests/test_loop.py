@@ -52,3 +52,31 @@ def test_slotine_li_converges_when_its_assumptions_hold():
     assert plateau_a < start / 50  # it converged from the initial estimate 2.0
     assert 4 < plateau_a / plateau_b < 6, out
     assert 4 < dI_a / dI_b < 6, out
+
+
+def test_a_scenario_simulated_again_is_not_designed_again_and_gives_the_same_result():
+    """design_of keeps a scenario object's Designs while the object lives: the same object gives the same Design (and
+    the same Result, bit for bit, as a copy of it designed afresh); a changed scenario (a new object) a new Design
+    that carries its change; a scenario that dies leaves no entry behind."""
+    import dataclasses
+    import gc
+
+    from tvadapt.simulation import _loop
+
+    sc = shortened("paper-single-link", duration=0.2)
+    D = _loop.design_of(sc, None)
+    assert _loop.design_of(sc, None) is D
+    assert _loop.design_of(sc, "slotine-li") is not D
+    first, again = tvadapt.simulate(sc), tvadapt.simulate(sc)
+    assert first.design is D and again.design is D
+    fresh = tvadapt.simulate(dataclasses.replace(sc))  # equal fields, another object: designed afresh
+    assert fresh.design is not D
+    for name in ("tau", "theta", "q"):
+        np.testing.assert_array_equal(getattr(first, name), getattr(again, name))
+        np.testing.assert_array_equal(getattr(first, name), getattr(fresh, name))
+    changed = with_settings(sc, {"control.gains.Kv": [2.0 * float(np.asarray(D.Kv)[0])]})
+    assert float(np.asarray(_loop.design_of(changed, None).Kv)[0]) == 2.0 * float(np.asarray(D.Kv)[0])
+    key = id(sc)
+    del sc, first, again, D
+    gc.collect()
+    assert key not in _loop._DESIGNS

@@ -5,15 +5,16 @@ from __future__ import annotations
 import functools
 import sys
 import time
+import weakref
 
 import numpy as np
 
 from .._errors import ScenarioError
 from ..controllers._build import build_design
+from ..controllers._design import Design
 from ..controllers._lyapunov import lyapunov_function
 from ..engine import _kernel as kernel
 from ..engine._pack import design_arrays, log_arrays, loop_arrays
-from ..scenarios._plant import Plant
 from ..scenarios._scenario import Scenario
 from ..scenarios._validate import check_loop
 from ._bounds import warn_exceeded_bounds
@@ -43,11 +44,34 @@ def simulate(scenario: Scenario, controller: str | None = None, progress: bool |
         return _simulate(scenario, controller, progress, engine)
 
 
+_DESIGNS: dict[int, tuple] = {}  # id(scenario) -> (weak reference, {controller: Design}): see design_of
+
+
+def design_of(scenario: Scenario, controller: str | None) -> Design:
+    """The Design of ``controller`` for ``scenario``, derived once per scenario object and kept while it lives.
+
+    A Scenario is immutable (a frozen dataclass; a changed one is a new object, ``dataclasses.replace``), and its
+    plant is already derived once (``Scenario.plant``). So a scenario simulated again, as a sweep's repeated run or
+    a benchmark does, is not designed again (about 0.2-0.9 ms of Python, more with a cold cache after a long run),
+    as a loop written by hand derives its gains once. A design that fails is not kept: the error is raised again."""
+    key = id(scenario)
+    got = _DESIGNS.get(key)
+    if got is None or got[0]() is not scenario:
+        got = (weakref.ref(scenario), {})
+        _DESIGNS[key] = got
+        weakref.finalize(scenario, _DESIGNS.pop, key, None)  # before the id can be reused
+    designs = got[1]
+    D = designs.get(controller)
+    if D is None:
+        D = designs[controller] = build_design(scenario, controller, scenario.plant)
+    return D
+
+
 def _simulate(scenario: Scenario, controller: str | None, progress: bool | None, engine: str) -> Result:
     nsub = check_loop(scenario)
     L = scenario.loop
-    plant = Plant.from_spec(scenario.plant_spec)
-    D = build_design(scenario, controller, plant)
+    plant = scenario.plant
+    D = design_of(scenario, controller)
     if L.torque_limit and len(L.torque_limit) != plant.n:
         raise ScenarioError(f"loop.torque_limit: needs {plant.n} entries (one per plant joint)")
     limit = np.asarray(L.torque_limit, float) if L.torque_limit else None
