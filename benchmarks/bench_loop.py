@@ -281,10 +281,8 @@ def twenty_seconds_against_the_independent_loop(repeat: int = 30):
     err_t = float(ref.metrics()["peak_error_settled"][0])
     err_i = independent_loop.peak_error_link1_after(sc.loop.settle_time, ind)
     agree = float(np.abs(ind["tau"][:, 0] - ref.tau[:, 0]).max())
-    cpu: dict = {}
-    best = interleaved({"tvadapt": lambda: tvadapt.simulate(sc), "independent": lambda: independent_loop.run(sc.loop.duration)},
-                       repeat, cpu)
-    # tvadapt's compiled loop alone: the call simulate makes, on the same arrays
+    # tvadapt's compiled loop alone: the call simulate makes, on the same arrays (its buffers allocated in the timing,
+    # as simulate allocates them)
     from tvadapt.controllers._build import build_design
     from tvadapt.engine import _kernel as kernel
     from tvadapt.engine._pack import design_arrays, flat_design, flat_state, log_arrays, loop_arrays
@@ -295,21 +293,25 @@ def twenty_seconds_against_the_independent_loop(repeat: int = 30):
     DA = design_arrays(D)
     E = build.engine_for(plant.model, D.model, True)
     F, I = flat_design(DA)
-    kernel_time = []
-    for _ in range(repeat):
+
+    def loop_alone():
         out = log_arrays(LA.N, plant.n, D.joints.shape[0], D.n_theta, D.model.m)
         S, C, _ = flat_state(DA)
         arena = np.zeros(kernel.loop_work_size(plant.n, D.joints.shape[0], D.model.m, LA.delay))
-        t = time.perf_counter()
         E.kernel.run_loop(DA, LA, out, E.fns, F, I, S, C, arena)
-        kernel_time.append(time.perf_counter() - t)
+
+    loop_alone()
+    cpu: dict = {}
+    best = interleaved({"tvadapt": lambda: tvadapt.simulate(sc), "independent": lambda: independent_loop.run(sc.loop.duration),
+                        "loop": loop_alone}, repeat, cpu)
     st = independent_loop.stage_times(sc.loop.duration, reps=repeat)
     N = ref.t.shape[0]
-    k = min(kernel_time)
+    k = best["loop"]
     law_s, plant_s = tvadapt_stage_times(E, DA, LA, F, I, ref, repeat)
     print(f"20 s paper-two-link-ideal ({N} samples, 4 RK4 substeps each), best of {repeat} interleaved:")
     print(f"  tvadapt.simulate {1e3 * best['tvadapt']:.1f} ms = its compiled loop {1e3 * k:.1f} ms ({1e6 * k / N:.2f} us per sample) "
-          f"+ {1e3 * (best['tvadapt'] - k):.1f} ms in Python around it (design, signal tables, result, V)")
+          f"+ {1e3 * (best['tvadapt'] - k):.1f} ms in Python around it (the signal tables, the log, the Result, the bounds check; "
+          f"the design is derived once per scenario object, as the independent loop reads its configuration once)")
     print(f"    its stages, as the independent loop's are timed: plant RK4 alone {1e6 * plant_s / N:.2f} us, law alone "
           f"{1e6 * law_s / N:.2f} us per sample; the rest of the loop (sensing, actuator, logging about 30 values, the "
           f"link-1 view, checks) {1e6 * (k - law_s - plant_s) / N:.2f} us")
