@@ -5,7 +5,6 @@ loop, to a finite record."""
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import typing
 import warnings
@@ -44,10 +43,19 @@ def label(path) -> str:
     return ".".join(f"[{p}]" if isinstance(p, int) else p for p in path).replace(".[", "[")
 
 
+def tree_copy(x):
+    """A copy of TOML data (tables, lists, scalars): what ``copy.deepcopy`` gives for it, several times faster."""
+    if isinstance(x, dict):
+        return {k: tree_copy(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [tree_copy(v) for v in x]
+    return x  # a number, a string, a bool, a date: immutable
+
+
 def check(name: str, data: dict, path, value, allow_diverged: bool) -> str | None:
     """None when the case behaves; else what went wrong (one line)."""
-    d = copy.deepcopy(data)
-    set_path(d, path, copy.deepcopy(value))
+    d = tree_copy(data)
+    set_path(d, path, tree_copy(value))
     where = f"{name}.toml"
     try:
         with warnings.catch_warnings():

@@ -10,7 +10,6 @@ never another exception. The range check comes before any arithmetic, so ``inter
 ``control.gains.interval: must be > 0``, not an OverflowError.
 """
 
-import copy
 import dataclasses
 import math
 import time
@@ -18,7 +17,7 @@ import tomllib
 
 import pytest
 
-from schemafuzz import check, label, set_path
+from schemafuzz import check, label
 from tvadapt._errors import ScenarioError
 from tvadapt.scenarios import builtin_names, builtin_text
 
@@ -49,15 +48,18 @@ def cases(data):
     import json
     seen = set()
     for path, old in numeric_leaves(data):
-        if not _representative(data, path):  # before the copies: the Panda's tables have hundreds of keys
+        if not _representative(data, path):  # the Panda's tables have hundreds of keys
             continue
         for v in VALUES:
             for p in (path, path + (0,)) if isinstance(old, list) else (path,):
-                d = copy.deepcopy(data)
-                set_path(d, p, copy.deepcopy(v))
-                if isinstance(old, list) and p == path and isinstance(v, (int, float)) and not isinstance(v, bool):
-                    set_path(d, p, [v])  # what the schema makes of a bare number for a list
-                key = json.dumps(d, sort_keys=True, default=repr)
+                # a case changes the file only at ``path``: the file is the same as another case's when the value
+                # there is (no copy of the whole file per case: it was most of this test's time)
+                if p == path:
+                    here = [v] if isinstance(old, list) and isinstance(v, (int, float)) and not isinstance(v, bool) else v
+                else:  # the list's first entry
+                    here = [v] + list(old[1:])  # what the schema makes of a bare number for a list
+                text = json.dumps(here, sort_keys=True, default=repr)
+                key = "the file itself" if text == json.dumps(old, sort_keys=True, default=repr) else (path, text)
                 if key not in seen:
                     seen.add(key)
                     yield p, v
