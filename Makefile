@@ -3,6 +3,12 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.tvadapt-installed
+# Python's bytecode written, under the venv, even where the environment sets PYTHONDONTWRITEBYTECODE (this one does):
+# without it every process (the suite's workers, the processes its tests start, reproduce's) compiled every module it
+# imported from source again, NumPy, SciPy and SymPy included, since pip installs with --no-compile (only what is
+# imported is compiled, once); under the venv, so nothing is written beside the sources and `make clean` removes it
+export PYTHONDONTWRITEBYTECODE :=
+export PYTHONPYCACHEPREFIX := $(abspath $(VENV))/pycache
 
 .PHONY: reproduce test bench clean
 
