@@ -255,10 +255,10 @@ def tvadapt_stage_times(E, DA, LA, F, I, ref, repeat):
             step(F, I, S, C, T[k], Q[k], DQ[k], tau, fns, desired[k])
 
     @numba.njit(**opts)
-    def plant_only(fns, L, q, dq, tau, q_new, dq_new, W, WM):
+    def plant_only(fns, L, q, dq, tau, q_new, dq_new, W, WM, rate):
         for k in range(L.N):
             for i in range(L.nsub):
-                rk4(fns, q, dq, tau, L.h, L.phi_tab, L.phi_step, L.dphi_tab, L.dphi_step, False, L.dist_tab, L.dist_step,
+                rk4(fns, q, dq, tau, L.h, L.phi_tab, L.phi_step, L.dphi_tab, L.dphi_step, rate, L.dist_tab, L.dist_step,
                     L.friction, 3 * (k * L.nsub + i), q_new, dq_new, W, WM)
                 for j in range(q.shape[0]):
                     q[j] = q_new[j]
@@ -269,13 +269,14 @@ def tvadapt_stage_times(E, DA, LA, F, I, ref, repeat):
     desired = np.ascontiguousarray(np.stack([LA.qd_tab[:N], LA.dqd_tab[:N], LA.ddqd_tab[:N]], axis=1))
     tau, hold = np.zeros(n), np.array([0.0, float(ref.tau[0, 1])])
     work = (np.zeros(n), np.zeros(n), np.zeros((11, n)), np.zeros((4, n, n)))
+    rate = bool(LA.dphi_step > 0 or np.any(LA.dphi_tab != 0.0))  # as run_loop decides it: the M(q, dphi) dq term
 
     def law():
         S, C, _ = flat_state(DA)
         law_only(F, I, S, C, ref.t, Q, DQ, desired, E.fns, tau)
 
     def plant():
-        plant_only(E.fns, LA, LA.q0.copy(), LA.dq0.copy(), hold, *work)
+        plant_only(E.fns, LA, LA.q0.copy(), LA.dq0.copy(), hold, *work, rate)
 
     law()
     plant()

@@ -10,7 +10,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..controllers._design import ControllerState, Design
+from ..controllers._design import ControllerState, Design, sent_length
 
 
 class StepInfo(NamedTuple):
@@ -44,7 +44,6 @@ def step(D: Design, state: ControllerState, t: float, q_full, dq_full):
     s = np.empty(nc)
     robust = np.empty(nc)
     tau_ = state.count * D.Ts
-    from ..controllers._design import sent_length
     sent = np.zeros(sent_length(D)) if state.sent is None else np.array(state.sent, dtype=float)
     if sent.shape[0] != sent_length(D):
         raise ValueError(f"ControllerState.sent: {sent_length(D)} commands in flight for this design, got {sent.shape[0]}")
