@@ -76,8 +76,12 @@ def test_derivatives_agree_with_differences_of_values_and_bound_covers_sines(ram
     b = bank(sig)
     t = np.linspace(0.05, 8.0, 701)
     h = 1e-5
+    # a central difference across a ramp's start or end, where the quintic's third derivative jumps, is no derivative:
+    # the samples within h of one are left out (the grid hits t = 8.0, where a ramp from 5.0 lasting 3.0 ends)
+    corners = np.array([x for s, d, _ in ramps for x in (s, s + d)])
+    away = np.abs(t[:, None] - corners[None, :]).min(axis=1) > 2 * h
     fd = (b.values(t + h, order) - b.values(t - h, order)) / (2 * h)
-    np.testing.assert_allclose(b.values(t, order + 1), fd, atol=1e-4 * (1 + np.abs(fd).max()))
+    np.testing.assert_allclose(b.values(t, order + 1)[away], fd[away], atol=1e-4 * (1 + np.abs(fd[away]).max()))
     np.testing.assert_allclose(np.array([b.derivative(x, order + 1) for x in t]), b.values(t, order + 1), rtol=1e-12, atol=1e-12)
     dense = np.linspace(-1.0, 9.0, 100001)
     assert np.abs(b.values(dense, order)).max() <= b.derivative_bound(order)[0] * (1 + 1e-9) + 1e-12
