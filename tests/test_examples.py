@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 import tvadapt
+from tvadapt.experiments._reproduce import have_robot_data
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -48,11 +49,14 @@ DESIGNED = [("paper-single-link.toml", "paper-single-link", {}, None),
             ("sep-single-link-fast.toml", "sep-single-link-fast", {}, None),
             ("sep-single-link-payload.toml", "sep-single-link-payload", {}, None),
             ("sep-two-link-delay.toml", "sep-two-link-delay", {}, None),
-            ("sep-filling-fast.toml", "sep-filling-fast", {}, None)]
+            ("sep-filling-fast.toml", "sep-filling-fast", {}, None),
+            ("panda-pick-place.toml", "panda-pick-place", {}, None)]  # its "hand-made" file: the rule's gains
+NEEDS = {"panda-pick-place": pytest.mark.skipif(not have_robot_data(), reason="the Panda's URDF: the 'urdf' extra")}
 
 
 @pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")  # the hand-made gains under delay exceed their c_r
-@pytest.mark.parametrize("name,builtin,settings,target", DESIGNED, ids=[d[0] for d in DESIGNED])
+@pytest.mark.parametrize("name,builtin,settings,target",
+                         [pytest.param(*d, id=d[0], marks=NEEDS.get(d[1], ())) for d in DESIGNED])
 def test_designed_example_beats_the_hand_made_gains_and_passes_its_margin_runs(name, builtin, settings, target):
     from tvadapt.experiments._robustness import envelope
     from tvadapt.experiments.design._margin import MARGIN_FACTOR, MARGINS, margin_data
@@ -98,10 +102,29 @@ def test_designed_example_beats_the_hand_made_gains_and_passes_its_margin_runs(n
 CARRIED = {"paper-single-link": "paper-single-link.toml", "paper-two-link-ideal": "paper-two-link-ideal.toml",
            "paper-two-link": "paper-two-link-r2.toml", "filling-arm": "filling-arm.toml",
            "sep-single-link-fast": "sep-single-link-fast.toml", "sep-single-link-payload": "sep-single-link-payload.toml",
-           "sep-two-link-delay": "sep-two-link-delay.toml", "sep-filling-fast": "sep-filling-fast.toml"}
+           "sep-two-link-delay": "sep-two-link-delay.toml", "sep-filling-fast": "sep-filling-fast.toml",
+           "panda-pick-place": "panda-pick-place.toml"}
+# A design the design file marks NOT ACCEPTED is not carried: the built-in keeps that controller's hand-made gains
+# (docs/design.md: the Panda's slotine-li fails its delay + 1 run at budget 200).
+KEPT = {"panda-pick-place": {"slotine-li"}}
 
 
-@pytest.mark.parametrize("builtin", sorted(CARRIED))
+def _same_controller(a, b, c):
+    """The frozen controller data of ``c`` (gains, coefficients, sets, bounds) equal field by field; the desired
+    motion, a signal object, is compared with the rest of the scenario."""
+    import dataclasses
+
+    import numpy as np
+
+    from tvadapt.controllers._build import build_design
+    da, db = build_design(a, c), build_design(b, c)
+    for f in dataclasses.fields(da):
+        if f.name != "desired":
+            x, y = getattr(da, f.name), getattr(db, f.name)
+            assert np.array_equal(np.asarray(x), np.asarray(y)) if isinstance(x, np.ndarray) else x == y, (c, f.name)
+
+
+@pytest.mark.parametrize("builtin", [pytest.param(b, marks=NEEDS.get(b, ())) for b in sorted(CARRIED)])
 def test_builtin_scenario_carries_its_design_for_every_controller(builtin):
     import tomllib
 
@@ -112,7 +135,13 @@ def test_builtin_scenario_carries_its_design_for_every_controller(builtin):
     path = EXAMPLES / "designed" / CARRIED[builtin]
     ours, designed = tvadapt.scenario(builtin), tvadapt.scenario(str(path))
     stated = ("parameter_error", "parameter_rate", "disturbance_bound")  # the twins state them for the design (robust's)
-    for c in CONTROLLER_NAMES:
+    kept = KEPT.get(builtin, set())
+    for c in kept:  # not accepted, so not carried: the hand-made gains, the same controller as the hand-made file's
+        from tvadapt.experiments.study import hand_made
+        note = [ln for ln in path.read_text().splitlines() if ln.startswith(f"# {c}: designed by `tvadapt design`")]
+        assert len(note) == 1 and "; NOT ACCEPTED: " in note[0], c  # the design file says so
+        _same_controller(ours, hand_made(builtin), c)
+    for c in (c for c in CONTROLLER_NAMES if c not in kept):
         a, b = to_dict(effective_gains(ours, c)), to_dict(effective_gains(designed, c))
         for k in stated if c != "robust" else ():
             a.pop(k, None), b.pop(k, None)

@@ -1,5 +1,6 @@
-"""panda-pick-place: the scenario is what its stated rule writes, a URDF robot runs in the generic compiled kernel with
-nothing compiled for it, and the end-effector figures are Pinocchio's forward kinematics."""
+"""panda-pick-place: its rule-made file is what its stated rule writes, a URDF robot runs in the generic compiled kernel
+with nothing compiled for it, and the end-effector figures are Pinocchio's forward kinematics. (The built-in file carries
+`tvadapt design`'s designs made from the rule-made one: tests/test_examples.py, DESIGNED and CARRIED.)"""
 
 import importlib.util
 import tomllib
@@ -11,7 +12,6 @@ import pytest
 import tvadapt
 from conftest import shortened
 from tvadapt._errors import ScenarioError
-from tvadapt.scenarios import builtin_text
 
 try:
     from tvadapt.models._urdf_chain import PANDA_URDF, example_robot_path
@@ -29,11 +29,13 @@ def _tool():
     return mod
 
 
-def test_the_shipped_scenario_is_what_the_rule_writes():
-    """Every number of the shipped file (gains, sets, bounds, trajectory) equals what tools/panda_pick_place.py
-    computes now: the gains are the rule's (gains_by_rule), not hand-tuned; a changed model or rule fails here."""
+def test_the_rule_made_scenario_is_what_the_rule_writes():
+    """Every number of the rule-made file (scenarios/builtin/hand-made/panda-pick-place.toml: gains, sets, bounds,
+    trajectory) equals what tools/panda_pick_place.py computes now: the gains are the rule's (gains_by_rule), not
+    hand-tuned; a changed model or rule fails here. The designs the built-in file carries were made from it."""
     pytest.importorskip("tomli_w")
-    shipped = tomllib.loads(builtin_text("panda-pick-place"))
+    from conftest import hand_made_path
+    shipped = tomllib.loads(Path(hand_made_path("panda-pick-place")).read_text(encoding="utf-8"))
     assert shipped == _tool().scenario_dict()
 
 

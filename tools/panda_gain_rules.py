@@ -6,10 +6,11 @@
 
 "equal": each joint's adaptation stiffness I_a w0^2 shared equally by the estimates acting on it (gains_by_rule
 without half_width; the scenario shipped before); "sets": the model parameters' share split in proportion to
-sigma_j^2 Y_aj^2 (gains_by_rule's half_width, the shipped scenario). Per run: the tool centre point's peak error (mm)
+sigma_j^2 Y_aj^2 (gains_by_rule's half_width, the rule-made scenario, scenarios/builtin/hand-made/panda-pick-place.toml:
+the built-in one carries `tvadapt design`'s designs made from it). Per run: the tool centre point's peak error (mm)
 in the 0.5 s after the grasp and after the release and after settling, its rms after settling, where the peak after
 settling is (the time), and the share of samples at which the 44-estimate arm group ends on its set's boundary.
-``ablations``: the shipped Taylor law changed one thing at a time (where its peak after settling comes from);
+``ablations``: the rule-made Taylor law changed one thing at a time (where its peak after settling comes from);
 ``w0 ...``: both laws on both plants with the shipped rule at other w0.
 """
 
@@ -61,10 +62,10 @@ def main(plants) -> None:
 
 
 def ablations() -> None:
-    """The Taylor law's peak after settling on the built-in plant, the shipped design changed one thing at a time."""
-    sc = tvadapt.scenario("panda-pick-place")
+    """The Taylor law's peak after settling on the built-in plant, the rule-made design changed one thing at a time."""
+    sc = _from_dict(tool.scenario_dict(), "panda-pick-place")
     g = sc.control.gains.gamma["m_p"]
-    runs = (("shipped", "taylor-adaptive", {}), ("shipped", "slotine-li", {}),
+    runs = (("rule-made", "taylor-adaptive", {}), ("rule-made", "slotine-li", {}),
             ("robust term off", "taylor-adaptive", {"control.gains.robust": "off"}),
             ("robust term off, p = 1 on m_p", "taylor-adaptive",
              {"control.gains.robust": "off", "control.gains.order.m_p": 1, "control.gains.gamma.m_p": [g[0]],

@@ -1,9 +1,11 @@
-"""Write src/tvadapt/scenarios/builtin/panda-pick-place.toml: the Panda's pick-and-place, its gains by the stated rule.
+"""Write src/tvadapt/scenarios/builtin/hand-made/panda-pick-place.toml: the Panda's pick-and-place, its gains by the stated rule.
 
-    PYTHONPATH=src python tools/panda_pick_place.py > src/tvadapt/scenarios/builtin/panda-pick-place.toml
+    PYTHONPATH=src python tools/panda_pick_place.py > src/tvadapt/scenarios/builtin/hand-made/panda-pick-place.toml
 
 Every number of the scenario comes from here (the trajectory, the payload, the friction) or from the rule of
-tvadapt.scenarios._for_model.gains_by_rule (docs/models.md); tests/test_panda.py recomputes the gains with it.
+tvadapt.scenarios._for_model.gains_by_rule (docs/models.md); tests/test_panda.py recomputes the gains with it. The
+built-in panda-pick-place carries the designs `tvadapt design` made from this file for every controller (its comments
+give the command; docs/design.md); this file is its "before" (tvadapt.experiments.study.hand_made("panda-pick-place")).
 """
 
 from __future__ import annotations
@@ -83,7 +85,12 @@ def design(model=None, rule: str = GAIN_RULE) -> dict:
             "gamma": {k: [float(x) for x in v] for k, v in g["gamma"].items()}, "sets": sets}
 
 
-HEADER = f"""# Beyond the paper: a Franka Emika Panda (example-robot-data's URDF, read by tvadapt.models._urdf_chain; the
+HEADER = f"""# The rule-made gains that the built-in panda-pick-place carried before it carried designs from `tvadapt design`
+# (docs/design.md), as the rule below computes them (tests/test_panda.py holds this file to it); kept as the base the
+# designs were made from (their command ran on it) and as docs/design.md's "before" column:
+#   tvadapt run src/tvadapt/scenarios/builtin/hand-made/panda-pick-place.toml --controller NAME
+#
+# Beyond the paper: a Franka Emika Panda (example-robot-data's URDF, read by tvadapt.models._urdf_chain; the
 # fingers locked) picks up a {PAYLOAD_MASS} kg box and puts it down. Written by tools/panda_pick_place.py; every number is
 # explained there and in docs/models.md ("Your robot from a URDF").
 #
