@@ -181,7 +181,7 @@ def step_latency(ref, passes: int = 4) -> None:
             step(F, I, S, C, ref.t[k], ref.q_meas[k], ref.dq_meas[k], tau, fns, desired)
             row[k] = pc() - t0
     p = np.percentile(lat[1:].reshape(-1), [50, 99, 99.9]) / 1e3
-    print(f"  Panda real-time step (taylor-adaptive, 58 estimates): median {p[0]:.1f} us, p99 {p[1]:.1f} us, "
+    print(f"  Panda real-time step (taylor-adaptive, {D.n_theta} estimates): median {p[0]:.1f} us, p99 {p[1]:.1f} us, "
           f"p99.9 {p[2]:.1f} us ({load()}; target p99 <= 50 us: {'met' if p[1] <= 50 else 'NOT MET'})")
 
 

@@ -69,9 +69,10 @@ def section(runs: dict, controllers) -> list[str]:
     out = ["", "## Beyond the paper: panda-pick-place", "",
            "A Franka Panda (example-robot-data's URDF, tvadapt's own recursive regressor, 43 base parameters and the "
            "payload mass) picks up a 2.5 kg box with an offset centre of mass (grasp over 3.0-3.2 s) and puts it down "
-           "(6.0-6.2 s); unknown joint friction, the URDF's torque limits, 1 kHz; every controller's gains by one stated rule, "
-           "each parameter's following its set (docs/models.md). End-effector (tool centre point) position error from "
-           "the joint angles.", ""]
+           "(6.0-6.2 s); unknown joint friction, the URDF's torque limits, 1 kHz; every controller's gains designed by "
+           "`tvadapt design` on the built-in plant (budget 200; slotine-li keeps the rule's gains, its design not being "
+           "accepted; docs/design.md), the same gains on both plants. End-effector (tool centre point) position error "
+           "from the joint angles.", ""]
     for scenario, plant in ((SCENARIO, "the built-in plant (tvadapt's RK4 on the recursion)"),
                             (MUJOCO, "the MuJoCo plant (MuJoCo's RK4 on the same URDF; Coulomb friction its frictionloss "
                                      "constraint)")):
