@@ -48,7 +48,8 @@ DESIGNED = [("paper-single-link.toml", "paper-single-link", {}, None),
             ("sep-single-link-fast.toml", "sep-single-link-fast", {}, None),
             ("sep-single-link-payload.toml", "sep-single-link-payload", {}, None),
             ("sep-two-link-delay.toml", "sep-two-link-delay", {}, None),
-            ("sep-filling-fast.toml", "sep-filling-fast", {}, None)]
+            ("sep-filling-fast.toml", "sep-filling-fast", {}, None),
+            ("sep-two-link-fast.toml", "sep-two-link-fast", {}, None)]
 
 
 @pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")  # the hand-made gains under delay exceed their c_r
@@ -98,7 +99,8 @@ def test_designed_example_beats_the_hand_made_gains_and_passes_its_margin_runs(n
 CARRIED = {"paper-single-link": "paper-single-link.toml", "paper-two-link-ideal": "paper-two-link-ideal.toml",
            "paper-two-link": "paper-two-link-r2.toml", "filling-arm": "filling-arm.toml",
            "sep-single-link-fast": "sep-single-link-fast.toml", "sep-single-link-payload": "sep-single-link-payload.toml",
-           "sep-two-link-delay": "sep-two-link-delay.toml", "sep-filling-fast": "sep-filling-fast.toml"}
+           "sep-two-link-delay": "sep-two-link-delay.toml", "sep-filling-fast": "sep-filling-fast.toml",
+           "sep-two-link-fast": "sep-two-link-fast.toml"}
 
 
 @pytest.mark.parametrize("builtin", sorted(CARRIED))
