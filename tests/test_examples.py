@@ -50,6 +50,7 @@ DESIGNED = [("paper-single-link.toml", "paper-single-link", {}, None),
             ("sep-single-link-payload.toml", "sep-single-link-payload", {}, None),
             ("sep-two-link-delay.toml", "sep-two-link-delay", {}, None),
             ("sep-filling-fast.toml", "sep-filling-fast", {}, None),
+            ("sep-two-link-fast.toml", "sep-two-link-fast", {}, None),
             ("panda-pick-place.toml", "panda-pick-place", {}, None)]  # its "hand-made" file: the rule's gains
 NEEDS = {"panda-pick-place": pytest.mark.skipif(not have_robot_data(), reason="the Panda's URDF: the 'urdf' extra")}
 
@@ -103,7 +104,7 @@ CARRIED = {"paper-single-link": "paper-single-link.toml", "paper-two-link-ideal"
            "paper-two-link": "paper-two-link-r2.toml", "filling-arm": "filling-arm.toml",
            "sep-single-link-fast": "sep-single-link-fast.toml", "sep-single-link-payload": "sep-single-link-payload.toml",
            "sep-two-link-delay": "sep-two-link-delay.toml", "sep-filling-fast": "sep-filling-fast.toml",
-           "panda-pick-place": "panda-pick-place.toml"}
+           "sep-two-link-fast": "sep-two-link-fast.toml", "panda-pick-place": "panda-pick-place.toml"}
 # A design the design file marks NOT ACCEPTED is not carried: the built-in keeps that controller's hand-made gains
 # (docs/design.md: the Panda's slotine-li fails its delay + 1 run at budget 200).
 KEPT = {"panda-pick-place": {"slotine-li"}}
