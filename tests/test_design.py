@@ -196,6 +196,8 @@ def test_cli_errors_exit_2(tmp_path, capsys):
     assert "must be a .toml file" in capsys.readouterr().err
     assert main(["design", "paper-single-link", "--controller", "slotine", "--out", str(tmp_path / "x.toml")]) == 2
     assert "unknown controller" in capsys.readouterr().err
+    assert main(["design", "paper-single-link", "--tool", "tcp", "--out", str(tmp_path / "x.toml")]) == 2
+    assert "--tool tcp: the plant's model 'single-link' has no links" in capsys.readouterr().err  # not a URDF chain
     assert not (tmp_path / "x.toml").exists()
 
 

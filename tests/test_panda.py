@@ -88,3 +88,36 @@ def test_the_end_effector_error_is_pinocchios_forward_kinematics():
     assert pick_place.events(sc) == (3.0, 6.0)
     text = "\n".join(pick_place.section({(pick_place.SCENARIO, "pd-ff"): (r, r.metrics())}, ["pd-ff"]))
     assert "| pd-ff |" in text and "panda-pick-place" in text
+
+
+def test_the_design_scores_the_tool_by_pinocchios_forward_kinematics():
+    """`tvadapt design --tool LINK`: each design's score is the link's peak position error after settling, here against
+    Pinocchio's frame placement of the same URDF (an independent forward kinematics); a link the chain does not move is
+    a one-line error naming the allowed ones."""
+    pin = pytest.importorskip("pinocchio")
+    from tvadapt.experiments import _pick_place as pick_place
+    from tvadapt.experiments.design import design
+    from tvadapt.experiments.design._margin import evaluate, score
+    from tvadapt.models._urdf_chain import PANDA_FINGERS
+    from tvadapt.scenarios._schema import to_dict
+    sc = shortened("panda-pick-place", duration=0.03, settle=0.01)
+    ev = evaluate(to_dict(sc), "pd-ff", {}, margins=(), tool=pick_place.TCP)
+    run = ev["run"]
+    r = tvadapt.simulate(sc, "pd-ff")
+    pm = pin.buildModelFromUrdf(str(example_robot_path(PANDA_URDF)))
+    pm = pin.buildReducedModel(pm, [pm.getJointId(j) for j in PANDA_FINGERS], pin.neutral(pm))
+    data, fid = pm.createData(), pm.getFrameId(pick_place.TCP)
+
+    def tcp(q):
+        pin.framesForwardKinematics(pm, data, q)
+        return data.oMf[fid].translation.copy()
+    e = np.array([np.linalg.norm(tcp(r.q[k]) - tcp(r.qd[k])) for k in range(len(r.t)) if r.t[k] >= 0.01])
+    assert len(e) == 20 and e.max() > 0
+    assert run["peak_tool_error_settled"] == pytest.approx(e.max(), rel=1e-9)
+    assert run["rms_tool_error_settled"] == pytest.approx(np.sqrt(np.mean(e ** 2)), rel=1e-9)
+    energy, ok, why = score(ev, list(sc.loop.torque_limit))
+    assert ok, why
+    assert energy == run["peak_tool_error_settled"]  # the tool's error in m, not the joints' in rad
+    assert energy != max(run["peak_error_settled"])
+    with pytest.raises(ScenarioError, match=r"--tool panda_hand_tc: not a link the chain moves; allowed: .*panda_hand_tcp"):
+        design("panda-pick-place", tool="panda_hand_tc", budget=0)

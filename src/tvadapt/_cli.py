@@ -89,6 +89,8 @@ def _parser() -> argparse.ArgumentParser:
     dz.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="change the scenario first")
     dz.add_argument("--out", required=True, metavar="FILE.toml", help="the designed scenario (written atomically)")
     dz.add_argument("--no-margins", action="store_true", help="without the margin runs (to measure what they cost; not a design to ship)")
+    dz.add_argument("--tool", metavar="LINK", default=None,
+                    help="score each design by this URDF link's position error after settling (m) instead of the joints' errors")
     dz.add_argument("--disturbance-order", type=int, default=None, metavar="R",
                     help="r, the disturbance polynomial's terms, instead of the study's recommendation (3)")
     t = sub.add_parser("separation", help="where the polynomial terms pay: the Taylor law against equally tuned ablations, per case",
@@ -221,7 +223,8 @@ def _dispatch(args) -> int:
     if args.command == "design":
         from .experiments.design import design
         rep = design(args.scenario, args.controller or None, budget=args.budget, workers=args.workers, out=args.out,
-                     settings=args.set, seed=args.seed, margins=not args.no_margins, disturbance_order=args.disturbance_order)
+                     settings=args.set, seed=args.seed, margins=not args.no_margins, disturbance_order=args.disturbance_order,
+                     tool=args.tool)
         return 0 if all(r["accepted"] for r in rep["controllers"].values()) else 1
     if args.command == "separation":
         from .experiments._separation import separation

@@ -487,11 +487,33 @@ class ChainModel(MechanicalModel):
         for i, acc in enumerate(self.chain.body_links):
             for name, Tl in acc:
                 if name == link:
-                    out = np.empty((Q.shape[0], 3))
-                    for r, qq in enumerate(Q):
-                        out[r] = (self.body_transforms(qq)[i] @ Tl)[:3, 3]
+                    T = self._body_transforms_batch(Q, i)
+                    out = np.einsum("kij,j->ki", T[:, :3, :], Tl[:, 3])
                     return out.reshape(q.shape[:-1] + (3,))
-        raise ScenarioError(f"link {link!r} is not a link the chain moves")
+        raise ScenarioError(f"link {link!r} is not a link the chain moves; allowed: {', '.join(self.link_names)}")
+
+    @property
+    def link_names(self) -> list[str]:
+        """The URDF links the chain moves (those :meth:`link_position` knows)."""
+        return [name for acc in self.chain.body_links for name, _ in acc]
+
+    def _body_transforms_batch(self, Q: np.ndarray, last: int) -> np.ndarray:
+        """Body ``last``'s frame in the base frame at each row of ``Q`` (k, n): (k, 4, 4), as :meth:`body_transforms`."""
+        c = self.chain
+        k = Q.shape[0]
+        T = np.broadcast_to(np.eye(4), (k, 4, 4)).copy()
+        for i in range(last + 1):
+            Ti = np.eye(4)
+            Ti[:3, :3], Ti[:3, 3] = c.R[i], c.p[i]
+            J = np.broadcast_to(np.eye(4), (k, 4, 4)).copy()
+            a, v = np.asarray(c.axis[i], float), Q[:, i]
+            if c.kind[i] == recursive.PRISMATIC:
+                J[:, :3, 3] = v[:, None] * a
+            else:  # Rodrigues, as _joint_motion
+                K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+                J[:, :3, :3] = np.eye(3) + np.sin(v)[:, None, None] * K + (1 - np.cos(v))[:, None, None] * (K @ K)
+            T = T @ Ti @ J
+        return T
 
     def body_transforms(self, q) -> list:
         """Each body's frame in the base frame at ``q`` (4x4 each)."""

@@ -101,7 +101,7 @@ def _controllers(spec, data) -> list[str]:
 
 
 def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int = 1, out=None, settings=(), seed: int = 0,
-           log=None, margins: bool = True, disturbance_order: int | None = None) -> dict:
+           log=None, margins: bool = True, disturbance_order: int | None = None, tool: str | None = None) -> dict:
     """Design ``controller`` (a name, ``"a,b"``, a list or ``"all"``; default the scenario's) on ``scenario``.
 
     ``budget``: designs evaluated per controller (each one run and its three margin runs; 0 = the
@@ -109,6 +109,9 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
     what the margin constraint costs: the file and the printed table say it was not held to them).
     ``disturbance_order``: r instead of the recommendation's (the file says so; docs/design.md measures r = 2 against
     r = 3 on the resolver twin).
+    ``tool``: a link of a URDF chain plant (``panda_hand_tcp``, say) whose position error after settling (m, forward
+    kinematics) scores the designs instead of the joints' largest error (rad): what a pick-and-place task asks of
+    an arm, where a shoulder's milliradian moves the tool more than a wrist's.
     Writes the complete scenario to ``out`` (atomically) when given.
     Returns {"data": the designed scenario dict, "text": the file's text, "controllers": {name: report}}.
     """
@@ -136,6 +139,13 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
         check_out(out.parent if str(out.parent) else Path("."))
     data, where = read(scenario, settings)
     sc, raw = machine(data, where)
+    if tool is not None:
+        links = getattr(sc.plant.model, "link_names", None)
+        if links is None:
+            raise ScenarioError(f"--tool {tool}: the plant's model {sc.plant_spec.model!r} has no links to follow (a URDF "
+                                "chain has; without --tool the design scores the joints' errors)")
+        if tool not in links:
+            raise ScenarioError(f"--tool {tool}: not a link the chain moves; allowed: {', '.join(links)}")
     names = sorted(_controllers(controller, data), key=lambda c: c != "taylor-adaptive")  # the loop filter first, with the Taylor law
     know = knowledge.gather(sc, raw)
     lag = know.delay + rule.sensing_delay(sc.loop)  # the delay the rule's sampled-loop check counts
@@ -168,10 +178,11 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
             notes[c] = f"not designed here: the gains rule's initial design at w0 = {w0c:.4g} rad/s (not run)"
     reports = {}
     # the scenario's own gains, each run before any design changes the loop (the velocity filter chosen with the first)
-    befores = {c: run_figures(data, c) if original_ok[c] else None for c in names}
+    befores = {c: run_figures(data, c, tool) if original_ok[c] else None for c in names}
     fixed = False  # the velocity filter, once a controller's search has chosen it
     t_all = time.perf_counter()
-    with refine.Pool(workers, MARGINS if margins else ()) as pool:
+    unit = "m" if tool else "rad"
+    with refine.Pool(workers, MARGINS if margins else (), tool) as pool:
         for c in names:
             t0 = time.perf_counter()
             d0, r0 = pool.designs, pool.runs
@@ -194,7 +205,7 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
                 found = [(*score(ev, limit), d, ev, (w0_rule, rule.LAMBDA_RATIO))]
             best = min(found, key=lambda x: x[0])
             scan_best = best[5]
-            log.write(f"  the rule's scan: {len(found)} designs, best {refine._fmt(best[0])} at w0 = {scan_best[0]:.4g} rad/s, "
+            log.write(f"  the rule's scan: {len(found)} designs, best {refine._fmt(best[0], unit)} at w0 = {scan_best[0]:.4g} rad/s, "
                       f"Lambda = {scan_best[1]:g} w0{'' if best[1] else ' (NOT accepted: ' + best[2] + ')'}\n")
             widened = []
             for _ in range(sets.WIDEN_TRIES):  # the sets checked along the design's run
@@ -225,7 +236,8 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
                       f"{reports[c]['runs']} runs, {seconds:.1f} s\n")
     final = _assemble(data, tables)
     final["controller"] = names[0]
-    text = _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings, margins, disturbance_order)
+    text = _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings, margins, disturbance_order,
+                      tool)
     # the file must load as a complete scenario, every controller built
     from ...scenarios._io import loads
     loads(text, str(out or "designed scenario"))
@@ -238,6 +250,8 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
         log.write(f"\n{c}: {'accepted' if rp['accepted'] else 'NOT ACCEPTED: ' + rp['why']}\n")
         rows = [("before", rp["before"]), ("designed", rp["after"])] + [(m, rp["margins"].get(m)) for m in MARGINS if margins]
         log.write(output.figures_table(rows, joint_names))
+        if tool:
+            log.write(output.tool_table(rows, tool))
     if out is not None:
         log.write(f"\nwritten {out} ({time.perf_counter() - t_all:.1f} s); reproduce the figures: "
                   + "; ".join(f"tvadapt run {out} --controller {c}" for c in names) + "\n")
@@ -297,17 +311,21 @@ def _note(c, rp, ch, know, budget) -> str:
                      + " rad, RMS " + ", ".join(f"{x:.3g}" for x in f["rms_error_settled"]) + " rad, peak command "
                      + ", ".join(f"{x:.4g}" for x in f["peak_torque_command"]) + " N m, torque variation "
                      + ", ".join(f"{x:.4g}" for x in f["torque_variation_per_s"]) + " N m/s.")
+    if "peak_tool_error_settled" in f:
+        lines.append(f"  {f['tool']}'s position error after settling (the design's score): peak {f['peak_tool_error_settled']:.3g} m, "
+                     f"RMS {f['rms_tool_error_settled']:.3g} m.")
     for m, mf in rp["margins"].items():
         if mf.get("peak_error_settled"):
+            tool = (f", {mf['tool']} {mf['peak_tool_error_settled']:.3g} m" if "peak_tool_error_settled" in mf else "")
             lines.append(f"  margin run {m}: {mf['status']}, peak error " + ", ".join(f"{x:.3g}" for x in mf["peak_error_settled"])
-                         + " rad, peak command " + ", ".join(f"{x:.4g}" for x in mf["peak_torque_command"]) + " N m.")
+                         + f" rad{tool}, peak command " + ", ".join(f"{x:.4g}" for x in mf["peak_torque_command"]) + " N m.")
         else:
             lines.append(f"  margin run {m}: {mf.get('status')}: {str(mf.get('message', ''))[:100]}")
     return "\n".join(lines)
 
 
 def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings=(), margins=True,
-               disturbance_order=None) -> str:
+               disturbance_order=None, tool=None) -> str:
     from ..._version import __version__
     from ...scenarios._io import dumps
     from ...scenarios._scenario import Scenario
@@ -318,6 +336,7 @@ def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out,
            + f" --controller {','.join(names)} --budget {budget}" + (f" --seed {seed}" if seed else "")
            + ("" if margins else " --no-margins")
            + (f" --disturbance-order {disturbance_order}" if disturbance_order is not None else "")
+           + (f" --tool {tool}" if tool else "")
            + (f" --out {out}" if out is not None else ""))  # every --set: the command re-makes this very file
     head = [f"Designed by `tvadapt design` (tvadapt {__version__}) from {where}:", f"  {cmd}",
             "The controllers' gains, sets and bounds below are the design's; the plant, the loop and the desired",
@@ -329,7 +348,9 @@ def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out,
             "Constraints of every design: the command within loop.torque_limit before saturation, the estimates in their",
             "sets, and the margin runs (one more sample of delay; the parameter sets' centres off by -30% and +30%)",
             "still running: inside the envelope, the command within the limit, the error at most 10x the design's."
-            if margins else "sets; NOT the margin runs (--no-margins: made to measure what they cost; not a design to ship).", ""]
+            if margins else "sets; NOT the margin runs (--no-margins: made to measure what they cost; not a design to ship).",
+            *([f"Score of every design: the position error of link {tool} after settling (m, forward kinematics; --tool), not the",
+               "joints' largest error."] if tool else []), ""]
     for c in names:
         head += notes[c].splitlines() + [f"  reproduce: tvadapt run {out or 'FILE'} --controller {c}"
                                           f"   (one more sample of delay: add --set loop.delay={know.delay + 1})", ""]

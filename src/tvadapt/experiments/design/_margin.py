@@ -16,7 +16,9 @@ A design is accepted when (docs/design.md, "Constraints"):
    limit alone would hide it by clipping).
 
 Energy: the largest peak error after settling over the controlled joints (rad) when all of that
-holds, else ``PENALTY (1 + violation)`` with the violation graded (how far the commands exceed
+holds (with a **tool** link, ``tvadapt design --tool LINK`` on a URDF chain: the peak position error of that link
+after settling, |p(q) - p(q_d)| in m by the chain's forward kinematics, instead; the margin runs' 10x bound on it
+too), else ``PENALTY (1 + violation)`` with the violation graded (how far the commands exceed
 the limits, how far the margin errors exceed their bound), so the search is pulled back.
 """
 
@@ -61,8 +63,23 @@ def margin_data(data: dict, controller: str, which: str, envelope: dict) -> dict
     return d
 
 
-def figures(result, seconds: float, metrics: dict | None = None) -> dict:
-    """What the design (and ``tvadapt run``'s table) reports of one run (per controlled joint); ``metrics`` if already computed."""
+def tool_error(result, tool: str) -> tuple[float, float]:
+    """(peak, RMS) after settling of |p_tool(q) - p_tool(q_d)| (m): the tool link's position error by forward kinematics."""
+    import numpy as np
+    model = result.scenario.plant.model
+    sel = result.t >= result.scenario.loop.settle_time
+    if not sel.any():
+        return math.nan, math.nan
+    with np.errstate(all="ignore"):
+        e = np.linalg.norm(model.link_position(result.q[sel], tool) - model.link_position(result.qd[sel], tool), axis=1)
+    if not np.all(np.isfinite(e)):
+        return math.inf, math.inf
+    return float(e.max()), float(np.sqrt(np.mean(e ** 2)))
+
+
+def figures(result, seconds: float, metrics: dict | None = None, tool: str | None = None) -> dict:
+    """What the design (and ``tvadapt run``'s table) reports of one run (per controlled joint); ``metrics`` if already computed;
+    with ``tool``, also that link's position error after settling (:func:`tool_error`)."""
     import numpy as np
     m = metrics
     if m is None:
@@ -77,16 +94,20 @@ def figures(result, seconds: float, metrics: dict | None = None) -> dict:
             return None
         return [v[j] for j in idx] if per_joint else list(v)
 
-    return {"status": result.status, "complete": bool(result.complete), "finite": finite, "message": result.message,
+    out = {"status": result.status, "complete": bool(result.complete), "finite": finite, "message": result.message,
             "peak_error_settled": pick("peak_error_settled", False), "rms_error_settled": pick("rms_error_settled", False),
             "peak_torque": pick("peak_torque", True), "torque_variation_per_s": pick("torque_variation_per_s", True),
             "peak_torque_command": pick("peak_torque_command", True), "saturated_fraction": pick("saturated_fraction", True),
             "peak_robust_term": pick("peak_robust_term", False),
             "estimates_within_sets": bool(m["estimates_within_sets"]), "estimate_excursion": m.get("estimate_excursion") or {},
             "seconds": seconds}
+    if tool is not None:
+        out["tool"] = tool
+        out["peak_tool_error_settled"], out["rms_tool_error_settled"] = tool_error(result, tool)
+    return out
 
 
-def run_figures(data: dict, controller: str) -> dict:
+def run_figures(data: dict, controller: str, tool: str | None = None) -> dict:
     """Validate (this controller only) and run ``data``; an invalid scenario is a figures dict with status ``invalid``."""
     import warnings
 
@@ -104,22 +125,32 @@ def run_figures(data: dict, controller: str) -> dict:
             result = simulate(sc, controller, progress=False)
     except ScenarioError as exc:
         return {"status": "invalid", "complete": False, "finite": False, "message": str(exc), "seconds": time.perf_counter() - t}
-    return figures(result, time.perf_counter() - t)
+    return figures(result, time.perf_counter() - t, tool=tool)
 
 
-def evaluate(data: dict, controller: str, envelope: dict, margins=MARGINS) -> dict:
-    """The design's run and its margin runs (``margins``, a subset of :data:`MARGINS`): {"run": figures, "margins": {name: figures}}."""
-    run = run_figures(data, controller)
+def evaluate(data: dict, controller: str, envelope: dict, margins=MARGINS, tool: str | None = None) -> dict:
+    """The design's run and its margin runs (``margins``, a subset of :data:`MARGINS`): {"run": figures, "margins": {name: figures}};
+    ``tool``: a link whose position error after settling is the energy (:func:`score`)."""
+    run = run_figures(data, controller, tool)
     out = {"run": run, "margins": {}}
     if not _finished(run):
         return out  # no margins for a design that does not run itself
     for which in margins:
-        out["margins"][which] = run_figures(margin_data(data, controller, which, envelope), controller)
+        out["margins"][which] = run_figures(margin_data(data, controller, which, envelope), controller, tool)
     return out
 
 
 def _finished(f: dict) -> bool:
     return f.get("status") == "ok" and bool(f.get("complete")) and bool(f.get("finite"))
+
+
+def error_of(f: dict) -> float:
+    """The error a design is scored by: the tool's peak position error (m) when a tool is given, else the largest peak
+    error after settling over the controlled joints (rad); inf when there is none."""
+    if "peak_tool_error_settled" in f:
+        e = f["peak_tool_error_settled"]
+        return e if e is not None and math.isfinite(e) else math.inf
+    return _worst(f.get("peak_error_settled") or [])
 
 
 def _worst(v) -> float:
@@ -141,7 +172,7 @@ def score(ev: dict, limit) -> tuple[float, bool, str]:
     if not _finished(run):
         return PENALTY * (1.0 + 2 * FAILED), False, f"run {run.get('status')}: {run.get('message', '')}"[:160]
     why, violation = [], 0.0
-    err = _worst(run["peak_error_settled"] or [])
+    err = error_of(run)
     if not math.isfinite(err):
         return PENALTY * (1.0 + 2 * FAILED), False, "no error after settling"
     if not run["estimates_within_sets"]:
@@ -160,7 +191,7 @@ def score(ev: dict, limit) -> tuple[float, bool, str]:
         if x > 0:
             why.append(f"{name}: command over the limit")
             violation += x
-        e = _worst(f["peak_error_settled"] or [])
+        e = error_of(f)
         if not e <= MARGIN_FACTOR * err:
             why.append(f"{name}: error {e:.3g} > {MARGIN_FACTOR:g} x {err:.3g}")
             violation += math.log10(e / (MARGIN_FACTOR * err)) if math.isfinite(e) and e > 0 else FAILED

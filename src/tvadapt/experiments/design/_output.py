@@ -35,6 +35,16 @@ def figures_table(rows: list[tuple[str, dict | None]], joint_names: list[str]) -
     return "\n".join(lines) + "\n"
 
 
+def tool_table(rows: list[tuple[str, dict | None]], tool: str) -> str:
+    """Per run: the tool link's peak and RMS position error after settling (m), the design's score with --tool."""
+    w = max([14] + [len(label) for label, _ in rows])
+    lines = [f"  {'run':<{w}} {tool + ' peak':>22} {'RMS':>9}"]
+    for label, f in rows:
+        if f and "peak_tool_error_settled" in f:
+            lines.append(f"  {label:<{w}} {_g(f['peak_tool_error_settled']):>20} m {_g(f['rms_tool_error_settled']):>7} m")
+    return "\n".join(lines) + "\n"
+
+
 def comment(text: str) -> str:
     return "".join(f"# {line}".rstrip() + "\n" for line in text.splitlines())
 

@@ -32,9 +32,10 @@ POPULATION = 16
 class Pool:
     """``map(jobs)`` of (data, controller, envelope) -> evaluations, in this process or a local process pool."""
 
-    def __init__(self, workers: int, margins=MARGINS):
+    def __init__(self, workers: int, margins=MARGINS, tool: str | None = None):
         self.workers = int(workers)
         self.margins = tuple(margins)  # the margin runs every evaluation makes (none: the comparison without them)
+        self.tool = tool  # a link whose position error scores each design (None: the joints' errors)
         self._pool = None
         if self.workers > 1:
             from concurrent.futures import ProcessPoolExecutor
@@ -45,7 +46,7 @@ class Pool:
         self.runs = 0
 
     def map(self, jobs):
-        jobs = [(*j, self.margins) for j in jobs]
+        jobs = [(*j, self.margins, self.tool) for j in jobs]
         if self._pool is None:
             out = [evaluate(*j) for j in jobs]
         else:
@@ -127,7 +128,8 @@ def search(data: dict, controller: str, envelope: dict, limit, pool: Pool, budge
         gen[0] += 1
         if log is not None:
             best = min(found, key=lambda t: t[0])
-            log.write(f"    search generation {gen[0]}/{gens}: best {_fmt(best[0])}{'' if best[1] else ' (not accepted)'}\n")
+            unit = "m" if pool.tool else "rad"
+            log.write(f"    search generation {gen[0]}/{gens}: best {_fmt(best[0], unit)}{'' if best[1] else ' (not accepted)'}\n")
         return energies
 
     def _not_called(x):  # pragma: no cover - the map above evaluates every trial
@@ -140,5 +142,5 @@ def search(data: dict, controller: str, envelope: dict, limit, pool: Pool, budge
     return found
 
 
-def _fmt(e: float) -> str:
-    return f"{e:.4g} rad" if math.isfinite(e) and e < 1e5 else "none accepted"
+def _fmt(e: float, unit: str = "rad") -> str:
+    return f"{e:.4g} {unit}" if math.isfinite(e) and e < 1e5 else "none accepted"
