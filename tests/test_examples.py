@@ -79,19 +79,30 @@ def test_designed_example_beats_the_hand_made_gains_and_passes_its_margin_runs(n
     def within(m):  # no torque limit stated (the single link): nothing to exceed
         return all(m["peak_torque_command"][j] <= sc.loop.torque_limit[j] for j in joints) if sc.loop.torque_limit else True
 
-    m = tvadapt.simulate(sc, c).metrics()
+    import re
+
+    from tvadapt.experiments.design._margin import tool_error
+    tool = re.search(r"^#   tvadapt design .* --tool (\S+)", text, re.M)  # designed with --tool: scored by that link's error
+
+    def error(r, m):  # what the design scored: the tool's peak position error (m), else the worst joint's (rad)
+        return tool_error(r, tool.group(1))[0] if tool else max(m["peak_error_settled"])
+
+    r = tvadapt.simulate(sc, c)
+    m = r.metrics()
     assert m["status"] == "ok" and m["estimates_within_sets"] and within(m)
-    before = max(tvadapt.simulate(hand, c).metrics()["peak_error_settled"])
-    err = max(m["peak_error_settled"])
+    rh = tvadapt.simulate(hand, c)
+    before = error(rh, rh.metrics())
+    err = error(r, m)
     assert err < before
     if target is not None:
         assert err <= target
     data = to_dict(sc)
     env = envelope(sc)
     for which in MARGINS:
-        mm = tvadapt.simulate(from_dict(Scenario, margin_data(data, c, which, env)), c).metrics()
+        rm = tvadapt.simulate(from_dict(Scenario, margin_data(data, c, which, env)), c)
+        mm = rm.metrics()
         assert mm["status"] == "ok" and within(mm), which
-        assert max(mm["peak_error_settled"]) <= MARGIN_FACTOR * err, which
+        assert error(rm, mm) <= MARGIN_FACTOR * err, which
 
 
 
