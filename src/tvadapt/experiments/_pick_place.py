@@ -71,8 +71,8 @@ def section(runs: dict, controllers) -> list[str]:
            "payload mass) picks up a 2.5 kg box with an offset centre of mass (grasp over 3.0-3.2 s) and puts it down "
            "(6.0-6.2 s); unknown joint friction, the URDF's torque limits, 1 kHz; every controller's gains designed by "
            "`tvadapt design` on the built-in plant (budget 200, scored at the tool centre point; slotine-li keeps the "
-           "rule's gains, its design not being accepted; docs/design.md), the same gains on both plants. End-effector (tool centre point) position error "
-           "from the joint angles.", ""]
+           "rule's gains, its design not being accepted; docs/design.md), the same gains on both plants. End-effector "
+           "(tool centre point) position error from the joint angles.", ""]
     for scenario, plant in ((SCENARIO, "the built-in plant (tvadapt's RK4 on the recursion)"),
                             (MUJOCO, "the MuJoCo plant (MuJoCo's RK4 on the same URDF; Coulomb friction its frictionloss "
                                      "constraint)")):
