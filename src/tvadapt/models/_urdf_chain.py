@@ -197,15 +197,16 @@ def read_urdf(path) -> tuple[str, dict, list]:
     return root.get("name", Path(str(path)).stem), links, joints
 
 
-def _joint_motion(kind: str, axis: np.ndarray, value: float) -> np.ndarray:
-    T = np.eye(4)
+def _joint_motion(kind: str, axis: np.ndarray, value) -> np.ndarray:
+    """The joint's motion (4x4) at ``value``; ``value`` of shape (k,) gives (k, 4, 4)."""
+    v = np.asarray(value, float)
+    T = np.broadcast_to(np.eye(4), v.shape + (4, 4)).copy()
     if kind == "prismatic":
-        T[:3, 3] = axis * value
-    else:
+        T[..., :3, 3] = v[..., None] * axis
+    else:  # Rodrigues
         a = axis
-        c, s = np.cos(value), np.sin(value)
         K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-        T[:3, :3] = np.eye(3) + s * K + (1 - c) * K @ K
+        T[..., :3, :3] = np.eye(3) + np.sin(v)[..., None, None] * K + (1 - np.cos(v))[..., None, None] * (K @ K)
     return T
 
 
@@ -487,7 +488,7 @@ class ChainModel(MechanicalModel):
         for i, acc in enumerate(self.chain.body_links):
             for name, Tl in acc:
                 if name == link:
-                    T = self._body_transforms_batch(Q, i)
+                    T = self._frames(Q, i + 1)[i]
                     out = np.einsum("kij,j->ki", T[:, :3, :], Tl[:, 3])
                     return out.reshape(q.shape[:-1] + (3,))
         raise ScenarioError(f"link {link!r} is not a link the chain moves; allowed: {', '.join(self.link_names)}")
@@ -497,35 +498,21 @@ class ChainModel(MechanicalModel):
         """The URDF links the chain moves (those :meth:`link_position` knows)."""
         return [name for acc in self.chain.body_links for name, _ in acc]
 
-    def _body_transforms_batch(self, Q: np.ndarray, last: int) -> np.ndarray:
-        """Body ``last``'s frame in the base frame at each row of ``Q`` (k, n): (k, 4, 4), as :meth:`body_transforms`."""
+    def _frames(self, Q: np.ndarray, bodies: int) -> list:
+        """The first ``bodies`` bodies' frames in the base frame at each row of ``Q`` (k, n): (k, 4, 4) each."""
         c = self.chain
-        k = Q.shape[0]
-        T = np.broadcast_to(np.eye(4), (k, 4, 4)).copy()
-        for i in range(last + 1):
+        T, out = np.eye(4), []
+        for i in range(bodies):
             Ti = np.eye(4)
             Ti[:3, :3], Ti[:3, 3] = c.R[i], c.p[i]
-            J = np.broadcast_to(np.eye(4), (k, 4, 4)).copy()
-            a, v = np.asarray(c.axis[i], float), Q[:, i]
-            if c.kind[i] == recursive.PRISMATIC:
-                J[:, :3, 3] = v[:, None] * a
-            else:  # Rodrigues, as _joint_motion
-                K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-                J[:, :3, :3] = np.eye(3) + np.sin(v)[:, None, None] * K + (1 - np.cos(v))[:, None, None] * (K @ K)
-            T = T @ Ti @ J
-        return T
+            T = T @ Ti @ _joint_motion("prismatic" if c.kind[i] == recursive.PRISMATIC else "revolute",
+                                       np.asarray(c.axis[i], float), Q[:, i])
+            out.append(T)
+        return out
 
     def body_transforms(self, q) -> list:
         """Each body's frame in the base frame at ``q`` (4x4 each)."""
-        c = self.chain
-        T, out = np.eye(4), []
-        for i in range(self.n):
-            Ti = np.eye(4)
-            Ti[:3, :3], Ti[:3, 3] = c.R[i], c.p[i]
-            T = T @ Ti @ _joint_motion("prismatic" if c.kind[i] == recursive.PRISMATIC else "revolute", c.axis[i],
-                                       float(q[i]))
-            out.append(T)
-        return out
+        return [T[0] for T in self._frames(np.asarray(q, float).reshape(1, self.n), self.n)]
 
     def potential_energy(self, q, phi):
         """V with g = dV/dq, up to a constant: ``-g . sum_i h_i`` over the bodies' first moments (the base parameters'
