@@ -2,6 +2,8 @@
 
     .venv/bin/python benchmarks/instructions.py                 (about 15-25 min of valgrind on the 2-core machine)
     .venv/bin/python benchmarks/instructions.py --only step     (one region)
+    .venv/bin/python benchmarks/instructions.py --keep DIR      (keep callgrind's files there and print each region's
+                                                                 20 costliest functions, callgrind_annotate)
     PYTHONPATH=<other checkout>/src .venv/bin/python benchmarks/instructions.py   (the same regions on other code)
 
 Each region runs in its own ``valgrind --tool=callgrind`` process with instrumentation off until the
@@ -78,6 +80,7 @@ def main() -> None:
     import tvadapt
     print(f"tvadapt from {Path(tvadapt.__file__).parent}; regions: {', '.join(only)} (instructions executed, callgrind Ir)")
     counts = {}
+    keep = Path(sys.argv[sys.argv.index("--keep") + 1]) if "--keep" in sys.argv else None
     with tempfile.TemporaryDirectory() as d:
         src = Path(d) / "cg.c"
         src.write_text(HELPER)
@@ -91,8 +94,18 @@ def main() -> None:
             totals = [int(m.group(1)) for p in Path(d).glob(f"cg.{region}.out*")
                       for m in re.finditer(r"^totals:\s+(\d+)", p.read_text(), re.M)]
             counts[region] = max(totals)
+            if keep is not None:
+                keep.mkdir(parents=True, exist_ok=True)
+                for p in Path(d).glob(f"cg.{region}.out*"):
+                    shutil.copy(p, keep / p.name)
             per = " (per call: %.0f)" % (counts[region] / 5000) if region == "step" else " (per sample: %.0f)" % (counts[region] / 5000)
             print(f"  {region}: {counts[region]:,} instructions{per}", flush=True)
+    if keep is not None and shutil.which("callgrind_annotate"):
+        for region in counts:
+            for p in sorted(keep.glob(f"cg.{region}.out*")):
+                text = subprocess.run(["callgrind_annotate", "--threshold=99", str(p)], capture_output=True, text=True).stdout
+                rows = [r for r in text.splitlines() if re.match(r"^\s*[\d,]+ \(", r)][:21]
+                print(f"  {region}, {p.name}: the costliest functions (self)", *rows, sep="\n    ")
     if "simulate" in counts and "hand" in counts:
         print(f"  simulate / hand-written = {counts['simulate'] / counts['hand']:.2f} in instructions")
 

@@ -29,14 +29,60 @@ def _tool():
     return mod
 
 
+# The rule-made file was written on one CPU and is recomputed here, maybe on another. Its numbers are the Panda's base
+# parameters (combinations of the URDF's inertias through a pivoted QR, cancelling to values 1e-4 of their terms, so
+# their last bits carry the terms' rounding) and gains from RMS sums over the trajectory's 10^4 samples, which NumPy's
+# vector kernels (chosen at run time by the CPU) add in another order. Measured between the Intel machine that wrote the
+# file and an AMD EPYC (znver2, AVX2 only): 114 of the numbers differ, by 6.1e-13 relative at worst (Ixy3R's gamma: 1.2e-7,
+# a cancelling base parameter squared). 1e-9 leaves 1600 times that; a change of the rule moves numbers by far more (the
+# tool's smallest knob, NOMINAL_FACTOR changed by 1e-7 relative, moves every arm parameter's nominal by 1e-7): tested below.
+RULE_RTOL = 1e-9
+
+
+def _shipped() -> dict:
+    from conftest import hand_made_path
+    return tomllib.loads(Path(hand_made_path("panda-pick-place")).read_text(encoding="utf-8"))
+
+
 def test_the_rule_made_scenario_is_what_the_rule_writes():
     """Every number of the rule-made file (scenarios/builtin/hand-made/panda-pick-place.toml: gains, sets, bounds,
-    trajectory) equals what tools/panda_pick_place.py computes now: the gains are the rule's (gains_by_rule), not
-    hand-tuned; a changed model or rule fails here. The designs the built-in file carries were made from it."""
+    trajectory) equals what tools/panda_pick_place.py computes now, within RULE_RTOL (strings, integers and the
+    structure exactly): the gains are the rule's (gains_by_rule), not hand-tuned; a changed model or rule fails here. The
+    designs the built-in file carries were made from it."""
     pytest.importorskip("tomli_w")
-    from conftest import hand_made_path
-    shipped = tomllib.loads(Path(hand_made_path("panda-pick-place")).read_text(encoding="utf-8"))
-    assert shipped == _tool().scenario_dict()
+    from crossmachine import mismatches
+    bad = mismatches(_shipped(), _tool().scenario_dict(), RULE_RTOL)
+    assert not bad, f"{len(bad)} numbers differ from the rule's, first: " + "; ".join(bad[:5])
+
+
+def _every_float(x, f):
+    if isinstance(x, dict):
+        return {k: _every_float(v, f) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_every_float(v, f) for v in x]
+    return f(x) if isinstance(x, float) else x
+
+
+def test_the_rule_comparison_passes_a_change_of_the_last_bits_and_fails_a_change_of_the_rule(monkeypatch):
+    """The comparison above is not exact and not loose: every float of the shipped file moved by 4 ulps (what another
+    CPU's summation order does, and more; its exact zeros kept) still matches it, while an exact comparison would not; the rule with its
+    smallest knob moved by 1e-7 relative, or w0 by 1e-6, does not match."""
+    pytest.importorskip("tomli_w")
+    from crossmachine import mismatches
+    shipped = _shipped()
+    def four_ulps(v):  # the exact zeros of the file (offsets, the payload's nominal) are constants, not computed
+        for _ in range(4 if v != 0.0 else 0):
+            v = float(np.nextafter(v, np.inf))
+        return v
+    moved = _every_float(shipped, four_ulps)
+    assert moved != shipped and not mismatches(shipped, moved, RULE_RTOL)
+    tool = _tool()
+    assert not mismatches(shipped, tool.scenario_dict(), RULE_RTOL)
+    monkeypatch.setattr(tool, "NOMINAL_FACTOR", tool.NOMINAL_FACTOR * (1 + 1e-7))
+    assert len(mismatches(shipped, tool.scenario_dict(), RULE_RTOL)) >= 43 * 3  # every arm parameter's nominal, set, error
+    monkeypatch.setattr(tool, "NOMINAL_FACTOR", _tool().NOMINAL_FACTOR)
+    monkeypatch.setattr(tool, "W0", tool.W0 * (1 + 1e-6))
+    assert any(".Kv" in m for m in mismatches(shipped, tool.scenario_dict(), RULE_RTOL))
 
 
 def test_the_torque_limits_are_the_urdfs():
