@@ -28,10 +28,13 @@ reproduce: $(STAMP)
 # the browser for the report's test installed and mypy run over src/ (the [tool.mypy] of pyproject.toml) while the
 # kernel compiles; the suite on every core (pytest-xdist, one file's tests on one worker: measured 120 s against 190 s
 # in one process on 2 cores, the compiled kernel shared)
+# The suite (and the compile before it) runs in the arithmetic of a baseline x86-64 CPU (tools/baseline-cpu: NumPy's,
+# OpenBLAS's, libm's and numba's code chosen for the baseline, not for this CPU), so that a number shipped from one
+# machine and compared exactly on another fails here, where its test is written; reproduce runs on the host's own code
 test: $(STAMP)
-	@tools/ensure-chromium & pid=$$!; $(BIN)/mypy & types=$$!; $(BIN)/tvadapt compile || exit 1; wait $$pid; wait $$types || exit 1
+	@tools/ensure-chromium & pid=$$!; $(BIN)/mypy & types=$$!; $(BIN)/python tools/baseline-cpu $(BIN)/tvadapt compile || exit 1; wait $$pid; wait $$types || exit 1
 	$(BIN)/ruff check src tests
-	$(BIN)/python -m pytest -q -n auto --dist loadfile
+	$(BIN)/python tools/baseline-cpu $(BIN)/python -m pytest -q -n auto --dist loadfile
 
 # every benchmark script (each prints its ratios against a baseline measured in the same run)
 bench: $(STAMP)

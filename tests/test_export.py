@@ -14,6 +14,7 @@ without fastmath) and call the same libm for pow, exp, log, sin and cos. The one
 from __future__ import annotations
 
 import dataclasses
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -213,7 +214,9 @@ def test_sanitizer_run_over_a_faulted_closed_loop(tmp_path):
            str(EXAMPLE / "main.c"), str(tmp_path / "arm.c"), "-lm"]
     subprocess.run(cmd, check=True, capture_output=True)
     done = subprocess.run([str(exe), str(tmp_path / "measurements.txt")], capture_output=True, text=True,
-                          env={"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=1"})
+                          # the environment kept: the C and tvadapt's kernel must call the same libm variants (GLIBC_TUNABLES
+                          # of make test's baseline-CPU arithmetic) to agree to the last bit
+                          env=dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0", UBSAN_OPTIONS="print_stacktrace=1"))
     assert done.returncode == 0 and done.stderr == "", done.stderr
     tau = np.array([[float(x) for x in line.split()] for line in done.stdout.splitlines()])
     N = run.t.shape[0]
