@@ -237,8 +237,8 @@ def test_the_design_data_is_one_field_table():
     for k, (f, ln) in enumerate(zip(pack.DESIGN_FIELDS, lines, strict=True)):
         buf = "I" if f.kind in (pack.IVEC, pack.INT, pack.BOOL) else "F"
         h = pack.FLAT_HEADER * k
-        start = {pack.FMAT: f"matrix_view({buf}[I[{h}]:I[{h}] + I[{h + 1}] * I[{h + 2}]], I[{h + 1}], I[{h + 2}])",
-                 pack.IVEC: f"{buf}[I[{h}]:I[{h}] + I[{h + 1}]]", pack.FVEC: f"{buf}[I[{h}]:I[{h}] + I[{h + 1}]]",
+        start = {pack.FMAT: f"matrix_view(vector_view({buf}, I[{h}], I[{h + 1}] * I[{h + 2}]), I[{h + 1}], I[{h + 2}])",
+                 pack.IVEC: f"vector_view({buf}, I[{h}], I[{h + 1}])", pack.FVEC: f"vector_view({buf}, I[{h}], I[{h + 1}])",
                  pack.BOOL: f"{buf}[I[{h}]] != 0"}.get(f.kind, f"{buf}[I[{h}]]")
         assert ln == f"{start},  # {f.name}", f.name
     D = build_design(tvadapt.scenario("paper-single-link"))

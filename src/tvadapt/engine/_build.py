@@ -37,6 +37,7 @@ from .._cache import cache_root
 from ..equations import _law as law
 from ..equations import _projection as projection
 from ..equations import _taylor as taylor
+from ..equations import _views as equation_views
 from ..models import _base as base
 from ..models import _reduction as reduction
 from ..models import _two_link as two_link
@@ -98,7 +99,7 @@ def kernel_key() -> str:
     """A hash of every source compiled into the kernel and of the compiler's versions."""
     import numba
     h = hashlib.sha256()
-    for mod in sorted(KERNEL_MODULES + (faults, views, fnptr, sys.modules[__name__]), key=lambda m: m.__name__):
+    for mod in sorted(KERNEL_MODULES + (faults, views, equation_views, fnptr, sys.modules[__name__]), key=lambda m: m.__name__):
         h.update(mod.__name__.encode())
         h.update(Path(inspect.getfile(mod)).read_bytes())
     h.update(f"{numba.__version__} {np.__version__} {sys.version} {platform.machine()}".encode())

@@ -36,7 +36,7 @@ from ._pack import (
     design_view_source,
     sent_offset,
 )
-from ._views import matrix_view
+from ._views import matrix_view, row_view, vector_view
 
 # the law's prediction over the delay (Design.prediction): kinematic (L1) or through the design model (L4)
 DESIRED, MODEL = 0, 1
@@ -179,10 +179,12 @@ def estimated_functions(D, theta, tau_, phi_hat, d_hat):
     A continuously re-expanded design (slotine-li-bias-rate) is always at its own origin: tau_ = 0 (B1)."""
     if D.reexpand:
         tau_ = 0.0
-    phi_hat[:] = 0.0
+    for j in range(phi_hat.shape[0]):
+        phi_hat[j] = 0.0
     for e in range(D.coef_param.shape[0]):
         phi_hat[D.coef_param[e]] += theta[e] * power(tau_, D.coef_order[e])
-    d_hat[:] = 0.0
+    for a in range(d_hat.shape[0]):
+        d_hat[a] = 0.0
     base = D.coef_param.shape[0] + D.fric_col.shape[0]
     for e in range(D.dist_joint.shape[0]):
         d_hat[D.dist_joint[e]] += theta[base + e] * power(tau_, D.dist_order[e])
@@ -250,7 +252,7 @@ def control_step(D, fns, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_o
 
 def _take(W, o, k):
     """``W[o:o + k]`` and the next offset (carving the work buffer)."""
-    return W[o:o + k], o + k
+    return vector_view(W, o, k), o + k
 
 
 def control_step_into(D, fns, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out, robust_out):
@@ -489,8 +491,9 @@ def state_view(S, C, D):
     nw = control_work_size(nc, N, D.order_phi.shape[0], D.pmax)
     o = N + 1
     w = o + 5 * nc
-    return RealtimeState(S[:N], C, S[N:N + 1], S[o:o + nc], S[o + nc:o + 2 * nc], S[o + 2 * nc:o + 3 * nc],
-                         S[o + 3 * nc:o + 4 * nc], S[o + 4 * nc:o + 5 * nc], S[w:w + N], S[w + N:w + N + nw])
+    return RealtimeState(vector_view(S, 0, N), C, vector_view(S, N, 1), vector_view(S, o, nc), vector_view(S, o + nc, nc),
+                         vector_view(S, o + 2 * nc, nc), vector_view(S, o + 3 * nc, nc), vector_view(S, o + 4 * nc, nc),
+                         vector_view(S, w, N), vector_view(S, w + N, nw))
 
 
 def realtime_step_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
@@ -627,29 +630,36 @@ def rk4_substep(fns, q, dq, tau, h, phi_tab, phi_step, dphi_tab, dphi_step, rate
     """Advance (q, dq) by h under a held motor torque; Coulomb sign frozen at the substep's start.
 
     ``row``: the substep's rows in the signal tables (start, middle, end = row, row + 1, row + 2);
-    ``W`` (11, n), ``WM`` (4, n, n): work space.
+    ``W`` (11, n), ``WM`` (4 n n, four n-by-n matrices one after the other): work space.
     """
     n = q.shape[0]
-    r0, r1, r2 = row * phi_step, (row + 1) * phi_step, (row + 2) * phi_step
-    s0, s1, s2 = row * dphi_step, (row + 1) * dphi_step, (row + 2) * dphi_step
-    d0, d1, d2 = row * dist_step, (row + 1) * dist_step, (row + 2) * dist_step
-    sg, a1, a2, a3, a4, x, v2, v3, v4, rhs, g = W[0], W[1], W[2], W[3], W[4], W[5], W[6], W[7], W[8], W[9], W[10]
-    M, C, F, LW = WM[0], WM[1], WM[2], WM[3]
+    m = phi_tab.shape[1]
+    nd = dist_tab.shape[1]
+    r0, r1, r2 = row_view(phi_tab, row * phi_step, m), row_view(phi_tab, (row + 1) * phi_step, m), row_view(phi_tab, (row + 2) * phi_step, m)
+    s0, s1, s2 = (row_view(dphi_tab, row * dphi_step, m), row_view(dphi_tab, (row + 1) * dphi_step, m),
+                  row_view(dphi_tab, (row + 2) * dphi_step, m))
+    d0, d1, d2 = (row_view(dist_tab, row * dist_step, nd), row_view(dist_tab, (row + 1) * dist_step, nd),
+                  row_view(dist_tab, (row + 2) * dist_step, nd))
+    sg, a1, a2, a3, a4, x = row_view(W, 0, n), row_view(W, 1, n), row_view(W, 2, n), row_view(W, 3, n), row_view(W, 4, n), row_view(W, 5, n)
+    v2, v3, v4, rhs, g = row_view(W, 6, n), row_view(W, 7, n), row_view(W, 8, n), row_view(W, 9, n), row_view(W, 10, n)
+    nn = n * n
+    M, C = matrix_view(vector_view(WM, 0, nn), n, n), matrix_view(vector_view(WM, nn, nn), n, n)
+    F, LW = matrix_view(vector_view(WM, 2 * nn, nn), n, n), matrix_view(vector_view(WM, 3 * nn, nn), n, n)
     for a in range(n):
         sg[a] = dq[a]
-    plant_acceleration(fns, q, dq, tau, sg, phi_tab[r0], dphi_tab[s0], rate, dist_tab[d0], friction, rhs, g, M, C, F, LW, a1)
+    plant_acceleration(fns, q, dq, tau, sg, r0, s0, rate, d0, friction, rhs, g, M, C, F, LW, a1)
     for a in range(n):
         v2[a] = dq[a] + 0.5 * h * a1[a]
         x[a] = q[a] + 0.5 * h * dq[a]
-    plant_acceleration(fns, x, v2, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, g, M, C, F, LW, a2)
+    plant_acceleration(fns, x, v2, tau, sg, r1, s1, rate, d1, friction, rhs, g, M, C, F, LW, a2)
     for a in range(n):
         v3[a] = dq[a] + 0.5 * h * a2[a]
         x[a] = q[a] + 0.5 * h * v2[a]
-    plant_acceleration(fns, x, v3, tau, sg, phi_tab[r1], dphi_tab[s1], rate, dist_tab[d1], friction, rhs, g, M, C, F, LW, a3)
+    plant_acceleration(fns, x, v3, tau, sg, r1, s1, rate, d1, friction, rhs, g, M, C, F, LW, a3)
     for a in range(n):
         v4[a] = dq[a] + h * a3[a]
         x[a] = q[a] + h * v3[a]
-    plant_acceleration(fns, x, v4, tau, sg, phi_tab[r2], dphi_tab[s2], rate, dist_tab[d2], friction, rhs, g, M, C, F, LW, a4)
+    plant_acceleration(fns, x, v4, tau, sg, r2, s2, rate, d2, friction, rhs, g, M, C, F, LW, a4)
     for a in range(n):
         q_new[a] = q[a] + (h / 6.0) * (dq[a] + 2.0 * v2[a] + 2.0 * v3[a] + v4[a])
         dq_new[a] = dq[a] + (h / 6.0) * (a1[a] + 2.0 * a2[a] + 2.0 * a3[a] + a4[a])
@@ -799,7 +809,6 @@ def run_loop(D, L, out, fns, F, I, S, C, arena):
     W, o = _take(A, o, 11 * n)
     W = W.reshape((11, n))
     WM, o = _take(A, o, 4 * n * n)
-    WM = WM.reshape((4, n, n))
     if o != arena.shape[0]:  # the layout above and the arena's size must agree (compiled code has no bounds checks)
         raise RuntimeError("run_loop: the work arena's layout does not match its size")
     for j in range(n):
@@ -851,8 +860,8 @@ def run_loop(D, L, out, fns, F, I, S, C, arena):
         out.t0[k] = t0_before
         if L.view_mode > 0:
             row = 3 * k * L.nsub
-            phi_t = L.phi_tab[row * L.phi_step]
-            d_t = L.dist_tab[row * L.dist_step]
+            phi_t = row_view(L.phi_tab, row * L.phi_step, L.phi_tab.shape[1])
+            d_t = row_view(L.dist_tab, row * L.dist_step, L.dist_tab.shape[1])
             if L.view_mode == 1:
                 for i in range(nphi):
                     out.phi_true[k, i] = phi_t[i]

@@ -96,8 +96,8 @@ DesignArrays = collections.namedtuple("DesignArrays", [f.name for f in DESIGN_FI
 def design_view_source() -> str:
     """The source of ``kernel.design_view(F, I)``: the table's fields as views of the flat buffers, in its order."""
     # each field read in place, its header's offset h = FLAT_HEADER k a literal: no call for numba to inline (IR level)
-    get = {IVEC: "I[I[{h}]:I[{h}] + I[{h1}]]", FVEC: "F[I[{h}]:I[{h}] + I[{h1}]]",
-           FMAT: "matrix_view(F[I[{h}]:I[{h}] + I[{h1}] * I[{h2}]], I[{h1}], I[{h2}])", FLOAT: "F[I[{h}]]",
+    get = {IVEC: "vector_view(I, I[{h}], I[{h1}])", FVEC: "vector_view(F, I[{h}], I[{h1}])",
+           FMAT: "matrix_view(vector_view(F, I[{h}], I[{h1}] * I[{h2}]), I[{h1}], I[{h2}])", FLOAT: "F[I[{h}]]",
            INT: "I[I[{h}]]", BOOL: "I[I[{h}]] != 0"}
     args = "".join(f"        {get[f.kind].format(h=FLAT_HEADER * k, h1=FLAT_HEADER * k + 1, h2=FLAT_HEADER * k + 2)},  # {f.name}\n"
                    for k, f in enumerate(DESIGN_FIELDS))

@@ -21,6 +21,10 @@ compiles anything.
 
 from __future__ import annotations
 
+from ..equations._views import row_view, rows_view, vector_view
+
+__all__ = ["local_copy", "matrix_view", "pointer_array", "register", "row_view", "rows_view", "vector_view"]
+
 
 def matrix_view(v, rows, cols):
     """The C-contiguous vector ``v`` (of exactly ``rows * cols`` entries) seen as a (rows, cols) matrix: a view."""
@@ -77,6 +81,67 @@ def register() -> None:
         if context.enable_nrt:  # a view shares v's owner (compiled with the runtime, as the tests do)
             context.nrt.incref(builder, sig.args[0], args[0])
         return out._getvalue()
+
+    @type_callable(vector_view)
+    def _vector_view_type(context):
+        def typer(v, start, length):
+            if (isinstance(v, types.Array) and v.ndim == 1 and v.layout == "C" and isinstance(start, types.Integer)
+                    and isinstance(length, types.Integer)):
+                return types.Array(v.dtype, 1, "C")
+        return typer
+
+    @type_callable(row_view)
+    def _row_view_type(context):
+        def typer(M, row, length):
+            if (isinstance(M, types.Array) and M.ndim == 2 and M.layout == "C" and isinstance(row, types.Integer)
+                    and isinstance(length, types.Integer)):
+                return types.Array(M.dtype, 1, "C")
+        return typer
+
+    def _view_at(context, builder, sig, args, base, offset, length):
+        """A 1-D C-contiguous view of ``length`` items at ``offset`` items into ``base``'s data, sharing its owner."""
+        out = context.make_array(sig.return_type)(context, builder)
+        populate_array(out, data=builder.gep(base.data, [offset]), shape=[length], strides=[base.itemsize],
+                       itemsize=base.itemsize, meminfo=base.meminfo)
+        if context.enable_nrt:
+            context.nrt.incref(builder, sig.args[0], args[0])
+        return out._getvalue()
+
+    @lower_builtin(vector_view, types.Array, types.Integer, types.Integer)
+    def _vector_view_lower(context, builder, sig, args):
+        vec = context.make_array(sig.args[0])(context, builder, value=args[0])
+        start = context.cast(builder, args[1], sig.args[1], types.intp)
+        length = context.cast(builder, args[2], sig.args[2], types.intp)
+        return _view_at(context, builder, sig, args, vec, start, length)
+
+    @type_callable(rows_view)
+    def _rows_view_type(context):
+        def typer(M, first, count):
+            if (isinstance(M, types.Array) and M.ndim == 2 and M.layout == "C" and isinstance(first, types.Integer)
+                    and isinstance(count, types.Integer)):
+                return types.Array(M.dtype, 2, "C")
+        return typer
+
+    @lower_builtin(rows_view, types.Array, types.Integer, types.Integer)
+    def _rows_view_lower(context, builder, sig, args):
+        mat = context.make_array(sig.args[0])(context, builder, value=args[0])
+        first = context.cast(builder, args[1], sig.args[1], types.intp)
+        count = context.cast(builder, args[2], sig.args[2], types.intp)
+        cols = builder.extract_value(mat.shape, 1)
+        out = context.make_array(sig.return_type)(context, builder)
+        populate_array(out, data=builder.gep(mat.data, [builder.mul(first, cols)]), shape=[count, cols],
+                       strides=[builder.mul(cols, mat.itemsize), mat.itemsize], itemsize=mat.itemsize, meminfo=mat.meminfo)
+        if context.enable_nrt:
+            context.nrt.incref(builder, sig.args[0], args[0])
+        return out._getvalue()
+
+    @lower_builtin(row_view, types.Array, types.Integer, types.Integer)
+    def _row_view_lower(context, builder, sig, args):
+        mat = context.make_array(sig.args[0])(context, builder, value=args[0])
+        row = context.cast(builder, args[1], sig.args[1], types.intp)
+        length = context.cast(builder, args[2], sig.args[2], types.intp)
+        cols = builder.extract_value(mat.shape, 1)
+        return _view_at(context, builder, sig, args, mat, builder.mul(row, cols), length)
 
     @type_callable(pointer_array)
     def _pointer_array_type(context):

@@ -59,7 +59,9 @@ def design_regressor(Y1, Y2, Yf, w, coef_param, coef_order, fric_col, dist_joint
     update. Entries are laid out: Taylor coefficients, then friction, then disturbance.
     """
     n = out.shape[0]
-    out[:, :] = 0.0
+    for a in range(n):  # zeros, element by element (numba's slice assignment is a general broadcast loop)
+        for c in range(out.shape[1]):
+            out[a, c] = 0.0
     col = 0
     for e in range(coef_param.shape[0]):
         j = coef_param[e]

@@ -63,6 +63,8 @@ import math
 
 import numpy as np
 
+from ._views import row_view, rows_view, vector_view
+
 __all__ = [
     "projection_function",
     "projection_gradient",
@@ -485,12 +487,12 @@ def project_step_into(theta, step, gamma, centre, half_width, eps, q, group, n_g
             m = b - a
             if m == 0:
                 continue
-            d, z, work = W[5, :m], W[6, :m], W[7, :m]
-            th, ga, ce, hw = theta[a:b], gamma[a:b], centre[a:b], half_width[a:b]
-            smooth_projection_into(th, step[a:b], ga, ce, hw, eps[g], q[g], d, work)
+            d, z, work = row_view(W, 5, m), row_view(W, 6, m), row_view(W, 7, m)
+            th, ga, ce, hw = vector_view(theta, a, m), vector_view(gamma, a, m), vector_view(centre, a, m), vector_view(half_width, a, m)
+            smooth_projection_into(th, vector_view(step, a, m), ga, ce, hw, eps[g], q[g], d, work)
             for i in range(m):
                 z[i] = th[i] + d[i]
-            metric_projection_into(z, ga, ce, hw, eps[g], q[g], out[a:b], W[8:12])
+            metric_projection_into(z, ga, ce, hw, eps[g], q[g], vector_view(out, a, m), rows_view(W, 8, 4))
             a = b
         return out
     _project_step_gathered(theta, step, gamma, centre, half_width, eps, q, group, n_groups, out, W)
@@ -539,7 +541,9 @@ def clip_to_set_into(theta, gamma, centre, half_width, eps, q, group, n_groups, 
             while b < N and group[b] == g:
                 b += 1
             if b > a:
-                metric_projection_into(theta[a:b], gamma[a:b], centre[a:b], half_width[a:b], eps[g], q[g], out[a:b], W[8:12])
+                m = b - a
+                metric_projection_into(vector_view(theta, a, m), vector_view(gamma, a, m), vector_view(centre, a, m),
+                                       vector_view(half_width, a, m), eps[g], q[g], vector_view(out, a, m), rows_view(W, 8, 4))
             a = b
         return out
     _clip_to_set_gathered(theta, gamma, centre, half_width, eps, q, group, n_groups, out, W)

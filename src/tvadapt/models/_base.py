@@ -84,7 +84,9 @@ def friction_regressor(dq, dsign):
 def friction_regressor_into(dq, dsign, Yf):
     """:func:`friction_regressor` into ``Yf`` (n, 2n)."""
     n = dq.shape[0]
-    Yf.fill(0.0)
+    for i in range(n):  # zeros, element by element (numba's fill of a matrix is a general loop)
+        for j in range(2 * n):
+            Yf[i, j] = 0.0
     for j in range(n):
         Yf[j, j] = dq[j]
         Yf[j, n + j] = np.sign(dsign[j])
