@@ -14,10 +14,12 @@ export PYTHONPYCACHEPREFIX := $(abspath $(VENV))/pycache
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "tvadapt needs Python >= 3.11")'
+	@echo "tvadapt: setting up $(VENV) (once; about a minute): a virtual environment, then tvadapt with every extra"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet --no-compile -e ".[all]"
+	$(BIN)/python -m pip install --no-compile --progress-bar off -e ".[all]"
 	touch $(STAMP)
+	@echo "tvadapt: $(VENV) is ready"
 
 # `tvadapt compile`: tvadapt's kernel and the built-in models into the cache (about 30 s once per installation,
 # a second or two when they are there), so that the first run does not wait for numba

@@ -76,8 +76,9 @@ def test_run_with_a_good_name_writes_inside_out(box, capsys):
         code = main(["run", "paper-single-link", "--set", "loop.duration=0.004", "--set", "loop.settle_time=0",
                      "--out", str(box.out)])
     assert code == 0, capsys.readouterr().err
-    d = box.out / "runs" / "paper-single-link__taylor-adaptive"
+    d = box.out / "paper-single-link__taylor-adaptive"  # DIR/<scenario>__<controller>/, no runs/ level (that is reproduce's)
     assert (d / "metrics.json").is_file() and (d / "result.nc").is_file()
+    assert sorted(p.name for p in box.out.iterdir()) == ["paper-single-link__taylor-adaptive"]
     assert box.outside() == []
 
 
@@ -229,11 +230,11 @@ def test_inside_refuses_a_link_out_of_the_folder(tmp_path):
     assert inside(out, "inner", "f") == out / "inner" / "f"
 
 
-def test_run_refuses_a_runs_folder_linked_elsewhere(tmp_path, capsys):
+def test_run_refuses_a_run_folder_linked_elsewhere(tmp_path, capsys):
     out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
     out.mkdir()
     elsewhere.mkdir()
-    os.symlink(elsewhere, out / "runs")
+    os.symlink(elsewhere, out / "paper-single-link__taylor-adaptive")
     code = main(["run", "paper-single-link", "--set", "loop.duration=0.004", "--out", str(out)])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "leads outside the output folder" in err

@@ -88,8 +88,8 @@ def test_cli_show_then_run_edited_file(tmp_path):
     f.write_text(p.stdout.replace("duration = 10.0", "duration = 0.2").replace("settle_time = 1.0", "settle_time = 0.1"))
     p = run_cli("run", str(f), "--controller", "robust", "--out", str(tmp_path / "o"))
     assert p.returncode == 0, p.stderr
-    assert (tmp_path / "o" / "runs" / "paper-single-link__robust" / "metrics.json").exists()
-    assert (tmp_path / "o" / "runs" / "paper-single-link__robust" / "result.nc").exists()
+    assert (tmp_path / "o" / "paper-single-link__robust" / "metrics.json").exists()
+    assert (tmp_path / "o" / "paper-single-link__robust" / "result.nc").exists()
 
 
 def test_cli_bounds_prints_the_T_4ms_numbers():
@@ -118,7 +118,7 @@ def test_diverging_run_stops_with_status_and_nonzero_exit(tmp_path):
     p = run_cli("run", hand_made_path("paper-single-link"), "--controller", "pd-ff", "--set", "controllers.pd-ff.Kv=[1e6]",
                 "--set", "loop.duration=2.0", "--out", str(tmp_path))
     assert p.returncode == 1 and "diverged" in p.stderr
-    m = (tmp_path / "runs" / "paper-single-link__pd-ff" / "metrics.json").read_text()
+    m = (tmp_path / "paper-single-link__pd-ff" / "metrics.json").read_text()
     assert '"status": "diverged"' in m and '"complete": false' in m
 
 

@@ -38,7 +38,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("scenario")
     r.add_argument("--controller", default=None, help="taylor-adaptive, robust, slotine-li, slotine-li-bias, pd-ff, slotine-li-bias-rate")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key, e.g. loop.delay=1")
-    r.add_argument("--out", default=None, help="write metrics.json, result.nc and a figure under this folder")
+    r.add_argument("--out", default=None, metavar="DIR", help="write metrics.json, result.nc and summary.png into DIR/<scenario>__<controller>/")
     r.add_argument("--json", action="store_true", help="print every metric as JSON instead of the short table")
     w = sub.add_parser("sweep", help="run a scenario over a grid or random samples of its keys into a resumable table",
                        description="Sweep scenario keys (see docs/sweeps.md). Running the same command again resumes.")
@@ -185,11 +185,13 @@ def _dispatch(args) -> int:
             print(f"  {what}: {sec:.1f} s")
         return 0
     if args.command == "list":
+        import tomllib
+
         from .controllers._registry import CONTROLLER_NAMES, family
-        from .scenarios import builtin_names, scenario
+        from .scenarios import builtin_names, builtin_text
         print("scenarios:")
-        for n in builtin_names():
-            print(f"  {n:<24} {scenario(n).description}")
+        for n in builtin_names():  # the description as the file states it: nothing built, validated or compiled to list it
+            print(f"  {n:<24} {tomllib.loads(builtin_text(n)).get('description', '')}")
         print("controllers:")
         for c in CONTROLLER_NAMES:
             print(f"  {c:<24} {family(c).summary}")
@@ -309,10 +311,11 @@ def _run(args) -> int:
     controller = args.controller or sc.controller
     t0 = time.perf_counter()
     if args.out:
-        from .experiments._reproduce import run_and_save, run_dir
-        result, metrics, seconds = run_and_save(sc, controller, Path(args.out))
+        from .experiments._reproduce import run_and_save, run_folder
+        folder = run_folder(Path(args.out), sc.name, controller)  # checked before the run: a bad name costs no run
+        result, metrics, seconds = run_and_save(sc, controller, Path(args.out), folder)
         try:
-            result.plot(run_dir(Path(args.out), sc.name, controller) / "summary.png")
+            result.plot(folder / "summary.png")
         except ImportError:
             print("tvadapt: summary.png not drawn: matplotlib is not installed (pip install 'tvadapt[plot]')", file=sys.stderr)
     else:
@@ -342,7 +345,7 @@ def _run_table(sc, controller, result, metrics, seconds, out) -> str:
         text += "  saturated: " + ", ".join(f"{n} {100 * x:.3g}% of samples (command up to {c:.4g} N m)" for (n, x), c in
                                             zip(sat, [c for c, x in zip(f["peak_torque_command"], f["saturated_fraction"],
                                                                         strict=False) if x], strict=False)) + "\n"
-    text += "  every metric: --json" + (f" (and {out}/runs/.../metrics.json)" if out else "") + "\n"
+    text += "  every metric: --json" + (f" (and {Path(out) / f'{sc.name}__{controller}' / 'metrics.json'})" if out else "") + "\n"
     return text
 
 

@@ -1,4 +1,7 @@
-"""Files written atomically: a crash leaves the old file or the new one, never a part of one."""
+"""Files written atomically: a crash leaves the old file or the new one, never a part of one.
+
+A file is written with the mode any other new file of the user's gets (``0o666`` less the process's umask), not the
+``0o600`` of the temporary file it is written as: others on the machine read results as the user's umask allows."""
 
 from __future__ import annotations
 
@@ -8,7 +11,8 @@ from pathlib import Path
 
 
 def write_atomic(path: Path, write) -> Path:
-    """Call ``write(tmp_path)``, fsync it, rename it over ``path``, fsync the folder.
+    """Call ``write(tmp_path)``, fsync it, give it the user's mode (:func:`file_mode`), rename it over ``path``, fsync
+    the folder.
 
     A crash at any moment leaves either the old file or the new one under ``path`` (never a
     part of one); at worst a ``.NAME.*.tmp`` file is left beside it, which nothing reads.
@@ -22,6 +26,7 @@ def write_atomic(path: Path, write) -> Path:
         with open(tmp, "rb+") as fh:
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, file_mode())  # mkstemp made it 0o600; the mode before the rename: the file is never seen without it
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -29,6 +34,26 @@ def write_atomic(path: Path, write) -> Path:
         raise
     _fsync_dir(path.parent)
     return path
+
+
+def umask() -> int:
+    """The process's umask: read from ``/proc/self/status`` (Linux), else set and restored (``os.umask`` has no
+    read-only form; the moment between the two calls is the only one at which it differs)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def file_mode() -> int:
+    """The mode of a new file as ``open`` creates it: ``0o666`` less the umask (0o644 under the usual 022)."""
+    return 0o666 & ~umask()
 
 
 def _fsync_dir(d: Path) -> None:
