@@ -300,15 +300,15 @@ def _run(args) -> int:
     from .scenarios._io import with_settings
     from .simulation._loop import simulate
 
-    sc = scenario(args.scenario)
-    if args.set:
-        sc = with_settings(sc, args.set)
     if args.controller is not None and args.controller not in CONTROLLER_NAMES:
         import difflib
         near = difflib.get_close_matches(args.controller, CONTROLLER_NAMES, n=1)
         hint = f" (did you mean {near[0]!r}?)" if near else ""
         raise ScenarioError(f"--controller: unknown controller {args.controller!r}{hint}; allowed: {', '.join(CONTROLLER_NAMES)}")
-    controller = args.controller or sc.controller
+    sc = scenario(args.scenario, controller=args.controller)  # that controller's gains complete, the others' need not be
+    if args.set:
+        sc = with_settings(sc, args.set)
+    controller = sc.controller
     t0 = time.perf_counter()
     if args.out:
         from .experiments._reproduce import run_and_save, run_folder

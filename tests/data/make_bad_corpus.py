@@ -14,7 +14,7 @@ def rep(a, b):
         return t.replace(a, b, 1)
     return f
 CASES = [
- ("unknown_key", rep("[control]\n", "[control]\njoint = [0]\n"), "control: unknown key 'joint' (did you mean 'joints'?); allowed: design_model, desired, gains, joints, open_loop_torque"),
+ ("unknown_key", rep("[control]\n", "[control]\njoint = [0]\n"), "control: unknown key 'joint' (did you mean 'joints'?); allowed: design_model, design_urdf, desired, gains, joints, open_loop_torque"),
  ("toml_syntax", rep("[loop]", "[loop"), None),
  ("wrong_type", rep("Ts = 0.002", 'Ts = "fast"'), "loop.Ts: must be a number, got 'fast'"),
  ("not_finite", rep("Ts = 0.002", "Ts = nan"), "loop.Ts: must be finite, got nan"),
@@ -39,7 +39,7 @@ CASES = [
  ("negative_seed", rep("seed = 0", "seed = -1"), "seed: must be an integer >= 0, got -1"),
  ("not_a_table", lambda t: rep("seed = 0\n", "seed = 0\ncontrollers = { robust = 3 }\n")(t[:t.index("[controllers.robust]")]), "controllers.robust: must be a table, got int"),
  ("negative_half_width", rep("fv1 = { centre = [0.0], half_width = [1.0] }", "fv1 = { centre = [0.0], half_width = [-1.0] }"), "control.gains.sets.fv1.half_width[0]: must be > 0, got -1.0"),
- ("missing_gamma", rep("d1 = [57600.0, 1.536e9]", ""), "control.gains.gamma.d1: needs a gain for coefficient 0 (a list indexed by order)"),
+ ("missing_gamma", rep("d1 = [57600.0, 1.536e9]", ""), "control.gains.gamma.d1: needs a gain for coefficient 0 (a list indexed by order); `tvadapt design missing_gamma.toml --out missing_gamma-designed.toml` designs the controllers' gains from the plant and the motion (docs/design.md)"),
  ("bad_reset", rep('reset = "recentre"', 'reset = "sometimes"'), "control.gains.reset: must be one of recentre, hold, restart, smooth, got 'sometimes'"),
  ("bad_override", rep('friction_sign = "dq"', 'friction_sign = "dq"\nKvv = [1.0]'), "controllers.robust: unknown key 'Kvv' (did you mean 'Kv'?); allowed: Kv, Lambda, boundary_layer, derivative_bound, disturbance_bound, disturbance_derivative_bound, disturbance_order, eps, friction, friction_sign, gamma, initial, interval, lookahead, nominal, order, parameter_error, parameter_rate, prediction, q_exponent, reset, residue, residue_window, robust, sets"),
  ("zero_duration", rep("duration = 10.0", "duration = 0.0"), "loop.duration: must be > 0, got 0.0"),

@@ -8,12 +8,12 @@ from typing import Any
 
 import numpy as np
 
-from .._errors import ScenarioError
+from .._errors import MissingGainError, ScenarioError
 from ..engine._pack import MAX_SENT, Reset
 from ..equations._projection import projection_function
 from ..equations._taylor import residue_bound, residue_rate_bound
-from ..models import get_model
 from ..scenarios._plant import Plant
+from ..scenarios._robot import design_model
 from ..scenarios._scenario import Scenario
 from ..scenarios._schema import Gains, GainsOverride, from_dict, merge, to_dict
 from ..scenarios._signals import SineBank
@@ -59,7 +59,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
 
     plant = plant or Plant.from_spec(scenario.plant_spec)
     c = scenario.control
-    model = get_model(c.design_model or scenario.plant_spec.model)
+    model = design_model(scenario)
     joints = np.asarray(c.joints or range(plant.n), dtype=np.int64)
     if any(j < 0 or j >= plant.n for j in joints):
         raise ScenarioError(f"control.joints: entries must be in 0..{plant.n - 1}")
@@ -131,7 +131,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
             else:
                 nom = g.nominal.get(pn)
                 if nom is None:
-                    raise ScenarioError(f"{wk('nominal')}.{pn}: needed (the {name} controller uses nominal parameters)")
+                    raise MissingGainError(f"{wk('nominal')}.{pn}: needed (the {name} controller uses nominal parameters)")
                 gm, ce, h, x0 = 0.0, nom, WIDE, nom
             add(gm, ce, h, x0)
     for e in fric_col:
@@ -232,7 +232,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         elif dist_bank is not None:
             dd = dist_bank.derivative_bound(0, H)
         else:
-            raise ScenarioError(f"{wk('disturbance_bound')}: needed (the true disturbance is not a known signal of the design model)")
+            raise MissingGainError(f"{wk('disturbance_bound')}: needed (the true disturbance is not a known signal of the design model)")
     else:
         c_phi = np.array([_known(g.derivative_bound, pn, lambda j=j: phi_bound(int(order[j]), j),
                                  same_model, f"{wk('derivative_bound')}") for j, pn in enumerate(pnames)])
@@ -241,7 +241,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         elif dist_bank is not None:
             c_d = dist_bank.derivative_bound(r, H)
         else:
-            raise ScenarioError(f"{wk('disturbance_derivative_bound')}: needed (c_r of the disturbance seen by the design model)")
+            raise MissingGainError(f"{wk('disturbance_derivative_bound')}: needed (c_r of the disturbance seen by the design model)")
         dphi = np.array([residue_bound(c_phi[j], T_residue, int(order[j])) for j in range(m)])  # (5)
         ddphi = np.array([residue_rate_bound(c_phi[j], T_residue, int(order[j])) for j in range(m)])  # (7)
         dd = np.array([residue_bound(c_d[a], T_residue, r) if r > 0 else c_d[a] for a in range(n)])  # (9)
@@ -292,6 +292,8 @@ def _check_coefficient_tables(scenario: Scenario, name: str, g: Gains, model, n:
 
 
 def _per_joint(values, n, where):
+    if len(values) == 0:
+        raise MissingGainError(f"{where}: needs {n} value(s), one per controlled joint, got none")
     v = np.asarray(values, float)
     if v.shape != (n,):
         raise ScenarioError(f"{where}: needs {n} value(s), one per controlled joint, got {len(values)}")
@@ -302,7 +304,7 @@ def _per_joint(values, n, where):
 
 def _vec(values, n, where):
     if values is None:
-        raise ScenarioError(f"{where}: needed")
+        raise MissingGainError(f"{where}: needed")
     v = np.asarray(values, float)
     if v.shape != (n,) or np.any(v < 0):
         raise ScenarioError(f"{where}: needs {n} value(s) >= 0")
@@ -313,12 +315,14 @@ def _entry(g: Gains, key: str, i: int, wk):
     """(gamma, centre, half_width, initial) of coefficient i of ``key``."""
     gm = g.gamma.get(key)
     if gm is None or len(gm) <= i:
-        raise ScenarioError(f"{wk('gamma')}.{key}: needs a gain for coefficient {i} (a list indexed by order)")
+        error = MissingGainError if gm is None else ScenarioError  # no gain at all: not designed; a short list: a bad one
+        raise error(f"{wk('gamma')}.{key}: needs a gain for coefficient {i} (a list indexed by order)")
     if gm[i] <= 0:
         raise ScenarioError(f"{wk('gamma')}.{key}[{i}]: must be > 0")
     st = g.sets.get(key)
     if st is None or len(st.centre) <= i:
-        raise ScenarioError(f"{wk('sets')}.{key}: needs centre and half_width for coefficient {i}")
+        error = MissingGainError if st is None else ScenarioError
+        raise error(f"{wk('sets')}.{key}: needs centre and half_width for coefficient {i}")
     st.check(f"{wk('sets')}.{key}")
     x0 = g.initial.get(key)
     x = st.centre[i] if x0 is None or len(x0) <= i else x0[i]
@@ -334,7 +338,8 @@ def _rate_entry(g: Gains, key: str, wk):
     """
     gm = g.gamma.get(key)
     if gm is None or len(gm) < 2:
-        raise ScenarioError(f"{wk('gamma')}.{key}: slotine-li-bias-rate needs [gamma_0, gamma_1] (bias and rate gains)")
+        error = MissingGainError if gm is None else ScenarioError
+        raise error(f"{wk('gamma')}.{key}: slotine-li-bias-rate needs [gamma_0, gamma_1] (bias and rate gains)")
     if gm[1] <= 0:
         raise ScenarioError(f"{wk('gamma')}.{key}[1]: must be > 0")
     x0 = g.initial.get(key)
@@ -347,16 +352,35 @@ def _known(table, key, compute, same_model, where):
             raise ScenarioError(f"{where}.{key}: must be >= 0")
         return float(table[key])
     if not same_model:
-        raise ScenarioError(f"{where}.{key}: needed (the design model differs from the plant, so it cannot be computed)")
+        raise MissingGainError(f"{where}.{key}: needed (the design model differs from the plant, so it cannot be computed)")
     return float(compute())
 
 
 def _sup_error(plant: Plant, j: int, nominal: float, horizon: float) -> float:
-    """sup |phi_j - nominal| (triangle inequality over the sines and ramps; exact for an expression alone)."""
-    if plant.phi.signals is None:  # phi from physical quantities (AffineBank): no per-parameter signal
-        raise ScenarioError(f"parameter_error.{plant.parameter_names[j]}: needed (phi follows from plant.physical)")
-    s = plant.phi.signals[j]
-    ex = plant.phi.exprs[j]
+    """sup |phi_j - nominal| (triangle inequality over the sines and ramps; exact for an expression alone).
+
+    With phi from physical quantities (``phi_j = phi0_j + sum_k B_jk p_k``, :class:`~tvadapt.scenarios._signals.AffineBank`):
+    ``|B_j1| sup |p_1 - c|`` with ``c = (nominal - phi0_j) / B_j1`` for one quantity (exact as for a signal of
+    its own), the triangle inequality over several, ``|phi0_j - nominal|`` for a parameter no quantity moves."""
+    phi = plant.phi
+    if phi.signals is None:
+        row = np.asarray(phi.B)[j]
+        acting = np.flatnonzero(row)
+        if acting.size == 0:
+            return abs(float(phi.phi0[j]) - nominal)
+        if acting.size == 1:
+            k = int(acting[0])
+            sub = SineBank([phi.physical.signals[k]])
+            return abs(float(row[k])) * _sup_error_of(sub, 0, (nominal - float(phi.phi0[j])) / float(row[k]), horizon)
+        bound = phi.physical.derivative_bound(0, horizon)
+        return abs(float(phi.phi0[j]) - nominal) + float(np.abs(row) @ bound)
+    return _sup_error_of(phi, j, nominal, horizon)
+
+
+def _sup_error_of(bank: SineBank, j: int, nominal: float, horizon: float) -> float:
+    """sup |s_j - nominal| over [0, horizon] of the signal ``j`` of ``bank``."""
+    s = bank.signals[j]
+    ex = bank.exprs[j]
     if ex is None:  # exact for ramps (signals.ramp_sup) and single sines: the shifted signal's own bound
         import dataclasses
         return float(SineBank([dataclasses.replace(s, offset=s.offset - nominal)]).derivative_bound(0)[0])

@@ -190,8 +190,10 @@ def scenario_and_controllers(scenario, controllers=None, settings=()):
     return sc, controllers
 
 
-def robustness(scenario, controllers=None, out="robustness", workers: int | None = None, settings=(), log=sys.stderr) -> dict:
-    """Run the fault matrix for ``scenario`` and each of ``controllers``; write ``out/<name>.json`` and ``.md``."""
+def robustness(scenario, controllers=None, out="robustness", workers: int | None = None, settings=(), log=None) -> dict:
+    """Run the fault matrix for ``scenario`` and each of ``controllers``; write ``out/<name>.json`` and ``.md``
+    (progress to ``log``, default ``sys.stderr`` as it is when called)."""
+    log = log or sys.stderr
     from ..scenarios import dumps
     sc, controllers = scenario_and_controllers(scenario, controllers, settings)
     out = check_out(out)

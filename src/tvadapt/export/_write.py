@@ -16,7 +16,7 @@ def export_controller(scenario, controller: str | None = None, settings=(), out:
     from ..scenarios import scenario as load_scenario
     from ..scenarios._io import with_settings
 
-    sc = load_scenario(scenario)
+    sc = load_scenario(scenario, controller=controller)  # that controller's gains complete, the others' need not be
     if settings:
         sc = with_settings(sc, list(settings))
     name = controller or sc.controller

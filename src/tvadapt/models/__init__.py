@@ -35,6 +35,7 @@ from .symbolic import Link, Payload, lagrangian_model, planar_chain  # noqa: E40
 _FROM_URDF = {"chain_model": ("._urdf_chain", "chain_model"),      # the recursive regressor (docs/models.md)
               "ChainModel": ("._urdf_chain", "ChainModel"),
               "URDFPayload": ("._urdf_chain", "Payload"),           # a grasped body on a URDF chain's link
+              "example_robot_path": ("._urdf_chain", "example_robot_path"),  # a URDF of example-robot-data (the 'urdf' extra)
               "load_urdf": ("._urdf", "load"),                      # through Pinocchio (the 'urdf' extra; docs/mujoco.md)
               "URDFModel": ("._urdf", "URDFModel")}
 

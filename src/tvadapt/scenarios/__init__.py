@@ -30,18 +30,25 @@ def builtin_text(name: str) -> str:
     return resources.files(__package__).joinpath("builtin", f"{name}.toml").read_text(encoding="utf-8")
 
 
-def scenario(name_or_path: ScenarioLike) -> Scenario:
+def scenario(name_or_path: ScenarioLike, controller: str | None = None) -> Scenario:
     """A built-in scenario by name, or a scenario TOML file by path; a Scenario built in Python is
-    validated like a file (the same one-line ScenarioErrors), then returned as is."""
+    validated like a file (the same one-line ScenarioErrors), then returned as is.
+
+    ``controller``: the scenario as it runs that controller (its ``controller`` key replaced before it is
+    validated): that one's gains must be complete, the others' may be missing (``tvadapt run FILE --controller pd-ff``
+    on a file with a baseline's gains only)."""
     if isinstance(name_or_path, Scenario):
         from ._validate import validate
+        if controller is not None and controller != name_or_path.controller:
+            import dataclasses
+            name_or_path = dataclasses.replace(name_or_path, controller=controller)
         validate(name_or_path, "scenario")
         return name_or_path
     s = str(name_or_path)
     if s in builtin_names():
-        return loads(builtin_text(s), s)
+        return loads(builtin_text(s), s, controller=controller)
     if s.endswith(".toml") or Path(s).exists():
-        return load(s)
+        return load(s, controller=controller)
     return loads(builtin_text(s), s)  # raises with the list of names
 
 

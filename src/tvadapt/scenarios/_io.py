@@ -18,13 +18,21 @@ from ._scenario import Scenario
 from ._schema import from_dict, to_dict
 
 
-def loads(text: str, where: str = "scenario") -> Scenario:
+def loads(text: str, where: str = "scenario", controller: str | None = None, base: PathLike | None = None) -> Scenario:
+    """The scenario of TOML ``text`` (``where`` names it in messages), validated; ``controller`` replaces its
+    ``controller`` key first (see :func:`tvadapt.scenarios.scenario`); ``base``: the folder the URDF paths in it
+    are relative to (the file's; default the current folder)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{where}: not valid TOML: {exc}") from None
     if not isinstance(data, dict):  # pragma: no cover - tomllib always gives a table
         raise ScenarioError(f"{where}: not a table")
+    if controller is not None:
+        data["controller"] = controller
+    if base is not None:
+        from ._robot import resolve_paths
+        resolve_paths(data, Path(base))
     from ._validate import validate
     sc = _from_dict(data, where)
     validate(sc, where)
@@ -39,7 +47,8 @@ def _from_dict(data: dict, where: str) -> Scenario:
         raise ScenarioError(f"{where}: {exc}") from None
 
 
-def load(path: PathLike) -> Scenario:
+def load(path: PathLike, controller: str | None = None) -> Scenario:
+    """The scenario file at ``path``, validated (``controller``: see :func:`loads`)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -47,7 +56,7 @@ def load(path: PathLike) -> Scenario:
         raise ScenarioError(f"{path}: cannot read: {exc.strerror}") from None
     except UnicodeDecodeError:
         raise ScenarioError(f"{path}: not a text file (scenario files are UTF-8 TOML)") from None
-    return loads(text, str(path))
+    return loads(text, str(path), controller=controller, base=path.parent)
 
 
 def dumps(scenario: Scenario) -> str:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..engine import _kernel as kernel
-from ..models import MechanicalModel, friction_torque, get_model
+from ..models import MechanicalModel, friction_torque
 from ._schema import Plant as PlantSpec
 from ._schema import Signal
 from ._signals import AffineBank, SineBank
@@ -26,13 +26,16 @@ class Plant:
 
     @classmethod
     def from_spec(cls, spec: PlantSpec) -> Plant:
-        model = get_model(spec.model)
+        from ._robot import plant_model
+        model = plant_model(spec)  # a registered model, or the URDF's
         n = model.n
         phi: SineBank | AffineBank
         if spec.physical:  # a derived model's phi(t) = phi0 + B p(t) from its physical quantities p
             phi = AffineBank(model.phi0, model.phi_B, SineBank([spec.physical[k] for k in model.physical_names]))  # type: ignore[attr-defined]  # a derived model's
-        else:
-            phi = SineBank([spec.parameters[name] for name in model.parameter_names])
+        else:  # a URDF robot's parameters not given are the URDF's values
+            own = dict(zip(model.parameter_names, model.parameters_of(), strict=True)) if spec.urdf else {}  # type: ignore[attr-defined]  # a ChainModel's
+            phi = SineBank([spec.parameters[name] if name in spec.parameters else Signal(offset=float(own[name]))
+                            for name in model.parameter_names])
         dist = SineBank(spec.disturbance) if spec.disturbance else SineBank([Signal()] * n)
         fv = np.asarray(spec.viscous or [0.0] * n, float)
         fc = np.asarray(spec.coulomb or [0.0] * n, float)

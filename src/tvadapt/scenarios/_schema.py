@@ -115,8 +115,29 @@ class ProjectionSet:
 
 
 @dataclass(frozen=True)
+class URDFPayload:
+    """``[plant.payload]``: a grasped body on a URDF chain's link ``link``, its mass the physical quantity ``m_p``
+    (``plant.physical.m_p``): centre of mass ``com`` (m, in the link's frame; default its origin) and inertia about it
+    ``m_p * inertia_per_kg`` (3 diagonal entries or the 9 of a 3x3 matrix, m^2; default none)."""
+
+    link: str = ""
+    com: tuple[float, ...] = field(default=(), metadata=limits(-1e6, 1e6))
+    inertia_per_kg: tuple[float, ...] = field(default=(), metadata=limits(-1e6, 1e6))
+
+
+# a field left out of the file (and of to_dict) while it has its default: the URDF keys, which most scenarios lack
+OMIT_DEFAULT = {"omit_default": True}
+
+
+@dataclass(frozen=True)
 class Plant:
     model: str = "single-link"
+    # a URDF file (relative to the scenario file; docs/models.md): the model read from it instead of ``model``, with
+    # ``locked`` joints held at their positions, a ``payload`` (its mass m_p a physical quantity) and ``gravity``
+    urdf: str = field(default="", metadata=OMIT_DEFAULT)
+    locked: dict[str, float] = field(default_factory=dict, metadata={**limits(-1e6, 1e6), **OMIT_DEFAULT})
+    payload: URDFPayload = field(default_factory=URDFPayload, metadata=OMIT_DEFAULT)
+    gravity: tuple[float, ...] = field(default=(), metadata={**limits(-1e6, 1e6), **OMIT_DEFAULT})  # m/s^2, () = (0, 0, -9.81)
     simulator: str = "builtin"  # or "mujoco": the plant integrated by MuJoCo (tvadapt.simulation._mujoco)
     mjcf: str = ""  # simulator = "mujoco": shipped asset name or MJCF path
     mujoco_bodies: dict[str, str] = field(default_factory=dict)  # MJCF body -> physical parameter (plant.physical) that is its mass
@@ -223,6 +244,8 @@ class Control:
     """Which joints the controller closes, on which design model, and with what trajectory."""
 
     design_model: str = ""  # default: the plant's model
+    # a URDF file (relative to the scenario file) as the design model, with the plant's locked, payload and gravity
+    design_urdf: str = field(default="", metadata=OMIT_DEFAULT)
     joints: tuple[int, ...] = field(default=(), metadata=limits(0, 1000))  # controlled plant joints (0-based), default all
     open_loop_torque: tuple[float, ...] = field(default=(), metadata=limits(-BIG, BIG))  # torque on the joints not controlled
     desired: tuple[Signal, ...] = ()  # q_d per controlled joint
@@ -373,8 +396,15 @@ def to_dict(obj) -> dict:
     """Plain dict of a dataclass (tuples as lists), for TOML and for storing inside result files."""
     out = {}
     for f in dataclasses.fields(obj):
-        out[f.metadata.get("key", f.name)] = _plain(getattr(obj, f.name))
+        v = getattr(obj, f.name)
+        if f.metadata.get("omit_default") and v == _default(f):
+            continue
+        out[f.metadata.get("key", f.name)] = _plain(v)
     return out
+
+
+def _default(f):
+    return f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
 
 
 def _plain(v):

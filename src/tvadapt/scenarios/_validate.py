@@ -6,7 +6,7 @@ import warnings
 
 import numpy as np
 
-from .._errors import ScenarioError
+from .._errors import MissingGainError, ScenarioError, design_hint
 from ..controllers._registry import CONTROLLER_NAMES
 from ..models import MODELS, get_model
 from ._scenario import Scenario
@@ -15,6 +15,11 @@ from ._scenario import Scenario
 def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None = None) -> None:
     """Raise ScenarioError (one line, naming the key) on the first problem found.
 
+    Every controller is built from the gains: the scenario's own (``controller``) and those with a
+    ``[controllers.NAME]`` table must be complete; another controller may lack gains it alone needs (a baseline's
+    scenario need not carry the Taylor law's gamma), then it is refused when it is run, by name
+    (:class:`~tvadapt._errors.MissingGainError`, naming ``tvadapt design``); a gain given with a bad value is an
+    error for every controller.
     ``only``: design just these controllers (a sweep's run, which runs one), not every controller the
     scenario can run; everything else is checked the same."""
     from .._paths import component
@@ -31,44 +36,69 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
         if name not in CONTROLLER_NAMES:
             raise ScenarioError(f"{where}: controllers.{name}: unknown controller; allowed: {', '.join(CONTROLLER_NAMES)}")
     p = sc.plant_spec
-    if p.model not in MODELS:
-        raise ScenarioError(f"{where}: plant.model: must be one of {', '.join(sorted(MODELS))}, got {p.model!r}")
-    try:
-        model = get_model(p.model)
-    except ScenarioError as exc:  # a derived model that cannot be built (e.g. SymPy missing)
-        raise ScenarioError(f"{where}: plant.model: {exc}") from None
+    from ._robot import URDF_KEYS, design_model, plant_label, plant_model
+    from ._schema import Plant as PlantSpec
+    if p.urdf:
+        if p.model != PlantSpec.model:
+            raise ScenarioError(f"{where}: plant.model: leave it out when plant.urdf is given (the model is the URDF's), "
+                                f"got {p.model!r}")
+        try:
+            model = plant_model(p)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{where}: {exc}") from None
+    else:
+        for key in URDF_KEYS:
+            if getattr(p, key) != getattr(PlantSpec(), key):
+                raise ScenarioError(f"{where}: plant.{key}: only with plant.urdf (the URDF robot's {key})")
+        if p.model not in MODELS:
+            raise ScenarioError(f"{where}: plant.model: must be one of {', '.join(sorted(MODELS))} or a URDF file "
+                                f"(plant.urdf = \"my_arm.urdf\"), got {p.model!r}")
+        try:
+            model = get_model(p.model)
+        except ScenarioError as exc:  # a derived model that cannot be built (e.g. SymPy missing)
+            raise ScenarioError(f"{where}: plant.model: {exc}") from None
+    label = plant_label(p, quoted=False)
     names = set(model.parameter_names)
     physical = tuple(getattr(model, "physical_names", ()))
     if p.physical:
         if not physical:
-            raise ScenarioError(f"{where}: plant.physical: the {p.model} model declares no physical quantities; "
+            raise ScenarioError(f"{where}: plant.physical: the {label} model declares no physical quantities; "
                                 f"give plant.parameters ({', '.join(model.parameter_names)})")
         if p.parameters:
             raise ScenarioError(f"{where}: plant.parameters: leave it out when plant.physical is given "
                                 f"(phi follows from {', '.join(physical)})")
         for k in p.physical:
             if k not in physical:
-                raise ScenarioError(f"{where}: plant.physical.{k}: not a physical quantity of {p.model}; allowed: {', '.join(physical)}")
+                raise ScenarioError(f"{where}: plant.physical.{k}: not a physical quantity of {label}; allowed: {', '.join(physical)}")
         for k in physical:
             if k not in p.physical:
-                raise ScenarioError(f"{where}: plant.physical.{k}: missing (the {p.model} model needs {', '.join(physical)})")
+                raise ScenarioError(f"{where}: plant.physical.{k}: missing (the {label} model needs {', '.join(physical)})")
             p.physical[k].check(f"{where}: plant.physical.{k}")
     for k in ([] if p.physical else p.parameters):
         if k not in names:
-            raise ScenarioError(f"{where}: plant.parameters.{k}: not a parameter of {p.model}; allowed: {', '.join(model.parameter_names)}")
+            raise ScenarioError(f"{where}: plant.parameters.{k}: not a parameter of {label}; allowed: {', '.join(model.parameter_names)}")
     for k in ([] if p.physical else model.parameter_names):
+        if k not in p.parameters and p.urdf:
+            continue  # a URDF robot's parameter not given: the URDF's value
         if k not in p.parameters:
-            raise ScenarioError(f"{where}: plant.parameters.{k}: missing (the {p.model} model needs {', '.join(model.parameter_names)})")
+            raise ScenarioError(f"{where}: plant.parameters.{k}: missing (the {label} model needs {', '.join(model.parameter_names)})")
         p.parameters[k].check(f"{where}: plant.parameters.{k}")
     for key in ("disturbance", "viscous", "coulomb", "q0", "dq0"):
         v = getattr(p, key)
         if v and len(v) != model.n:
             raise ScenarioError(f"{where}: plant.{key}: needs {model.n} entries (one per joint), got {len(v)}")
     dm = sc.control.design_model
+    if dm and sc.control.design_urdf:
+        raise ScenarioError(f"{where}: control.design_model: leave it out when control.design_urdf is given, got {dm!r}")
     if dm and dm not in MODELS:
         from ._schema import _suggest
         raise ScenarioError(f"{where}: control.design_model: unknown model {dm!r}{_suggest(dm, MODELS)}; "
                             f"allowed: {', '.join(sorted(MODELS))} (empty: the plant's)")
+    if sc.control.design_urdf:
+        try:
+            design_model(sc)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{where}: {exc}") from None
     if sc.loop.torque_limit and len(sc.loop.torque_limit) != model.n:  # the run refuses it too: say so now
         raise ScenarioError(f"{where}: loop.torque_limit: needs {model.n} entries (one per plant joint), got {len(sc.loop.torque_limit)}")
     if p.simulator not in ("builtin", "mujoco"):
@@ -90,10 +120,19 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
         plant = Plant.from_spec(p)
         _check_inertia(plant, sc.loop.duration, where)
         for name in CONTROLLER_NAMES if only is None else only:
-            if only is None and name in NEEDS_OWN_GAINS and name != sc.controller and name not in sc.controllers:
+            optional = only is None and name != sc.controller and name not in sc.controllers
+            if optional and name in NEEDS_OWN_GAINS:
                 continue  # checked when it runs (or is asked for by name): an older scenario need not carry its gains
-            D = build_design(sc, name, plant)
+            try:
+                D = build_design(sc, name, plant)
+            except MissingGainError:
+                if optional:
+                    continue  # a gain only this controller needs, not given: refused when it is run, by name
+                raise
             _warn_outside_sets(D, plant, sc)
+    except MissingGainError as exc:
+        msg = exc.key if exc.key.startswith(where) else f"{where}: {exc.key}"
+        raise MissingGainError(msg).with_hint(design_hint(where)) from None
     except ScenarioError as exc:
         msg = str(exc)
         raise ScenarioError(msg if msg.startswith(where) else f"{where}: {msg}") from None

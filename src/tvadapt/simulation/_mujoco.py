@@ -55,6 +55,7 @@ from ..controllers._build import build_design
 from ..controllers._lyapunov import lyapunov_function
 from ..models._reduction import design_view
 from ..scenarios._plant import Plant
+from ..scenarios._robot import plant_label
 from ..scenarios._scenario import Scenario
 from ..scenarios._schema import Signal
 from ..scenarios._signals import SineBank
@@ -128,8 +129,8 @@ class MujocoPlant:
             raise ScenarioError("plant.mjcf: needed with simulator = 'mujoco' (a shipped asset name or an MJCF path)")
         if spec.mjcf == FROM_URDF:
             if plant_model is None:
-                from ..models import get_model
-                plant_model = get_model(spec.model)
+                from ..scenarios._robot import plant_model as model_of
+                plant_model = model_of(spec)
             m = load_from_urdf(plant_model)
         else:
             m = load_mjcf(spec.mjcf)
@@ -137,7 +138,7 @@ class MujocoPlant:
         self.data = mujoco.MjData(m)
         self.scratch = mujoco.MjData(m)  # mj_setConst works on an mjData of its own
         if m.nv != n or m.nq != n:
-            raise ScenarioError(f"plant.mjcf: the MJCF has nq = {m.nq}, nv = {m.nv}; the plant model {spec.model!r} has {n} joints "
+            raise ScenarioError(f"plant.mjcf: the MJCF has nq = {m.nq}, nv = {m.nv}; the plant model {plant_label(spec)} has {n} joints "
                                 "(hinge or slide joints only, one per model joint, in the same order)")
         self.n = n
         self.h = h

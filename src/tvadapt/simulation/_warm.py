@@ -22,8 +22,8 @@ import numpy as np
 
 from .._errors import ScenarioError
 from ..engine._build import ENTRIES, engine_for, numba_available, wait_beside
-from ..models import get_model
 from ..scenarios import builtin_names, scenario
+from ..scenarios._robot import plant_model
 from ._loop import simulate
 from ._realtime import make_controller
 
@@ -59,7 +59,7 @@ def compile_models(log=sys.stderr) -> list[str]:
             spec = scenario(sc_name).plant_spec
             if spec.simulator != "builtin":
                 continue
-            model = get_model(spec.model)
+            model = plant_model(spec)
         except (ImportError, ScenarioError) as exc:  # a derived model without the symbolic extra
             skipped.setdefault(str(exc).split(": ", 1)[-1], []).append(sc_name)
             continue

@@ -61,6 +61,9 @@ def read(scenario, settings=()) -> tuple[dict, str]:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"{where}: not valid TOML: {exc}") from None
+        if where == s and s not in builtin_names():  # a file: its URDF paths are relative to it
+            from ...scenarios._robot import resolve_paths
+            resolve_paths(data, Path(s).parent)
     items = settings.items() if isinstance(settings, dict) else [parse_set(x) for x in settings]
     for path, value in items:
         set_path(data, path.split(".") if isinstance(path, str) else path, value, "--set ")
@@ -142,7 +145,8 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
     if tool is not None:
         links = getattr(sc.plant.model, "link_names", None)
         if links is None:
-            raise ScenarioError(f"--tool {tool}: the plant's model {sc.plant_spec.model!r} has no links to follow (a URDF "
+            from ...scenarios._robot import plant_label
+            raise ScenarioError(f"--tool {tool}: the plant's model {plant_label(sc.plant_spec)} has no links to follow (a URDF "
                                 "chain has; without --tool the design scores the joints' errors)")
         if tool not in links:
             raise ScenarioError(f"--tool {tool}: not a link the chain moves; allowed: {', '.join(links)}")
@@ -236,11 +240,15 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
                       f"{reports[c]['runs']} runs, {seconds:.1f} s\n")
     final = _assemble(data, tables)
     final["controller"] = names[0]
+    base = out.parent if out is not None else Path.cwd()
+    from ...scenarios._robot import relative_paths
+    final = copy.deepcopy(final)
+    relative_paths(final, base)  # a URDF path relative to the designed file: the two move together
     text = _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings, margins, disturbance_order,
                       tool)
     # the file must load as a complete scenario, every controller built
     from ...scenarios._io import loads
-    loads(text, str(out or "designed scenario"))
+    loads(text, str(out or "designed scenario"), base=base)
     if out is not None:
         from ..._files import write_text_atomic
         write_text_atomic(out, text)

@@ -64,12 +64,12 @@ def _stated(gains: dict, key: str, name: str, what: str):
 
 def gather(sc, raw_gains: dict) -> Knowledge:
     """The :class:`Knowledge` of scenario ``sc`` (built without controllers) and its raw ``[control.gains]`` table."""
-    from ...models import get_model
+    from ...scenarios._robot import design_model
     from ...scenarios._signals import SineBank
 
     plant = sc.plant
     c = sc.control
-    model = get_model(c.design_model or sc.plant_spec.model)
+    model = design_model(sc)
     joints = list(c.joints or range(plant.n))
     if model.n != len(joints):
         raise ScenarioError(f"control.design_model: {model.name!r} has {model.n} joint(s) but control.joints selects {len(joints)}")
@@ -81,8 +81,11 @@ def gather(sc, raw_gains: dict) -> Knowledge:
     if not isinstance(nominal_in, dict):
         raise ScenarioError("control.gains.nominal: must be a table {parameter = value}")
     nominal = {}
+    # a model read from a URDF states its own values (the payload's mass 0): the nominal ones unless the file says
+    own = getattr(model, "parameters_of", None) if getattr(model, "chain", None) is not None else None
+    urdf_values = dict(zip(names, (float(x) for x in own()), strict=True)) if callable(own) else {}
     for k in names:
-        v = nominal_in.get(k)
+        v = nominal_in.get(k, urdf_values.get(k))
         if v is None:
             raise ScenarioError(f"control.gains.nominal.{k}: needed (the nominal value of every parameter of the "
                                 f"{model.name} design model: {', '.join(names)})")

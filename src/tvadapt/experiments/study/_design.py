@@ -180,11 +180,11 @@ def base_scenario(v: Variant, settings=()):
 def points(v: Variant, sc, axes: Axes) -> tuple[list[dict], list[dict]]:
     """(designs, no_designs): one settings dict per (T, p, r) the rule can design, and the (T, p, r, why) it cannot."""
     from ...controllers._build import control_period, effective_gains
-    from ...models import get_model
+    from ...scenarios._robot import design_model
     from ...scenarios._signals import SineBank
 
     Ts = control_period(sc)
-    model = get_model(sc.control.design_model or sc.plant_spec.model)
+    model = design_model(sc)
     if v.param not in model.parameter_names:
         raise ScenarioError(f"study: variant parameter {v.param!r} is not one of {', '.join(model.parameter_names)}")
     y1sq, y12, y2sq = regressor_moments(model, SineBank(sc.control.desired), sc.loop.duration)[v.param]

@@ -28,11 +28,10 @@ TAIL = (("message", "str"), ("warnings", "str"))
 
 def joints_of(data: dict) -> tuple[list[int], int]:
     """(controlled plant joints, number of plant joints) of a scenario dict, without building it."""
-    from ...models import get_model
-    try:
-        n = get_model(data["plant"]["model"]).n
-    except ValueError as exc:
-        raise ScenarioError(f"plant.model: {exc}") from None
+    from ...scenarios._robot import plant_model
+    from ...scenarios._schema import Plant, from_dict
+    plant = data.get("plant")
+    n = plant_model(from_dict(Plant, plant if isinstance(plant, dict) else {}, "plant")).n
     return list(data["control"]["joints"] or range(n)), n
 
 

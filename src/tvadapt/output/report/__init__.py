@@ -44,7 +44,7 @@ def build(folder: PathLike) -> tuple[str, Page]:
     return page.render(title, subtitle, footer), page
 
 
-def report(folder: PathLike, out: PathLike | None = None, log: TextIO = sys.stderr) -> Path:
+def report(folder: PathLike, out: PathLike | None = None, log: TextIO | None = None) -> Path:
     """Write the folder's report (default ``DIR/report.html``), atomically; return its path.
 
     The folder is recognised by its manifest (``claims.json``, ``sweep.json``, ``tune.json``,
@@ -52,6 +52,7 @@ def report(folder: PathLike, out: PathLike | None = None, log: TextIO = sys.stde
     found in it and its sub-folders. A missing, empty or damaged folder is a one-line
     :class:`~tvadapt.ScenarioError` naming the path and what was expected.
     """
+    log = log or sys.stderr  # as it is when called, not as it was on import
     from ..._files import write_text_atomic
     from ..._paths import inside
 
