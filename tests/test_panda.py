@@ -36,7 +36,25 @@ def test_the_rule_made_scenario_is_what_the_rule_writes():
     pytest.importorskip("tomli_w")
     from conftest import hand_made_path
     shipped = tomllib.loads(Path(hand_made_path("panda-pick-place")).read_text(encoding="utf-8"))
-    assert shipped == _tool().scenario_dict()
+    assert _close(shipped, _tool().scenario_dict()) == []
+
+
+def _close(a, b, path="", rtol=1e-12) -> list[str]:
+    """The paths where two TOML trees differ: in structure, in a string or an integer, or in a float by more than
+    ``rtol`` relative. The rule's gains go through LAPACK (the inverse of M at q_d(0)) and sums over 3000 states, whose
+    last bits follow the BLAS build and the CPU (measured: up to 3.5e-14 relative between the machine that wrote the
+    file and this one); a changed model or rule moves them by far more."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        if set(a) != set(b):
+            return [f"{path}: keys {sorted(set(a) ^ set(b))}"]
+        return [d for k in a for d in _close(a[k], b[k], f"{path}.{k}", rtol)]
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return [f"{path}: {len(a)} entries against {len(b)}"]
+        return [d for i, (x, y) in enumerate(zip(a, b, strict=True)) for d in _close(x, y, f"{path}[{i}]", rtol)]
+    if isinstance(a, float) and isinstance(b, float):
+        return [] if abs(a - b) <= rtol * max(abs(a), abs(b)) else [f"{path}: {a!r} against {b!r}"]
+    return [] if (type(a), a) == (type(b), b) else [f"{path}: {a!r} against {b!r}"]
 
 
 def test_the_torque_limits_are_the_urdfs():
