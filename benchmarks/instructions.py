@@ -98,7 +98,8 @@ def main() -> None:
                 keep.mkdir(parents=True, exist_ok=True)
                 for p in Path(d).glob(f"cg.{region}.out*"):
                     shutil.copy(p, keep / p.name)
-            per = " (per call: %.0f)" % (counts[region] / 5000) if region == "step" else " (per sample: %.0f)" % (counts[region] / 5000)
+            # step: the 5000 samples of the 10 s paper-two-link run; simulate and hand: the 10000 of the 20 s run
+            per = " (per call: %.0f)" % (counts[region] / 5000) if region == "step" else " (per sample: %.0f)" % (counts[region] / 10000)
             print(f"  {region}: {counts[region]:,} instructions{per}", flush=True)
     if keep is not None and shutil.which("callgrind_annotate"):
         for region in counts:
