@@ -12,7 +12,9 @@ switches it on and off around the region, after a warm-up call so nothing is com
 
 * ``simulate``: one 20 s ``paper-two-link-ideal`` run, ``tvadapt.simulate`` (the compiled engine, warm);
 * ``hand``: the independent numba loop (``independent_loop.py``, no tvadapt code) on the same problem;
-* ``step``: the 5000 measurements of that run replayed through ``make_controller(...).step`` from Python.
+* ``step``: the 5000 measurements of that run replayed through ``make_controller(...).step`` from Python;
+* ``hand-law``: the independent loop's law alone over the 10000 states of its own 20 s run (``_law_only``), the
+  reference of tvadapt's law stage (the law's C function in ``simulate``'s breakdown, ``--keep``).
 
 Wall time also depends on how the instructions run (cache misses, reference-count atomics, branch
 mispredictions): these counts tell whether a change removed work, ``bench_loop.py`` what it costs.
@@ -30,12 +32,14 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 HELPER = r"""
 #include <valgrind/callgrind.h>
 void cg_start(void) { CALLGRIND_ZERO_STATS; CALLGRIND_START_INSTRUMENTATION; CALLGRIND_TOGGLE_COLLECT; }
 void cg_stop(void) { CALLGRIND_TOGGLE_COLLECT; CALLGRIND_DUMP_STATS; CALLGRIND_STOP_INSTRUMENTATION; }
 """
-REGIONS = ("simulate", "hand", "step")
+REGIONS = ("simulate", "hand", "step", "hand-law")
 
 
 def child(region: str, helper: str) -> None:
@@ -54,6 +58,17 @@ def child(region: str, helper: str) -> None:
     elif region == "hand":  # the independent numba loop (benchmarks/independent_loop.py, no tvadapt code)
         def f():
             B.independent_loop.run(20.0)
+    elif region == "hand-law":  # its law alone, on the states of its own closed loop (as its stage_times replays them)
+        H = B.independent_loop
+        c = H._cfg(H.DEFAULT_TOML)
+        N = int(round(20.0 / c["Ts"]))
+        log = np.empty((N, len(H.COLS)))
+        H._kernel(c, N, log)
+        qs, dqs, taus = np.ascontiguousarray(log[:, 1]), np.ascontiguousarray(log[:, 3]), np.empty(N)
+
+        def f():
+            H._law_only(N, qs, dqs, c["Ts"], c["nint"], c["p"], c["r"], c["theta0"], c["grp"], c["gamma"], c["centre"],
+                        c["half"], c["ctl"], c["lim"][0], taus)
     else:
         ctrl = tvadapt.make_controller("paper-two-link")
         T, Q, DQ = ref.t, ref.q_meas, ref.dq_meas
