@@ -4,8 +4,10 @@ One entry per claim: ``claim``, ``where`` (section, figure), ``paper`` (what it 
 ``measured``, ``verdict`` in {holds, does-not-hold, not-comparable}, ``reason``, and
 ``notes_row``: the row of the paper's claims list (docs/corrections.md) that the entry
 checks (row 4, the disturbance, is checked in two entries: its amplitude and frequency, and its
-derivative), or null for the two further claims checked here ((28)'s numbers, Theorem 4.1). Verdicts compare with a
-stated tolerance; where the twin cannot measure what the paper measured it says why.
+derivative), or null for the two further claims checked here ((28)'s numbers, Theorem 4.1). Each verdict is computed
+by a function of the measured numbers (``*_verdict``) against a tolerance written once, as a module constant, and
+the reason states it from that number; a row that holds by construction, and one not computed, says so in its
+reason; where the twin cannot measure what the paper measured it says why.
 """
 
 from __future__ import annotations
@@ -62,7 +64,95 @@ def bounds_28_verdict(printed, at_stated, at_double) -> tuple[str, str]:
     return FAILS, "the printed numbers are the bounds neither at the stated T nor at twice it (half a unit in the last digit)"
 
 
+# Every tolerance of the table, written once: each verdict below compares with these and each reason states them
+# from these (formatted from the number, so the two cannot drift apart).
+COEFFICIENT_TOLERANCE = 0.01  # relative, on each of (23)'s three coefficients 1.5, 18.8, 120
+CHATTER_FACTOR = 50.0  # 'significant chattering', 'far smaller', 'much smoother': at least this ratio
+PEAK_ERROR_LIMIT = 0.04  # rad: the paper's own bound on the experiment's link-1 error (a bound, not a tolerance)
+DISTURBANCE_TOLERANCE = 0.1  # relative, on the disturbance's amplitude and frequency
 DERIVATIVE_TOLERANCE = 0.1  # relative, as for the disturbance's amplitude and frequency
+INERTIA_TOLERANCE = 0.1  # relative, on the inertia's peak-to-peak, frequency and peak derivative
+SPEED_TOLERANCE = 0.05  # relative, on link 2's mean speed
+TORQUE_AMPLITUDE_TOLERANCE = 0.15  # relative, the torque's dominant line against the disturbance's
+TORQUE_FREQUENCY_TOLERANCE = 0.05
+
+COEFFICIENTS_23 = (1.5, 18.8, 120.0)
+
+
+def _pct(rel: float) -> str:
+    """A relative tolerance as the reasons print it (0.01 -> "1%", 0.15 -> "15%", 0.005 -> "0.5%")."""
+    return f"{100 * rel:g}%"
+
+
+def chattering_verdict(coeffs, tv_robust, tv_adaptive) -> tuple[str, str]:
+    """Row 1: (23)'s coefficients each within COEFFICIENT_TOLERANCE of 1.5, 18.8, 120 and (22)'s torque variation at
+    least CHATTER_FACTOR times the adaptive law's."""
+    ok = all(_within(c, p, COEFFICIENT_TOLERANCE) for c, p in zip(coeffs, COEFFICIENTS_23, strict=True))
+    verdict = HOLDS if ok and tv_robust >= CHATTER_FACTOR * tv_adaptive else FAILS
+    return verdict, (f"tolerance {_pct(COEFFICIENT_TOLERANCE)} on each coefficient; 'significant chattering' read as a "
+                     f"torque variation at least {CHATTER_FACTOR:g}x the adaptive law's; (22) as stated (sgn, the variant "
+                     "paper-single-link-22: the built-in designed gains with the boundary layer its design chose removed) "
+                     "against the built-in Taylor law; tvadapt's n-DOF robust law weighs sup|dI/dt| by 1/2 |dq + dq_r| "
+                     "(from V = 1/2 s^T M s) where (22) uses |dq|: the same along the trajectory")
+
+
+def smaller_smoother_verdict(variation_ratio, robust_term_ratio) -> tuple[str, str]:
+    """Row 2: (22)'s torque variation and peak robust term each at least CHATTER_FACTOR times the adaptive law's."""
+    ok = variation_ratio >= CHATTER_FACTOR and robust_term_ratio >= CHATTER_FACTOR
+    return (HOLDS if ok else FAILS,
+            f"'far smaller' and 'much smoother' read as at least {CHATTER_FACTOR:g}x; (22) as stated (sgn: paper-single-link-22)")
+
+
+def peak_error_verdict(peak) -> tuple[str, str]:
+    """Row 3: the link-1 peak error over the whole run below the paper's PEAK_ERROR_LIMIT."""
+    return (HOLDS if peak < PEAK_ERROR_LIMIT else FAILS,
+            f"peak |e1| over the whole run below the paper's {PEAK_ERROR_LIMIT:g} rad; a twin, not the hardware: unmodelled "
+            "effects (resolver noise beyond quantisation, motor dynamics) are absent, so it is far below")
+
+
+def disturbance_verdict(peak, frequency) -> tuple[str, str]:
+    """Row 4: the disturbance's peak and dominant frequency each within DISTURBANCE_TOLERANCE of 120 N m, 3.1 Hz."""
+    ok = _within(peak, 120.0, DISTURBANCE_TOLERANCE) and _within(frequency, 3.1, DISTURBANCE_TOLERANCE)
+    return (HOLDS if ok else FAILS,
+            f"amplitude read as peak |d| (the signal is periodic, not a pure sinusoid); tolerance {_pct(DISTURBANCE_TOLERANCE)}")
+
+
+def inertia_verdict(peak_to_peak, frequency, peak_derivative) -> tuple[str, str]:
+    """Row 5: the inertia's peak-to-peak, dominant frequency and peak derivative each within INERTIA_TOLERANCE of
+    0.23 kg m^2, 6.2 Hz, 4.8 kg m^2/s."""
+    ok = (_within(peak_to_peak, 0.23, INERTIA_TOLERANCE) and _within(frequency, 6.2, INERTIA_TOLERANCE)
+          and _within(peak_derivative, 4.8, INERTIA_TOLERANCE))
+    return HOLDS if ok else FAILS, f"tolerance {_pct(INERTIA_TOLERANCE)}; (34) gives peak-to-peak p3^2/p2 = 0.225 exactly"
+
+
+def speed_verdict(mean) -> tuple[str, str]:
+    """Row 6: link 2's mean speed within SPEED_TOLERANCE of 20 rad/s."""
+    return (HOLDS if _within(mean, 20.0, SPEED_TOLERANCE) else FAILS,
+            f"tolerance {_pct(SPEED_TOLERANCE)}; the paper gives no friction: the twin's link-2 friction (0.18 N m s, "
+            "0.4 N m) is chosen for this")
+
+
+def torque_verdict(amplitude, frequency, disturbance_amplitude, disturbance_frequency) -> tuple[str, str]:
+    """Row 7: the torque's dominant line within TORQUE_AMPLITUDE_TOLERANCE (amplitude) and TORQUE_FREQUENCY_TOLERANCE
+    (frequency) of the disturbance's."""
+    ok = (_within(amplitude, disturbance_amplitude, TORQUE_AMPLITUDE_TOLERANCE)
+          and _within(frequency, disturbance_frequency, TORQUE_FREQUENCY_TOLERANCE))
+    return (HOLDS if ok else FAILS,
+            f"dominant spectral lines compared, tolerance {_pct(TORQUE_AMPLITUDE_TOLERANCE)} on amplitude, "
+            f"{_pct(TORQUE_FREQUENCY_TOLERANCE)} on frequency")
+
+
+def projection_verdict(within) -> tuple[str, str]:
+    """Row 8: every logged estimate in its projection set. It holds by construction (the projection step's
+    safeguard), so a does-not-hold here means the safeguard is broken."""
+    return (HOLDS if within else FAILS,
+            "holds by construction: the projection step's safeguard keeps every estimate in its set in discrete time; "
+            "checked on the logged estimates, so a failure here would be a broken safeguard")
+
+
+THEOREM_REASON = ("not comparable whatever the numbers (the verdict is not computed): the proof covers one interval with "
+                  "the true coefficients fixed; at every boundary the coefficients change and V can jump (docs/method.md), "
+                  "and the loop is sampled, so e stays small but does not converge to zero")
 
 
 def derivative_verdict(stated, measured, amplitude, frequency, rel=DERIVATIVE_TOLERANCE) -> tuple[str, str]:
@@ -74,12 +164,16 @@ def derivative_verdict(stated, measured, amplitude, frequency, rel=DERIVATIVE_TO
     (not-comparable); else it does not hold."""
     sine = 2.0 * math.pi * frequency * amplitude
     if _within(measured, stated, rel):
-        return HOLDS, f"tolerance {rel:.0%}"
+        return HOLDS, f"tolerance {_pct(rel)}"
     if not _within(sine, stated, rel):
         return NA, (f"not reproducible from the paper's own numbers: its amplitude and frequency imply about {sine:.0f} "
-                    f"(2 pi f A), more than {rel:.0%} from {stated:g}; the stated value likely comes from differentiating "
+                    f"(2 pi f A), more than {_pct(rel)} from {stated:g}; the stated value likely comes from differentiating "
                     "measured (noisy) hardware signals, which the twin does not have")
-    return FAILS, f"tolerance {rel:.0%}; the paper's amplitude and frequency agree with the stated value"
+    return FAILS, f"tolerance {_pct(rel)}; the paper's amplitude and frequency agree with the stated value"
+
+
+def _row(verdict_reason: tuple[str, str]) -> dict:
+    return {"verdict": verdict_reason[0], "reason": verdict_reason[1]}
 
 
 def evaluate(runs: dict) -> list[dict]:
@@ -99,9 +193,9 @@ def evaluate(runs: dict) -> list[dict]:
     inertia_sl = sl_r.phi_true[:, 0]
     coeffs = (float(np.abs(nominal - inertia_sl).max()), float(np.abs(np.gradient(inertia_sl, sl_r.t)).max()),
               float(np.abs(sl_r.d_true[:, 0]).max()))
-    ok = _within(coeffs[0], 1.5, 0.01) and _within(coeffs[1], 18.8, 0.01) and _within(coeffs[2], 120, 0.01)
     tv_r, tv_a = sl_rm["torque_variation_per_s"][0], sl_am["torque_variation_per_s"][0]
     tv_b = sl_bm["torque_variation_per_s"][0]
+    verdict_1, reason_1 = chattering_verdict(coeffs, tv_r, tv_a)
     out.append(dict(
         claim="robust control (22) chatters; its bound is 1.5|ddq_r| + 18.8|dq| + 120",
         notes_row=1,
@@ -113,15 +207,12 @@ def evaluate(runs: dict) -> list[dict]:
                   f"torque variation {tv_r:.3g} N m/s against the Taylor law's {tv_a:.3g} ({tv_r / tv_a:.0f}x), the robust "
                   f"term up to {sl_rm['peak_robust_term'][0]:.0f} N m; the built-in robust law, designed with a boundary "
                   f"layer, {tv_b:.3g} N m/s ({tv_b / tv_a:.0f}x)"),
-        verdict=HOLDS if ok and tv_r > 50 * tv_a else FAILS,
-        reason=("tolerance 1% on each coefficient; 'significant chattering' read as a torque variation at least 50x "
-                "the adaptive law's; (22) as stated (sgn, the variant paper-single-link-22: the built-in designed "
-                "gains with the boundary layer its design chose removed) against the built-in Taylor law; tvadapt's "
-                "n-DOF robust law weighs sup|dI/dt| by 1/2 |dq + dq_r| (from V = 1/2 s^T M s) where (22) uses |dq|: "
-                "the same along the trajectory"),
+        verdict=verdict_1,
+        reason=reason_1,
     ))
     ratio = tv_r / tv_a
     rob_ratio = sl_rm["peak_robust_term"][0] / sl_am["peak_robust_term"][0]
+    verdict_2, reason_2 = smaller_smoother_verdict(ratio, rob_ratio)
     out.append(dict(
         claim="adaptive control (25) needs a far smaller robust term and its torque is much smoother",
         notes_row=2,
@@ -131,8 +222,8 @@ def evaluate(runs: dict) -> list[dict]:
                   f"({rob_ratio:.0f}x smaller); torque variation {tv_a:.3g} vs {tv_r:.3g} N m/s ({ratio:.0f}x smoother); "
                   f"peak error after {sl_am['settle_time']:g} s {sl_am['peak_error_settled'][0]:.2e} rad vs "
                   f"{sl_rm['peak_error_settled'][0]:.2e} rad"),
-        verdict=HOLDS if ratio >= 50 and rob_ratio >= 50 else FAILS,
-        reason="'far smaller' and 'much smoother' read as at least 50x; (22) as stated (sgn: paper-single-link-22)",
+        verdict=verdict_2,
+        reason=reason_2,
     ))
     cI, cd = 1.5 * (4 * math.pi) ** 2, 120 * (3 * math.pi) ** 2
     b4 = (residue_bound(cI, 0.004, 2), residue_rate_bound(cI, 0.004, 2), residue_bound(cd, 0.004, 2))
@@ -159,8 +250,7 @@ def evaluate(runs: dict) -> list[dict]:
         paper="peak |e1| < 0.04 rad on the hardware",
         measured=(f"digital twin (resolver, differenced velocity): peak |e1| {pe_all:.2e} rad over the run, "
                   f"{pe:.2e} rad after {tl_am['settle_time']:g} s"),
-        verdict=HOLDS if pe_all < 0.04 else FAILS,
-        reason="a twin, not the hardware: unmodelled effects (resolver noise beyond quantisation, motor dynamics) are absent, so it is far below",
+        **_row(peak_error_verdict(pe_all)),
     ))
     m = tl_a.t >= tl_a.scenario.loop.settle_time
     t, d, inertia = tl_a.t[m], tl_a.d_true[m, 0], tl_a.phi_true[m, 0]
@@ -174,8 +264,7 @@ def evaluate(runs: dict) -> list[dict]:
         paper="amplitude about 120 N m, frequency about 3.1 Hz",
         measured=(f"dominant line {amp_d:.1f} N m at {f_d:.2f} Hz; peak |d| {np.abs(d).max():.1f} N m "
                   f"(after {tl_a.scenario.loop.settle_time:g} s)"),
-        verdict=HOLDS if _within(float(np.abs(d).max()), 120, 0.1) and _within(f_d, 3.1, 0.1) else FAILS,
-        reason="amplitude read as peak |d| (the signal is periodic, not a pure sinusoid); tolerance 10%",
+        **_row(disturbance_verdict(float(np.abs(d).max()), f_d)),
     ))
     out.append(dict(
         claim="disturbance ~120 N m at ~3.1 Hz, peak derivative ~6000 N m/s (the derivative)",
@@ -189,15 +278,15 @@ def evaluate(runs: dict) -> list[dict]:
     _, f_I = _dominant(t, inertia)
     amp_I = 0.5 * (inertia.max() - inertia.min())
     dI = np.abs(np.gradient(tl_a.phi_true[:, 0], tl_a.t))[m].max()
-    ok = _within(2 * amp_I, 0.23, 0.1) and _within(f_I, 6.2, 0.1) and _within(dI, 4.8, 0.1)
+    verdict_5, reason_5 = inertia_verdict(2 * amp_I, f_I, dI)
     out.append(dict(
         claim="inertia varies 0.23 kg m^2 peak-to-peak at 6.2 Hz, peak derivative ~4.8 kg m^2/s",
         notes_row=5,
         where="6.2, Fig. 8",
         paper="0.23 kg m^2 peak-to-peak, 6.2 Hz, 4.8 kg m^2/s",
         measured=f"{2 * amp_I:.3f} kg m^2 peak-to-peak, {f_I:.2f} Hz, peak derivative {dI:.2f} kg m^2/s",
-        verdict=HOLDS if ok else FAILS,
-        reason="tolerance 10%; (34) gives peak-to-peak p3^2/p2 = 0.225 exactly",
+        verdict=verdict_5,
+        reason=reason_5,
     ))
     w2 = float(tl_a.dq[m, 1].mean())
     out.append(dict(
@@ -207,8 +296,7 @@ def evaluate(runs: dict) -> list[dict]:
         paper="about 20 rad/s (3.1 cycles/s)",
         measured=(f"mean {w2:.2f} rad/s after {tl_a.scenario.loop.settle_time:g} s "
                   f"(ripple {tl_a.dq[m, 1].min():.1f} to {tl_a.dq[m, 1].max():.1f} rad/s)"),
-        verdict=HOLDS if _within(w2, 20, 0.05) else FAILS,
-        reason="tolerance 5%; the paper gives no friction: the twin's link-2 friction (0.18 N m s, 0.4 N m) is chosen for this",
+        **_row(speed_verdict(w2)),
     ))
     amp_t, f_t = _dominant(t, tl_a.tau[m, 0])
     out.append(dict(
@@ -218,8 +306,7 @@ def evaluate(runs: dict) -> list[dict]:
         paper="almost the same amplitude and frequency as the disturbance; some chattering",
         measured=(f"torque's dominant line {amp_t:.1f} N m at {f_t:.2f} Hz vs the disturbance's {amp_d:.1f} N m at "
                   f"{f_d:.2f} Hz; torque variation {tl_am['torque_variation_per_s'][0]:.3g} N m/s (quantisation chatter)"),
-        verdict=HOLDS if _within(amp_t, amp_d, 0.15) and _within(f_t, f_d, 0.05) else FAILS,
-        reason="dominant spectral lines compared, tolerance 15% on amplitude, 5% on frequency",
+        **_row(torque_verdict(amp_t, f_t, amp_d, f_d)),
     ))
     within = all(runs[(s, "taylor-adaptive")][1]["estimates_within_sets"] for s in ("paper-two-link", "paper-two-link-ideal", "paper-single-link"))
     out.append(dict(
@@ -228,8 +315,7 @@ def evaluate(runs: dict) -> list[dict]:
         where="6.2, Fig. 9",
         paper="all estimated parameters within the range of the projection algorithm",
         measured=f"P <= 1 at every sample for every group: {within} (single-link, two-link, two-link ideal)",
-        verdict=HOLDS if within else FAILS,
-        reason="guaranteed in discrete time by the projection step's safeguard, and checked on the logged estimates",
+        **_row(projection_verdict(within)),
     ))
     lj = sl_am.get("lyapunov", {})
     out.append(dict(
@@ -241,8 +327,7 @@ def evaluate(runs: dict) -> list[dict]:
                   f"{100 * lj.get('positive_jump_fraction', 0):.0f}% of them (largest +{lj.get('largest_jump', 0):.2e}); "
                   f"peak error after settling {sl_am['peak_error_settled'][0]:.2e} rad, not zero"),
         verdict=NA,
-        reason=("the proof covers one interval with the true coefficients fixed; at every boundary the coefficients "
-                "change and V can jump (docs/method.md), and the loop is sampled, so e stays small but does not converge to zero"),
+        reason=THEOREM_REASON,
     ))
     return out
 
