@@ -62,14 +62,47 @@ def test_the_written_file_loads_and_every_controller_builds(designed):
     assert text.startswith("# Designed by `tvadapt design`")
 
 
-def test_the_chosen_T_p_r_and_rule_are_stated_and_used(designed):
+def _recommended(raw):
+    """docs/recommendation.md's procedure applied by hand to a scenario's TOML (steps 2, 3, 5 and p): T = one sample,
+    r = 3; the rule `recentre` with a stated disturbance and no delay, `smooth` with delay, `hold` without one; p = 2 for
+    a parameter given as a time signal (a non-zero amplitude) except under `hold`, else p = 1."""
+    plant, loop = raw["plant"], raw["loop"]
+    disturbed = any(a > 0 for d in plant.get("disturbance", []) for a in d["amplitude"])
+    rule = ("smooth" if loop.get("delay", 0) > 0 else "recentre") if disturbed else "hold"
+    varying = {k for k, v in plant.get("parameters", {}).items() if isinstance(v, dict) and any(a != 0 for a in v.get("amplitude", []))}
+    return dict(N=1, Ts=loop["Ts"], r=3, reset=rule, order={k: 2 if k in varying and rule != "hold" else 1 for k in ("I",)})
+
+
+def test_the_chosen_T_p_r_and_rule_are_stated_and_used(designed, tmp_path):
+    """The choice derived by hand from the bare file (a 120 N m disturbance, no delay, I = 3 + 1.5 sin(4 pi t) at
+    Ts = 2 ms: recentre, p = 2, r = 3, T = one sample) is the one the file states and its gains use."""
     out, _ = designed
+    want = _recommended(tomllib.loads(_partial(tmp_path).read_text()))
+    assert want == dict(N=1, Ts=0.002, r=3, reset="recentre", order={"I": 2})  # the derivation, read off the TOML
     sc = tvadapt.scenario(str(out))
     text = out.read_text()
-    assert "T = 1 sample(s) (0.002 s), p: I = 2, r = 3, boundary rule 'recentre'" in text
+    assert (f"T = {want['N']} sample(s) ({want['N'] * want['Ts']:g} s), p: I = {want['order']['I']}, r = {want['r']}, "
+            f"boundary rule '{want['reset']}'") in text
     g = to_dict(sc)["controllers"]["taylor-adaptive"]
-    assert g["interval"] == pytest.approx(sc.loop.Ts) and g["disturbance_order"] == 3 and g["reset"] == "recentre"
-    assert g["order"] == {"I": 2}
+    assert g["interval"] == pytest.approx(want["N"] * want["Ts"]) and g["disturbance_order"] == want["r"]
+    assert g["reset"] == want["reset"] and g["order"] == want["order"]
+
+
+@pytest.mark.parametrize(("amplitude", "delay", "I_amplitude"), [(120.0, 0, 1.5), (120.0, 1, 1.5), (0.0, 0, 1.5),
+                                                                   (120.0, 0, 0.0), (0.0, 2, 0.0)])
+def test_the_choice_follows_the_procedure_for_every_case(amplitude, delay, I_amplitude):
+    """choose() on the knowledge of a scenario with or without a disturbance, a delay and a time-varying inertia gives
+    what the procedure gives by hand (_recommended)."""
+    from types import SimpleNamespace
+
+    from tvadapt.experiments.design._choice import choose
+    raw = {"plant": {"disturbance": [{"amplitude": [amplitude]}], "parameters": {"I": {"offset": 3.0, "amplitude": [I_amplitude]}}},
+           "loop": {"Ts": 0.002, "delay": delay}}
+    want = _recommended(raw)
+    know = SimpleNamespace(dist=[(amplitude, 1.5)], delay=delay, varying=["I"] if I_amplitude else [],
+                           model=SimpleNamespace(parameter_names=("I",)))
+    ch = choose(know)
+    assert (ch.N, ch.r, ch.reset, ch.order) == (want["N"], want["r"], want["reset"], want["order"])
 
 
 def test_the_design_meets_its_constraints_in_runs_of_the_file(designed):
@@ -219,7 +252,9 @@ def test_a_stated_disturbance_order_is_the_designs_r_and_the_file_says_so(tmp_pa
     out = tmp_path / "r2.toml"
     rep = design(str(_partial(tmp_path)), "taylor-adaptive", budget=0, settings=SET, out=out, log=io.StringIO(),
                  disturbance_order=2)
-    assert rep["controllers"]["taylor-adaptive"]["accepted"] is not None
+    r = rep["controllers"]["taylor-adaptive"]
+    assert r["accepted"] is True and r["why"] == ""  # the rule's design at r = 2 (budget 0) meets its constraints
+    assert rep["choice"].r == 2 and "as asked (--disturbance-order)" in rep["choice"].why
     sc = tvadapt.scenario(str(out))
     assert sc.control.gains.disturbance_order == 2
     text = out.read_text()

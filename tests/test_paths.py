@@ -261,3 +261,18 @@ def test_out_that_is_a_file_is_refused(tmp_path):
     f.write_text("")
     with pytest.raises(ScenarioError, match=r"^--out .*file: exists and is not a folder"):
         sweep("paper-single-link", grid={"loop.delay": [0]}, out=f, workers=1, figures=False)
+
+
+def test_progress_goes_to_the_stderr_of_the_call_not_of_the_import():
+    """A default ``log=sys.stderr`` is bound once, at import: a later caller (pytest's capture, a redirected CLI) would
+    get a stream that may be closed by then. Every long-running entry point takes ``log=None`` and reads sys.stderr
+    when called."""
+    import inspect
+
+    from tvadapt.experiments._reproduce import reproduce
+    from tvadapt.experiments._robustness import robustness
+    from tvadapt.experiments.sweep._driver import run_sweep
+    from tvadapt.experiments.tuning._driver import tune_controller
+    from tvadapt.simulation._warm import compile_models, warm
+    for f in (reproduce, robustness, run_sweep, tune_controller, compile_models, warm):
+        assert inspect.signature(f).parameters["log"].default is None, f.__qualname__

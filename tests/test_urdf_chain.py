@@ -168,6 +168,18 @@ def test_the_panda_has_43_base_parameters_and_its_payload_is_one_more():
         _close(load.regressor(q, dq, dq, ddqr) @ phi, pin.rnea(pm, data, q, dq, ddqr), f"payload {mp} kg: Y1 phi")
 
 
+def _bitwise_equal(a, b, name):
+    """Equal bit for bit: the float64 arrays compared as their int64 bit patterns, so -0.0 and 0.0 differ (and a NaN
+    equals only the same NaN), which assert_array_equal on the floats does not see."""
+    np.testing.assert_array_equal(np.ascontiguousarray(a).view(np.int64), np.ascontiguousarray(b).view(np.int64), err_msg=name)
+
+
+def test_bitwise_equal_sees_the_sign_of_a_zero():
+    _bitwise_equal(np.array([0.0, 1.0]), np.array([0.0, 1.0]), "same")
+    with pytest.raises(AssertionError):
+        _bitwise_equal(np.array([0.0, 1.0]), np.array([-0.0, 1.0]), "signed zero")
+
+
 def test_compiled_and_python_functions_are_bitwise_equal(rng):
     if not _compiled():
         pytest.skip("numba not available")
@@ -183,7 +195,7 @@ def test_compiled_and_python_functions_are_bitwise_equal(rng):
             a, b = np.full(shape, np.nan), np.full(shape, np.nan)
             c[name](*args, a)
             p[name](*args, b)
-            np.testing.assert_array_equal(a, b, err_msg=name)
+            _bitwise_equal(a, b, name)
 
 
 def test_the_caches_never_change_a_result(rng):
@@ -222,7 +234,7 @@ def test_the_caches_never_change_a_result(rng):
         a, b = np.full(shapes[name], np.nan), np.full(shapes[name], np.nan)
         f[name](live, *args, a)
         f[name](pristine.copy(), *args, b)
-        np.testing.assert_array_equal(a, b, err_msg=name)
+        _bitwise_equal(a, b, name)
         if name == "mass_matrix" and not np.any(phi):
             assert np.all(a == 0.0)
     M = np.empty((n, n))

@@ -169,15 +169,17 @@ def _remove_stale_temporaries(out: Path) -> None:
             pass
 
 
-def reproduce(out="out", workers: int | None = None, log=sys.stderr, settings=(), only=None) -> dict:
+def reproduce(out="out", workers: int | None = None, log=None, settings=(), only=None) -> dict:
     """Run every paper scenario with every controller, check the claims, draw the figures.
 
     ``settings`` (``KEY=VALUE`` strings) apply to every scenario, e.g. a shorter duration.
     Resumable: a run whose ``result.nc`` is already saved whole for the same scenario is read
     back instead of run again, so a killed ``reproduce`` continues where it stopped.
     ``only`` (scenario or variant names) runs a subset and writes ``summary.md`` only (no
-    claims, no figures: they need every run); for quick checks and the kill test.
+    claims, no figures: they need every run); for quick checks and the kill test. Progress goes to ``log``,
+    sys.stderr as it is at the call when None (bound at import, it would be a stream pytest had closed since).
     """
+    log = sys.stderr if log is None else log
     out = check_out(out)
     out.mkdir(parents=True, exist_ok=True)
     _remove_stale_temporaries(out)

@@ -190,8 +190,11 @@ def scenario_and_controllers(scenario, controllers=None, settings=()):
     return sc, controllers
 
 
-def robustness(scenario, controllers=None, out="robustness", workers: int | None = None, settings=(), log=sys.stderr) -> dict:
-    """Run the fault matrix for ``scenario`` and each of ``controllers``; write ``out/<name>.json`` and ``.md``."""
+def robustness(scenario, controllers=None, out="robustness", workers: int | None = None, settings=(), log=None) -> dict:
+    """Run the fault matrix for ``scenario`` and each of ``controllers``; write ``out/<name>.json`` and ``.md``.
+
+    ``log``: where progress goes, sys.stderr as it is at the call when None."""
+    log = sys.stderr if log is None else log
     from ..scenarios import dumps
     sc, controllers = scenario_and_controllers(scenario, controllers, settings)
     out = check_out(out)

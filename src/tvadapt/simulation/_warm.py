@@ -50,8 +50,10 @@ def compile_entry(name: str) -> None:
         raise ValueError(f"unknown entry point {name!r}; allowed: {', '.join(ENTRIES)}")
 
 
-def compile_models(log=sys.stderr) -> list[str]:
-    """Compile the models of the built-in scenarios (deriving the symbolic ones first, with SymPy); their names."""
+def compile_models(log=None) -> list[str]:
+    """Compile the models of the built-in scenarios (deriving the symbolic ones first, with SymPy); their names
+    (progress to ``log``, sys.stderr as it is at the call when None)."""
+    log = sys.stderr if log is None else log
     names: list[str] = []
     skipped: dict[str, list[str]] = {}
     for sc_name in builtin_names():
@@ -71,8 +73,10 @@ def compile_models(log=sys.stderr) -> list[str]:
     return names
 
 
-def warm(entries=ENTRIES, models: bool = True, log=sys.stderr) -> dict:
-    """Compile ``entries`` and (``models``) the built-in models; returns the seconds the kernel and the models took."""
+def warm(entries=ENTRIES, models: bool = True, log=None) -> dict:
+    """Compile ``entries`` and (``models``) the built-in models; returns the seconds the kernel and the models took
+    (progress to ``log``, sys.stderr as it is at the call when None)."""
+    log = sys.stderr if log is None else log
     if not numba_available():
         log.write("tvadapt compile: numba is not installed (the 'fast' extra) or TVADAPT_NO_COMPILE is set: nothing to compile\n")
         return {}

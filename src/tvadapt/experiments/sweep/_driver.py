@@ -101,8 +101,10 @@ class _Progress:
 
 
 def run_sweep(spec: SweepSpec, out, workers: int | None = None, scheduler: str | None = None,
-              progress: bool | None = None, figures: bool = True, log=sys.stderr):
-    """Run (or resume) the sweep into ``out``; return the table as a pandas DataFrame in definition order."""
+              progress: bool | None = None, figures: bool = True, log=None):
+    """Run (or resume) the sweep into ``out``; return the table as a pandas DataFrame in definition order (progress
+    to ``log``, sys.stderr as it is at the call when None)."""
+    log = sys.stderr if log is None else log
     out = Path(out)
     check_values(spec)
     runs = expand(spec)

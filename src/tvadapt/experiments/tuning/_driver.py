@@ -102,8 +102,10 @@ def _check_manifest(out: Path, want: dict) -> None:
 
 
 def tune_controller(space: Space, objective: str, budget: int, out, evaluator, seed: int = 0,
-                    population: int = POPULATION, log=sys.stderr, figures: bool = True) -> TuneOutcome:
-    """Tune one controller into ``out`` (or resume); return the trials and the best one."""
+                    population: int = POPULATION, log=None, figures: bool = True) -> TuneOutcome:
+    """Tune one controller into ``out`` (or resume); return the trials and the best one (progress to ``log``,
+    sys.stderr as it is at the call when None)."""
+    log = sys.stderr if log is None else log
     try:
         from scipy.optimize import differential_evolution
     except ImportError:
