@@ -9,6 +9,9 @@ statement-by-statement transcription, the model's regressors are translated from
 compiles, neither side contracts a*b+c into an FMA: x86-64 without -march has no FMA instruction and numba compiles
 without fastmath) and call the same libm for pow, exp, log, sin and cos. The one test of the harness itself
 (test_the_harness_sees_a_one_ulp_change) shows a change of one ulp in one design constant fails the comparison.
+The variants model-prediction-max and largest run the law at the largest lookahead it allows (MAX_SENT commands in
+flight) and with every buffer at its largest: law.c's sent buffer sized one command short (TVA_MAX_SENT 7) passes
+the lookahead-2 cases and fails these two (applied, seen to fail, reverted).
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from export_harness import CC, FLAGS, NO_CONTRACT, Law, assert_same_run, c_run, 
 from test_controller import two_link_same_model
 from tvadapt.controllers._build import build_design
 from tvadapt.engine._build import numba_available
+from tvadapt.engine._pack import MAX_SENT
 from tvadapt.export import c_prefix, export_design
 from tvadapt.scenarios import builtin_names
 from tvadapt.scenarios._io import with_settings
@@ -97,6 +101,20 @@ VARIANTS = {
     "lookahead": {"loop.delay": 1, "control.gains.lookahead": 1},
     # the model prediction over the delay (L4): the commands in flight through the two-link design model (a 2 x 2 solve)
     "model-prediction": {"loop.delay": 2, "control.gains.lookahead": 2, "control.gains.prediction": "model"},
+    # the largest lookahead the law allows (MAX_SENT = 8 commands in flight: every slot of the C's sent buffer used)
+    "model-prediction-max": {"loop.delay": MAX_SENT, "control.gains.lookahead": MAX_SENT, "control.gains.prediction": "model"},
+    # every buffer at once at its largest: p = 3 and r = 3 (the basis, the estimates, the projection's rows) with the
+    # model prediction over MAX_SENT samples
+    "largest": {"loop.delay": MAX_SENT, "control.gains.lookahead": MAX_SENT, "control.gains.prediction": "model",
+                "control.gains.order": {"p1": 3, "p2": 3, "p3": 3}, "control.gains.gamma.p1": [1.0, 10.0, 100.0],
+                "control.gains.gamma.p2": [1.0, 10.0, 100.0], "control.gains.gamma.p3": [1.0, 10.0, 100.0],
+                "control.gains.sets.p1": {"centre": [3.4, 0.0, 0.0], "half_width": [1.0, 5.0, 20.0]},
+                "control.gains.sets.p2": {"centre": [0.4, 0.0, 0.0], "half_width": [0.3, 2.0, 20.0]},
+                "control.gains.sets.p3": {"centre": [0.3, 0.0, 0.0], "half_width": [0.2, 2.0, 20.0]},
+                "control.gains.disturbance_order": 3, "control.gains.gamma.d1": [100.0, 1000.0, 1e4],
+                "control.gains.gamma.d2": [100.0, 1000.0, 1e4],
+                "control.gains.sets.d1": {"centre": [0.0, 0.0, 0.0], "half_width": [60.0, 500.0, 5000.0]},
+                "control.gains.sets.d2": {"centre": [0.0, 0.0, 0.0], "half_width": [60.0, 500.0, 5000.0]}},
     "q-not-whole": {"control.gains.q_exponent": 5.5},
     # the sets tight and the gains high: the estimates reach the boundary, the metric projection (b) acts (checked below)
     "projection-safeguard": {"control.gains.gamma": {"p1": [50.0, 500.0], "p2": [50.0, 500.0], "p3": [50.0], "fv1": [1.0],
@@ -114,6 +132,8 @@ def test_law_options_on_the_two_link_model(monkeypatch, build_dir, variant):
     sc = with_settings(two_link_same_model(), VARIANTS[variant])
     sc = dataclasses.replace(sc, loop=dataclasses.replace(sc.loop, duration=4.0, settle_time=1.0))
     ref = same_in_loop(monkeypatch, build_dir, sc)
+    if variant in ("model-prediction-max", "largest"):  # a run that ends well, every sent slot used for 4 s
+        assert ref.status == "ok", ref.message
     if variant == "projection-safeguard":
         from tvadapt.equations._projection import projection_function
         D = build_design(sc, None, sc.plant)
