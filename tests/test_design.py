@@ -188,6 +188,32 @@ def test_score_rejects_what_the_constraints_forbid():
     assert score(ev, None)[1]  # no torque limit, no torque constraint
 
 
+@pytest.mark.parametrize("where", ["run", "delay + 1", "centres -30%", "centres +30%"])
+def test_the_command_limit_is_held_at_a_tenth_of_a_percent(where):
+    """A command 0.1% over the limit (of either joint, each with its own limit) rejects the design, in its run or in
+    any margin run; 0.1% under it, and exactly at it, is accepted. The violation is the excess itself (0.001)."""
+    limits = [300.0, 80.0]
+    ok = {"status": "ok", "complete": True, "finite": True, "peak_error_settled": [1e-4, 2e-4],
+          "peak_torque_command": [150.0, 40.0], "estimates_within_sets": True}
+
+    def ev_with(cmd):
+        ev = {"run": dict(ok), "margins": {m: dict(ok) for m in ("delay + 1", "centres -30%", "centres +30%")}}
+        (ev["run"] if where == "run" else ev["margins"][where])["peak_torque_command"] = cmd
+        return ev
+
+    for joint in (0, 1):
+        for factor, accepted in ((0.999, True), (1.0, True), (1.001, False)):
+            cmd = [150.0, 40.0]
+            cmd[joint] = limits[joint] * factor
+            energy, acc, why = score(ev_with(cmd), limits)
+            assert acc is accepted, (joint, factor, why)
+            if accepted:
+                assert (energy, why) == (2e-4, "")
+            else:
+                assert energy == pytest.approx(PENALTY * (1 + 0.001), rel=1e-9) and "over the limit" in why
+                assert (where in why) if where != "run" else why.startswith("command")
+
+
 def test_the_search_runs_within_the_budget(tmp_path):
     src = _partial(tmp_path)
     rep = design(str(src), "slotine-li-bias", budget=36, settings=SET, log=io.StringIO())["controllers"]["slotine-li-bias"]

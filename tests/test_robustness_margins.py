@@ -171,3 +171,53 @@ def test_margins_refuse_a_name_leaving_out(tmp_path):
     with pytest.raises(ScenarioError, match="name"):
         margins(SINGLE, ["pd-ff"], max_delay=1, settings=["name=../../x"], out=tmp_path / "o", log=io.StringIO())
     assert list(tmp_path.iterdir()) == []
+
+
+class _Recording:
+    """A stand-in for the search's runs: ``figures(settings)`` records each design asked for and survives by a rule of
+    the test's own (a run with lookahead equal to its delay survives every delay; without, delays 0 and 1 only), so
+    the margins it reports depend on which design is tried where."""
+
+    def __init__(self, runner):
+        self.runner, self.asked = runner, []
+
+    def __call__(self, settings):
+        self.asked.append(dict(settings))
+        d = settings.get("loop.delay", 0)
+        look = settings.get("control.gains.lookahead", 0)
+        ok = (look == d) if look else d <= 1
+        return {"status": "ok" if ok else "diverged", "complete": ok, "finite": ok, "peak_error_settled": [1e-3],
+                "peak_error": [1e-3], "stopped_at": None if ok else 0.5}
+
+
+@pytest.mark.parametrize("factor", [1.0, 0.5])
+def test_the_lookahead_design_is_tried_at_every_delay_with_the_delay_as_its_lookahead(factor):
+    """delay_margin(lookahead=True) asks, at each delay d = 0..max, for the design with lookahead d (the shared and the
+    controller's own key, so that neither wins over the other) on top of the re-tuning for ``factor``, and lookahead 0
+    at d = 0; delay_margin(lookahead=False) never sets a lookahead. A lookahead tried at another point (d - 1, from
+    d = 2 on, at the largest delay only) changes what is asked and, under the stand-in's rule, the margin."""
+    from tvadapt.experiments._margins import Runner, delay_margin
+    runner = Runner(scenario(SINGLE), "taylor-adaptive")
+    rec = _Recording(runner)
+    runner.figures = rec
+    retune = scaled_gains(runner.sc, "taylor-adaptive", factor)
+    got = delay_margin(runner, 5, True, factor)
+    want = [{"loop.delay": 0, **retune}] + [{"loop.delay": d, "control.gains.lookahead": d,
+                                             "controllers.taylor-adaptive.lookahead": d, **retune} for d in range(1, 6)]
+    assert rec.asked == want
+    assert (got["largest_delay"], got["beyond_search"], got["lookahead"], got["factor"]) == (5, True, True, factor)
+    rec.asked.clear()
+    own = delay_margin(runner, 5, False, factor)
+    assert rec.asked == [{"loop.delay": d, **retune} for d in range(6)]
+    assert (own["largest_delay"], own["first_failing_delay"], own["surviving_delays"]) == (1, 2, [0, 1])
+
+
+def test_the_report_lists_the_four_designs_in_the_documented_order(monkeypatch):
+    """margins(): own, lookahead, then per factor f the re-tuned design without and with lookahead; under the stand-in's
+    rule only the lookahead designs survive beyond delay 1, so a design listed under the wrong heading shows."""
+    from tvadapt.experiments import _margins
+    monkeypatch.setattr(_margins.Runner, "figures", lambda self, settings: {**_Recording(self)(settings), "torque_rate_p99": [1.0]})
+    r = margins(SINGLE, ["taylor-adaptive"], max_delay=3, factors=(0.5,), log=io.StringIO())
+    rows = r["controllers"][0]["delay"]
+    assert [(d["lookahead"], d["factor"], d["largest_delay"]) for d in rows] == [(False, 1.0, 1), (True, 1.0, 3), (False, 0.5, 1),
+                                                                               (True, 0.5, 3)]
