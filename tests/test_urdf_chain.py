@@ -309,3 +309,46 @@ def test_a_branching_robot_needs_its_branches_locked():
         chain_model(path)
     with pytest.raises(ScenarioError, match="locked joint 'nope' is not a joint"):
         chain_model(path, locked={"nope": 0.0})
+
+
+# a tool frame on the hand rotated about all three axes (and offset), and a payload whose inertia has three different
+# principal moments and off-diagonal terms: a payload inertia transposed (R^T J R for R J R^T), rotated twice, or taken
+# about the wrong point differs from Pinocchio's by O(1) here, where a z-rotation of a z-symmetric inertia hides it
+TILTED_TOOL = ('<link name="tool_tilted"/><joint name="tool_tilted_joint" type="fixed"><parent link="panda_hand"/>'
+               '<child link="tool_tilted"/><origin xyz="0.02 -0.03 0.11" rpy="0.5 -0.8 1.2"/></joint>')
+ASYMMETRIC = ((4.0e-3, 0.6e-3, -0.4e-3), (0.6e-3, 2.5e-3, 0.3e-3), (-0.4e-3, 0.3e-3, 1.5e-3))  # m^2 per kg, positive definite
+
+
+def test_an_asymmetric_payload_on_a_tilted_tool_frame_matches_pinocchio(tmp_path):
+    """The Panda's URDF (read from example-robot-data at test time, not copied) with one more fixed link on the hand,
+    rotated by rpy (0.5, -0.8, 1.2); a payload of 1.7 kg there with its centre of mass off every axis and the inertia
+    ASYMMETRIC. tvadapt's regressor and mass matrix against Pinocchio's rnea and crba with the payload's inertia added
+    at that frame, at 40 states from a seeded generator (REL as above). Each of these in payload_parameters (applied,
+    seen to fail here while the z-symmetric payload test above passed, reverted): J rotated by the frame before
+    link_parameters rotates it again, J rotated by its transpose, x and y of J swapped."""
+    try:
+        src = example_robot_path(PANDA_URDF)
+    except ScenarioError as exc:
+        pytest.skip(str(exc))
+    text = src.read_text()
+    path = tmp_path / "panda_tilted_tool.urdf"
+    path.write_text(text.replace("</robot>", TILTED_TOOL + "\n</robot>", 1))
+    com = np.array([0.03, -0.02, 0.05])
+    J = np.array(ASYMMETRIC)
+    assert np.all(np.linalg.eigvalsh(J) > 0)
+    mp = 1.7
+    arm = chain_model(path, locked=PANDA_FINGERS, payload=Payload("tool_tilted", com=tuple(com), inertia_per_kg=ASYMMETRIC))
+    phi = arm.parameters_of([mp])
+    pm = pin.buildModelFromUrdf(str(path))
+    pm = pin.buildReducedModel(pm, [pm.getJointId(j) for j in PANDA_FINGERS], pin.neutral(pm))
+    pm.gravity.linear[:] = [0.0, 0.0, -9.81]
+    frame = pm.frames[pm.getFrameId("tool_tilted")]
+    R = frame.placement.rotation
+    assert abs(R[2, 0]) > 0.1 and abs(R[2, 1]) > 0.1  # the frame is not a rotation about z alone
+    pm.inertias[frame.parentJoint] = pm.inertias[frame.parentJoint] + frame.placement.act(pin.Inertia(mp, com, mp * J))
+    data = pm.createData()
+    rng = np.random.default_rng(11)
+    for q, dq, _, ddqr in _states(arm, rng, 40):
+        _close(arm.regressor(q, dq, dq, ddqr) @ phi, pin.rnea(pm, data, q, dq, ddqr), "tilted payload: Y1 phi = rnea")
+        U = pin.crba(pm, data, q)  # its upper triangle
+        _close(arm.mass_matrix(q, phi), np.triu(U) + np.triu(U, 1).T, "tilted payload: M = crba")
