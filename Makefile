@@ -10,7 +10,7 @@ STAMP   = $(VENV)/.tvadapt-installed
 export PYTHONDONTWRITEBYTECODE :=
 export PYTHONPYCACHEPREFIX := $(abspath $(VENV))/pycache
 
-.PHONY: reproduce test bench clean
+.PHONY: reproduce test bench mutate clean
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "tvadapt needs Python >= 3.11")'
@@ -36,6 +36,13 @@ test: $(STAMP)
 # every benchmark script (each prints its ratios against a baseline measured in the same run)
 bench: $(STAMP)
 	@for f in benchmarks/bench_*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
+
+# mutation testing (docs/testing.md): mutmut over the modules of tools/mutate.py, each with its part of the suite, one
+# worker; not part of `make test`. MODULES="experiments/_claims.py ..." runs a subset; the report: build/mutate/report.md
+mutate: $(STAMP)
+	$(BIN)/python -m pip install --quiet --no-compile -e ".[mutate]"
+	$(BIN)/tvadapt compile
+	$(BIN)/python tools/mutate.py $(MODULES)
 
 clean:
 	rm -rf $(VENV) out build src/*.egg-info .mypy_cache

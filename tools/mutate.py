@@ -1,0 +1,120 @@
+#!/usr/bin/env python3
+"""`make mutate`: mutmut over the modules whose errors would be silent, each with the part of the suite that tests it.
+
+For each module below, a scratch folder build/mutate/<module> holds links to src/ and tests/ and a pyproject.toml with
+the module's [tool.mutmut] section (only_mutate: that module; the test files: its part of the suite; string mutations
+off: they change messages, not results). ``mutmut run`` (one worker: the machine is shared) copies src/ into the
+scratch folder's mutants/, mutates the module there (never the work tree) and runs, per mutant, the tests that
+executed the mutated function. Then the counts per module (mutants generated, killed, survived, timeouts, no tests)
+and every survivor are written to build/mutate/report.md; docs/testing.md keeps the reviewed report, each survivor
+killed by a test or explained as equivalent.
+
+    python tools/mutate.py                     # every module below
+    python tools/mutate.py experiments/_claims.py experiments/design/_rule.py
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SCRATCH = ROOT / "build" / "mutate"
+
+# module (under src/tvadapt) -> the tests that check it. Modules numba compiles (models/_recursive.py, the kernel) are
+# not here: mutmut's trampolines are Python that numba cannot compile (docs/testing.md)
+MODULES = {
+    "experiments/_claims.py": ["tests/test_claims.py", "tests/test_claims_verdicts.py"],
+    "experiments/design/_rule.py": ["tests/test_rule.py"],
+    "experiments/design/_margin.py": ["tests/test_design.py"],
+    "experiments/_margins.py": ["tests/test_robustness_margins.py"],
+    "models/_urdf_chain.py": ["tests/test_urdf_chain.py"],
+    "controllers/_build.py": ["tests/test_controller.py", "tests/test_law_variants.py"],
+    "export/_emit.py": ["tests/test_export.py"],
+    "equations/_taylor.py": ["tests/test_taylor.py"],
+    "equations/_projection.py": ["tests/test_projection.py"],
+}
+
+STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests", 34: "skipped", 36: "timeout",
+          -24: "timeout", 24: "timeout", 152: "timeout", 255: "timeout", -11: "segfault", -9: "segfault", None: "not checked"}
+
+
+def config(module: str, tests: list[str]) -> str:
+    return "\n".join([
+        "[tool.mutmut]",
+        'source_paths = ["src"]',
+        f'only_mutate = ["src/tvadapt/{module}"]',
+        f"pytest_add_cli_args_test_selection = {json.dumps(tests)}",
+        'pytest_add_cli_args = ["-p", "no:cacheprovider", "-p", "no:randomly", "-q", "-x"]',
+        'disable_mutation_types = ["string"]',
+        "use_git_change_detection = false",
+        "",
+    ])
+
+
+def run(module: str, tests: list[str]) -> dict:
+    slug = module.replace("/", "__").removesuffix(".py")
+    d = SCRATCH / slug
+    d.mkdir(parents=True, exist_ok=True)
+    for name in ("src", "tests"):
+        link = d / name
+        if not link.exists():
+            link.symlink_to(ROOT / name)
+    (d / "pyproject.toml").write_text(config(module, tests))
+    mutmut = Path(sys.executable).with_name("mutmut")
+    t0 = time.monotonic()
+    with open(d / "run.log", "w") as log:
+        subprocess.run([str(mutmut), "run", "--max-children", "1"], cwd=d, stdout=log, stderr=subprocess.STDOUT, check=False)
+    seconds = time.monotonic() - t0
+    meta = d / "mutants" / "src" / "tvadapt" / (module + ".meta")
+    codes = json.loads(meta.read_text())["exit_code_by_key"] if meta.exists() else {}
+    status = {k: STATUS.get(v, "suspicious") for k, v in codes.items()}
+    survivors = sorted(k for k, s in status.items() if s in ("survived", "no tests"))
+    diffs = {}
+    for k in survivors:
+        out = subprocess.run([str(mutmut), "show", k], cwd=d, capture_output=True, text=True, check=False)
+        diffs[k] = "\n".join(line for line in out.stdout.splitlines() if line.startswith(("+", "-")) and not line.startswith(("+++", "---")))
+    return {"module": module, "tests": tests, "seconds": seconds, "counts": dict(Counter(status.values())),
+            "generated": len(status), "survivors": diffs}
+
+
+def report(results: list[dict]) -> str:
+    lines = ["# mutmut report (tools/mutate.py)", "", "| module | tests | generated | killed | survived | no tests | timeout | seconds |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        c = r["counts"]
+        lines.append(f"| {r['module']} | {', '.join(Path(t).name for t in r['tests'])} | {r['generated']} | {c.get('killed', 0)} | "
+                     f"{c.get('survived', 0)} | {c.get('no tests', 0)} | {c.get('timeout', 0)} | {r['seconds']:.0f} |")
+    for r in results:
+        lines += ["", f"## Survivors in {r['module']}", ""]
+        for k, diff in r["survivors"].items():
+            lines += [f"### {k}", "", "```diff", diff, "```", ""]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str]) -> int:
+    chosen = argv or list(MODULES)
+    unknown = [m for m in chosen if m not in MODULES]
+    if unknown:
+        print(f"mutate: unknown module(s) {', '.join(unknown)}; known: {', '.join(MODULES)}", file=sys.stderr)
+        return 2
+    os.environ.setdefault("TVADAPT_CACHE_DIR", str(ROOT / "build" / "mutate" / "cache"))
+    results = []
+    for m in chosen:
+        r = run(m, MODULES[m])
+        results.append(r)
+        print(f"mutate: {m}: {r['generated']} mutants, {r['counts']}, {r['seconds']:.0f} s", flush=True)
+        SCRATCH.mkdir(parents=True, exist_ok=True)
+        (SCRATCH / "report.md").write_text(report(results))
+        (SCRATCH / "report.json").write_text(json.dumps(results, indent=2) + "\n")
+    print(f"mutate: report in {SCRATCH / 'report.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
