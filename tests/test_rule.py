@@ -154,6 +154,11 @@ def test_the_initial_table(know, controller):
     assert ("gamma" in t) is adaptive
     if adaptive:
         assert (("d1" in t["gamma"]) is (r > 0)) and (r == 0 or len(t["gamma"]["d1"]) == r)
+        if controller == "slotine-li-bias-rate":  # its own form, (s + w0)^3
+            assert t["gamma"]["d1"] == pytest.approx([3 * I * w0 ** 2, I * w0 ** 3], rel=1e-12)
+        elif r:  # one sample: the binomial closed form
+            want = [(k + 1) * I * math.comb(r + 1, k + 2) * w0 ** (k + 2) / (math.factorial(k) * TS ** k) for k in range(r)]
+            assert t["gamma"]["d1"] == pytest.approx(want, rel=1e-12)
         assert {"fv1", "fc1", "I"} <= set(t["gamma"])
     if controller == "taylor-adaptive":
         assert (t["interval"], t["order"], t["disturbance_order"], t["reset"], t["boundary_layer"]) == (
@@ -163,11 +168,12 @@ def test_the_initial_table(know, controller):
         assert t["boundary_layer"] == 1e-3
 
 
-def test_with_delay_the_table_predicts_over_it_with_the_model():
-    k = _know(delay=2)
+@pytest.mark.parametrize("delay", [1, 2])
+def test_with_delay_the_table_predicts_over_it_with_the_model(delay):
+    k = _know(delay=delay)
     from tvadapt.experiments.design._choice import choose
     t = rule.initial_table("slotine-li", k, choose(k), 40.0)
-    assert (t["lookahead"], t["prediction"]) == (2, "model")
+    assert (t["lookahead"], t["prediction"]) == (delay, "model")
 
 
 def test_the_parameter_gains_sit_a_decade_below_a_placed_disturbance_loop(know):
@@ -181,3 +187,36 @@ def test_the_parameter_gains_sit_a_decade_below_a_placed_disturbance_loop(know):
         assert len(with_d[key]) == 1 and with_d[key][0] == pytest.approx(without[key][0] / 100, rel=1e-9), key
     p2 = rule.parameter_and_friction_gains(know, Choice(N=1, r=3, reset="recentre", order={"I": 2}, why=""), 40.0, 3)
     assert len(p2["I"]) == 2 and p2["I"][0] == pytest.approx(with_d["I"][0], rel=1e-12) and p2["fv1"] == with_d["fv1"]
+
+
+def test_the_rate_coefficients_gain_is_the_equal_adaptation_rate(know):
+    """p = 2: Gamma_1 <|tau Y1 + Y2/2|^2> = Gamma_0 <|Y1|^2> with tau uniform over [0, T], T = N Ts = 2 ms:
+    Gamma_1 = Gamma_0 <Y1^2> / (T^2/3 <Y1^2> + T/2 <Y1 Y2> + <Y2^2>/4) (docs/recommendation.md)."""
+    from tvadapt.experiments.design._choice import Choice
+    from tvadapt.experiments.study._gains import regressor_moments
+    from tvadapt.scenarios._signals import SineBank
+    g = rule.parameter_and_friction_gains(know, Choice(N=1, r=3, reset="recentre", order={"I": 2}, why=""), 40.0, 3)["I"]
+    y1, y12, y2 = regressor_moments(know.model, SineBank(list(know.desired)), know.duration)["I"]
+    T = TS
+    assert g[1] == pytest.approx(g[0] * y1 / (T * T / 3 * y1 + T / 2 * y12 + y2 / 4), rel=1e-12)
+
+
+def test_a_parameter_the_choice_does_not_name_gets_p_1_and_r_1_places_a_disturbance_loop(know):
+    from tvadapt.experiments.design._choice import Choice
+    none = rule.parameter_and_friction_gains(know, Choice(N=1, r=3, reset="recentre", order={}, why=""), 40.0, 3)
+    assert len(none["I"]) == 1
+    ch = Choice(N=1, r=1, reset="recentre", order={"I": 1}, why="")
+    assert rule.parameter_and_friction_gains(know, ch, 40.0, 1) == rule.parameter_and_friction_gains(know, ch, 40.0, 3)
+
+
+def test_a_decay_exactly_at_its_threshold_passes(monkeypatch):
+    """The checks are 'at least': a loop decaying at exactly w0/4 with the delay and w0/10 with one more passes (the
+    decay rate stubbed to return those, for r = 0 where Kv / I = w0)."""
+    monkeypatch.setattr(rule, "decay_rate", lambda I, kv, gl, N, Ts, delay: (0.25 if delay == 2 else 0.1) * kv / I)
+    w0, checks = rule.rule_w0([2.5], 0, 1, TS, 2, "slotine-li")
+    assert w0 == pytest.approx(0.2 / TS, rel=1e-12) and len(checks) == 1
+
+
+def test_a_cutoff_below_one_hertz_still_lags():
+    """A 0.5 Hz filter at Ts = 0.1 s lags 1 / (2 pi 0.5 0.1) = 3.18 samples, plus the half sample: 4."""
+    assert rule.sensing_delay(SimpleNamespace(velocity="difference", velocity_cutoff=0.5, Ts=0.1)) == 4
