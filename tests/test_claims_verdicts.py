@@ -75,7 +75,7 @@ def fake_runs(**kw):
     sl_am = dict(torque_variation_per_s=[tv_a], peak_robust_term=[robust_a], settle_time=SETTLE, peak_error_settled=[1e-4],
                  estimates_within_sets=p["within"][2])
     if p["lyapunov"]:
-        sl_am["lyapunov"] = dict(boundaries=10, positive_jump_fraction=0.3, largest_jump=1e-3)
+        sl_am["lyapunov"] = dict(boundaries=10, positive_jump_fraction=0.9, largest_jump=1e-3)  # 90%: 101 x would print 91%
     sl_rm = dict(torque_variation_per_s=[tv_r], peak_robust_term=[robust_a * p["robust_ratio"]], peak_error_settled=[1e-3])
     sl_bm = dict(torque_variation_per_s=[3 * tv_a])
     # two link: 2 s of settling then 100 s; every line on an FFT bin
@@ -207,7 +207,7 @@ def test_the_measured_column_reports_the_numbers_the_verdicts_use():
     assert got["torque"] == ("torque's dominant line 103.5 N m at 3.10 Hz vs the disturbance's 115.0 N m at 3.10 Hz; torque "
                              "variation 5e+03 N m/s (quantisation chatter)")
     assert got["projection"] == "P <= 1 at every sample for every group: True (single-link, two-link, two-link ideal)"
-    assert got["theorem"] == ("single link: 10 interval boundaries, V jumps up at 30% of them (largest +1.00e-03); peak error "
+    assert got["theorem"] == ("single link: 10 interval boundaries, V jumps up at 90% of them (largest +1.00e-03); peak error "
                               "after settling 1.00e-04 rad, not zero")
 
 
