@@ -41,7 +41,6 @@ bench: $(STAMP)
 # worker; not part of `make test`. MODULES="experiments/_claims.py ..." runs a subset; the report: build/mutate/report.md
 mutate: $(STAMP)
 	$(BIN)/python -m pip install --quiet --no-compile -e ".[mutate]"
-	$(BIN)/tvadapt compile
 	$(BIN)/python tools/mutate.py $(MODULES)
 
 clean:

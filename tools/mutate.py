@@ -26,8 +26,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 SCRATCH = ROOT / "build" / "mutate"
 
-# module (under src/tvadapt) -> the tests that check it. Modules numba compiles (models/_recursive.py, the kernel) are
-# not here: mutmut's trampolines are Python that numba cannot compile (docs/testing.md)
+# module (under src/tvadapt) -> the tests that check it. Modules numba compiles (equations/, models/_recursive.py, the
+# kernel) are not here: numba cannot compile mutmut's trampolines (tried on equations/_taylor.py: the kernel's compile
+# fails in the stats run, numba's fold_arguments assertion; docs/testing.md)
 MODULES = {
     "experiments/_claims.py": ["tests/test_claims.py", "tests/test_claims_verdicts.py"],
     "experiments/design/_rule.py": ["tests/test_rule.py"],
@@ -36,8 +37,6 @@ MODULES = {
     "models/_urdf_chain.py": ["tests/test_urdf_chain.py"],
     "controllers/_build.py": ["tests/test_controller.py", "tests/test_law_variants.py"],
     "export/_emit.py": ["tests/test_export.py"],
-    "equations/_taylor.py": ["tests/test_taylor.py"],
-    "equations/_projection.py": ["tests/test_projection.py"],
 }
 
 STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests", 34: "skipped", 36: "timeout",
@@ -103,7 +102,7 @@ def main(argv: list[str]) -> int:
     if unknown:
         print(f"mutate: unknown module(s) {', '.join(unknown)}; known: {', '.join(MODULES)}", file=sys.stderr)
         return 2
-    os.environ.setdefault("TVADAPT_CACHE_DIR", str(ROOT / "build" / "mutate" / "cache"))
+    os.environ["TVADAPT_CACHE_DIR"] = str(SCRATCH / "cache")  # the mutants' compiled code never in the user's cache
     results = []
     for m in chosen:
         r = run(m, MODULES[m])
