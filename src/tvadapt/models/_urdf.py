@@ -36,11 +36,14 @@ nominal dynamic parameters per kg, placed in its joint's frame, so ``phi(t) = ph
 
 The model follows the contract of :mod:`tvadapt.models._base` but its functions call Pinocchio, so
 it is not numba-compiled: it runs in tvadapt's uncompiled (Python) loop.
+
+The file is read and checked by :func:`tvadapt.models._urdf_check.checked_root` before Pinocchio parses it: a URDF
+that cannot be a physical serial robot (a negative mass, an inertia that is not positive definite, a kinematic loop,
+a duplicated name, ...) is a one-line :class:`~tvadapt.ScenarioError`, never a model or a crash.
 """
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +51,7 @@ import numpy as np
 from .._errors import ScenarioError
 from ..assets import asset_path
 from ._base import MechanicalModel
+from ._urdf_check import checked_root
 
 DYN = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")  # Pinocchio's order
 
@@ -91,6 +95,7 @@ class URDFModel(MechanicalModel):
                  tol: float = 1e-9, name: str | None = None):
         pin = _pin()
         self.path = asset_path(urdf, "urdf", "urdf")
+        root = checked_root(self.path)  # before Pinocchio: physical, unique names, one tree, no loop (it crashes on one)
         self.pin_model = pin.buildModelFromUrdf(str(self.path))
         self.data = self.pin_model.createData()
         pm = self.pin_model
@@ -103,9 +108,9 @@ class URDFModel(MechanicalModel):
         self.full_names = tuple(f"{p}[{jn}]" for jn in self.joint_names for p in DYN)
         Pi = np.concatenate([pm.inertias[j].toDynamicParameters() for j in range(1, pm.njoints)])
         # time-varying bodies: Pi = Pi0 + U m
-        root = ET.parse(self.path).getroot()
         bodies = dict(bodies or {})
         self.physical_names = tuple(bodies.values())
+        self.physical_minimum = dict.fromkeys(self.physical_names, 0.0)  # masses (checked along a scenario's run)
         U = np.zeros((Pi.shape[0], len(bodies)))
         nominal = np.zeros(len(bodies))
         for b, (link, _pname) in enumerate(bodies.items()):

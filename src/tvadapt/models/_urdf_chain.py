@@ -29,7 +29,6 @@ does). The plant's physical map is then ``phi = phi0 + B m_p`` (:attr:`phi0`, :a
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -38,6 +37,7 @@ import numpy as np
 from .._errors import ScenarioError
 from . import _recursive as recursive
 from ._base import MechanicalModel
+from ._urdf_check import checked_root, inertia_per_kg_problem
 
 DYN = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 MOVING = ("revolute", "continuous", "prismatic")
@@ -141,13 +141,9 @@ def _num(el, key, default, what):
 
 
 def read_urdf(path) -> tuple[str, dict, list]:
-    """(robot name, {link: Inertial or None}, [Joint]) from a URDF file (the standard library's XML parser)."""
-    try:
-        root = ET.parse(str(path)).getroot()
-    except (OSError, ET.ParseError) as exc:
-        raise ScenarioError(f"urdf: cannot read {path}: {exc}") from None
-    if root.tag != "robot":
-        raise ScenarioError(f"urdf: {path}: the root element is <{root.tag}>, not <robot>")
+    """(robot name, {link: Inertial or None}, [Joint]) from a URDF file (the standard library's XML parser), after
+    :func:`tvadapt.models._urdf_check.checked_root` has refused anything that cannot be a physical serial robot."""
+    root = checked_root(path)  # read safely; physical, unique names, one tree (tvadapt.models._urdf_check)
     links: dict[str | None, Inertial | None] = {}
     for el in root.findall("link"):
         name = el.get("name")
@@ -247,13 +243,22 @@ def read_chain(path, locked: dict | None = None, gravity=GRAVITY) -> Chain:
     base_links: list = []
 
     def rigid(link, T, acc, below):
+        """Depth first, in the file's order, with an explicit stack (a chain of thousands of fixed joints needs no
+        recursion; the URDF is a tree, checked by checked_root, so the walk ends)."""
         acc.append((link, T))
-        for j in children.get(link, []):
-            if moves(j):
+        stack = [(T, iter(children.get(link, [])))]
+        while stack:
+            T, rest = stack[-1]
+            j = next(rest, None)
+            if j is None:
+                stack.pop()
+            elif moves(j):
                 below.append((j, T))
             else:
                 motion = _joint_motion(j.type, j.axis, float(locked.get(j.name, 0.0))) if j.type in MOVING else np.eye(4)
-                rigid(j.child, T @ j.T @ motion, acc, below)
+                Tc = T @ j.T @ motion
+                acc.append((j.child, Tc))
+                stack.append((Tc, iter(children.get(j.child, []))))
 
     below: list = []
     rigid(roots[0], np.eye(4), base_links, below)
@@ -378,10 +383,12 @@ class ChainModel(MechanicalModel):
             self.notes += (f"the column of {payload.name} lies in the span of the base parameters' (the payload is a "
                            "rigid body on the last links); the split between them is not identifiable",)
             self.physical_names: tuple[str, ...] = (payload.name,)
+            self.physical_minimum: dict[str, float] = {payload.name: 0.0}  # a mass (checked along a scenario's run)
             self.phi_B = np.zeros((len(names), 1))
             self.phi_B[-1, 0] = 1.0
         else:
             self.physical_names = ()
+            self.physical_minimum = {}
             self.phi_B = np.zeros((len(names), 0))
         self.parameter_names = tuple(names)
         self.phi0 = phi0
@@ -412,6 +419,9 @@ class ChainModel(MechanicalModel):
                     J = np.diag(J) if J.shape == (3,) else J
                     if J.shape != (3, 3):
                         raise ScenarioError("payload.inertia_per_kg: three diagonal entries or a 3x3 matrix")
+                    problem = inertia_per_kg_problem(payload.com, J)
+                    if problem is not None:
+                        raise ScenarioError(f"{problem} (the payload on {payload.link!r})")
                     u = np.zeros(10 * self.n)
                     u[10 * i: 10 * i + 10] = link_parameters(Inertial(1.0, np.asarray(payload.com, float), J), T)
                     return u

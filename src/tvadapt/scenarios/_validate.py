@@ -88,6 +88,7 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
         check_faults(sc.loop, model.n)  # noise, spikes, dropouts, slew and state limits: now, not when the run starts
         _check_signals(sc)
         plant = Plant.from_spec(p)
+        _check_physical(plant, sc.loop.duration)
         _check_inertia(plant, sc.loop.duration, where)
         for name in CONTROLLER_NAMES if only is None else only:
             if only is None and name in NEEDS_OWN_GAINS and name != sc.controller and name not in sc.controllers:
@@ -142,6 +143,23 @@ def _check_signals(sc: Scenario) -> None:
         ex.check_domain(H)
         for order in range(orders + 1):
             ex.derivative_bound(order, H)  # raises if not bounded
+
+
+def _check_physical(plant, duration: float) -> None:
+    """A physical quantity with a least value (a payload's or a link's mass: ``model.physical_minimum``, >= 0) keeps it
+    along the run, at 2001 sampled times (as the mass matrix below)."""
+    from ._signals import AffineBank
+    minimum = getattr(plant.model, "physical_minimum", {})
+    if not minimum or not isinstance(plant.phi, AffineBank):
+        return
+    ts = np.linspace(0.0, duration, 2001)
+    values = plant.phi.physical.values(ts)
+    for k, name in enumerate(plant.model.physical_names):
+        if name in minimum:
+            bad = np.flatnonzero(~(values[:, k] >= minimum[name]))
+            if bad.size:
+                raise ScenarioError(f"plant.physical.{name}: a mass, must be >= {minimum[name]:g} kg along the run, is "
+                                    f"{values[bad[0], k]:.6g} at t = {ts[bad[0]]:.6g} s")
 
 
 def _check_inertia(plant, duration: float, where: str) -> None:
