@@ -157,17 +157,65 @@ def main(argv=None) -> int:
     if not args.debug:
         warnings.showwarning = _one_line_warning
     try:
+        _check_arguments(args)
         return _dispatch(args)
     except ScenarioError as exc:
         if args.debug:
             traceback.print_exc()
-        print(f"tvadapt: error: {exc}", file=sys.stderr)
+        print(f"tvadapt: error: {_one_line(str(exc))}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # what the checks before the work cannot foresee: a full disk, a folder gone meanwhile
+        if args.debug:
+            traceback.print_exc()
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"tvadapt: error: {_one_line(where + (exc.strerror or str(exc)))}", file=sys.stderr)
+        return 2
+    except RecursionError:  # an input nested deeper than a reader allows (every reader tvadapt knows checks first)
+        if args.debug:
+            traceback.print_exc()
+        print("tvadapt: error: an input is nested too deeply to read (tables, lists or quotes thousands of levels deep)",
+              file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. piped into head
         return 0
     except KeyboardInterrupt:
         print("tvadapt: interrupted", file=sys.stderr)
         return 130
+
+
+MAX_MESSAGE = 1000  # characters of an error line: a longer one is cut (its start names the field)
+
+
+def _one_line(text: str) -> str:
+    text = " ".join(text.split("\n"))
+    if len(text) <= MAX_MESSAGE:
+        return text
+    tail = f"... ({len(text)} characters)"
+    return text[:MAX_MESSAGE - len(tail)] + tail
+
+
+def _check_arguments(args) -> None:
+    """Every output path and --workers, before any work starts (a design must not run for minutes, then fail to
+    write): folders for --out of run/sweep/tune/study/separation/robustness/reproduce/export, files for design and
+    report; --workers capped at the cores."""
+    from ._paths import check_out, check_out_file
+    from ._resources import cap_workers
+    if getattr(args, "workers", None) is not None:
+        if args.workers < 1:
+            raise ScenarioError(f"--workers: must be an integer >= 1, got {args.workers}")
+        args.workers = cap_workers(args.workers)
+    out = getattr(args, "out", None)
+    if args.command == "design":
+        check_out_file(args.out)
+    elif args.command == "report":
+        check_out_file(Path(args.folder) / "report.html" if args.out is None else args.out)
+    elif out is not None and args.command != "verify":
+        check_out(out)
+    if args.command == "export" and args.prefix is not None:
+        from ._paths import MAX_BYTES
+        if len(args.prefix.encode()) + 2 > MAX_BYTES:
+            raise ScenarioError(f"--prefix: {len(args.prefix.encode())} bytes; at most {MAX_BYTES - 2} (it names "
+                                "<prefix>.h and <prefix>.c)")
 
 
 def _dispatch(args) -> int:
@@ -256,10 +304,11 @@ def _dispatch(args) -> int:
         return 0
     if args.command == "verify":
         from .simulation._result import open_result
+        from .simulation._result import identity
         for f in args.files:
-            a = open_result(f).attrs
+            a = identity(open_result(f), f)
             print(f"{f}: ok: {a['scenario']} / {a['controller']}, seed {a['seed']}, status {a['status']}, "
-                  f"data sha256 {a.get('data_sha256', '?')[:16]}, tvadapt {a['tvadapt_version']}, numpy {a.get('numpy_version', '?')}")
+                  f"data sha256 {a['data_sha256'][:16]}, tvadapt {a['tvadapt_version']}, numpy {a['numpy_version']}")
         return 0
     raise AssertionError(args.command)  # pragma: no cover
 

@@ -116,9 +116,50 @@ def _check_case(folder: Path, part: str, field: str) -> None:
                                 f"on case-insensitive file systems); rename one of them")
 
 
+NAME_MAX = 255  # bytes of one file-name segment on the usual file systems (ext4, APFS, NTFS in UTF-16 units)
+
+
 def check_out(out, option: str = "--out") -> Path:
-    """An output folder given by the user: a folder (or nothing yet), not a file."""
+    """An output folder given by the user, checked before any work starts: a folder (or nothing yet, below a folder
+    that can be written), not a file, no segment longer than :data:`NAME_MAX` bytes."""
     out = Path(out)
+    _check_segments(out, option)
     if out.exists() and not out.is_dir():
         raise ScenarioError(f"{option} {out}: exists and is not a folder")
+    _check_writable(out, option)
     return out
+
+
+def check_out_file(path, option: str = "--out") -> Path:
+    """An output file given by the user, checked before any work starts: new or a regular file (never a folder, a
+    device, a pipe), in a folder that can be written, its name short enough for the temporary beside it."""
+    from ._files import check_target
+    path = Path(path)
+    _check_segments(path, option)
+    if len(os.fsencode(path.name)) > NAME_MAX - 20:  # write_atomic's ".NAME.XXXXXXXX.tmp"
+        raise ScenarioError(f"{option} {path}: the file name is {len(os.fsencode(path.name))} bytes; at most {NAME_MAX - 20}")
+    try:
+        check_target(path)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{option} {exc}") from None
+    check_out(path.parent if str(path.parent) else Path("."), option)
+    return path
+
+
+def _check_segments(path: Path, option: str) -> None:
+    for part in path.parts:
+        size = len(os.fsencode(part))
+        if size > NAME_MAX:
+            raise ScenarioError(f"{option} {str(path)[:60]}...: a name of {size} bytes; the file system allows at most {NAME_MAX}")
+
+
+def _check_writable(out: Path, option: str) -> None:
+    """The nearest folder that exists at or above ``out`` must be a folder tvadapt may write (os.access: as root this
+    is true of every folder but those of a read-only file system and of /proc)."""
+    here = out.absolute()
+    while not here.exists() and here != here.parent:
+        here = here.parent
+    if not here.is_dir():
+        raise ScenarioError(f"{option} {out}: {here} is not a folder")
+    if not os.access(here, os.W_OK | os.X_OK):
+        raise ScenarioError(f"{option} {out}: cannot write in {here} (not writable)")

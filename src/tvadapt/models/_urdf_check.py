@@ -22,8 +22,6 @@ Each refusal is one line naming the link or joint, the value and the rule; a lis
 from __future__ import annotations
 
 import math
-import os
-import stat
 import xml.etree.ElementTree as ET
 import xml.parsers.expat as expat
 from pathlib import Path
@@ -31,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from .._errors import ScenarioError
+from .._files import read_limited
 
 MAX_BYTES = 64 * 2**20  # a robot's URDF is kilobytes (the Panda's 15 kB); meshes are separate files
 MAX_ELEMENTS = 10_000  # links plus joints: a humanoid has a few hundred
@@ -52,18 +51,7 @@ def _clip(text: str, limit: int = 200) -> str:
 
 def read_bytes(path, what: str = "urdf", limit: int | None = None) -> bytes:
     """The bytes of the regular file ``path``, at most ``limit`` (default :data:`MAX_BYTES`; else a one-line ScenarioError)."""
-    limit = MAX_BYTES if limit is None else limit
-    try:
-        with open(path, "rb") as fh:
-            mode = os.fstat(fh.fileno()).st_mode
-            if not stat.S_ISREG(mode):
-                raise ScenarioError(f"{what}: {path}: not a regular file (a device, a pipe or a folder is not read)")
-            data = fh.read(limit + 1)
-    except OSError as exc:
-        raise ScenarioError(f"{what}: cannot read {path}: {exc.strerror}") from None
-    if len(data) > limit:
-        raise ScenarioError(f"{what}: {path}: larger than {limit} bytes (the most tvadapt reads)")
-    return data
+    return read_limited(path, what, MAX_BYTES if limit is None else limit)
 
 
 def _refuse_entities(data: bytes, path) -> None:

@@ -18,13 +18,50 @@ from ._scenario import Scenario
 from ._schema import from_dict, to_dict
 
 
-def loads(text: str, where: str = "scenario") -> Scenario:
+MAX_BYTES = 16 * 2**20  # a scenario file is kilobytes; more is not a scenario (and /dev/zero never ends)
+MAX_DEPTH = 16  # tables and lists inside one another: a scenario needs 6 (controllers.NAME.sets.I.centre[0])
+
+
+def read_text(path, limit: int | None = None) -> str:
+    """A scenario file's text: a regular file of at most ``limit`` bytes (:data:`MAX_BYTES`), UTF-8 (else a one-line
+    ScenarioError)."""
+    from .._files import read_limited
+    data = read_limited(path, "scenario file", MAX_BYTES if limit is None else limit)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: not a text file (scenario files are UTF-8 TOML)") from None
+
+
+def toml_loads(text: str, where: str) -> dict:
+    """TOML text as a dict, with the parser's limits as one-line errors: syntax, an integer of more than 4300 digits,
+    nesting deeper than :data:`MAX_DEPTH` (the parser recurses: thousands of levels were a RecursionError)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{where}: not valid TOML: {exc}") from None
-    if not isinstance(data, dict):  # pragma: no cover - tomllib always gives a table
-        raise ScenarioError(f"{where}: not a table")
+    except RecursionError:
+        raise ScenarioError(f"{where}: tables or lists nested too deeply (at most {MAX_DEPTH} levels)") from None
+    except ValueError as exc:  # int('9' * 5000): Python's limit on integer digits
+        raise ScenarioError(f"{where}: {str(exc).split(';')[0]} (no scenario key takes such a number)") from None
+    check_depth(data, where)
+    return data
+
+
+def check_depth(value, where: str, limit: int = MAX_DEPTH) -> None:
+    """Refuse tables and lists nested more than ``limit`` levels deep (walked with an explicit stack)."""
+    stack = [(value, 0)]
+    while stack:
+        v, depth = stack.pop()
+        if isinstance(v, dict | list | tuple):
+            if depth >= limit:
+                raise ScenarioError(f"{where}: tables or lists nested too deeply (at most {limit} levels)")
+            stack.extend((x, depth + 1) for x in (v.values() if isinstance(v, dict) else v))
+
+
+def loads(text: str, where: str = "scenario") -> Scenario:
+    data = toml_loads(text, where)
+    check_joints_given(data, where)
     from ._validate import validate
     sc = _from_dict(data, where)
     validate(sc, where)
@@ -41,13 +78,7 @@ def _from_dict(data: dict, where: str) -> Scenario:
 
 def load(path: PathLike) -> Scenario:
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise ScenarioError(f"{path}: not a text file (scenario files are UTF-8 TOML)") from None
-    return loads(text, str(path))
+    return loads(read_text(path), str(path))
 
 
 def dumps(scenario: Scenario) -> str:
@@ -78,10 +109,17 @@ def parse_set(item: str) -> tuple[list[str], object]:
     path = [p for p in key.strip().split(".") if p]
     if not path:
         raise ScenarioError(f"--set {item!r}: empty key")
+    if len(raw) > MAX_BYTES:
+        raise ScenarioError(f"--set {'.'.join(path)}: a value of {len(raw)} characters; at most {MAX_BYTES}")
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw.strip()
+    except RecursionError:
+        raise ScenarioError(f"--set {'.'.join(path)}: lists or tables nested too deeply (at most {MAX_DEPTH} levels)") from None
+    except ValueError as exc:  # more than 4300 digits
+        raise ScenarioError(f"--set {'.'.join(path)}: {str(exc).split(';')[0]} (no scenario key takes such a number)") from None
+    check_depth(value, f"--set {'.'.join(path)}")
     return path, value
 
 
@@ -98,8 +136,18 @@ def with_settings(scenario: Scenario, settings: Settings) -> Scenario:
     return sc
 
 
+def check_joints_given(data: dict, where: str) -> None:
+    """``control.joints = []`` is refused: an empty list would silently mean every joint (leave the key out for that)."""
+    control = data.get("control")
+    if isinstance(control, dict) and isinstance(control.get("joints"), list) and not control["joints"]:
+        raise ScenarioError(f"{where}: control.joints: must name at least one joint (leave it out to control every joint)")
+
+
 def set_path(data: dict, path, value, label: str = "") -> None:
     """Set ``data[path[0]][path[1]]... = value`` in a plain scenario dict, creating tables on the way."""
+    if list(path) == ["control", "joints"] and isinstance(value, list | tuple) and not value:
+        raise ScenarioError(f"{label}control.joints: must name at least one joint (leave it out to control every joint)")
+    check_depth(value, f"{label}{'.'.join(path)}")
     node = data
     for p in path[:-1]:
         nxt = node.get(p)

@@ -60,6 +60,12 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
         if k not in p.parameters:
             raise ScenarioError(f"{where}: plant.parameters.{k}: missing (the {p.model} model needs {', '.join(model.parameter_names)})")
         p.parameters[k].check(f"{where}: plant.parameters.{k}")
+    for i, j in enumerate(sc.control.joints):  # here, not only when a controller is built: a design builds none first
+        if not 0 <= j < model.n:
+            raise ScenarioError(f"{where}: control.joints[{i}]: {j} is not a joint of the plant {p.model!r} "
+                                f"(its joints are 0..{model.n - 1}, 0-based)")
+        if j in sc.control.joints[:i]:
+            raise ScenarioError(f"{where}: control.joints[{i}]: joint {j} is named twice")
     for key in ("disturbance", "viscous", "coulomb", "q0", "dq0"):
         v = getattr(p, key)
         if v and len(v) != model.n:

@@ -12,6 +12,7 @@ if TYPE_CHECKING:
 
 import numpy as np
 
+from .._errors import ScenarioError
 from ..controllers._build import build_design
 from ..controllers._design import ControllerState, init_state
 from ..scenarios import scenario as load_scenario
@@ -37,6 +38,8 @@ class Controller:
     """
 
     def __init__(self, design: Design, engine: str = "auto"):
+        if engine not in ENGINES:
+            raise ScenarioError(f"engine: must be one of {', '.join(map(repr, ENGINES))}, got {str(engine)[:40]!r}")
         self.design = design
         self._state = init_state(design)
         self._K = None
@@ -154,7 +157,13 @@ class Controller:
         return dict(zip(self.design.theta_names, self.state.theta.tolist(), strict=True))
 
 
+ENGINES = ("auto", "python")  # compiled when numba is there and the trajectory is pure sines; or always Python
+
+
 def make_controller(scenario: ScenarioLike, controller: str | None = None, engine: str = "auto") -> Controller:
-    """The scenario's controller (or ``controller``, one of ``tvadapt.CONTROLLER_NAMES``)."""
+    """The scenario's controller (or ``controller``, one of ``tvadapt.CONTROLLER_NAMES``); ``engine`` one of
+    :data:`ENGINES` (checked before the scenario is read)."""
+    if engine not in ENGINES:
+        raise ScenarioError(f"engine: must be one of {', '.join(map(repr, ENGINES))}, got {str(engine)[:40]!r}")
     sc = load_scenario(scenario)
     return Controller(build_design(sc, controller, sc.plant), engine)

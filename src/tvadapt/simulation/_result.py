@@ -215,6 +215,32 @@ def data_checksum(ds) -> str:
     return h.hexdigest()
 
 
+# what a result file must say about itself (attribute: the type it has), checked by identity()
+IDENTITY = {"scenario": str, "controller": str, "seed": int, "status": str, "message": str, "tvadapt_version": str,
+            "scenario_toml": str, "complete": int}
+
+
+def identity(ds, path) -> dict:
+    """What made a (verified) result file: its IDENTITY attributes, each present and of its type, plus the versions
+    (``?`` where absent). A file re-checksummed after a field was removed or retyped is a one-line ScenarioError
+    naming the field, not a KeyError."""
+    out = {}
+    for key, kind in IDENTITY.items():
+        if key not in ds.attrs:
+            raise ScenarioError(f"{path}: not a complete tvadapt result file: the attribute {key!r} is missing")
+        v = ds.attrs[key]
+        v = v.item() if isinstance(v, np.generic) or (isinstance(v, np.ndarray) and v.shape == ()) else v
+        ok = isinstance(v, str) if kind is str else isinstance(v, int | np.integer) and not isinstance(v, bool)
+        if not ok:
+            raise ScenarioError(f"{path}: the attribute {key!r} must be {'text' if kind is str else 'an integer'}, "
+                                f"got {type(v).__name__} {str(v)[:40]!r}")
+        out[key] = v
+    for key in ("data_sha256", "numpy_version"):
+        v = ds.attrs.get(key, "?")
+        out[key] = v if isinstance(v, str) else "?"
+    return out
+
+
 def open_result(path, verify: bool = True):
     """Read a result file back as an xarray Dataset (the scenario is in ``attrs['scenario_toml']``).
 

@@ -23,7 +23,6 @@ import dataclasses
 import shlex
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 from ..._errors import ScenarioError
@@ -39,7 +38,7 @@ _STATEMENTS = ("nominal", "parameter_error", "parameter_rate", "disturbance_boun
 def read(scenario, settings=()) -> tuple[dict, str]:
     """The scenario as a plain dict, without validating its controllers (they may be partial); and its label."""
     from ...scenarios import Scenario, builtin_names, builtin_text
-    from ...scenarios._io import parse_set, set_path
+    from ...scenarios._io import check_joints_given, parse_set, read_text, set_path, toml_loads
     from ...scenarios._schema import to_dict
     if isinstance(scenario, Scenario):
         data, where = to_dict(scenario), scenario.name
@@ -48,19 +47,11 @@ def read(scenario, settings=()) -> tuple[dict, str]:
         if s in builtin_names():
             text, where = builtin_text(s), s
         elif s.endswith(".toml") or Path(s).exists():
-            try:
-                text = Path(s).read_text(encoding="utf-8")
-            except OSError as exc:
-                raise ScenarioError(f"{s}: cannot read: {exc.strerror}") from None
-            except UnicodeDecodeError:
-                raise ScenarioError(f"{s}: not a text file (scenario files are UTF-8 TOML)") from None
-            where = s
+            text, where = read_text(s), s  # a regular file of at most 16 MiB
         else:
             text, where = builtin_text(s), s  # raises with the list of built-in names
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"{where}: not valid TOML: {exc}") from None
+        data = toml_loads(text, where)  # syntax, integer size and nesting depth as one-line errors
+        check_joints_given(data, where)
     items = settings.items() if isinstance(settings, dict) else [parse_set(x) for x in settings]
     for path, value in items:
         set_path(data, path.split(".") if isinstance(path, str) else path, value, "--set ")
@@ -131,12 +122,14 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
                             f"disturbance polynomial's terms), got {disturbance_order!r}")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ScenarioError(f"--workers: must be an integer >= 1, got {workers!r}")
+    from ..._resources import cap_workers
+    workers = cap_workers(workers, log=log) or 1  # never more processes than cores
     if out is not None:
-        from ..._paths import check_out
+        from ..._paths import check_out_file
         out = Path(out)
         if out.suffix != ".toml":
             raise ScenarioError(f"--out {out}: must be a .toml file (the designed scenario)")
-        check_out(out.parent if str(out.parent) else Path("."))
+        check_out_file(out)  # a file (not a folder or a device) in a folder that can be written: before the design runs
     data, where = read(scenario, settings)
     sc, raw = machine(data, where)
     if tool is not None:

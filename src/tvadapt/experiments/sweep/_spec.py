@@ -123,10 +123,17 @@ def _split_top(raw: str) -> list[str]:
 
 def _value(raw: str):
     """A TOML value; a bare word is a string (as ``--set`` reads it)."""
+    from ...scenarios._io import check_depth
     try:
-        return tomllib.loads(f"v = {raw}")["v"]
+        value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         return raw
+    except RecursionError:
+        raise ScenarioError(f"value {raw[:40]!r}...: lists nested too deeply") from None
+    except ValueError as exc:  # more than 4300 digits
+        raise ScenarioError(f"value {raw[:40]!r}...: {str(exc).split(';')[0]}") from None
+    check_depth(value, f"value {raw[:40]!r}")
+    return value
 
 
 def parse_grid(item: str) -> tuple[str, list]:
