@@ -303,8 +303,7 @@ def _dispatch(args) -> int:
         report(args.folder, args.out)
         return 0
     if args.command == "verify":
-        from .simulation._result import open_result
-        from .simulation._result import identity
+        from .simulation._result import identity, open_result
         for f in args.files:
             a = identity(open_result(f), f)
             print(f"{f}: ok: {a['scenario']} / {a['controller']}, seed {a['seed']}, status {a['status']}, "

@@ -17,7 +17,6 @@ from .._errors import ScenarioError
 from ._scenario import Scenario
 from ._schema import from_dict, to_dict
 
-
 MAX_BYTES = 16 * 2**20  # a scenario file is kilobytes; more is not a scenario (and /dev/zero never ends)
 MAX_DEPTH = 16  # tables and lists inside one another: a scenario needs 6 (controllers.NAME.sets.I.centre[0])
 
