@@ -15,6 +15,7 @@ from ..controllers._design import Design
 from ..controllers._lyapunov import lyapunov_function
 from ..engine import _kernel as kernel
 from ..engine._pack import design_arrays, log_arrays, loop_arrays
+from ._memory import check_memory
 from ..scenarios._scenario import Scenario
 from ..scenarios._validate import check_loop
 from ._bounds import warn_exceeded_bounds
@@ -75,6 +76,7 @@ def _simulate(scenario: Scenario, controller: str | None, progress: bool | None,
     if L.torque_limit and len(L.torque_limit) != plant.n:
         raise ScenarioError(f"loop.torque_limit: needs {plant.n} entries (one per plant joint)")
     limit = np.asarray(L.torque_limit, float) if L.torque_limit else None
+    check_memory(scenario, plant, D, nsub)  # refused with the number before any table is allocated
     LA = loop_arrays(scenario, plant, D, nsub, limit)
     DA = design_arrays(D)
     N, n, nc, nth, m = LA.N, plant.n, D.joints.shape[0], D.n_theta, D.model.m

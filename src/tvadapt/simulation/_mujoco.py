@@ -280,6 +280,8 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
     # the sampled-data chain's stages (sensing, actuation, the state checks) are the engine's own functions
     # (tvadapt.engine._kernel.sense / actuate / state_status, run by Python here) on the engine's loop arrays:
     # the same settings, fault draws and desired trajectory as the built-in loop, stage for stage
+    from ._memory import check_memory
+    check_memory(scenario, plant, D, nsub)  # refused with the number before any table is allocated
     LA = loop_arrays(scenario, plant, D, nsub, limit)
     if LA.N != N or LA.Tc != Tc:  # pragma: no cover - both are the controller's period
         raise RuntimeError("simulate_mujoco: the engine's loop arrays disagree with the MuJoCo loop's period")
