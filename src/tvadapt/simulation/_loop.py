@@ -15,11 +15,11 @@ from ..controllers._design import Design
 from ..controllers._lyapunov import lyapunov_function
 from ..engine import _kernel as kernel
 from ..engine._pack import design_arrays, log_arrays, loop_arrays
-from ._memory import check_memory
 from ..scenarios._scenario import Scenario
 from ..scenarios._validate import check_loop
 from ._bounds import warn_exceeded_bounds
 from ._engines import kernel_for, note
+from ._memory import check_memory
 from ._result import Result
 from ._status import state_message
 
