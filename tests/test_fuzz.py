@@ -11,6 +11,7 @@ import contextlib
 import io
 import json
 import math
+import os
 import signal
 import warnings
 from pathlib import Path
@@ -290,5 +291,123 @@ def test_schema_fuzz(base, capsys):
     SCHEMA_COUNTS[base] = (len(classes), cases, len(bad), time.monotonic() - t0)
     with capsys.disabled():
         print(f"\nschema fuzz {base}: {len(classes)} classes, {cases} cases, {len(bad)} failures, "
+              f"{time.monotonic() - t0:.1f} s")
+    assert not bad, f"{len(bad)} of {cases} cases misbehave:\n" + "\n".join(bad[:40])
+
+
+# ---------------------------------------------------------------------------------------
+# URDF files generated from a real robot's (tests/urdffuzz.py)
+# ---------------------------------------------------------------------------------------
+
+URDF_BASES = {"ur5": ("ur_description/urdf/ur5_robot.urdf", {}, "numeric and structural"),
+              "panda": ("panda_description/urdf/panda.urdf", {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+                        "structural")}
+URDF_COUNTS = {}
+
+
+def _physical_chain(path, locked) -> str | None:
+    """None when every body of the chain read from an accepted file is physical (cheap: no regressor): finite
+    parameters, mass >= 0, the inertia about the centre of mass positive semidefinite with the triangle inequality."""
+    from tvadapt.models._urdf_chain import read_chain
+    from tvadapt.models._urdf_check import inertia_per_kg_problem
+    try:
+        chain = read_chain(path, locked)
+    except ScenarioError:
+        return None
+    if not (np.all(np.isfinite(chain.Pi)) and np.all(np.isfinite(chain.R)) and np.all(np.isfinite(chain.p))):
+        return "accepted, but its chain is not finite"
+    for i in range(chain.n):
+        m, h, (xx, xy, yy, xz, yz, zz) = chain.Pi[10 * i], chain.Pi[10 * i + 1: 10 * i + 4], chain.Pi[10 * i + 4: 10 * i + 10]
+        if m < 0:
+            return f"accepted, but body {i + 1} has mass {m:g}"
+        if m > 0:
+            c = h / m
+            Io = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+            problem = inertia_per_kg_problem(c, (Io - m * (c @ c * np.eye(3) - np.outer(c, c))) / m)
+            if problem is not None:
+                return f"accepted, but body {i + 1} is not a body: {problem}"
+    return None
+
+
+def _finite_model(path, locked, rng) -> str | None:
+    """None when the model built from an accepted file is finite with a positive definite mass matrix."""
+    from tvadapt.models._urdf_chain import chain_model
+    try:
+        arm = chain_model(path, locked=locked, samples=16)  # 16 x n rows >= the 10 n columns: the base parameters still found
+    except ScenarioError:
+        return None  # refused later (a branch, a mimic joint): one line all the same
+    phi = arm.parameters_of()
+    if not np.all(np.isfinite(phi)):
+        return "accepted, but its parameters are not finite"
+    for _ in range(3):
+        q, dq = rng.uniform(-1, 1, arm.n), rng.uniform(-1, 1, arm.n)
+        M = arm.mass_matrix(q, phi)
+        if not (np.all(np.isfinite(M)) and np.linalg.eigvalsh(0.5 * (M + M.T)).min() > 0):
+            return "accepted, but its mass matrix is not finite and positive definite"
+        if not (np.all(np.isfinite(arm.gravity(q, phi))) and np.all(np.isfinite(arm.coriolis_matrix(q, dq, phi)))):
+            return "accepted, but its gravity or Coriolis terms are not finite"
+    return None
+
+
+@pytest.mark.parametrize("base", sorted(URDF_BASES))
+def test_urdf_fuzz(base, tmp_path, capsys):
+    """Each case: a one-line ScenarioError (at most 400 characters) or an accepted file. For every class with an
+    accepted case, the chain read from it (on the class's middle element) has physical bodies, and for
+    an accepted extreme value (1e-300, +-1e300) the model built from it (the middle element) is finite with a positive
+    definite mass matrix. No other exception, no hang (the alarm), nothing written but the case's file."""
+    import time
+    import xml.etree.ElementTree as ET
+
+    from urdffuzz import numeric_cases, structural_cases
+
+    from tvadapt.models._urdf_chain import example_robot_path
+    from tvadapt.models._urdf_check import checked_root
+    rel, locked, what = URDF_BASES[base]
+    try:
+        root = ET.parse(example_robot_path(rel)).getroot()
+    except ScenarioError as exc:
+        pytest.skip(str(exc))
+    t0 = time.monotonic()
+    gen = structural_cases(root) if what == "structural" else (*numeric_cases(root), *structural_cases(root))
+    bad, cases, classes, accepted = [], 0, set(), {}
+    with alarm(120):
+        for cls, label, data in gen:
+            cases += 1
+            classes.add(cls)
+            try:
+                checked_root(f"{base}.urdf", data)
+            except ScenarioError as exc:
+                msg = str(exc)
+                if "\n" in msg or len(msg) > 400 or not msg.startswith("urdf: "):
+                    bad.append(f"{label}: not a short one-line error: {msg[:120]!r}")
+                continue
+            except Exception as exc:  # noqa: BLE001 - the point: no other exception
+                bad.append(f"{label}: {type(exc).__name__}: {str(exc)[:120]}")
+                continue
+            accepted.setdefault(cls, []).append((label, data))
+        rng = np.random.default_rng(0)
+        path = tmp_path / "case.urdf"
+        models = chains = 0
+        for cls, items in accepted.items():
+            label, data = items[len(items) // 2]  # the class's middle element: its chain's bodies are physical
+            chains += 1
+            path.write_bytes(data)
+            why = _physical_chain(path, locked)
+            if why is not None:
+                bad.append(f"{label}: {why}")
+            if "=" in cls and not any(cls.endswith(v) for v in ("=1e-300", "=1e300")):
+                continue  # a plausible value (0, -1 where allowed): its bodies are checked above
+            models += 1  # an extreme value accepted: the model built too
+            try:
+                why = _finite_model(path, locked, rng)
+            except Exception as exc:  # noqa: BLE001
+                why = f"{type(exc).__name__}: {str(exc)[:120]}"
+            if why is not None:
+                bad.append(f"{label}: {why}")
+    assert sorted(os.listdir(tmp_path)) == ["case.urdf"] or not accepted
+    URDF_COUNTS[base] = (cases, len(classes), len(bad))
+    with capsys.disabled():
+        print(f"\nurdf fuzz {base} ({what}): {len(classes)} classes, {cases} cases, {len(accepted)} classes with an accepted "
+              f"case ({chains} chains checked, {models} models built), {len(bad)} failures, "
               f"{time.monotonic() - t0:.1f} s")
     assert not bad, f"{len(bad)} of {cases} cases misbehave:\n" + "\n".join(bad[:40])

@@ -121,6 +121,9 @@ BAD = [
      "joint 'panda_joint4' <dynamics> damping=-1: must be >= 0"),
     ("friction-negative", _attr("joint", "panda_joint4", "dynamics", "friction", "-0.5"), "friction=-0.5: must be >= 0"),
     ("not-a-number", _mass("heavy"), "value='heavy' is not a number"),
+    ("mass-1e300", _mass("1e300"), "value=1e+300: at most 1e+06 kg in size"),
+    ("inertia-1e300", _inertia(izz="1e300"), "izz=1e+300: at most 1e+06 kg m^2 in size"),
+    ("origin-1e300", _attr("joint", "panda_joint2", "origin", "xyz", "0 1e300 0"), "at most 1000 m in size"),
     ("duplicate-link", _duplicate("link", "panda_link3"), "link 'panda_link3' is defined twice"),
     ("duplicate-joint", _duplicate("joint", "panda_joint3"), "joint 'panda_joint3' is defined twice"),
     ("loop", _loop, "link 'panda_link3' is the child of joints 'panda_joint3' and 'closing'"),
@@ -293,3 +296,9 @@ def test_a_scenario_payload_mass_below_zero_is_refused():
     with pytest.raises(ScenarioError, match=r"plant.physical.m_p: a mass, must be >= 0 kg along the run, is -") as err:
         with_settings(sc, {"plant.physical.m_p.offset": -1.0})
     assert "\n" not in str(err.value)
+
+
+def test_an_axis_of_huge_entries_is_a_direction(tmp_path):
+    """(0, 1e300, 0) overflowed when squared for its norm (a NaN axis); scaled first, it is the y axis."""
+    arm = chain_model(_bad_file(tmp_path, _attr("joint", "panda_joint2", "axis", "xyz", "0 1e300 0")), locked=PANDA_FINGERS)
+    np.testing.assert_array_equal(arm.chain.axis[1], [0.0, 1.0, 0.0])

@@ -170,10 +170,11 @@ def read_urdf(path) -> tuple[str, dict, list]:
             raise ScenarioError(f"urdf: {what} needs <parent link> and <child link>")
         axis = _vec(el.find("axis"), "xyz", (1, 0, 0), what + " <axis>")
         if kind in MOVING:
-            norm = float(np.sqrt(axis @ axis))
-            if not norm > 0:
+            big = float(np.abs(axis).max())
+            if not big > 0:
                 raise ScenarioError(f"urdf: {what} <axis> must be nonzero")
-            axis = axis / norm
+            axis = axis / big  # first to the largest entry: (1e300, 1e300, 0) is a direction, its square overflows
+            axis = axis / float(np.sqrt(axis @ axis))
         lim, dyn = el.find("limit"), el.find("dynamics")
         j = Joint(name, kind, parent.get("link"), child.get("link"),  # type: ignore[arg-type]  # a link left out is None: named below
                   _transform(el.find("origin"), what), axis, mimic=el.find("mimic") is not None)

@@ -6,7 +6,8 @@ before Pinocchio sees the file) call :func:`checked_root`. It
 * reads at most :data:`MAX_BYTES` of a regular file (a device or an endless input is refused, not read);
 * refuses any XML entity declaration (an entity bomb, an external entity): nothing external is ever read, and an
   XML error is tvadapt's one-line :class:`~tvadapt.ScenarioError`, not the parser's exception;
-* checks every number the dynamics use: finite (no ``nan``, ``inf``), masses > 0 (a link whose mass and inertia are
+* checks every number the dynamics use: finite (no ``nan``, ``inf``), origins within :data:`MAX_LENGTH`, masses and
+  inertia entries within :data:`MAX_MASS` and :data:`MAX_INERTIA` (beyond them the dynamics' products overflow), masses > 0 (a link whose mass and inertia are
   all zero is a massless frame, as if it had no ``<inertial>``), the inertia about the centre of mass positive
   definite and its principal moments satisfying the triangle inequality ``I1 + I2 >= I3`` (to a relative
   :data:`TRIANGLE_TOL`), a moving joint's effort > 0, velocity > 0, ``lower <= upper``, damping and friction >= 0,
@@ -36,6 +37,9 @@ MAX_ELEMENTS = 10_000  # links plus joints: a humanoid has a few hundred
 SHOWN = 5  # entries of a list shown in a message
 TRIANGLE_TOL = 1e-6  # relative to the largest principal moment: URDF inertias are printed to ~6 digits
 MOVING = ("revolute", "continuous", "prismatic")
+MAX_LENGTH = 1e3  # m: an origin's offset (a robot arm is metres long)
+MAX_MASS = 1e6  # kg
+MAX_INERTIA = 1e6  # kg m^2: a link's inertia entries
 
 
 def shown(items, limit: int = SHOWN) -> str:
@@ -75,9 +79,9 @@ def _refuse_entities(data: bytes, path) -> None:
         raise ScenarioError(f"urdf: {path}: not well-formed XML: {_clip(str(exc))}") from None
 
 
-def parse(path) -> ET.Element:
-    """The root element of the URDF at ``path``, read safely (module docstring)."""
-    data = read_bytes(path)
+def parse(path, data: bytes | None = None) -> ET.Element:
+    """The root element of the URDF at ``path`` (or its text ``data``, read elsewhere), read safely (module docstring)."""
+    data = read_bytes(path) if data is None else data
     _refuse_entities(data, path)
     try:
         root = ET.fromstring(data)
@@ -110,14 +114,20 @@ def _numbers(el, key: str, what: str, count: int | None = None) -> list[float] |
     return v
 
 
-def _number(el, key: str, what: str) -> float | None:
+def _number(el, key: str, what: str, most: float | None = None, unit: str = "") -> float | None:
     v = _numbers(el, key, what, 1)
+    if v is not None and most is not None and abs(v[0]) > most:
+        raise ScenarioError(f"urdf: {what} {key}={v[0]:g}: at most {most:g} {unit} in size (no robot arm is larger; "
+                            "beyond it the dynamics' products overflow)")
     return None if v is None else v[0]
 
 
 def _origin(el, what: str) -> None:
     org = el.find("origin")
-    _numbers(org, "xyz", f"{what} <origin>", 3)
+    xyz = _numbers(org, "xyz", f"{what} <origin>", 3)
+    if xyz is not None and max(abs(x) for x in xyz) > MAX_LENGTH:
+        raise ScenarioError(f"urdf: {what} <origin> xyz={org.get('xyz')!r}: at most {MAX_LENGTH:g} m in size "  # type: ignore[union-attr]
+                            "(no robot arm is larger; beyond it the dynamics' products overflow)")
     _numbers(org, "rpy", f"{what} <origin>", 3)
 
 
@@ -172,9 +182,9 @@ def _link(el, name: str) -> None:
     if inert is None:
         return
     _origin(inert, what)
-    mass = _number(inert.find("mass"), "value", what + " <mass>")
+    mass = _number(inert.find("mass"), "value", what + " <mass>", MAX_MASS, "kg")
     i = inert.find("inertia")
-    g = {k: (_number(i, k, what + " <inertia>") or 0.0) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+    g = {k: (_number(i, k, what + " <inertia>", MAX_INERTIA, "kg m^2") or 0.0) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
     J = np.array([[g["ixx"], g["ixy"], g["ixz"]], [g["ixy"], g["iyy"], g["iyz"]], [g["ixz"], g["iyz"], g["izz"]]])
     mass = 0.0 if mass is None else mass
     if mass == 0.0 and not np.any(J):
@@ -272,9 +282,11 @@ def check_structure(links: list[str], joints: list[tuple[str, str | None, str | 
     return roots[0]
 
 
-def checked_root(path) -> ET.Element:
-    """The URDF's root element, parsed safely and checked (module docstring); a one-line ScenarioError otherwise."""
-    root = parse(path)
+def checked_root(path, data: bytes | None = None) -> ET.Element:
+    """The URDF's root element, parsed safely and checked (module docstring); a one-line ScenarioError otherwise.
+
+    ``data``: the file's bytes when they are already read (``path`` then only names it in messages)."""
+    root = parse(path, data)
     robot = root.get("name", Path(str(path)).stem)
     link_els, joint_els = root.findall("link"), root.findall("joint")
     if len(link_els) + len(joint_els) > MAX_ELEMENTS:
