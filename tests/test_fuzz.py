@@ -353,15 +353,14 @@ def _finite_model(path, locked, rng) -> str | None:
 def test_urdf_fuzz(base, tmp_path, capsys):
     """Each case: a one-line ScenarioError (at most 400 characters) or an accepted file. For every class with an
     accepted case, the chain read from it (on the class's middle element) has physical bodies, and for
-    an accepted extreme value (1e-300, +-1e300) the model built from it (the middle element) is finite with a positive
+    an accepted extreme value (1e-300, 1e300) the model built from it (the middle element) is finite with a positive
     definite mass matrix. No other exception, no hang (the alarm), nothing written but the case's file."""
     import time
     import xml.etree.ElementTree as ET
 
-    from urdffuzz import numeric_cases, structural_cases
-
     from tvadapt.models._urdf_chain import example_robot_path
     from tvadapt.models._urdf_check import checked_root
+    from urdffuzz import numeric_cases, structural_cases
     rel, locked, what = URDF_BASES[base]
     try:
         root = ET.parse(example_robot_path(rel)).getroot()

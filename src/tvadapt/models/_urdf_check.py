@@ -6,12 +6,12 @@ before Pinocchio sees the file) call :func:`checked_root`. It
 * reads at most :data:`MAX_BYTES` of a regular file (a device or an endless input is refused, not read);
 * refuses any XML entity declaration (an entity bomb, an external entity): nothing external is ever read, and an
   XML error is tvadapt's one-line :class:`~tvadapt.ScenarioError`, not the parser's exception;
-* checks every number the dynamics use: finite (no ``nan``, ``inf``), origins within :data:`MAX_LENGTH`, masses and
-  inertia entries within :data:`MAX_MASS` and :data:`MAX_INERTIA` (beyond them the dynamics' products overflow), masses > 0 (a link whose mass and inertia are
-  all zero is a massless frame, as if it had no ``<inertial>``), the inertia about the centre of mass positive
-  definite and its principal moments satisfying the triangle inequality ``I1 + I2 >= I3`` (to a relative
-  :data:`TRIANGLE_TOL`), a moving joint's effort > 0, velocity > 0, ``lower <= upper``, damping and friction >= 0,
-  its axis nonzero;
+* checks every number the dynamics use: finite (no ``nan``, ``inf``); origins within :data:`MAX_LENGTH`, masses
+  and inertia entries within :data:`MAX_MASS` and :data:`MAX_INERTIA` (beyond them the dynamics' products
+  overflow); masses > 0 (a link whose mass and inertia are all zero is a massless frame, as if it had no
+  ``<inertial>``); the inertia about the centre of mass positive definite and its principal moments satisfying
+  the triangle inequality ``I1 + I2 >= I3`` (to a relative :data:`TRIANGLE_TOL`); a moving joint's effort > 0,
+  velocity > 0, ``lower <= upper``, damping and friction >= 0, its axis nonzero;
 * checks the structure without recursion: link and joint names present and unique, every joint's links defined,
   each link the child of at most one joint, one root, every link reached from it (so no kinematic loop), at most
   :data:`MAX_ELEMENTS` links and joints.
