@@ -126,7 +126,7 @@ def _origin(el, what: str) -> None:
     org = el.find("origin")
     xyz = _numbers(org, "xyz", f"{what} <origin>", 3)
     if xyz is not None and max(abs(x) for x in xyz) > MAX_LENGTH:
-        raise ScenarioError(f"urdf: {what} <origin> xyz={org.get('xyz')!r}: at most {MAX_LENGTH:g} m in size "  # type: ignore[union-attr]
+        raise ScenarioError(f"urdf: {what} <origin> xyz={org.get('xyz')!r}: at most {MAX_LENGTH:g} m in size "
                             "(no robot arm is larger; beyond it the dynamics' products overflow)")
     _numbers(org, "rpy", f"{what} <origin>", 3)
 
