@@ -410,3 +410,117 @@ def test_urdf_fuzz(base, tmp_path, capsys):
               f"case ({chains} chains checked, {models} models built), {len(bad)} failures, "
               f"{time.monotonic() - t0:.1f} s")
     assert not bad, f"{len(bad)} of {cases} cases misbehave:\n" + "\n".join(bad[:40])
+
+
+# ---------------------------------------------------------------------------------------
+# every option of run, design, export (and sweep, tune, report, verify) fed bad values
+# ---------------------------------------------------------------------------------------
+
+SHORT_SET = ["--set", "loop.duration=0.02", "--set", "loop.settle_time=0"]
+BAD_SETS = ["loop.delay=" + "9" * 5000, "loop.delay=" + "[" * 3000 + "]" * 3000, "loop.delay=" + "[" * 20 + "]" * 20,
+            "control.joints=[]", "control.joints=[7]", "control.joints=[0,0]", "x", "=", "loop.duration=1e300",
+            "loop.duration=100000", "plant.parameters.I='sqrt(t-1)'", "name=../../x", "control.gains.Kv=[1e300]"]
+BAD_OUT_DIRS = ["afile", "/dev/full", "/proc/1/x", "a" * 300, "afile/x", "adir.toml/" + "b" * 256]
+BAD_OUT_FILES = ["adir.toml", "/dev/full", "/proc/1/x.toml", "a" * 300 + ".toml", "afile/x.toml", "x.txt"]
+BAD_SCENARIOS = ["nofile.toml", "/dev/zero", "deep.toml", "digits.toml", "adir.toml", "afile", "empty-joints.toml", "paper-singel-link"]
+BAD_INTS = ["-1", "0", "abc", "1e300", "9" * 5000, ""]
+BAD_CONTROLLERS = ["", "nope", "robust,nope", "all", "robust"]
+
+# command: (the valid, cheap base, {option: bad values}); a None option is the positional argument
+CLI_OPTIONS = {
+    "run": (["run", "paper-single-link", *SHORT_SET],  # no --out unless fuzzed: a valid one would draw a figure
+            {None: BAD_SCENARIOS, "--controller": BAD_CONTROLLERS[:4], "--set": BAD_SETS, "--out": BAD_OUT_DIRS, "--json": [None]}),
+    "design": (["design", "paper-single-link", *SHORT_SET, "--budget", "0", "--no-margins", "--out", "out/d.toml"],
+               {None: BAD_SCENARIOS, "--controller": BAD_CONTROLLERS[:3], "--budget": BAD_INTS + ["10000001"],
+                "--workers": BAD_INTS + ["1000"], "--seed": ["-1", "abc", "9" * 5000],
+                "--set": [x for x in BAD_SETS if x != "loop.duration=100000"],  # designing a 1e5 s run takes tens of seconds
+                "--out": BAD_OUT_FILES, "--tool": ["nope", ""], "--disturbance-order": ["0", "99", "abc", "-1"]}),
+    "export": (["export", "paper-single-link", "--out", "out"],
+               {None: BAD_SCENARIOS, "--controller": BAD_CONTROLLERS[:3] + ["robust"], "--set": BAD_SETS,
+                "--prefix": ["", "A", "a" * 300, "1x", "a-b", "a" * 199], "--out": BAD_OUT_DIRS}),
+    "sweep": (["sweep", "paper-single-link", *SHORT_SET, "--grid", "loop.delay=0", "--no-figures", "--out", "out"],
+              {None: BAD_SCENARIOS[:4], "--grid": ["loop.delay=", "x=1", "loop.delay=" + "[" * 3000, "loop.delay=" + "9" * 5000],
+               "--random": ["loop.delay=0:abc", "a=1:2", "loop.delay=5:1"], "--samples": ["-1", "abc"],
+               "--workers": ["0", "-1", "abc"], "--controller": ["nope"], "--set": BAD_SETS[:4], "--out": BAD_OUT_DIRS}),
+    "tune": (["tune", "paper-single-link", *SHORT_SET, "--budget", "5", "--population", "5", "--no-figures", "--out", "out"],
+             {None: BAD_SCENARIOS[:4], "--controller": ["nope", ""], "--objective": ["nope", "peak_error_settled[9]", ""],
+              "--budget": ["-1", "abc", "10000001"], "--population": ["0", "-1", "abc"], "--workers": ["0", "abc"],
+              "--fix": ["nope"], "--set": BAD_SETS[:4], "--out": BAD_OUT_DIRS}),
+    "report": (["report", "out"], {None: ["nofolder", "afile", "/dev/zero", "adir.toml"], "--out": BAD_OUT_FILES}),
+    "verify": (["verify", "afile"], {None: ["nofile.nc", "/dev/zero", "adir.toml", "deep.toml"]}),
+}
+
+
+def _with(base, option, value):
+    argv = list(base)
+    if option is None:
+        argv[1] = value
+    elif value is None:
+        argv.append(option)  # a flag
+    elif option in argv and option != "--set":
+        argv[argv.index(option) + 1] = value
+    else:
+        argv += [option, value]
+    return argv
+
+
+def _files(root: Path) -> set:
+    return {str(p.relative_to(root)) for p in root.rglob("*")}
+
+
+def _cli_fixtures(folder: Path):
+    (folder / "afile").write_text("x")
+    (folder / "adir.toml").mkdir()
+    (folder / "deep.toml").write_text("a = " + "[" * 3000 + "]" * 3000 + "\n")
+    (folder / "digits.toml").write_text("seed = " + "9" * 5000 + "\n")
+    (folder / "empty-joints.toml").write_text(builtin_text("paper-single-link").replace("[control]\n", "[control]\njoints = []\n", 1))
+
+
+@pytest.mark.parametrize("command", sorted(CLI_OPTIONS))
+def test_every_cli_option_fed_bad_values(command, tmp_path, monkeypatch, capsys):
+    """Each option of the command given each bad value, the other options valid: exit 0 or 1 with no error, or 2 with
+    one line `tvadapt: error: ...`; never a traceback; nothing written outside --out (the working folder is compared
+    before and after, its out/ aside); each case under the alarm."""
+    import time
+    monkeypatch.chdir(tmp_path)
+    _cli_fixtures(tmp_path)
+    base, options = CLI_OPTIONS[command]
+    before = _files(tmp_path)
+    t0 = time.monotonic()
+    bad, cases, ran = [], 0, 0
+    if command != "verify":  # the base itself is valid (so that each case changes one thing); verify's is a bad file
+        (tmp_path / "out").mkdir()
+        (tmp_path / "out" / "summary.md").write_text("# a folder report can render\n")
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()) as err:
+            assert main(base) in (0, 1), err.getvalue()[-300:]
+    for option, vals in options.items():
+        for value in vals:
+            cases += 1
+            argv = _with(base, option, value)
+            shown = " ".join(a if len(a) < 40 else a[:30] + f"...({len(a)})" for a in argv)
+            out, err = io.StringIO(), io.StringIO()
+            with alarm(120), warnings.catch_warnings(), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                warnings.simplefilter("ignore")
+                try:
+                    code = main(argv)
+                except SystemExit as exc:  # argparse: a usage error (2)
+                    code = exc.code
+                except Exception as exc:  # noqa: BLE001 - the point: no other exception
+                    code = f"{type(exc).__name__}: {str(exc)[:120]}"
+            e = err.getvalue()
+            ran += code in (0, 1)
+            errors = [x for x in e.splitlines() if "error:" in x]
+            if "Traceback" in e or code not in (0, 1, 2):
+                bad.append(f"{shown}: {code!r} {e[-300:]!r}")
+            elif code == 2 and (len(errors) != 1 or len(errors[0]) > 1100):
+                bad.append(f"{shown}: not one error line: {e[-300:]!r}")
+            target = argv[argv.index("--out") + 1] if "--out" in argv else "out"  # a folder, or design's and report's file
+            extra = {f for f in _files(tmp_path) - before
+                     if f not in ("out", target) and not f.startswith("out/") and not f.startswith(target + "/")}
+            if extra:
+                bad.append(f"{shown}: wrote outside --out: {sorted(extra)[:3]}")
+                before |= extra
+    with capsys.disabled():
+        print(f"\ncli fuzz {command}: {len(options)} options, {cases} cases ({ran} accepted and run, the rest refused), "
+              f"{len(bad)} failures, {time.monotonic() - t0:.1f} s")
+    assert not bad, f"{len(bad)} of {cases} cases misbehave:\n" + "\n".join(bad[:30])

@@ -187,3 +187,19 @@ def test_long_messages_are_cut_to_one_readable_line():
     text = _one_line("a\nb" + "x" * 5000)
     assert "\n" not in text and len(text) <= 1000 and text.endswith("(5003 characters)")
     assert _one_line("short") == "short"
+
+
+def test_budgets_are_bounded(box, capsys):
+    """A budget of 10^7 designs or trials runs for days: refused before the work, at most tvadapt._resources.MAX_BUDGET."""
+    assert "--budget: at most 100000 designs per controller, got 100001" in _error(
+        capsys, ["design", "paper-single-link", "--budget", "100001", "--out", "d.toml"])
+    assert "--budget: at most 100000 trials per controller, got 10000000" in _error(
+        capsys, ["tune", "paper-single-link", "--budget", "10000000", "--out", "t"])
+
+
+def test_argparse_errors_are_cut_too(capsys):
+    """argparse's own error echoed a 5000-digit value whole: cut at 300 characters, still one line."""
+    with pytest.raises(SystemExit) as exit_:
+        main(["design", "paper-single-link", "--seed", "9" * 5000, "--out", "d.toml"])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and err.count("\n") == 1 and len(err) < 400 and "characters)" in err, err

@@ -17,7 +17,7 @@ class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors (exit status 2), like every other user error of tvadapt."""
 
     def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        self.exit(2, f"{self.prog}: error: {_one_line(message, 300)} (see {self.prog} --help)\n")  # a 5000-digit value: cut
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None):
@@ -186,12 +186,12 @@ def main(argv=None) -> int:
 MAX_MESSAGE = 1000  # characters of an error line: a longer one is cut (its start names the field)
 
 
-def _one_line(text: str) -> str:
+def _one_line(text: str, limit: int = MAX_MESSAGE) -> str:
     text = " ".join(text.split("\n"))
-    if len(text) <= MAX_MESSAGE:
+    if len(text) <= limit:
         return text
     tail = f"... ({len(text)} characters)"
-    return text[:MAX_MESSAGE - len(tail)] + tail
+    return text[:limit - len(tail)] + tail
 
 
 def _check_arguments(args) -> None:

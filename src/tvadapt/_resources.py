@@ -1,9 +1,12 @@
-"""What the machine has, and what tvadapt may take of it: worker processes capped at the cores this process may use."""
+"""What the machine has, and what tvadapt may take of it: worker processes capped at the cores this process may use,
+and search budgets at :data:`MAX_BUDGET` (a budget of 10^7 runs for days: no command should start that by a typo)."""
 
 from __future__ import annotations
 
 import os
 import sys
+
+MAX_BUDGET = 100_000  # designs (tvadapt design) or trials (tvadapt tune) per controller
 
 
 def cores() -> int:

@@ -116,6 +116,9 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
     log = log or sys.stderr
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
         raise ScenarioError(f"--budget: must be an integer >= 0 (designs per controller), got {budget!r}")
+    from ..._resources import MAX_BUDGET
+    if budget > MAX_BUDGET:
+        raise ScenarioError(f"--budget: at most {MAX_BUDGET} designs per controller, got {budget}")
     if disturbance_order is not None and (isinstance(disturbance_order, bool) or not isinstance(disturbance_order, int)
                                           or not 1 <= disturbance_order <= MAX_DISTURBANCE_ORDER):
         raise ScenarioError(f"--disturbance-order: must be an integer from 1 to {MAX_DISTURBANCE_ORDER} (r, the "

@@ -78,6 +78,9 @@ def tune(scenario: ScenarioLike, controller: str | Sequence[str] = "taylor-adapt
     names = controllers_of(controller)
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
         raise ScenarioError(f"--budget: must be an integer >= 1, got {budget!r}")
+    from ..._resources import MAX_BUDGET
+    if budget > MAX_BUDGET:
+        raise ScenarioError(f"--budget: at most {MAX_BUDGET} trials per controller, got {budget}")
     population = POPULATION if population is None else population
     from ..sweep._execute import joints_of
     controlled, n = joints_of(to_dict(sc))
