@@ -165,7 +165,7 @@ def test_verify_a_rechecksummed_file_with_a_missing_or_mistyped_field(tmp_path, 
 
 def test_unknown_engine_is_refused():
     from tvadapt.simulation._realtime import make_controller
-    with pytest.raises(ScenarioError, match="engine: must be one of 'auto', 'python', got 'numba'"):
+    with pytest.raises(ScenarioError, match="engine: must be one of 'auto', 'compiled', 'python', got 'numba'"):
         make_controller("paper-single-link", engine="numba")
     assert make_controller("paper-single-link", engine="python").design.name == "taylor-adaptive"
 

@@ -200,15 +200,16 @@ def _check_arguments(args) -> None:
     report; --workers capped at the cores."""
     from ._paths import check_out, check_out_file
     from ._resources import cap_workers
-    if getattr(args, "workers", None) is not None:
-        if args.workers < 1:
-            raise ScenarioError(f"--workers: must be an integer >= 1, got {args.workers}")
+    if getattr(args, "workers", None) is not None and args.workers >= 1:  # below 1: each command's own message
         args.workers = cap_workers(args.workers)
     out = getattr(args, "out", None)
     if args.command == "design":
         check_out_file(args.out)
     elif args.command == "report":
-        check_out_file(Path(args.folder) / "report.html" if args.out is None else args.out)
+        if args.out is not None:
+            check_out_file(args.out)
+        elif Path(args.folder).is_dir():  # else the report says what DIR must be
+            check_out_file(Path(args.folder) / "report.html")
     elif out is not None and args.command != "verify":
         check_out(out)
     if args.command == "export" and args.prefix is not None:

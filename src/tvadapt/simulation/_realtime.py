@@ -157,7 +157,7 @@ class Controller:
         return dict(zip(self.design.theta_names, self.state.theta.tolist(), strict=True))
 
 
-ENGINES = ("auto", "python")  # compiled when numba is there and the trajectory is pure sines; or always Python
+ENGINES = ("auto", "compiled", "python")  # the first two: compiled when numba is there and the trajectory is pure sines
 
 
 def make_controller(scenario: ScenarioLike, controller: str | None = None, engine: str = "auto") -> Controller:
