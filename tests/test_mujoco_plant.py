@@ -231,7 +231,7 @@ def test_the_mujoco_loop_is_the_builtin_loop_stage_for_stage(monkeypatch):
         def advance(self, k, tau, nsub):
             L, n = self.LA, self.q.shape[0]
             rate = L.dphi_step > 0 or np.any(L.dphi_tab != 0.0)
-            qn, dqn, W, WM = np.empty(n), np.empty(n), np.empty((11, n)), np.empty((4, n, n))
+            qn, dqn, W, WM = np.empty(n), np.empty(n), np.empty((11, n)), np.empty(4 * n * n)
             for i in range(nsub):
                 kernel.rk4_substep(self.fns, self.q, self.dq, tau, L.h, L.phi_tab, L.phi_step, L.dphi_tab, L.dphi_step, rate,
                                    L.dist_tab, L.dist_step, L.friction, 3 * (k * nsub + i), qn, dqn, W, WM)
