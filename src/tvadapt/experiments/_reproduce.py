@@ -76,11 +76,17 @@ def have_mujoco() -> bool:
     return importlib.util.find_spec("mujoco") is not None
 
 
-def run_dir(out: Path, scenario_name: str, controller: str) -> Path:
-    """``OUT/runs/<name>__<controller>``: the name a checked file-name segment, the folder inside ``out``."""
+def run_folder(out: Path, scenario_name: str, controller: str, *under: str) -> Path:
+    """``OUT/[UNDER/]<name>__<controller>``: the name a checked file-name segment, the folder inside ``out``
+    (``tvadapt run --out OUT`` writes one run there)."""
     component(scenario_name, "name")
     component(controller, "controller")
-    return inside(out, "runs", f"{scenario_name}__{controller}")
+    return inside(out, *under, f"{scenario_name}__{controller}")
+
+
+def run_dir(out: Path, scenario_name: str, controller: str) -> Path:
+    """``OUT/runs/<name>__<controller>``: a reproduce folder's run (:func:`run_folder` under ``runs``)."""
+    return run_folder(out, scenario_name, controller, "runs")
 
 
 def saved_run(sc, controller: str, out: Path):
@@ -109,13 +115,14 @@ def saved_run(sc, controller: str, out: Path):
     return result, metrics
 
 
-def run_and_save(sc, controller: str, out: Path):
-    """Simulate, write ``result.nc`` and ``metrics.json`` (atomically), return (result, metrics, seconds)."""
+def run_and_save(sc, controller: str, out: Path, folder: Path | None = None):
+    """Simulate, write ``result.nc`` and ``metrics.json`` (atomically) into ``folder`` (default: :func:`run_dir` of
+    ``out``), return (result, metrics, seconds)."""
     t = time.monotonic()
     result = simulate(sc, controller, progress=False)
     seconds = time.monotonic() - t
     metrics = result.metrics()
-    d = run_dir(out, sc.name, controller)
+    d = folder if folder is not None else run_dir(out, sc.name, controller)
     result.to_netcdf(d / "result.nc")
     write_text_atomic(d / "metrics.json", json.dumps(metrics, indent=2, allow_nan=False) + "\n")
     return result, metrics, seconds
@@ -176,10 +183,10 @@ def reproduce(out="out", workers: int | None = None, log=None, settings=(), only
     Resumable: a run whose ``result.nc`` is already saved whole for the same scenario is read
     back instead of run again, so a killed ``reproduce`` continues where it stopped.
     ``only`` (scenario or variant names) runs a subset and writes ``summary.md`` only (no
-    claims, no figures: they need every run); for quick checks and the kill test. Progress goes to ``log``,
-    sys.stderr as it is at the call when None (bound at import, it would be a stream pytest had closed since).
+    claims, no figures: they need every run); for quick checks and the kill test.
+    ``log``: where the progress goes (default: ``sys.stderr`` as it is when called, not as it was on import).
     """
-    log = sys.stderr if log is None else log
+    log = log or sys.stderr
     out = check_out(out)
     out.mkdir(parents=True, exist_ok=True)
     _remove_stale_temporaries(out)

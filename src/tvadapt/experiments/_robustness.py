@@ -191,10 +191,9 @@ def scenario_and_controllers(scenario, controllers=None, settings=()):
 
 
 def robustness(scenario, controllers=None, out="robustness", workers: int | None = None, settings=(), log=None) -> dict:
-    """Run the fault matrix for ``scenario`` and each of ``controllers``; write ``out/<name>.json`` and ``.md``.
-
-    ``log``: where progress goes, sys.stderr as it is at the call when None."""
-    log = sys.stderr if log is None else log
+    """Run the fault matrix for ``scenario`` and each of ``controllers``; write ``out/<name>.json`` and ``.md``
+    (progress to ``log``, default ``sys.stderr`` as it is when called)."""
+    log = log or sys.stderr
     from ..scenarios import dumps
     sc, controllers = scenario_and_controllers(scenario, controllers, settings)
     out = check_out(out)
