@@ -316,7 +316,8 @@ def test_a_branching_robot_needs_its_branches_locked():
 # about the wrong point differs from Pinocchio's by O(1) here, where a z-rotation of a z-symmetric inertia hides it
 TILTED_TOOL = ('<link name="tool_tilted"/><joint name="tool_tilted_joint" type="fixed"><parent link="panda_hand"/>'
                '<child link="tool_tilted"/><origin xyz="0.02 -0.03 0.11" rpy="0.5 -0.8 1.2"/></joint>')
-ASYMMETRIC = ((4.0e-3, 0.6e-3, -0.4e-3), (0.6e-3, 2.5e-3, 0.3e-3), (-0.4e-3, 0.3e-3, 1.5e-3))  # m^2 per kg, positive definite
+ASYMMETRIC = ((4.0e-3, 0.6e-3, -0.4e-3), (0.6e-3, 3.2e-3, 0.3e-3), (-0.4e-3, 0.3e-3, 2.6e-3))  # m^2 per kg, positive definite,
+# its principal moments (2.25, 3.20, 4.35e-3) satisfying the triangle inequality (a body has them: the URDF check refuses others)
 
 
 def test_an_asymmetric_payload_on_a_tilted_tool_frame_matches_pinocchio(tmp_path):
