@@ -268,7 +268,7 @@ def tvadapt_stage_times(E, DA, LA, F, I, ref, repeat):
     Q, DQ = np.ascontiguousarray(ref.q_meas), np.ascontiguousarray(ref.dq_meas)
     desired = np.ascontiguousarray(np.stack([LA.qd_tab[:N], LA.dqd_tab[:N], LA.ddqd_tab[:N]], axis=1))
     tau, hold = np.zeros(n), np.array([0.0, float(ref.tau[0, 1])])
-    work = (np.zeros(n), np.zeros(n), np.zeros((11, n)), np.zeros((4, n, n)))
+    work = (np.zeros(n), np.zeros(n), np.zeros((11, n)), np.zeros(4 * n * n))
     rate = bool(LA.dphi_step > 0 or np.any(LA.dphi_tab != 0.0))  # as run_loop decides it: the M(q, dphi) dq term
 
     def law():
