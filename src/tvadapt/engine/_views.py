@@ -61,13 +61,21 @@ def register() -> None:
     from numba.extending import type_callable
     from numba.np.arrayobj import populate_array
 
-    @type_callable(matrix_view)
-    def _matrix_view_type(context):
-        def typer(v, rows, cols):
-            if (isinstance(v, types.Array) and v.ndim == 1 and v.layout == "C" and isinstance(rows, types.Integer)
-                    and isinstance(cols, types.Integer)):
-                return types.Array(v.dtype, 2, "C")
-        return typer
+    def typed_view(fn, ndim_in: int, ndim_out: int) -> None:
+        """``fn(a, i, j)`` typed: a C-contiguous array of ``ndim_in`` dimensions and two integers give a C-contiguous
+        array of ``ndim_out`` dimensions of its dtype (a view: each lowering below shares ``a``'s memory)."""
+        @type_callable(fn)
+        def _type(context):
+            def typer(a, i, j):
+                if (isinstance(a, types.Array) and a.ndim == ndim_in and a.layout == "C" and isinstance(i, types.Integer)
+                        and isinstance(j, types.Integer)):
+                    return types.Array(a.dtype, ndim_out, "C")
+            return typer
+
+    typed_view(matrix_view, 1, 2)
+    typed_view(vector_view, 1, 1)
+    typed_view(row_view, 2, 1)
+    typed_view(rows_view, 2, 2)
 
     @lower_builtin(matrix_view, types.Array, types.Integer, types.Integer)
     def _matrix_view_lower(context, builder, sig, args):
@@ -81,22 +89,6 @@ def register() -> None:
         if context.enable_nrt:  # a view shares v's owner (compiled with the runtime, as the tests do)
             context.nrt.incref(builder, sig.args[0], args[0])
         return out._getvalue()
-
-    @type_callable(vector_view)
-    def _vector_view_type(context):
-        def typer(v, start, length):
-            if (isinstance(v, types.Array) and v.ndim == 1 and v.layout == "C" and isinstance(start, types.Integer)
-                    and isinstance(length, types.Integer)):
-                return types.Array(v.dtype, 1, "C")
-        return typer
-
-    @type_callable(row_view)
-    def _row_view_type(context):
-        def typer(M, row, length):
-            if (isinstance(M, types.Array) and M.ndim == 2 and M.layout == "C" and isinstance(row, types.Integer)
-                    and isinstance(length, types.Integer)):
-                return types.Array(M.dtype, 1, "C")
-        return typer
 
     def _view_at(context, builder, sig, args, base, offset, length):
         """A 1-D C-contiguous view of ``length`` items at ``offset`` items into ``base``'s data, sharing its owner."""
@@ -113,14 +105,6 @@ def register() -> None:
         start = context.cast(builder, args[1], sig.args[1], types.intp)
         length = context.cast(builder, args[2], sig.args[2], types.intp)
         return _view_at(context, builder, sig, args, vec, start, length)
-
-    @type_callable(rows_view)
-    def _rows_view_type(context):
-        def typer(M, first, count):
-            if (isinstance(M, types.Array) and M.ndim == 2 and M.layout == "C" and isinstance(first, types.Integer)
-                    and isinstance(count, types.Integer)):
-                return types.Array(M.dtype, 2, "C")
-        return typer
 
     @lower_builtin(rows_view, types.Array, types.Integer, types.Integer)
     def _rows_view_lower(context, builder, sig, args):
