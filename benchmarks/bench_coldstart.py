@@ -67,6 +67,11 @@ def main() -> None:
         env = dict(os.environ, TVADAPT_CACHE_DIR=d)
         env.pop("TVADAPT_QUIET", None)
         env.pop("NUMBA_CACHE_DIR", None)  # numba's cache beside the generated files, in d
+        # Python's bytecode cached as `make` caches it (under the venv), whatever this environment says: where
+        # PYTHONDONTWRITEBYTECODE is set, every process compiles NumPy's and SciPy's sources again (the warm run 2.9 s
+        # instead of 1.1 s here), which is the environment's cost, not tvadapt's
+        env["PYTHONDONTWRITEBYTECODE"] = ""
+        env.setdefault("PYTHONPYCACHEPREFIX", str(BIN.parent / "pycache"))
         cases = [
             ("first run, empty cache: tvadapt run paper-single-link", [tvadapt, "run", "paper-single-link"], 30.0),
             ("new model pair: tvadapt run paper-two-link", [tvadapt, "run", "paper-two-link"], 5.0),
