@@ -12,6 +12,7 @@ import dataclasses
 import hashlib
 import io
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -126,8 +127,10 @@ def test_predicted_disturbance_is_exact_for_a_polynomial_of_degree_below_r(seed,
 
 
 # (q, tau_cmd, theta, s, d_hat, phi_hat) of four short runs by the uncompiled path, recorded from main at
-# 0462fa0, before lookahead existed: lookahead = 0 must reproduce them bit for bit. paper-two-link's declared c_I
+# 0462fa0, before lookahead existed: lookahead = 0 must reproduce them. paper-two-link's declared c_I
 # and c_r have since changed (they did not hold, paper-two-link.toml): its runs here keep the values recorded with.
+# The digests are of the records as 0462fa0 computed them; tests/data/before_lookahead.npz holds those arrays (written
+# by this test's runs where they gave the digests, on an AMD EPYC, checked against the digests below on load).
 RECORDED_TWO_LINK_BOUNDS = {"control.gains.derivative_bound": {"I": 200.0}, "control.gains.disturbance_derivative_bound": [1.2e6]}
 BEFORE_LOOKAHEAD = [
     ("paper-two-link", "taylor-adaptive", {"loop.delay": 1, **RECORDED_TWO_LINK_BOUNDS}, "51e9243d27fbbe0990d53d908eb93027"),
@@ -135,17 +138,52 @@ BEFORE_LOOKAHEAD = [
     ("paper-two-link", "slotine-li-bias", {"loop.delay": 1}, "993fa7247e259f2c5ff13c52e0207b51"),
     ("filling-arm", "taylor-adaptive", {}, "361d71b0ddd5950cd25e03bc14d71485"),
 ]
+RECORDED_KEYS = ("q", "tau_cmd", "theta", "s", "d_hat", "phi_hat")
+# The runs are recomputed here, maybe on another CPU, whose libm may round a sine or a power in its last bit otherwise
+# (glibc's FMA and non-FMA variants do: tools/baseline-cpu). 40 samples of these loops carry such a bit into the
+# records by at most a few ulps of each record's scale (measured: 0, the two libm variants agree on these runs); 1e-12
+# of the scale leaves room for that, and a change of the law moves them by far more (Kv changed by 1e-8: tested below).
+RECORD_TOL = 1e-12
 
 
-@pytest.mark.parametrize("name, controller, extra, digest", BEFORE_LOOKAHEAD)
-@pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")  # the recorded bounds do not hold (above)
-def test_lookahead_zero_is_bitwise_the_law_before_it(name, controller, extra, digest):
-    sc = with_settings(shortened(name, duration=0.04, settle=0.01), {**extra, "control.gains.lookahead": 0})
-    r = tvadapt.simulate(sc, controller, engine="python")
+def _recorded(i):
+    data = np.load(Path(__file__).parent / "data" / "before_lookahead.npz")
+    arrays = {key: data[f"{i}.{key}"] for key in RECORDED_KEYS}
     h = hashlib.sha256()
-    for key in ("q", "tau_cmd", "theta", "s", "d_hat", "phi_hat"):
-        h.update(np.ascontiguousarray(getattr(r, key)).tobytes())
-    assert h.hexdigest()[:32] == digest
+    for key in RECORDED_KEYS:  # bytes: the file holds exactly what 0462fa0 computed
+        h.update(np.ascontiguousarray(arrays[key]).tobytes())
+    assert h.hexdigest()[:32] == BEFORE_LOOKAHEAD[i][3]
+    return arrays
+
+
+def _record_mismatches(r, recorded):
+    bad = []
+    for key in RECORDED_KEYS:
+        got, want = np.asarray(getattr(r, key)), recorded[key]
+        scale = float(np.max(np.abs(want))) if want.size else 0.0
+        if got.shape != want.shape or not np.allclose(got, want, rtol=0.0, atol=RECORD_TOL * max(scale, 1e-300)):
+            bad.append(key)
+    return bad
+
+
+def _before_lookahead_run(i, settings_extra=None):
+    name, controller, extra, _ = BEFORE_LOOKAHEAD[i]
+    sc = with_settings(shortened(name, duration=0.04, settle=0.01), {**extra, "control.gains.lookahead": 0, **(settings_extra or {})})
+    return tvadapt.simulate(sc, controller, engine="python")
+
+
+@pytest.mark.parametrize("i", range(len(BEFORE_LOOKAHEAD)), ids=[f"{n}-{c}" for n, c, _, _ in BEFORE_LOOKAHEAD])
+@pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")  # the recorded bounds do not hold (above)
+def test_lookahead_zero_is_the_law_before_it(i):
+    assert _record_mismatches(_before_lookahead_run(i), _recorded(i)) == []
+
+
+@pytest.mark.filterwarnings("ignore::tvadapt._errors.BoundExceededWarning")
+def test_the_records_tolerance_fails_a_changed_law():
+    """RECORD_TOL is not loose: the single link's law with Kv 1e-8 larger misses its record."""
+    sc = shortened("paper-single-link", duration=0.04, settle=0.01)
+    kv = [float(v) * (1 + 1e-8) for v in sc.control.gains.Kv]
+    assert "tau_cmd" in _record_mismatches(_before_lookahead_run(1, {"control.gains.Kv": kv}), _recorded(1))
 
 
 @pytest.mark.parametrize("value", [-1, 1.5, True])
