@@ -77,55 +77,44 @@ def register() -> None:
     typed_view(row_view, 2, 1)
     typed_view(rows_view, 2, 2)
 
-    @lower_builtin(matrix_view, types.Array, types.Integer, types.Integer)
-    def _matrix_view_lower(context, builder, sig, args):
-        vec = context.make_array(sig.args[0])(context, builder, value=args[0])
-        r = context.cast(builder, args[1], sig.args[1], types.intp)
-        c = context.cast(builder, args[2], sig.args[2], types.intp)
-        out = context.make_array(sig.return_type)(context, builder)
-        item = vec.itemsize
-        populate_array(out, data=vec.data, shape=[r, c], strides=[builder.mul(c, item), item], itemsize=item,
-                       meminfo=vec.meminfo)
-        if context.enable_nrt:  # a view shares v's owner (compiled with the runtime, as the tests do)
-            context.nrt.incref(builder, sig.args[0], args[0])
-        return out._getvalue()
+    def _operands(context, builder, sig, args):
+        """The array argument as numba's struct and the two integers as intp."""
+        a = context.make_array(sig.args[0])(context, builder, value=args[0])
+        return (a, context.cast(builder, args[1], sig.args[1], types.intp), context.cast(builder, args[2], sig.args[2], types.intp))
 
-    def _view_at(context, builder, sig, args, base, offset, length):
-        """A 1-D C-contiguous view of ``length`` items at ``offset`` items into ``base``'s data, sharing its owner."""
+    def _view(context, builder, sig, args, base, offset, shape, strides):
+        """A C-contiguous view of ``shape`` at ``offset`` items into ``base``'s data, sharing its owner (the runtime's
+        reference, compiled with it as the tests do)."""
         out = context.make_array(sig.return_type)(context, builder)
-        populate_array(out, data=builder.gep(base.data, [offset]), shape=[length], strides=[base.itemsize],
-                       itemsize=base.itemsize, meminfo=base.meminfo)
+        populate_array(out, data=builder.gep(base.data, [offset]), shape=shape, strides=strides, itemsize=base.itemsize,
+                       meminfo=base.meminfo)
         if context.enable_nrt:
             context.nrt.incref(builder, sig.args[0], args[0])
         return out._getvalue()
+
+    @lower_builtin(matrix_view, types.Array, types.Integer, types.Integer)
+    def _matrix_view_lower(context, builder, sig, args):
+        vec, r, c = _operands(context, builder, sig, args)
+        zero = context.get_constant(types.intp, 0)
+        return _view(context, builder, sig, args, vec, zero, [r, c], [builder.mul(c, vec.itemsize), vec.itemsize])
 
     @lower_builtin(vector_view, types.Array, types.Integer, types.Integer)
     def _vector_view_lower(context, builder, sig, args):
-        vec = context.make_array(sig.args[0])(context, builder, value=args[0])
-        start = context.cast(builder, args[1], sig.args[1], types.intp)
-        length = context.cast(builder, args[2], sig.args[2], types.intp)
-        return _view_at(context, builder, sig, args, vec, start, length)
-
-    @lower_builtin(rows_view, types.Array, types.Integer, types.Integer)
-    def _rows_view_lower(context, builder, sig, args):
-        mat = context.make_array(sig.args[0])(context, builder, value=args[0])
-        first = context.cast(builder, args[1], sig.args[1], types.intp)
-        count = context.cast(builder, args[2], sig.args[2], types.intp)
-        cols = builder.extract_value(mat.shape, 1)
-        out = context.make_array(sig.return_type)(context, builder)
-        populate_array(out, data=builder.gep(mat.data, [builder.mul(first, cols)]), shape=[count, cols],
-                       strides=[builder.mul(cols, mat.itemsize), mat.itemsize], itemsize=mat.itemsize, meminfo=mat.meminfo)
-        if context.enable_nrt:
-            context.nrt.incref(builder, sig.args[0], args[0])
-        return out._getvalue()
+        vec, start, length = _operands(context, builder, sig, args)
+        return _view(context, builder, sig, args, vec, start, [length], [vec.itemsize])
 
     @lower_builtin(row_view, types.Array, types.Integer, types.Integer)
     def _row_view_lower(context, builder, sig, args):
-        mat = context.make_array(sig.args[0])(context, builder, value=args[0])
-        row = context.cast(builder, args[1], sig.args[1], types.intp)
-        length = context.cast(builder, args[2], sig.args[2], types.intp)
+        mat, row, length = _operands(context, builder, sig, args)
         cols = builder.extract_value(mat.shape, 1)
-        return _view_at(context, builder, sig, args, mat, builder.mul(row, cols), length)
+        return _view(context, builder, sig, args, mat, builder.mul(row, cols), [length], [mat.itemsize])
+
+    @lower_builtin(rows_view, types.Array, types.Integer, types.Integer)
+    def _rows_view_lower(context, builder, sig, args):
+        mat, first, count = _operands(context, builder, sig, args)
+        cols = builder.extract_value(mat.shape, 1)
+        return _view(context, builder, sig, args, mat, builder.mul(first, cols), [count, cols],
+                     [builder.mul(cols, mat.itemsize), mat.itemsize])
 
     @type_callable(pointer_array)
     def _pointer_array_type(context):
