@@ -10,7 +10,8 @@ Each region runs in its own ``valgrind --tool=callgrind`` process with instrumen
 region starts (a three-line C helper, compiled here with ``cc`` against valgrind's ``callgrind.h``,
 switches it on and off around the region, after a warm-up call so nothing is compiled inside it):
 
-* ``simulate``: one 20 s ``paper-two-link-ideal`` run, ``tvadapt.simulate`` (the compiled engine, warm);
+* ``simulate``: one 20 s ``paper-two-link-ideal`` run with the hand-made gains the independent loop reads
+  (``scenarios/builtin/hand-made/``), ``tvadapt.simulate`` (the compiled engine, warm);
 * ``hand``: the independent numba loop (``independent_loop.py``, no tvadapt code) on the same problem;
 * ``step``: the 5000 measurements of that run replayed through ``make_controller(...).step`` from Python;
 * ``hand-law``: the independent loop's law alone over the 10000 states of its own 20 s run (``_law_only``), the
@@ -51,7 +52,8 @@ def child(region: str, helper: str) -> None:
     sc = B.ten_seconds("paper-two-link")
     ref = tvadapt.simulate(sc)
     if region == "simulate":
-        sc = tvadapt.scenario("paper-two-link-ideal")  # 20 s, the independent loop's problem
+        # 20 s, the independent loop's problem: the hand-made gains it reads (the built-in carries a design)
+        sc = tvadapt.scenario(B.independent_loop.DEFAULT_TOML)
 
         def f():
             tvadapt.simulate(sc)

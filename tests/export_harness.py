@@ -56,6 +56,10 @@ void tva_shim_reset(void) {{ {p}_init(&tva_shim_state); }}
 
 int tva_shim_step(double t, const double *q, const double *dq, double *tau) {{ return {step}(&tva_shim_state, t, q, dq, tau); }}
 
+int tva_shim_step_desired(double t, const double *q, const double *dq, const double *desired, double *tau) {{
+    return {p}_step_desired(&tva_shim_state, t, q, dq, desired, tau);
+}}
+
 const double *tva_shim_estimates(void) {{ return {p}_estimates(&tva_shim_state); }}
 
 const double *tva_shim_robust(void) {{ return {p}_robust(&tva_shim_state); }}
@@ -95,19 +99,27 @@ class Law:
         P = ctypes.POINTER(ctypes.c_double)
         self.lib.tva_shim_step.argtypes = [ctypes.c_double, P, P, P]
         self.lib.tva_shim_step.restype = ctypes.c_int
+        self.lib.tva_shim_step_desired.argtypes = [ctypes.c_double, P, P, P, P]
+        self.lib.tva_shim_step_desired.restype = ctypes.c_int
         self.lib.tva_shim_estimates.restype = P
         self.lib.tva_shim_robust.restype = P
 
     def reset(self) -> None:
         self.lib.tva_shim_reset()
 
-    def step(self, t, q, dq):
-        """(return code, tau, estimates, robust term) of the exported step."""
+    def step(self, t, q, dq, desired=None):
+        """(return code, tau, estimates, robust term) of the exported step (``<prefix>_step_desired`` with ``desired``,
+        the (3, nc) rows q_d, dq_d, ddq_d)."""
         P = ctypes.POINTER(ctypes.c_double)
         q = np.ascontiguousarray(q, float)
         dq = np.ascontiguousarray(dq, float)
         tau = np.full(self.ex.n, -12345.0)
-        r = self.lib.tva_shim_step(float(t), q.ctypes.data_as(P), dq.ctypes.data_as(P), tau.ctypes.data_as(P))
+        if desired is None:
+            r = self.lib.tva_shim_step(float(t), q.ctypes.data_as(P), dq.ctypes.data_as(P), tau.ctypes.data_as(P))
+        else:
+            rows = np.ascontiguousarray(desired, float)
+            r = self.lib.tva_shim_step_desired(float(t), q.ctypes.data_as(P), dq.ctypes.data_as(P), rows.ctypes.data_as(P),
+                                               tau.ctypes.data_as(P))
         th = np.ctypeslib.as_array(self.lib.tva_shim_estimates(), (max(self.ex.N, 1),))[:self.ex.N].copy()
         rb = np.ctypeslib.as_array(self.lib.tva_shim_robust(), (self.ex.nc,)).copy()
         return r, tau, th, rb

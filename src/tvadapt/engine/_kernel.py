@@ -501,8 +501,8 @@ def realtime_step_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
     called through its handle ``fns[LAW]`` (compiled: the address of the law's C function, compiled once on its own).
 
     Eight arrays to unbox per call instead of ~47. ``desired``: (3, nc) rows qd, dqd, ddqd, or
-    (0, 0): from the design's sines. Returns 1 after a step, 0 (state left) when ``t``, ``q`` or
-    ``dq`` is not finite, 2 when ``q``, ``dq``, ``tau_out`` or ``desired`` has the wrong shape
+    (0, 0): from the design's sines. Returns 1 after a step, 0 (state left) when ``t``, ``q``,
+    ``dq`` or ``desired`` is not finite, 2 when ``q``, ``dq``, ``tau_out`` or ``desired`` has the wrong shape
     (checked here: the compiled code has no bounds checks). The one step: the real-time
     controller, the MuJoCo loop and the compiled loop all run it.
     """
@@ -516,7 +516,7 @@ def law_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
     ``desired``: the rows qd, dqd, ddqd at ``t + lookahead Ts`` (3, nc), or an empty array: then the
     trajectory is evaluated here from its sines. The state (``theta``, ``count``, ``t0``) and the work
     arrays are ``S`` and ``C`` (:func:`state_view`). Returns 1 after a step, 0 (the state left) when
-    ``t``, ``q`` or ``dq`` is not finite, 2 when an array has the wrong shape.
+    ``t``, ``q``, ``dq`` or ``desired`` is not finite, 2 when an array has the wrong shape.
 
     One function, not a call of a step on the named tuples: compiled, this body is the law's C function
     itself (``engine._build._law_c``), and each level of numba's IR inlining deep-copies the whole callee."""
@@ -530,6 +530,9 @@ def law_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
     ok = math.isfinite(t)
     for a in range(q.shape[0]):
         ok = ok and math.isfinite(q[a]) and math.isfinite(dq[a])
+    for r in range(desired.shape[0]):
+        for a in range(desired.shape[1]):
+            ok = ok and math.isfinite(desired[r, a])
     if not ok:
         return 0
     if desired.shape[0] == 0:

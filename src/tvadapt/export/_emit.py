@@ -279,6 +279,8 @@ static int tva_step({prefix}_state *st, double t, const double *q, const double 
     long long a, c;
     int ok = isfinite(t);
     for (a = 0; a < {n}; a++) ok = ok && isfinite(q[a]) && isfinite(dq[a]);
+    if (desired != 0)
+        for (a = 0; a < {3 * nc}; a++) ok = ok && isfinite(desired[a]);
     if (!ok) return 0;
 {desired_code}
     tva_carve(st, &K);

@@ -10,16 +10,23 @@ if TYPE_CHECKING:
     from .._types import ScenarioLike
     from ..controllers._design import Design
 
+import math
+import numbers
+
 import numpy as np
 
 from .._errors import ScenarioError
 from ..controllers._build import build_design
 from ..controllers._design import ControllerState, init_state
 from ..scenarios import scenario as load_scenario
-from ._step import step
+from ._step import desired_at, step
 
 _NDARRAY = np.ndarray
 NO_DESIRED = np.empty((0, 0))  # the step evaluates the desired trajectory from its sines
+
+
+def _real(t) -> bool:
+    return isinstance(t, numbers.Real)
 
 
 class Controller:
@@ -31,10 +38,11 @@ class Controller:
     estimates are in :attr:`state`; :meth:`reset` starts again from the initial estimates.
 
     With numba (``engine = "auto"``), :meth:`step` runs the compiled
-    :func:`tvadapt.engine._kernel.realtime_step_flat` on preallocated flat buffers (the
-    desired trajectory evaluated from its sines inside), bitwise equal to ``law.step``; a
-    trajectory with other signal kinds (ramps, expressions) or ``engine = "python"`` runs
-    ``law.step`` itself.
+    :func:`tvadapt.engine._kernel.realtime_step_flat` on preallocated flat buffers, bitwise equal to
+    :func:`tvadapt.simulation._step.step` run by Python (``engine = "python"``), for every model and every
+    trajectory: a planner's (``step(t, q, dq, desired=rows)``), or the scenario's own, evaluated from its
+    sines inside the compiled step, or for other signal kinds (ramps, expressions) by
+    :func:`tvadapt.simulation._step.desired_at` and passed to it.
     """
 
     def __init__(self, design: Design, engine: str = "auto"):
@@ -44,10 +52,13 @@ class Controller:
         self._state = init_state(design)
         self._K = None
         self._n = design.open_loop.shape[0]
+        self._nc = design.joints.shape[0]
+        from ..engine._pack import pure_sines
+        self._sines = pure_sines(design.desired)  # the compiled step evaluates the trajectory itself
         if engine != "python":
             from ..engine._build import NotCompilable, engine_for, numba_available
-            from ..engine._pack import design_arrays, flat_design, flat_state, pure_sines
-            if numba_available() and pure_sines(design.desired):
+            from ..engine._pack import design_arrays, flat_design, flat_state
+            if numba_available():
                 try:
                     self._K = engine_for(None, design.model, compiled=True)
                     self._K.check(design_arrays(design))
@@ -115,18 +126,26 @@ class Controller:
     def reset(self, t0: float = 0.0) -> None:
         self.state = init_state(self.design, t0)
 
-    def step(self, t: float, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
+    def step(self, t: float, q: ArrayLike, dq: ArrayLike, desired: ArrayLike | None = None) -> np.ndarray:
         """Torques for all plant joints at time ``t`` from measured ``q``, ``dq`` (law (10)).
 
-        Fast path: ``q`` and ``dq`` float64 NumPy vectors (what a loop reading sensors into arrays
-        passes) go straight to the compiled step, which checks their length and finiteness
-        itself; anything else is converted first, with the same one-line errors.
+        ``desired``: a planner's trajectory, the rows q_d, dq_d, ddq_d (shape (3, nc)) of the controlled joints
+        (``self.design.joints``, in that order) at ``t + lookahead Ts``, the time the torque applies (the same
+        as at ``t`` without lookahead); None: the scenario's own trajectory.
+
+        Fast path: ``q``, ``dq`` (and ``desired``) float64 NumPy arrays (what a loop reading sensors into arrays
+        passes) go straight to the compiled step, which checks their shapes and finiteness itself; anything
+        else is converted first, with the same one-line errors.
         """
         K = self._K
+        if desired is None:
+            rows = NO_DESIRED if self._sines else desired_at(self.design, float(t) if _real(t) else math.nan)
+        else:
+            rows = desired if type(desired) is _NDARRAY and desired.dtype == np.float64 else self._rows(desired)
         if K is not None and type(q) is _NDARRAY and type(dq) is _NDARRAY:
             tau = np.empty(self._n)
             try:
-                done = self._step(self._F, self._I, self._S, self._C, t, q, dq, tau, self._fns, NO_DESIRED)
+                done = self._step(self._F, self._I, self._S, self._C, t, q, dq, tau, self._fns, rows)
             except TypeError:  # not float64 vectors, or t not a float: converted below
                 done = 0
             if done == 1:
@@ -136,14 +155,34 @@ class Controller:
         dq = np.ascontiguousarray(dq, dtype=float)
         if q.shape != (n,) or dq.shape != (n,):
             raise ValueError(f"q and dq must each have {n} entries (one per plant joint), got shapes {q.shape} and {dq.shape}")
-        if not (np.isfinite(t) and np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+        if not (_real(t) and np.isfinite(t) and np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
             raise ValueError(f"t, q and dq must be finite, got t = {t}, q = {q}, dq = {dq}")
+        if rows is not NO_DESIRED:
+            rows = self._rows(rows)
         if K is not None:
             tau = np.empty(n)
-            if self._step(self._F, self._I, self._S, self._C, float(t), q, dq, tau, self._fns, NO_DESIRED) == 1:
+            if self._step(self._F, self._I, self._S, self._C, float(t), q, dq, tau, self._fns, rows) == 1:
                 return tau
-        tau, self._state, _ = step(self.design, self._state, float(t), q, dq)
+        tau, self._state, _ = step(self.design, self._state, float(t), q, dq, None if rows is NO_DESIRED else rows)
         return tau
+
+    def _rows(self, desired) -> np.ndarray:
+        """``desired`` as the step takes it: a C-contiguous float64 (3, nc) array of finite numbers, or a one-line
+        ValueError naming what is wrong."""
+        nc = self._nc
+        try:
+            rows = np.ascontiguousarray(desired, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"desired: must be numbers, shape (3, {nc}) (rows q_d, dq_d, ddq_d of the controlled joints), "
+                             f"got {type(desired).__name__}") from None
+        if rows.shape != (3, nc):
+            raise ValueError(f"desired: must have shape (3, {nc}) (rows q_d, dq_d, ddq_d of the controlled joints "
+                             f"{self.design.joints.tolist()}), got shape {rows.shape}")
+        if not np.all(np.isfinite(rows)):
+            r, a = (int(i) for i in np.argwhere(~np.isfinite(rows))[0])
+            raise ValueError(f"desired: must be finite, got {rows[r, a]} in row {('q_d', 'dq_d', 'ddq_d')[r]} of controlled "
+                             f"joint {int(self.design.joints[a])}")
+        return rows
 
     def to_iosys(self, name: str = "ctrl"):
         """This controller as a discrete-time ``control.NonlinearIOSystem`` (python-control; ``dt = Ts``): inputs the

@@ -21,12 +21,20 @@ class StepInfo(NamedTuple):
 
 
 
-def step(D: Design, state: ControllerState, t: float, q_full, dq_full):
+def desired_at(D: Design, t: float) -> np.ndarray:
+    """The design's own desired trajectory as the step reads it at time ``t``: the rows q_d, dq_d, ddq_d (3, nc) of the
+    controlled joints at ``t + lookahead Ts``, when the torque computed at ``t`` applies (docs/method.md (L1))."""
+    td = t + D.lookahead * D.Ts
+    return np.stack([D.desired.value(td), D.desired.derivative(td, 1), D.desired.derivative(td, 2)])
+
+
+def step(D: Design, state: ControllerState, t: float, q_full, dq_full, desired=None):
     """One sample of law (10) and the exact-ZOH update of (15)-(17).
 
     Returns ``(tau, new_state, info)``; ``tau`` has one entry per plant joint. This is
     :func:`tvadapt.engine._kernel.control_step` run by Python, the same function the compiled
-    loop runs.
+    loop runs. ``desired``: the rows q_d, dq_d, ddq_d (3, nc) of the controlled joints at ``t + lookahead Ts``
+    (a planner's, checked by the caller), or None: the design's own trajectory (:func:`desired_at`).
     """
     from ..engine._build import engine_for
     from ..engine._pack import design_arrays
@@ -35,10 +43,8 @@ def step(D: Design, state: ControllerState, t: float, q_full, dq_full):
     A = design_arrays(D)
     q = np.asarray(q_full, float)
     dq = np.asarray(dq_full, float)
-    td = t + D.lookahead * D.Ts  # the desired trajectory when the torque applies (lookahead)
-    qd = D.desired.value(td)
-    dqd = D.desired.derivative(td, 1)
-    ddqd = D.desired.derivative(td, 2)
+    rows = desired_at(D, t) if desired is None else np.asarray(desired, float)
+    qd, dqd, ddqd = np.ascontiguousarray(rows[0]), np.ascontiguousarray(rows[1]), np.ascontiguousarray(rows[2])
     nc = D.joints.shape[0]
     tau = np.empty(D.open_loop.shape[0])
     s = np.empty(nc)
@@ -48,7 +54,8 @@ def step(D: Design, state: ControllerState, t: float, q_full, dq_full):
     if sent.shape[0] != sent_length(D):
         raise ValueError(f"ControllerState.sent: {sent_length(D)} commands in flight for this design, got {sent.shape[0]}")
     theta, count, t0 = K.control_step(A, state.theta, state.count, state.t0, qd, dqd, ddqd, q, dq, tau, s, robust, sent)
-    e = q[D.joints] - (qd if D.lookahead == 0 else D.desired.value(t))
+    # the error now: against the trajectory at t (the planner's rows are for t + lookahead Ts: with them, against those)
+    e = q[D.joints] - (qd if D.lookahead == 0 or desired is not None else D.desired.value(t))
     return tau, ControllerState(theta, int(count), float(t0), sent), StepInfo(s, e, robust, tau_)
 
 

@@ -1,0 +1,131 @@
+"""A planner drives the controller: ``Controller.step(t, q, dq, desired=rows)``, compiled for every model and every
+trajectory, against the Python step and against the exported C's ``<prefix>_step_desired``, bit for bit.
+
+Bitwise is the claim: the compiled step and the Python step run the same kernel function on the same rows (the
+rows are an input, so nothing about how they were made can differ), and the C is held to the kernel statement by
+statement (tests/test_export.py); the planner's rows here are a jerk-limited motion of the kind ruckig makes
+(piecewise cubic in t), computed in closed form by the test, so that the comparison does not depend on how the
+rows were produced.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import tvadapt
+from export_harness import CC, Law, compile_export
+from tvadapt.engine._build import numba_available
+from tvadapt.export import c_prefix, export_design
+from tvadapt.simulation._step import desired_at
+
+needs_numba = pytest.mark.skipif(not numba_available(), reason="the compiled step needs numba")
+
+
+def jerk_limited_rows(t, start, goal, duration):
+    """q_d, dq_d, ddq_d (3, nc) at t of a rest-to-rest move from ``start`` to ``goal`` in ``duration``: the septic
+    smoothstep s(x) = 35x^4 - 84x^5 + 70x^6 - 20x^7 (its first three derivatives vanish at both ends: a bounded
+    jerk), held at the ends; an independent closed form, not tvadapt's ramps (a quintic)."""
+    start, goal = np.asarray(start, float), np.asarray(goal, float)
+    x = min(max(t / duration, 0.0), 1.0)
+    s = 35 * x**4 - 84 * x**5 + 70 * x**6 - 20 * x**7
+    ds = (140 * x**3 - 420 * x**4 + 420 * x**5 - 140 * x**6) / duration
+    dds = (420 * x**2 - 1680 * x**3 + 2100 * x**4 - 840 * x**5) / duration**2
+    d = goal - start
+    return np.stack([start + s * d, ds * d, dds * d])
+
+
+def replay(ctrl, run, rows_of, n=None):
+    """The torques of ``ctrl`` over the measurements of ``run`` with the planner's rows (``rows_of(t)``)."""
+    out = []
+    for k in range(run.t.shape[0] if n is None else n):
+        t = float(run.t[k])
+        out.append(ctrl.step(t, run.q_meas[k], run.dq_meas[k], desired=rows_of(t)))
+    return np.array(out)
+
+
+@needs_numba
+@pytest.mark.parametrize("name", ["paper-two-link", "filling-arm"])
+def test_every_trajectory_runs_compiled_and_equals_the_python_step(name):
+    """A sum of sines (paper-two-link) and ramps (filling-arm, which ran by Python before): the step is compiled; with
+    the scenario's own trajectory, given as rows or not, it equals the Python step bit for bit."""
+    sc = tvadapt.scenario(name)
+    sc = tvadapt.scenarios.with_settings(sc, {"loop.duration": 0.2})
+    run = tvadapt.simulate(sc)
+    fast, given, slow = (tvadapt.make_controller(sc), tvadapt.make_controller(sc),
+                         tvadapt.make_controller(sc, engine="python"))
+    assert fast.compiled and given.compiled and not slow.compiled
+    for k in range(run.t.shape[0]):
+        t = float(run.t[k])
+        a = fast.step(t, run.q_meas[k], run.dq_meas[k])
+        b = given.step(t, run.q_meas[k], run.dq_meas[k], desired=desired_at(given.design, t))
+        c = slow.step(t, run.q_meas[k], run.dq_meas[k])
+        np.testing.assert_array_equal(a, c, err_msg=f"{name}: compiled against Python at sample {k}")
+        np.testing.assert_array_equal(b, c, err_msg=f"{name}: the rows given against Python at sample {k}")
+    np.testing.assert_array_equal(fast.state.theta, slow.state.theta)
+
+
+@needs_numba
+def test_the_planners_rows_are_what_the_law_tracks():
+    """With a planner's motion (not the scenario's), compiled equals Python bit for bit, and the rows matter: the
+    torque differs from the scenario trajectory's."""
+    sc = tvadapt.scenarios.with_settings(tvadapt.scenario("paper-two-link"), {"loop.duration": 0.2})
+    run = tvadapt.simulate(sc)
+    rows = lambda t: jerk_limited_rows(t, [0.0], [0.4], 0.15)  # noqa: E731
+    fast, slow, own = (tvadapt.make_controller(sc), tvadapt.make_controller(sc, engine="python"),
+                       tvadapt.make_controller(sc))
+    a, b = replay(fast, run, rows), replay(slow, run, rows)
+    np.testing.assert_array_equal(a, b)
+    mine = np.array([own.step(float(run.t[k]), run.q_meas[k], run.dq_meas[k]) for k in range(run.t.shape[0])])
+    assert np.max(np.abs(a[:, 0] - mine[:, 0])) > 1.0, "the planner's rows changed nothing: the law did not read them"
+
+
+@needs_numba
+@pytest.mark.skipif(CC is None, reason="no C compiler: the exported C is not compiled here")
+@pytest.mark.parametrize("name", ["paper-two-link", "panda-pick-place"])
+def test_the_c_step_desired_equals_controller_step_with_the_same_motion(tmp_path, name):
+    """The same planner rows to Controller.step(desired=...) and to the exported <prefix>_step_desired: equal torques
+    and estimates bit for bit at every sample (the Panda: seven joints, the robot as data)."""
+    sc = tvadapt.scenario(name)
+    sc = tvadapt.scenarios.with_settings(sc, {"loop.duration": 0.05 if name == "panda-pick-place" else 0.2})
+    run = tvadapt.simulate(sc)
+    ctrl = tvadapt.make_controller(sc)
+    ex = export_design(ctrl.design, c_prefix(f"{name}_planner"))
+    law = Law(compile_export(ex, tmp_path), ex)
+    law.reset()
+    nc = ctrl.design.joints.shape[0]
+    start = desired_at(ctrl.design, 0.0)[0]
+    goal = start + np.linspace(0.05, 0.2, nc)
+    for k in range(run.t.shape[0]):
+        t = float(run.t[k])
+        rows = jerk_limited_rows(t + ctrl.design.lookahead * ctrl.Ts, start, goal, 0.1)
+        tau = ctrl.step(t, run.q_meas[k], run.dq_meas[k], desired=rows)
+        r, tau_c, th_c, _ = law.step(t, run.q_meas[k], run.dq_meas[k], desired=rows)
+        assert r == 1
+        np.testing.assert_array_equal(tau_c, tau, err_msg=f"{name}: torque at sample {k}")
+        np.testing.assert_array_equal(th_c, ctrl.state.theta, err_msg=f"{name}: estimates at sample {k}")
+    bad = jerk_limited_rows(0.05, start, goal, 0.1)
+    bad[1, 0] = np.nan
+    before = ctrl.state.theta.copy()
+    with pytest.raises(ValueError, match="desired: must be finite"):
+        ctrl.step(0.05, run.q_meas[-1], run.dq_meas[-1], desired=bad)
+    r, tau_c, th_c, _ = law.step(0.05, run.q_meas[-1], run.dq_meas[-1], desired=bad)
+    assert r == 0 and np.all(tau_c == -12345.0), "the C refuses a non-finite desired row and writes no torque"
+    np.testing.assert_array_equal(th_c, before)
+    np.testing.assert_array_equal(ctrl.state.theta, before)
+
+
+@pytest.mark.parametrize("engine", ["auto", "python"])
+@pytest.mark.parametrize("bad, message", [
+    (np.zeros((2, 1)), r"desired: must have shape \(3, 1\) \(rows q_d, dq_d, ddq_d of the controlled joints \[0\]\), got shape \(2, 1\)"),
+    (np.zeros(3), r"desired: must have shape \(3, 1\)"),
+    ([["a"], ["b"], ["c"]], r"desired: must be numbers, shape \(3, 1\)"),
+    (np.array([[0.0], [np.inf], [0.0]]), r"desired: must be finite"),
+])
+def test_a_bad_desired_gets_one_line_naming_it(engine, bad, message):
+    ctrl = tvadapt.make_controller("paper-two-link", engine=engine)
+    before = ctrl.state.theta.copy()
+    with pytest.raises(ValueError, match=message) as err:
+        ctrl.step(0.0, np.zeros(2), np.zeros(2), desired=bad)
+    assert "\n" not in str(err.value)
+    np.testing.assert_array_equal(ctrl.state.theta, before)
