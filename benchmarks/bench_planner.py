@@ -28,23 +28,26 @@ MODELS = {"single-link": "paper-single-link", "two-link": "paper-two-link", "fil
           "panda": "panda-pick-place"}
 
 
-def timed(call, T, passes=4):
-    lat = np.empty((passes, T.shape[0]))
+def timed(call, reset, n, passes=4):
+    """Median and p99 (us) of ``call(k)`` for k < n, each call timed alone, ``passes`` passes (the first not counted)."""
+    lat = np.empty((passes, n))
     for rep in range(passes):
-        call.reset()
-        for k in range(T.shape[0]):
+        reset()
+        for k in range(n):
             t0 = time.perf_counter_ns()
             call(k)
             lat[rep, k] = time.perf_counter_ns() - t0
     return np.percentile(lat[1:].reshape(-1), [50, 99]) / 1e3
 
 
-class Calls:
-    def __init__(self, ctrl, run, rows):
-        self.ctrl, self.run, self.rows = ctrl, run, rows
-
-    def reset(self):
-        self.ctrl.reset()
+def model_latencies(ctrl, T, Q, DQ, rows, empty):
+    """(desired given, the controller's own trajectory, the empty compiled function): (median, p99) each."""
+    tau = np.empty(ctrl._n)
+    given = timed(lambda k: ctrl.step(T[k], Q[k], DQ[k], desired=rows[k]), ctrl.reset, T.shape[0])
+    own = timed(lambda k: ctrl.step(T[k], Q[k], DQ[k]), ctrl.reset, T.shape[0])
+    floor = (timed(lambda k: empty(ctrl._F, ctrl._I, ctrl._S, ctrl._C, T[k], Q[k], DQ[k], tau, ctrl._fns, rows[k]),
+                   lambda: None, T.shape[0]) if ctrl.compiled else (float("nan"), float("nan")))
+    return given, own, floor
 
 
 def main() -> None:
@@ -56,28 +59,8 @@ def main() -> None:
         sc = with_settings(tvadapt.scenario(name), {"loop.duration": 2.0})
         run = tvadapt.simulate(sc)
         ctrl = tvadapt.make_controller(sc)
-        T, Q, DQ = run.t, run.q_meas, run.dq_meas
-        rows = np.stack([desired_at(ctrl.design, float(t)) for t in T])
-
-        class Given(Calls):
-            def __call__(self, k):
-                self.ctrl.step(T[k], Q[k], DQ[k], desired=rows[k])
-
-        class Own(Calls):
-            def __call__(self, k):
-                self.ctrl.step(T[k], Q[k], DQ[k])
-
-        class Floor(Calls):
-            def __call__(self, k):
-                empty(c._F, c._I, c._S, c._C, T[k], Q[k], DQ[k], tau, c._fns, rows[k])
-
-            def reset(self):
-                pass
-
-        c, tau = ctrl, np.empty(ctrl._n)
-        g = timed(Given(ctrl, run, rows), T)
-        o = timed(Own(ctrl, run, rows), T)
-        f = timed(Floor(ctrl, run, rows), T) if ctrl.compiled else (float("nan"), float("nan"))
+        rows = np.stack([desired_at(ctrl.design, float(t)) for t in run.t])
+        g, o, f = model_latencies(ctrl, run.t, run.q_meas, run.dq_meas, rows, empty)
         target = " (target p99 <= 20)" if model == "panda" else ""
         print(f"  {model:<12} compiled {ctrl.compiled}: desired given {g[0]:.2f} / {g[1]:.2f}{target}; its own trajectory "
               f"{o[0]:.2f} / {o[1]:.2f}; the empty compiled function {f[0]:.2f} / {f[1]:.2f}; ratio given / empty "
