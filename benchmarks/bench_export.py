@@ -171,8 +171,8 @@ def main():
 
 
 def compiled_ok(sc) -> bool:
-    from tvadapt.engine._pack import pure_sines
-    return pure_sines(build_design(sc, None, sc.plant).desired)
+    from tvadapt.engine._pack import compiled_trajectory
+    return compiled_trajectory(build_design(sc, None, sc.plant).desired)
 
 
 if __name__ == "__main__":

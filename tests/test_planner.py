@@ -44,19 +44,26 @@ def replay(ctrl, run, rows_of, n=None):
     return np.array(out)
 
 
+# the replayed times: the filling arm's ramps start at 4 s (the first lasts 2 s), so its replay starts at 3.95 s
+START = {"paper-two-link": 0.0, "filling-arm": 3.95}
+
+
 @needs_numba
 @pytest.mark.parametrize("name", ["paper-two-link", "filling-arm"])
 def test_every_trajectory_runs_compiled_and_equals_the_python_step(name):
-    """A sum of sines (paper-two-link) and ramps (filling-arm, which ran by Python before): the step is compiled; with
-    the scenario's own trajectory, given as rows or not, it equals the Python step bit for bit."""
+    """A sum of sines (paper-two-link) and ramps (filling-arm, which ran by Python before; its ramps moving in the
+    replayed window): the step is compiled; with the scenario's own trajectory, given as rows or not, it equals the
+    Python step bit for bit."""
     sc = tvadapt.scenario(name)
     sc = tvadapt.scenarios.with_settings(sc, {"loop.duration": 0.2})
     run = tvadapt.simulate(sc)
     fast, given, slow = (tvadapt.make_controller(sc), tvadapt.make_controller(sc),
                          tvadapt.make_controller(sc, engine="python"))
     assert fast.compiled and given.compiled and not slow.compiled
+    moving = [np.abs(desired_at(fast.design, START[name] + float(t))[1]).max() for t in run.t]
+    assert max(moving) > 1e-3, "the trajectory does not move in the replayed window: the case tests nothing"
     for k in range(run.t.shape[0]):
-        t = float(run.t[k])
+        t = START[name] + float(run.t[k])
         a = fast.step(t, run.q_meas[k], run.dq_meas[k])
         b = given.step(t, run.q_meas[k], run.dq_meas[k], desired=desired_at(given.design, t))
         c = slow.step(t, run.q_meas[k], run.dq_meas[k])
@@ -129,3 +136,24 @@ def test_a_bad_desired_gets_one_line_naming_it(engine, bad, message):
         ctrl.step(0.0, np.zeros(2), np.zeros(2), desired=bad)
     assert "\n" not in str(err.value)
     np.testing.assert_array_equal(ctrl.state.theta, before)
+
+
+@needs_numba
+@pytest.mark.skipif(CC is None, reason="no C compiler: the exported C is not compiled here")
+def test_the_c_step_evaluates_ramps_as_the_compiled_step(tmp_path):
+    """The filling arm's own trajectory (ramps, moving in the replayed window): the exported C now has <prefix>_step,
+    and it equals the compiled Controller.step bit for bit."""
+    sc = tvadapt.scenarios.with_settings(tvadapt.scenario("filling-arm"), {"loop.duration": 0.2})
+    run = tvadapt.simulate(sc)
+    ctrl = tvadapt.make_controller(sc)
+    ex = export_design(ctrl.design, c_prefix("filling_arm_ramps"))
+    assert ex.sines, "a trajectory of ramps exports <prefix>_step"
+    law = Law(compile_export(ex, tmp_path), ex)
+    law.reset()
+    for k in range(run.t.shape[0]):
+        t = START["filling-arm"] + float(run.t[k])
+        tau = ctrl.step(t, run.q_meas[k], run.dq_meas[k])
+        r, tau_c, th_c, _ = law.step(t, run.q_meas[k], run.dq_meas[k])
+        assert r == 1
+        np.testing.assert_array_equal(tau_c, tau, err_msg=f"torque at sample {k}")
+        np.testing.assert_array_equal(th_c, ctrl.state.theta, err_msg=f"estimates at sample {k}")

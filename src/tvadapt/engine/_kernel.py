@@ -465,14 +465,47 @@ def model_prediction_into(coef_param, coef_order, fric_col, dist_joint, dist_ord
             dq[a] = dq[a] + (Ts / 6.0) * (Acc[0, a] + 2.0 * Acc[1, a] + 2.0 * Acc[2, a] + Acc[3, a])
 
 
-def sine_values(offset, A, w, ph, t, order, out):
-    """``SineBank`` components at one time (the same operations as ``SineBank.values``)."""
+def smootherstep(x, order):
+    """The ramps' S(x) = 10x^3 - 15x^4 + 6x^5 (order 0) or its first or second derivative at x, by Horner from the
+    highest power, the same operations as ``scenarios._signals._horner`` on ``_S_COEF[order]``."""
+    if order == 0:
+        return ((((6.0 * x + -15.0) * x + 10.0) * x + 0.0) * x + 0.0) * x + 0.0
+    if order == 1:
+        return (((30.0 * x + -60.0) * x + 30.0) * x + 0.0) * x + 0.0
+    return ((120.0 * x + -180.0) * x + 60.0) * x + 0.0
+
+
+def sine_values(offset, A, w, ph, r_start, r_dur, r_change, t, order, out):
+    """``SineBank`` components at one time, sines and ramps (order 0, 1 or 2: the operations of ``SineBank.value``
+    and ``SineBank.derivative``: the sines' sum, the offset, then the ramps' sum, lowest ramp first)."""
     shift = order * math.pi / 2
+    ramps = False
+    for a in range(r_change.shape[0]):
+        for j in range(r_change.shape[1]):
+            ramps = ramps or r_change[a, j] != 0.0
     for a in range(out.shape[0]):
         v = 0.0
         for j in range(A.shape[1]):
             v += A[a, j] * w[a, j] ** float(order) * math.sin(w[a, j] * t + ph[a, j] + shift)
-        out[a] = v + offset[a] if order == 0 else v
+        v = v + offset[a] if order == 0 else v
+        if ramps:
+            r = 0.0
+            for j in range(r_change.shape[1]):
+                c = r_change[a, j]
+                if c == 0.0:
+                    continue
+                D = r_dur[a, j]
+                if D == 0.0:  # a jump: its value from start on, no derivative
+                    if order == 0 and t >= r_start[a, j]:
+                        r += c
+                    continue
+                x = (t - r_start[a, j]) / D
+                if order == 0:
+                    r += c * (1.0 if x >= 1.0 else (smootherstep(x, 0) if x > 0.0 else 0.0))
+                elif x > 0.0 and x < 1.0:
+                    r += c * smootherstep(x, order) / D ** float(order)
+            v = v + r
+        out[a] = v
 
 
 def _generated(name, source):
@@ -514,7 +547,7 @@ def law_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
     ``engine.pack.flat_design`` / ``flat_state`` (what :func:`realtime_step_flat` calls; see there).
 
     ``desired``: the rows qd, dqd, ddqd at ``t + lookahead Ts`` (3, nc), or an empty array: then the
-    trajectory is evaluated here from its sines. The state (``theta``, ``count``, ``t0``) and the work
+    trajectory is evaluated here from its sines and ramps. The state (``theta``, ``count``, ``t0``) and the work
     arrays are ``S`` and ``C`` (:func:`state_view`). Returns 1 after a step, 0 (the state left) when
     ``t``, ``q``, ``dq`` or ``desired`` is not finite, 2 when an array has the wrong shape.
 
@@ -537,9 +570,9 @@ def law_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
         return 0
     if desired.shape[0] == 0:
         td = t + D.lookahead * D.Ts  # the desired trajectory when the torque applies (lookahead, (L1))
-        sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 0, R.qd)
-        sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 1, R.dqd)
-        sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, td, 2, R.ddqd)
+        sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, D.des_r_start, D.des_r_dur, D.des_r_change, td, 0, R.qd)
+        sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, D.des_r_start, D.des_r_dur, D.des_r_change, td, 1, R.dqd)
+        sine_values(D.des_offset, D.des_A, D.des_w, D.des_ph, D.des_r_start, D.des_r_dur, D.des_r_change, td, 2, R.ddqd)
     else:
         for a in range(R.qd.shape[0]):
             R.qd[a] = desired[0, a]

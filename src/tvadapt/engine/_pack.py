@@ -81,6 +81,9 @@ DESIGN_FIELDS: tuple[Field, ...] = (
     Field("des_A", FMAT, lambda D: D.desired.A),
     Field("des_w", FMAT, lambda D: D.desired.w),
     Field("des_ph", FMAT, lambda D: D.desired.ph),
+    Field("des_r_start", FMAT, lambda D: D.desired.r_start),  # and its ramps (a zero change: no ramp)
+    Field("des_r_dur", FMAT, lambda D: D.desired.r_dur),
+    Field("des_r_change", FMAT, lambda D: D.desired.r_change),
     Field("lookahead", INT, lambda D: D.lookahead),  # samples: the law computed for t + lookahead Ts ((L1)-(L3))
     Field("reexpand", BOOL, lambda D: D.reexpand),
     Field("prediction", INT, lambda D: {"desired": 0, "model": 1}[D.prediction]),  # the disturbance re-expanded at every sample ((B1)-(B3))
@@ -226,10 +229,10 @@ def design_arrays(D) -> Any:
     return A
 
 
-def pure_sines(bank) -> bool:
-    """True if every component of ``bank`` is only its sines (no ramp, expression or other kind),
-    so that the compiled real-time step can evaluate it from ``offset, A, w, ph``."""
-    core = {"offset", "amplitude", "frequency", "phase"}
+def compiled_trajectory(bank) -> bool:
+    """True if every component of ``bank`` is only its sines and ramps (no expression or other kind), so that the
+    compiled real-time step (and the exported C's ``<prefix>_step``) can evaluate it from its design fields."""
+    core = {"offset", "amplitude", "frequency", "phase", "ramps"}
     for s in bank.signals:
         for f in dataclasses.fields(s):
             if f.name not in core and getattr(s, f.name):

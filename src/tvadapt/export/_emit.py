@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..engine._pack import BOOL, DESIGN_FIELDS, FLOAT, FMAT, FVEC, INT, IVEC, control_work_size, design_arrays, pure_sines
+from ..engine._pack import BOOL, DESIGN_FIELDS, FLOAT, FMAT, FVEC, INT, IVEC, compiled_trajectory, control_work_size, design_arrays
 from ._c_model import c_literal, model_function_c
 from ._errors import ExportError
 
@@ -26,7 +26,7 @@ KNOWN_FIELDS = ("joints", "open_loop", "Kv", "lam", "Ts", "interval_samples", "i
                 "fric_col", "friction_sign_dqr", "dist_joint", "dist_order", "theta0", "gamma", "gamma_safe", "centre",
                 "half_width", "group", "eps", "q_exp", "n_groups", "dphi", "ddphi", "dd", "residue_elapsed", "order_phi",
                 "order_d", "boundary_layer", "feedforward", "c_phi", "c_d", "pmax", "adapts", "des_offset", "des_A", "des_w",
-                "des_ph", "lookahead", "reexpand", "prediction")
+                "des_ph", "des_r_start", "des_r_dur", "des_r_change", "lookahead", "reexpand", "prediction")
 
 
 class ExportedC(NamedTuple):
@@ -37,7 +37,7 @@ class ExportedC(NamedTuple):
     nc: int  # controlled joints
     N: int  # estimates
     theta_names: tuple[str, ...]
-    sines: bool  # <prefix>_step exists (the desired trajectory is a sum of sines)
+    sines: bool  # <prefix>_step exists (the desired trajectory is sines and ramps)
 
 
 def c_prefix(text: str) -> str:
@@ -131,7 +131,7 @@ def export_design(design, prefix: str, command: str = "") -> ExportedC:
     else:
         models = [model_function_c(design.model, "regressor", "tva_regressor"),
                   model_function_c(design.model, "inertia_regressor", "tva_inertia_regressor")]
-    sines = pure_sines(design.desired)  # else only <prefix>_step_desired: the C evaluates sums of sines only
+    sines = compiled_trajectory(design.desired)  # else only <prefix>_step_desired: the C evaluates sines and ramps only
     A = design_arrays(design)
     n, nc, N = int(A.open_loop.shape[0]), int(A.joints.shape[0]), int(A.theta0.shape[0])
     m, p = int(A.order_phi.shape[0]), int(A.pmax)
@@ -144,12 +144,12 @@ def export_design(design, prefix: str, command: str = "") -> ExportedC:
     ctx_member = f"\n    double ctx[{nctx}];             /* the robot as data: its model's constants, scratch and caches */" if nctx else ""
     listed = "".join("\n *   " + line for line in textwrap.wrap(", ".join(names) if names else "(none)", 100))
     if sines:
-        step_doc = f"""/* {prefix}_step_desired with the scenario's desired trajectory, evaluated from its sines at t + lookahead Ts
+        step_doc = f"""/* {prefix}_step_desired with the scenario's desired trajectory, evaluated from its sines and ramps at t + lookahead Ts
  * (what tvadapt's Controller.step does). */
 int {prefix}_step({prefix}_state *st, double t, const double *q, const double *dq, double *tau);
 """
     else:
-        step_doc = ("/* (no <prefix>_step: the scenario's desired trajectory is not a sum of sines, so the caller gives it) */\n")
+        step_doc = ("/* (no <prefix>_step: the scenario's desired trajectory is not sines and ramps, so the caller gives it) */\n")
     header = f"""/* {prefix}.h: the controller {design.name!r}, exported from tvadapt{made}.
  * Generated: do not edit (export again). docs/export.md describes the functions.
  *

@@ -53,8 +53,8 @@ class Controller:
         self._K = None
         self._n = design.open_loop.shape[0]
         self._nc = design.joints.shape[0]
-        from ..engine._pack import pure_sines
-        self._sines = pure_sines(design.desired)  # the compiled step evaluates the trajectory itself
+        from ..engine._pack import compiled_trajectory
+        self._sines = compiled_trajectory(design.desired)  # the compiled step evaluates the trajectory itself
         if engine != "python":
             from ..engine._build import NotCompilable, engine_for, numba_available
             from ..engine._pack import design_arrays, flat_design, flat_state
@@ -196,7 +196,7 @@ class Controller:
         return dict(zip(self.design.theta_names, self.state.theta.tolist(), strict=True))
 
 
-ENGINES = ("auto", "compiled", "python")  # the first two: compiled when numba is there and the trajectory is pure sines
+ENGINES = ("auto", "compiled", "python")  # the first two: compiled when numba is there (every model, every trajectory)
 
 
 def make_controller(scenario: ScenarioLike, controller: str | None = None, engine: str = "auto") -> Controller:
