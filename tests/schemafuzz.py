@@ -87,6 +87,8 @@ def short_run(sc, allow_diverged: bool) -> str | None:
         return f"valid, but the run raised {type(exc).__name__}: {str(exc)[:200]}"
     if r.status == "diverged" and allow_diverged and r.message and not r.complete:
         return None
+    if r.status == "reflex" and sc.loop.torque_rate_limit and r.message:
+        return None  # a valid torque-rate limit the law's commands exceed: the robot's reflex, stated in one line
     if r.status != "ok":
         return f"valid, but the run is {r.status}: {r.message[:200]}"
     if not all(np.all(np.isfinite(a)) for a in (r.q, r.dq, r.tau, r.theta)):

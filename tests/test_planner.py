@@ -19,6 +19,7 @@ from tvadapt.engine._build import numba_available
 from tvadapt.export import c_prefix, export_design
 from tvadapt.simulation._step import desired_at
 
+MJ = {"plant.simulator": "mujoco", "plant.mjcf": "two-link"}  # the shipped MJCF of the paper's arm
 needs_numba = pytest.mark.skipif(not numba_available(), reason="the compiled step needs numba")
 
 
@@ -157,3 +158,56 @@ def test_the_c_step_evaluates_ramps_as_the_compiled_step(tmp_path):
         assert r == 1
         np.testing.assert_array_equal(tau_c, tau, err_msg=f"torque at sample {k}")
         np.testing.assert_array_equal(th_c, ctrl.state.theta, err_msg=f"estimates at sample {k}")
+
+
+def command_rates(result, Ts):
+    """|tau_cmd[k] - tau_cmd[k - 1]| / Ts per sample and joint, the command before the first sample 0: the rates the
+    robot's reflex sees, computed here from the logged commands."""
+    c = result.tau_cmd
+    prev = np.vstack([np.zeros((1, c.shape[1])), c[:-1]])
+    return np.abs(c - prev) / Ts
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_a_torque_rate_over_the_limit_ends_the_run_with_reflex(engine):
+    """loop.torque_rate_limit: the run without it, then with link 1 limited to half the run's peak rate: the run
+    stops at the first sample whose commanded rate exceeds the limit (found here from the first run's log), with
+    status "reflex", the joint, the time and the rate in one line, and the record up to it the first run's."""
+    if engine == "compiled" and not numba_available():
+        pytest.skip("the compiled loop needs numba")
+    sc = tvadapt.scenarios.with_settings(tvadapt.scenario("paper-two-link"), {"loop.duration": 0.5})
+    free = tvadapt.simulate(sc, engine=engine)
+    rate = command_rates(free, sc.loop.Ts)
+    limit = 0.5 * rate[1:, 0].max()
+    first = int(np.argmax(rate[:, 0] > limit))
+    assert 0 < first < rate.shape[0] - 1 and rate[first, 1] == 0.0, "the case must stop mid-run on link 1"
+    held = tvadapt.simulate(tvadapt.scenarios.with_settings(sc, {"loop.torque_rate_limit": [limit, 1e300]}), engine=engine)
+    assert held.status == "reflex" and not held.complete and held.t.shape[0] == first + 1
+    assert "\n" not in held.message and f"t = {first * sc.loop.Ts:.6g} s" in held.message
+    assert "joint 0's commanded torque" in held.message and f"{rate[first, 0]:.4g} N m/s" in held.message
+    np.testing.assert_array_equal(held.tau_cmd, free.tau_cmd[:first + 1])
+    np.testing.assert_array_equal(held.q, free.q[:first + 1])
+    loose = tvadapt.simulate(tvadapt.scenarios.with_settings(sc, {"loop.torque_rate_limit": 1.01 * rate.max()}),
+                             engine=engine)
+    assert loose.status == "ok" and loose.complete
+    np.testing.assert_array_equal(loose.tau_cmd, free.tau_cmd)
+
+
+@pytest.mark.parametrize("simulator", ["builtin", "mujoco"])
+def test_the_reflex_counts_the_first_command_from_zero(simulator):
+    """Before the first sample the robot held no command: a first command over limit * Ts trips the reflex at t = 0
+    (link 2's open-loop 4 N m is 2000 N m/s at Ts = 2 ms), in tvadapt's loop and in the MuJoCo loop alike."""
+    if simulator == "mujoco":
+        pytest.importorskip("mujoco")
+    sc = tvadapt.scenarios.with_settings(tvadapt.scenario("paper-two-link"), {
+        "loop.duration": 0.1, "loop.torque_rate_limit": [1e300, 1000.0]} | (MJ if simulator == "mujoco" else {}))
+    r = tvadapt.simulate(sc)
+    assert r.status == "reflex" and r.t.shape[0] == 1 and "t = 0 s: joint 1's commanded torque changed at 2000 N m/s" in r.message
+
+
+@pytest.mark.parametrize("value, message", [([1000.0, -1.0], "loop.torque_rate_limit"), ([1.0, 2.0, 3.0], "loop.torque_rate_limit")])
+def test_a_bad_torque_rate_limit_is_refused_in_one_line(value, message):
+    with pytest.raises(tvadapt.ScenarioError, match=message) as err:  # at reading (a value <= 0) or at the run (a count)
+        tvadapt.simulate(tvadapt.scenarios.with_settings(tvadapt.scenario("paper-two-link"),
+                                                         {"loop.duration": 0.1, "loop.torque_rate_limit": value}))
+    assert "\n" not in str(err.value)

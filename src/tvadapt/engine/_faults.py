@@ -22,6 +22,7 @@ class FaultTables(NamedTuple):
     rate_limit: np.ndarray  # per joint, N m/s; empty = none
     position_limit: np.ndarray  # per joint, rad; empty = none
     velocity_limit: np.ndarray  # per joint, rad/s; empty = none
+    torque_rate_limit: np.ndarray  # per joint, N m/s; empty = none (the reflex: kernel.torque_rate_reflex)
 
 
 def _per_joint(values, n: int, key: str, unit: str) -> np.ndarray:
@@ -65,13 +66,15 @@ def fault_tables(scenario_or_loop, N: int, n: int, continuous: bool, seed: int |
     rate = _per_joint(L.rate_limit, n, "rate_limit", "N m/s")
     pos = _per_joint(L.position_limit, n, "position_limit", "rad")
     vel = _per_joint(L.velocity_limit, n, "velocity_limit", "rad/s")
+    reflex = _per_joint(L.torque_rate_limit, n, "torque_rate_limit", "N m/s")
     if continuous and (noise_std or p_spike or p_drop):
         raise ScenarioError("loop.mode: 'continuous' has ideal sensing and actuation; position_noise, spike_probability "
                             "and dropout_probability need mode = 'sampled'")
     position_faults = bool(noise_std > 0 or p_spike > 0)
     if not (position_faults or p_drop > 0):  # nothing to draw: the generators are not made (a sizeable part of a run)
         return FaultTables(position_faults=False, noise=np.zeros((0, n)), spikes=np.zeros((0, n)), dropout=np.zeros(N, bool),
-                           rate_limit=rate, position_limit=pos, velocity_limit=vel)
+                           rate_limit=rate, position_limit=pos, velocity_limit=vel,
+                       torque_rate_limit=reflex)
     noise_rng, spike_rng, drop_rng = np.random.default_rng(seed).spawn(3)
     rows = N if position_faults else 0  # the loop reads the position faults' tables only when there are some
     noise = noise_rng.normal(0.0, noise_std, (N, n)) if noise_std > 0 else np.zeros((rows, n))
@@ -83,4 +86,5 @@ def fault_tables(scenario_or_loop, N: int, n: int, continuous: bool, seed: int |
         spikes = np.zeros((rows, n))
     dropout = drop_rng.random(N) < p_drop if p_drop > 0 else np.zeros(N, bool)
     return FaultTables(position_faults=position_faults, noise=noise, spikes=spikes,
-                       dropout=np.ascontiguousarray(dropout), rate_limit=rate, position_limit=pos, velocity_limit=vel)
+                       dropout=np.ascontiguousarray(dropout), rate_limit=rate, position_limit=pos, velocity_limit=vel,
+                       torque_rate_limit=reflex)

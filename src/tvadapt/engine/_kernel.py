@@ -41,7 +41,7 @@ from ._views import matrix_view, row_view, vector_view
 # the law's prediction over the delay (Design.prediction): kinematic (L1) or through the design model (L4)
 DESIRED, MODEL = 0, 1
 # status codes of run_loop
-OK, NONFINITE_TORQUE, NONFINITE_STATE, POSITION_LIMIT, VELOCITY_LIMIT = 0, 1, 2, 3, 4
+OK, NONFINITE_TORQUE, NONFINITE_STATE, POSITION_LIMIT, VELOCITY_LIMIT, REFLEX = 0, 1, 2, 3, 4, 5
 # reset codes (Design.reset)
 RECENTRE, HOLD, RESTART, SMOOTH = Reset.RECENTRE.code, Reset.HOLD.code, Reset.RESTART.code, Reset.SMOOTH.code
 # (*) numba types a constant argument as a literal and compiles the callee for it: a heavy function called once
@@ -772,6 +772,20 @@ def actuate(L, k, tau_cmd, pending, head, tau_app):
     return head
 
 
+def torque_rate_reflex(L, tau_cmd, cmd_prev):
+    """The robot's torque-rate reflex (``loop.torque_rate_limit``): the first joint whose commanded torque changed by
+    more than its limit times Tc since the last command (``cmd_prev``; 0 before the first sample: the robot held
+    none), or -1; ``cmd_prev`` then holds this command. A non-finite command is not a reflex (the loop reports it)."""
+    hit = -1
+    if L.torque_rate_limit.shape[0] > 0:
+        for j in range(tau_cmd.shape[0]):
+            if hit < 0 and abs(tau_cmd[j] - cmd_prev[j]) > L.torque_rate_limit[j] * L.Tc:
+                hit = j
+    for j in range(tau_cmd.shape[0]):
+        cmd_prev[j] = tau_cmd[j]
+    return hit
+
+
 def state_status(L, q, dq):
     """OK, or why the state after a period ends the run: not finite, beyond the position or the velocity limit."""
     n = q.shape[0]
@@ -792,15 +806,15 @@ def state_status(L, q, dq):
 def loop_work_size(n, nc, nphi_hat, delay):
     """Length of :func:`run_loop`'s float64 work arena for n plant joints, nc controlled, nphi_hat logged estimated
     parameters and a delay of ``delay`` samples (the layout is in run_loop)."""
-    return 10 * n + 6 * nc + nphi_hat + max(delay, 1) * n + nc * nc + 11 * n + 4 * n * n
+    return 11 * n + 6 * nc + nphi_hat + max(delay, 1) * n + nc * nc + 11 * n + 4 * n * n
 
 
 def run_loop(D, L, out, fns, F, I, S, C, arena):
     """The closed loop over ``L.N`` samples, logging into ``out``; returns (samples done, status).
 
     Per sample k (t = k Ts): sense (quantise, faults on the reading, differenced/filtered
-    velocity), step the controller, delay, drop-out, saturate, rate-limit, log, integrate the
-    plant over Ts in ``L.nsub`` RK4 substeps, check the state. The state after the last
+    velocity), step the controller, the robot's torque-rate reflex, delay, drop-out, saturate, rate-limit, log,
+    integrate the plant over Ts in ``L.nsub`` RK4 substeps, check the state. The state after the last
     integrated sample is left in ``out.q_end``, ``out.dq_end``.
 
     The controller is :func:`realtime_step_flat` on ``F, I`` (the design ``D`` flat,
@@ -832,6 +846,7 @@ def run_loop(D, L, out, fns, F, I, S, C, arena):
     v_filt, o = _take(A, o, n)
     tau_cmd, o = _take(A, o, n)
     tau_app, o = _take(A, o, n)  # before the first sample the actuator holds 0
+    cmd_prev, o = _take(A, o, n)  # the last command, for the torque-rate reflex (0 before the first)
     phi_hat, o = _take(A, o, nphi_hat)
     d_hat, o = _take(A, o, nc)
     pending, o = _take(A, o, ndelay * n)
@@ -851,6 +866,7 @@ def run_loop(D, L, out, fns, F, I, S, C, arena):
         q[j] = L.q0[j]
         dq[j] = L.dq0[j]
         v_filt[j] = L.dq0[j]
+        cmd_prev[j] = 0.0
     for c in range(N):
         theta[c] = D.theta0[c]
     R.count[0] = 0
@@ -877,6 +893,7 @@ def run_loop(D, L, out, fns, F, I, S, C, arena):
         if realtime_step_flat(F, I, S, C, k * Tc, q_meas, dq_meas, tau_cmd, fns, desired) != 1:
             for j in range(n):  # a measurement the law refuses (not finite): reported as a non-finite torque below
                 tau_cmd[j] = math.nan
+        reflex = torque_rate_reflex(L, tau_cmd, cmd_prev)  # the robot checks the command as it receives it
         # --- actuator: delay, drop-out (hold the last applied torque), saturation, slew rate ---
         head = actuate(L, k, tau_cmd, pending, head, tau_app)
         # --- log the sample ---
@@ -927,6 +944,10 @@ def run_loop(D, L, out, fns, F, I, S, C, arena):
             ok = ok and math.isfinite(theta[c])
         if not ok:
             status = NONFINITE_TORQUE
+            done = k + 1
+            break
+        if reflex >= 0:  # the robot stops: this sample's command is logged, the plant not advanced
+            status = REFLEX
             done = k + 1
             break
         # --- the plant over one sample ---

@@ -123,6 +123,7 @@ class LoopArrays(NamedTuple):
     rate_limit: np.ndarray
     position_limit: np.ndarray
     velocity_limit: np.ndarray
+    torque_rate_limit: np.ndarray  # per plant joint, N m/s, empty = none: the robot's reflex (kernel.torque_rate_reflex)
     friction: np.ndarray
     q0: np.ndarray
     dq0: np.ndarray
@@ -275,7 +276,7 @@ def loop_arrays(scenario, plant, D, nsub: int, limit) -> LoopArrays:
         diff_vel=(L.velocity == "difference") and not continuous,
         alpha=float(lowpass_coefficient(L.velocity_cutoff, Tc)), delay=0 if continuous else int(L.delay),
         limit=_f(limit if limit is not None else []), rate_limit=faults.rate_limit,
-        position_limit=faults.position_limit, velocity_limit=faults.velocity_limit,
+        position_limit=faults.position_limit, velocity_limit=faults.velocity_limit, torque_rate_limit=faults.torque_rate_limit,
         friction=_f(plant.friction), q0=_f(plant.q0), dq0=_f(plant.dq0),
         phi_tab=phi_tab, phi_step=phi_step, dphi_tab=dphi_tab, dphi_step=dphi_step, dist_tab=dist_tab, dist_step=dist_step,
         qd_tab=_f(D.desired.values(grid, 0)), dqd_tab=_f(D.desired.values(grid, 1)), ddqd_tab=_f(D.desired.values(grid, 2)),

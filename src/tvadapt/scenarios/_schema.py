@@ -175,6 +175,9 @@ class Loop:
     rate_limit: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e300, lo_open=True))  # N m/s per joint, slew limit on the applied torque
     position_limit: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e300, lo_open=True))  # rad per joint: leaving it stops the run
     velocity_limit: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e300, lo_open=True))  # rad/s per joint: leaving it stops the run
+    # N m/s per joint: a commanded torque changing faster ends the run with status "reflex", as a robot's torque-rate
+    # reflex stops it (a Franka: about 1000 N m/s)
+    torque_rate_limit: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e300, lo_open=True))
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from ._bounds import warn_exceeded_bounds
 from ._engines import kernel_for, note
 from ._memory import check_memory
 from ._result import Result
-from ._status import state_message
+from ._status import reflex_message, state_message
 
 
 def simulate(scenario: Scenario, controller: str | None = None, progress: bool | None = None,
@@ -33,7 +33,8 @@ def simulate(scenario: Scenario, controller: str | None = None, progress: bool |
     same functions (:mod:`tvadapt.engine._kernel`) and give bitwise identical Results.
     A run whose torque, estimates or state turn non-finite, or whose state leaves
     ``loop.position_limit``/``loop.velocity_limit``, stops there with ``status = "diverged"``,
-    the time and values in ``message``, and the partial record kept (``complete = False``).
+    the time and values in ``message``, and the partial record kept (``complete = False``); a command over
+    ``loop.torque_rate_limit`` stops it with ``status = "reflex"`` (the robot's torque-rate reflex).
     """
     if engine not in ("auto", "compiled", "python"):
         raise ValueError(f"engine must be 'auto', 'compiled' or 'python', got {engine!r}")
@@ -128,6 +129,8 @@ def _status(code: int, done: int, Tc: float, out, LA) -> tuple[str, str]:
     t = (done - 1) * Tc
     if code == kernel.NONFINITE_TORQUE:
         return "diverged", f"non-finite torque or estimate at t = {t:.6g} s: tau = {out.tau[done - 1]}"
+    if code == kernel.REFLEX:
+        return "reflex", reflex_message(done, Tc, out.tau_cmd, LA.torque_rate_limit)
     return "diverged", state_message(code, done, Tc, out.q_end, out.dq_end, LA)
 
 

@@ -263,7 +263,7 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
     from ..engine._pack import design_arrays, flat_design, flat_state, loop_arrays
     from ..scenarios._validate import check_loop
     from ._engines import kernel_for
-    from ._status import state_message
+    from ._status import reflex_message, state_message
 
     nsub = check_loop(scenario)
     L = scenario.loop
@@ -307,6 +307,7 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
     q_meas, dq_meas, q_prev, v_filt = np.empty(n), np.empty(n), np.empty(n), dq.copy()
     pending, head = np.zeros((max(LA.delay, 1), n)), 0
     tau_app = np.zeros(n)  # before the first sample the actuator holds 0
+    cmd_prev = np.zeros(n)  # the last command, for the torque-rate reflex
     status, message, done = "ok", "", N
     t_wall = time.monotonic()
     for k in range(N):
@@ -318,9 +319,14 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
         desired[0], desired[1], desired[2] = qd_tab[kd], dqd_tab[kd], ddqd_tab[kd]
         if K.realtime_step_flat(F, I, S, C, t, q_meas, dq_meas, tau_cmd, desired) != 1:
             tau_cmd[:] = np.nan  # a measurement the law refuses: a non-finite torque below, as in kernel.run_loop
+        reflex = kernel.torque_rate_reflex(LA, tau_cmd, cmd_prev)
         head = kernel.actuate(LA, k, tau_cmd, pending, head, tau_app)
         if not (np.all(np.isfinite(tau_app)) and np.all(np.isfinite(R.theta))):
             status, message, done = "diverged", f"non-finite torque or estimate at t = {t:.6g} s: tau = {tau_app}", k + 1
+            received = tau_app.copy()
+            q_next = dq_next = None
+        elif reflex >= 0:  # the robot stops, as in kernel.run_loop: the sample logged, the plant not advanced
+            status, done = "reflex", k + 1
             received = tau_app.copy()
             q_next = dq_next = None
         else:
@@ -333,6 +339,8 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
             log[key][k] = v
         t0_log[k] = t0_before
         if status != "ok":
+            if status == "reflex":
+                message = reflex_message(done, Tc, log["tau_cmd"], LA.torque_rate_limit)
             break
         assert q_next is not None and dq_next is not None  # advanced: the torque was finite
         q, dq = q_next, dq_next

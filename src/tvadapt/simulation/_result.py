@@ -58,7 +58,7 @@ class Result:
     ``robust`` (N, n_controlled); estimates ``theta`` (N, n_theta) named by
     ``design.theta_names``; estimated and true design-model parameters ``phi_hat``/``phi_true``
     and disturbances ``d_hat``/``d_true``; the Lyapunov function ``V`` (18); ``t0`` the start of
-    each sample's interval; ``status`` ("ok" or "diverged"), ``message``, ``complete``.
+    each sample's interval; ``status`` ("ok", "diverged" or "reflex": the torque-rate reflex), ``message``, ``complete``.
     """
 
     scenario: Scenario

@@ -2,7 +2,22 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..engine import _kernel as kernel
+
+
+def reflex_message(done: int, Tc: float, tau_cmd, limit) -> str:
+    """Why the torque-rate reflex stopped a run at sample ``done - 1`` (``tau_cmd``: the commands logged up to it,
+    ``limit``: loop.torque_rate_limit per joint): the first joint over its limit, the time and the rate, as
+    kernel.torque_rate_reflex found it (the command before the first sample is 0)."""
+    cmd = np.asarray(tau_cmd[done - 1], float)
+    prev = np.asarray(tau_cmd[done - 2], float) if done >= 2 else np.zeros_like(cmd)
+    rate = np.abs(cmd - prev) / Tc
+    limit = np.asarray(limit, float)
+    j = int(np.argmax(np.abs(cmd - prev) > limit * Tc))
+    return (f"torque-rate reflex at t = {(done - 1) * Tc:.6g} s: joint {j}'s commanded torque changed at {rate[j]:.4g} N m/s, "
+            f"over loop.torque_rate_limit = {limit[j]:.4g} N m/s (the robot stops)")
 
 
 def state_message(code: int, done: int, Tc: float, q, dq, LA) -> str:
