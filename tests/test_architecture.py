@@ -17,7 +17,8 @@ SRC = Path(tvadapt.__file__).parent
 
 # the layers, lowest first: a module belongs to the layer of its longest matching prefix (docs/architecture.md)
 LAYERS = [
-    ("base", ("tvadapt._errors", "tvadapt._paths", "tvadapt._cache", "tvadapt._files", "tvadapt._resources", "tvadapt._version", "tvadapt.assets")),
+    ("base", ("tvadapt._errors", "tvadapt._paths", "tvadapt._cache", "tvadapt._files", "tvadapt._resources", "tvadapt._version", "tvadapt.assets",
+              "tvadapt._palette")),
     ("equations", ("tvadapt.equations",)),
     ("models", ("tvadapt.models",)),
     ("engine", ("tvadapt.engine",)),

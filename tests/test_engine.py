@@ -38,12 +38,12 @@ def assert_same(a, b):
 @pytest.mark.parametrize("controller", tvadapt.CONTROLLER_NAMES)
 def test_compiled_equals_uncompiled_bitwise(name, controller):
     sc = shortened(name, duration=0.04, settle=0.01)
-    from tvadapt.scenarios._validate import NEEDS_OWN_GAINS
-    if controller in NEEDS_OWN_GAINS:
+    from tvadapt.controllers import family
+    if family(controller).needs_own_gains:
         try:
             from tvadapt.controllers._build import build_design
             build_design(sc, controller)
-        except ScenarioError as exc:  # a scenario need not carry this controller's gains (validate.NEEDS_OWN_GAINS)
+        except ScenarioError as exc:  # a scenario need not carry this controller's gains (Family.needs_own_gains)
             pytest.skip(str(exc))
     assert_same(tvadapt.simulate(sc, controller, engine="compiled"), tvadapt.simulate(sc, controller, engine="python"))
 

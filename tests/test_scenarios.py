@@ -151,7 +151,7 @@ def test_validate_only_designs_the_controllers_named():
 
 
 def test_validate_checks_a_controller_named_even_if_a_scenario_need_not_carry_its_gains():
-    """The full check skips slotine-li-bias-rate on a scenario without its table (NEEDS_OWN_GAINS), but naming it
+    """The full check skips slotine-li-bias-rate on a scenario without its table (its Family.needs_own_gains), but naming it
     checks it: a scenario without gains (what `tvadapt design` completes) is refused for it as for the others."""
     from tvadapt.scenarios._scenario import Scenario
     from tvadapt.scenarios._schema import from_dict, to_dict

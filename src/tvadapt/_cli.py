@@ -36,7 +36,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="run only this scenario's runs (repeatable); writes summary.md, no claims or figures")
     r = sub.add_parser("run", help="run one scenario (a built-in name or a TOML file)")
     r.add_argument("scenario")
-    r.add_argument("--controller", default=None, help="taylor-adaptive, robust, slotine-li, slotine-li-bias, pd-ff, slotine-li-bias-rate")
+    r.add_argument("--controller", default=None, help=", ".join(CONTROLLER_NAMES))
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a scenario key, e.g. loop.delay=1")
     r.add_argument("--out", default=None, metavar="DIR", help="write metrics.json, result.nc and summary.png into DIR/<scenario>__<controller>/")
     r.add_argument("--json", action="store_true", help="print every metric as JSON instead of the short table")

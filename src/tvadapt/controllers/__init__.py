@@ -5,7 +5,7 @@ scenario, :mod:`._lyapunov` evaluates V (18) along a run."""
 from ._build import build_design, effective_gains
 from ._design import ControllerState, Design, init_state
 from ._family import Family
-from ._registry import CONTROLLER_NAMES, family
+from ._registry import CONTROLLER_NAMES, controller_names, family, register_family
 
-__all__ = ["CONTROLLER_NAMES", "family", "Family", "build_design", "effective_gains", "Design", "ControllerState",
-           "init_state"]
+__all__ = ["CONTROLLER_NAMES", "controller_names", "family", "register_family", "Family", "build_design", "effective_gains",
+           "Design", "ControllerState", "init_state"]

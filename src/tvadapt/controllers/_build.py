@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -18,15 +18,18 @@ from ..scenarios._scenario import Scenario
 from ..scenarios._schema import Gains, GainsOverride, from_dict, merge, to_dict
 from ..scenarios._signals import SineBank
 from ._design import Design
+from ._family import Family
 from ._registry import family
 
 MAX_INTERVAL = 50_000_000  # samples in an interval T: the longest run's (scenarios.validate.MAX_SAMPLES)
 WIDE = 1e12  # half-width of the "set" of an entry that never adapts (never active)
 
 
-def effective_gains(scenario: Scenario, name: str) -> Gains:
-    """``[control.gains]`` with ``[controllers.NAME]`` merged on top, validated."""
+def effective_gains(scenario: Scenario, name: str | Family) -> Gains:
+    """``[control.gains]`` with ``[controllers.NAME]`` merged on top, validated (``name`` a registered name or a
+    :class:`~tvadapt.controllers.Family`)."""
     fam = family(name)
+    name = fam.name
     own = scenario.controllers.get(name)
     override = own.table() if own is not None else {}
     if not override and fam.shared_gains is None and isinstance(scenario.control.gains, Gains):
@@ -43,14 +46,16 @@ def control_period(scenario: Scenario) -> float:
     return scenario.loop.substep if scenario.loop.mode == "continuous" else scenario.loop.Ts
 
 
-def build_design(scenario: Scenario, name: str | None = None, plant: Plant | None = None) -> Design:
-    """The frozen data of controller ``name`` (default: the scenario's) on the scenario's plant (or ``plant``, the same
-    plant already built): the controlled joints, the gains with ``[controllers.NAME]`` merged on, every estimated
-    coefficient with its gain, set and initial value, the interval and the residue bounds (5), (7), (9) or (22).
-    Any bad value is a one-line ScenarioError naming the key it came from."""
-    name = name or scenario.controller
-    fam = family(name)
-    g = effective_gains(scenario, name)
+def build_design(scenario: Scenario, name: str | Family | None = None, plant: Plant | None = None) -> Design:
+    """The frozen data of controller ``name`` (a registered name or a :class:`~tvadapt.controllers.Family`; default:
+    the scenario's) on the scenario's plant (or ``plant``, the same plant already built): the controlled joints, the
+    gains with ``[controllers.NAME]`` merged on, every estimated coefficient with its gain, set and initial value, the
+    interval and the residue bounds (5), (7), (9) or (22). Any bad value is a one-line ScenarioError naming the key it
+    came from. The steps: the controlled joints, the estimates (θ's entries in order), their projection groups, the
+    interval, the law's options, the residue bounds."""
+    fam = family(name or scenario.controller)
+    name = fam.name
+    g = effective_gains(scenario, fam)
     overrides = scenario.controllers.get(name) or GainsOverride()
 
     def wk(key: str) -> str:
@@ -60,6 +65,41 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
     plant = plant or Plant.from_spec(scenario.plant_spec)
     c = scenario.control
     model = design_model(scenario)
+    joints, open_loop, same_model = _controlled_joints(scenario, plant, model)
+    n = joints.shape[0]
+    Kv = _per_joint(g.Kv, n, wk('Kv'))
+    lam = _per_joint(g.Lambda, n, wk('Lambda'))
+    Ts = control_period(scenario)
+    _check_coefficient_tables(scenario, name, g, model, n)
+    est = _estimates(fam, g, model, plant, joints, wk)
+    eps, q_exp = _projection_groups(g, est, wk)
+    interval_samples, T, reset = _interval(fam, g, Ts, wk)
+    robust_mode = _law_options(fam, g, wk)
+    # with lookahead = k the polynomials are evaluated up to tau_local = T - Ts + k Ts and that torque acts for one more
+    # sample: the residues must be bounded over [0, T + k Ts], not [0, T] (docs/method.md (L2))
+    T_residue = T + int(g.lookahead) * Ts
+    dphi, ddphi, dd, c_phi, c_d = _residue_bounds(fam, g, robust_mode, scenario, plant, model, joints, same_model, est,
+                                                  T_residue, wk)
+    return Design(
+        name=name, model=model, joints=joints, open_loop=open_loop, desired=SineBank(c.desired),
+        Kv=Kv, lam=lam, Ts=Ts, interval_samples=interval_samples, reset=reset,
+        coef_param=est.coef_param, coef_order=est.coef_order,
+        fric_col=est.fric_col, friction_sign=g.friction_sign,
+        dist_joint=est.dist_joint, dist_order=est.dist_order,
+        theta0=est.theta0, gamma=est.gamma, centre=est.centre, half_width=est.half_width, group=est.group,
+        eps=eps, q_exp=q_exp, group_names=est.group_names,
+        dphi=np.asarray(dphi, float), ddphi=np.asarray(ddphi, float), dd=np.asarray(dd, float),
+        residue_elapsed=(g.residue_window == "elapsed" and robust_mode == "bounds"),
+        order_phi=est.order, order_d=est.r, boundary_layer=g.boundary_layer,
+        feedforward_desired=fam.feedforward_desired, theta_names=est.names, c_phi=c_phi, c_d=c_d,
+        lookahead=int(g.lookahead), prediction=g.prediction, reexpand=fam.reexpand,
+    )
+
+
+def _controlled_joints(scenario: Scenario, plant: Plant, model) -> tuple[np.ndarray, np.ndarray, bool]:
+    """(the controlled plant joints, the open-loop torque of every plant joint, whether the design model is the
+    plant's), with the desired motion checked: one signal per controlled joint."""
+    c = scenario.control
     joints = np.asarray(c.joints or range(plant.n), dtype=np.int64)
     if any(j < 0 or j >= plant.n for j in joints):
         raise ScenarioError(f"control.joints: entries must be in 0..{plant.n - 1}")
@@ -74,15 +114,33 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         raise ScenarioError(f"control.desired: needs {n} signal(s), one per controlled joint, got {len(c.desired)}")
     for a, sig in enumerate(c.desired):
         sig.check(f"control.desired[{a}]")
-    Kv = _per_joint(g.Kv, n, wk('Kv'))
-    lam = _per_joint(g.Lambda, n, wk('Lambda'))
-    Ts = control_period(scenario)
+    return joints, open_loop, same_model
 
-    # --- what each controller estimates -----------------------------------------------
+
+@dataclass(frozen=True)
+class _Estimates:
+    """θ's entries in order: the Taylor coefficients k_i[param] (4), the friction, the disturbance's l_j[d_a] (8)."""
+    names: tuple[str, ...]
+    group: np.ndarray  # int, projection group per entry
+    group_names: tuple[str, ...]
+    gamma: np.ndarray
+    centre: np.ndarray
+    half_width: np.ndarray
+    theta0: np.ndarray
+    coef_param: np.ndarray  # int, per Taylor entry: parameter index j
+    coef_order: np.ndarray  # int, per Taylor entry: order i
+    fric_col: np.ndarray  # int, friction columns estimated or used
+    dist_joint: np.ndarray  # int, per disturbance entry: controlled-joint index
+    dist_order: np.ndarray  # int, per disturbance entry: order j
+    order: np.ndarray  # int, p_j per parameter
+    r: int
+
+
+def _estimates(fam: Family, g: Gains, model, plant: Plant, joints: np.ndarray, wk) -> _Estimates:
+    """What the controller estimates (or fixes): each entry's gain, set and initial value, named, in θ's order."""
+    n = joints.shape[0]
     pnames = model.parameter_names
-    m = len(pnames)
     adaptive = fam.adaptive
-    _check_coefficient_tables(scenario, name, g, model, n)
     p_j, r = fam.orders(g, pnames)
     order = np.array(p_j, dtype=np.int64)
     if any(p < 1 for p in order):
@@ -98,10 +156,10 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
     fric_col = np.arange(2 * n, dtype=np.int64) if friction != "none" else np.zeros(0, np.int64)
     true_fric = np.concatenate([plant.friction[:plant.n][joints], plant.friction[plant.n:][joints]])
 
-    theta0: Any = []  # lists while the entries are added, arrays after
-    centre: Any = []
-    hw: Any = []
-    group: Any = []
+    theta0: list[float] = []
+    centre: list[float] = []
+    hw: list[float] = []
+    group: list[int] = []
     gamma: list[float] = []
     names: list[str] = []
     group_names: list[str] = []
@@ -131,7 +189,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
             else:
                 nom = g.nominal.get(pn)
                 if nom is None:
-                    raise MissingGainError(f"{wk('nominal')}.{pn}: needed (the {name} controller uses nominal parameters)")
+                    raise MissingGainError(f"{wk('nominal')}.{pn}: needed (the {fam.name} controller uses nominal parameters)")
                 gm, ce, h, x0 = 0.0, nom, WIDE, nom
             add(gm, ce, h, x0)
     for e in fric_col:
@@ -156,26 +214,34 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
             else:
                 gm, ce, h, x0 = _entry(g, dn, j, wk)
             add(gm, ce, h, x0)
+    return _Estimates(names=tuple(names), group=np.asarray(group, dtype=np.int64), group_names=tuple(group_names),
+                      gamma=np.asarray(gamma, float), centre=np.asarray(centre, float), half_width=np.asarray(hw, float),
+                      theta0=np.asarray(theta0, float), coef_param=np.asarray(coef_param, np.int64),
+                      coef_order=np.asarray(coef_order, np.int64), fric_col=fric_col,
+                      dist_joint=np.asarray(dist_joint, np.int64), dist_order=np.asarray(dist_order, np.int64),
+                      order=order, r=r)
 
+
+def _projection_groups(g: Gains, est: _Estimates, wk) -> tuple[np.ndarray, np.ndarray]:
+    """(eps, q) per projection group (12), each group's initial estimates checked inside its set (P <= 1)."""
     if not 0.0 < g.eps < 1.0:
         raise ScenarioError(f"{wk('eps')}: must satisfy 0 < eps < 1, got {g.eps}")
     if g.q_exponent < 2.0:
         raise ScenarioError(f"{wk('q_exponent')}: must be >= 2, got {g.q_exponent}")
-    G = len(group_names)
-    eps = np.full(G, g.eps)
-    q_exp = np.full(G, g.q_exponent)
-    theta0 = np.asarray(theta0, float)
-    centre = np.asarray(centre, float)
-    hw = np.asarray(hw, float)
-    group = np.asarray(group, dtype=np.int64)
-    for k in range(G):
-        idx = group == k
-        P = projection_function(theta0[idx], centre[idx], hw[idx], eps[k], q_exp[k])
+    n_groups = len(est.group_names)
+    eps = np.full(n_groups, g.eps)
+    q_exp = np.full(n_groups, g.q_exponent)
+    for k in range(n_groups):
+        idx = est.group == k
+        P = projection_function(est.theta0[idx], est.centre[idx], est.half_width[idx], eps[k], q_exp[k])
         if P > 1.0:
-            raise ScenarioError(f"{wk('initial')}: the initial estimates of group {group_names[k]} lie outside "
+            raise ScenarioError(f"{wk('initial')}: the initial estimates of group {est.group_names[k]} lie outside "
                                 f"their projection set (P = {P:.3g} > 1)")
+    return eps, q_exp
 
-    # --- interval and residue bounds (5), (7), (9) --------------------------------------
+
+def _interval(fam: Family, g: Gains, Ts: float, wk) -> tuple[int, float, Reset]:
+    """(samples in an interval T (0: never reset), T in seconds, the boundary rule) of the controller."""
     if fam.intervals:
         reset = Reset.parse(g.reset, wk("reset"))
         ratio = g.interval / Ts
@@ -184,28 +250,39 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
             raise ScenarioError(f"{wk('interval')}: T must be a whole number (>= 1) of control periods {Ts:g} s, got {g.interval:g} s")
         if k > MAX_INTERVAL:
             raise ScenarioError(f"{wk('interval')}: T = {g.interval:g} s is {k:.3g} control periods; at most {MAX_INTERVAL:.0e}")
-        interval_samples = int(k)
-        T = k * Ts
-    else:
-        interval_samples, T, reset = 0, math.inf, Reset.parse(g.reset, wk("reset"))
+        return int(k), k * Ts, reset
+    return 0, math.inf, Reset.parse(g.reset, wk("reset"))
+
+
+def _law_options(fam: Family, g: Gains, wk) -> str:
+    """The lookahead, prediction, residue window and boundary layer checked; returns the robust term's mode ("off"
+    for a family without one)."""
     if isinstance(g.lookahead, bool) or g.lookahead < 0:
         raise ScenarioError(f"{wk('lookahead')}: must be an integer >= 0 (samples), got {g.lookahead!r}")
     if g.prediction not in ("desired", "model"):
         raise ScenarioError(f"{wk('prediction')}: must be 'desired' or 'model', got {g.prediction!r}")
     if g.prediction == "model" and g.lookahead > MAX_SENT:
         raise ScenarioError(f"{wk('lookahead')}: at most {MAX_SENT} samples with prediction = 'model', got {g.lookahead}")
-    # with lookahead = k the polynomials are evaluated up to tau_ = T - Ts + k Ts and that torque acts for one more
-    # sample: the residues must be bounded over [0, T + k Ts], not [0, T] (docs/method.md (L2))
-    T_residue = T + int(g.lookahead) * Ts
-    c_phi = np.zeros(m)
-    c_d = np.zeros(n)
-    robust_mode = g.robust if fam.robust != "none" else "off"
+    robust_mode = g.robust if fam.has_robust_term else "off"
     if robust_mode not in ("bounds", "given", "off"):
         raise ScenarioError(f"{wk('robust')}: must be 'bounds', 'given' or 'off', got {g.robust!r}")
     if g.residue_window not in ("interval", "elapsed"):
         raise ScenarioError(f"{wk('residue_window')}: must be 'interval' or 'elapsed', got {g.residue_window!r}")
     if g.boundary_layer < 0:
         raise ScenarioError(f"{wk('boundary_layer')}: must be >= 0 (0 = sgn), got {g.boundary_layer}")
+    return robust_mode
+
+
+def _residue_bounds(fam: Family, g: Gains, robust_mode: str, scenario: Scenario, plant: Plant, model, joints, same_model: bool,
+                    est: _Estimates, T_residue: float, wk):
+    """(dphi, ddphi, dd, c_phi, c_d): the robust term's bounds: none ("off"), given, the worst-case bounds of (22),
+    or the residue bounds (5), (7), (9) over ``T_residue`` from c_p and c_r."""
+    pnames = model.parameter_names
+    m = len(pnames)
+    n = joints.shape[0]
+    order, r = est.order, est.r
+    c_phi = np.zeros(m)
+    c_d = np.zeros(n)
     H = scenario.loop.duration  # expression signals are bounded over the run [0, duration]
     phi_bounds: dict[int, np.ndarray] = {}
 
@@ -245,21 +322,7 @@ def build_design(scenario: Scenario, name: str | None = None, plant: Plant | Non
         dphi = np.array([residue_bound(c_phi[j], T_residue, int(order[j])) for j in range(m)])  # (5)
         ddphi = np.array([residue_rate_bound(c_phi[j], T_residue, int(order[j])) for j in range(m)])  # (7)
         dd = np.array([residue_bound(c_d[a], T_residue, r) if r > 0 else c_d[a] for a in range(n)])  # (9)
-
-    return Design(
-        name=name, model=model, joints=joints, open_loop=open_loop, desired=SineBank(c.desired),
-        Kv=Kv, lam=lam, Ts=Ts, interval_samples=interval_samples, reset=reset,
-        coef_param=np.asarray(coef_param, np.int64), coef_order=np.asarray(coef_order, np.int64),
-        fric_col=fric_col, friction_sign=g.friction_sign,
-        dist_joint=np.asarray(dist_joint, np.int64), dist_order=np.asarray(dist_order, np.int64),
-        theta0=theta0, gamma=np.asarray(gamma, float), centre=centre, half_width=hw, group=group,
-        eps=eps, q_exp=q_exp, group_names=tuple(group_names),
-        dphi=np.asarray(dphi, float), ddphi=np.asarray(ddphi, float), dd=np.asarray(dd, float),
-        residue_elapsed=(g.residue_window == "elapsed" and robust_mode == "bounds"),
-        order_phi=order, order_d=r, boundary_layer=g.boundary_layer,
-        feedforward_desired=fam.feedforward_desired, theta_names=tuple(names), c_phi=c_phi, c_d=c_d,
-        lookahead=int(g.lookahead), prediction=g.prediction, reexpand=fam.reexpand,
-    )
+    return dphi, ddphi, dd, c_phi, c_d
 
 
 # the per-coefficient tables of [control.gains] and [controllers.NAME]: which names each accepts

@@ -26,6 +26,15 @@ class Family:
     ``reexpand``: d_hat is re-expanded at every sample, no intervals ((B1)-(B3)).
     ``feedforward_desired``: the nominal feed-forward along the desired trajectory (pd-ff).
     ``shared_gains``: the shared ``[control.gains]`` table as this controller reads it, given its own override table.
+    ``needs_own_gains``: its gains are not the shared table's (an older scenario does not carry them): the full check
+    of a scenario builds it only when the scenario runs it or has its ``[controllers.NAME]`` table.
+    ``colour``: its colour in every figure (None: one of a few spare colours, chosen by its name).
+    ``paper_figures``: ``(kind, figure)`` pairs, the paper's figure that a figure of this kind redraws for it (the
+    default titles: kind ``"states"`` or ``"torque"``).
+
+    What ``tvadapt design`` makes for it follows from the same choices (docs/design.md): gains and projection sets
+    where it adapts, the interval and boundary rule with ``intervals``, the orders with ``taylor_orders``, the robust
+    term's bounds with ``robust``.
     """
 
     name: str
@@ -39,9 +48,20 @@ class Family:
     reexpand: bool = False
     feedforward_desired: bool = False
     shared_gains: Callable[[dict, dict], dict] | None = None
+    needs_own_gains: bool = False
+    colour: str | None = None
+    paper_figures: tuple[tuple[str, str], ...] = ()
 
     def orders(self, g: Gains, parameter_names) -> tuple[list[int], int]:
         """p_j per parameter and r."""
         if self.taylor_orders:
             return [g.order.get(k, 1) for k in parameter_names], g.disturbance_order
         return [1] * len(parameter_names), self.disturbance_order
+
+    def design_disturbance_order(self, chosen: int) -> int:
+        """r as ``tvadapt design`` gives it: the recommendation's ``chosen`` r with ``taylor_orders``, else its own."""
+        return chosen if self.taylor_orders else self.disturbance_order
+
+    @property
+    def has_robust_term(self) -> bool:
+        return self.robust != "none"

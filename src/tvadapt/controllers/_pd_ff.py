@@ -4,6 +4,6 @@ from __future__ import annotations
 
 from ._family import Family
 
-FAMILIES = (
-    Family("pd-ff", "PD plus the nominal feed-forward along the desired trajectory", adaptive=False, feedforward_desired=True),
-)
+PD_FF = Family("pd-ff", "PD plus the nominal feed-forward along the desired trajectory", adaptive=False,
+               feedforward_desired=True, colour="#ff7f0e")  # orange
+FAMILIES = (PD_FF,)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from ._family import Family
 
-FAMILIES = (
-    Family("robust", "the paper's robust controller (22): nominal estimates, worst-case robust term",
-           adaptive=False, robust="worst-case"),
-)
+ROBUST = Family("robust", "the paper's robust controller (22): nominal estimates, worst-case robust term",
+                adaptive=False, robust="worst-case", colour="#d62728",  # red
+                paper_figures=(("states", "Fig. 1"), ("torque", "Fig. 3")))
+FAMILIES = (ROBUST,)

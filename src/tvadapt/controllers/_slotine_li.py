@@ -25,9 +25,12 @@ def _rate_gains_from_taylor(shared: dict, override: dict) -> dict:
     return {**shared, "gamma": {**gamma, **conv}} if conv else shared
 
 
-FAMILIES = (
-    Family("slotine-li", "Slotine-Li adaptive control", adaptive=True),
-    Family("slotine-li-bias", "Slotine-Li with a constant disturbance estimate", adaptive=True, disturbance_order=1),
-    Family("slotine-li-bias-rate", "Slotine-Li with a constant-velocity disturbance model, re-expanded at every sample",
-           adaptive=True, disturbance_order=2, rate_state=True, reexpand=True, shared_gains=_rate_gains_from_taylor),
-)
+SLOTINE_LI = Family("slotine-li", "Slotine-Li adaptive control", adaptive=True, colour="#2ca02c")  # green
+SLOTINE_LI_BIAS = Family("slotine-li-bias", "Slotine-Li with a constant disturbance estimate", adaptive=True,
+                         disturbance_order=1, colour="#9467bd")  # purple
+# its rate gain gamma.dX[1] means dl1/dt = gamma_1 s, not taylor-adaptive's gamma_1 tau s: an older scenario's shared
+# table does not carry it (needs_own_gains)
+SLOTINE_LI_BIAS_RATE = Family("slotine-li-bias-rate", "Slotine-Li with a constant-velocity disturbance model, re-expanded "
+                              "at every sample", adaptive=True, disturbance_order=2, rate_state=True, reexpand=True,
+                              shared_gains=_rate_gains_from_taylor, needs_own_gains=True)
+FAMILIES = (SLOTINE_LI, SLOTINE_LI_BIAS, SLOTINE_LI_BIAS_RATE)

@@ -16,7 +16,11 @@ import math
 
 import numpy as np
 
+from ..controllers import _robust, _taylor_adaptive
 from ..equations._taylor import residue_bound, residue_rate_bound
+
+ROBUST = _robust.ROBUST.name
+TAYLOR = _taylor_adaptive.TAYLOR_ADAPTIVE.name
 
 HOLDS, FAILS, NA = "holds", "does-not-hold", "not-comparable"
 
@@ -181,15 +185,15 @@ def evaluate(runs: dict) -> list[dict]:
     out = []
     # (22) as the paper states it (sgn; tvadapt.experiments._reproduce.VARIANTS), and the built-in designed robust law,
     # whose design chose a boundary layer (22) does not have: reported beside it
-    sl_r, sl_rm = runs[("paper-single-link-22", "robust")]
-    _, sl_bm = runs[("paper-single-link", "robust")]
-    sl_a, sl_am = runs[("paper-single-link", "taylor-adaptive")]
+    sl_r, sl_rm = runs[("paper-single-link-22", ROBUST)]
+    _, sl_bm = runs[("paper-single-link", ROBUST)]
+    sl_a, sl_am = runs[("paper-single-link", TAYLOR)]
     # (23)'s coefficients from the plant's own signals (sup|I_hat - I| about the robust law's nominal, sup|dI/dt|,
     # sup|d|): what the paper computes them from, whatever sizes the robust law was given (the built-in one is designed,
     # its sizes with the design's margins: reported beside them)
     from ..controllers._build import effective_gains
     Dr = sl_r.design
-    nominal = float(effective_gains(sl_r.scenario, "robust").nominal["I"])
+    nominal = float(effective_gains(sl_r.scenario, ROBUST).nominal["I"])
     inertia_sl = sl_r.phi_true[:, 0]
     coeffs = (float(np.abs(nominal - inertia_sl).max()), float(np.abs(np.gradient(inertia_sl, sl_r.t)).max()),
               float(np.abs(sl_r.d_true[:, 0]).max()))
@@ -240,7 +244,7 @@ def evaluate(runs: dict) -> list[dict]:
         verdict=verdict_28,
         reason=reason_28,
     ))
-    tl_a, tl_am = runs[("paper-two-link", "taylor-adaptive")]
+    tl_a, tl_am = runs[("paper-two-link", TAYLOR)]
     pe = tl_am["peak_error_settled"][0]
     pe_all = tl_am["peak_error"][0]
     out.append(dict(
@@ -308,7 +312,7 @@ def evaluate(runs: dict) -> list[dict]:
                   f"{f_d:.2f} Hz; torque variation {tl_am['torque_variation_per_s'][0]:.3g} N m/s (quantisation chatter)"),
         **_row(torque_verdict(amp_t, f_t, amp_d, f_d)),
     ))
-    within = all(runs[(s, "taylor-adaptive")][1]["estimates_within_sets"] for s in ("paper-two-link", "paper-two-link-ideal", "paper-single-link"))
+    within = all(runs[(s, TAYLOR)][1]["estimates_within_sets"] for s in ("paper-two-link", "paper-two-link-ideal", "paper-single-link"))
     out.append(dict(
         claim="all estimates stay within the projection sets",
         notes_row=8,

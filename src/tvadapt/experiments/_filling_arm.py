@@ -12,6 +12,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..controllers import _robust, _slotine_li, _taylor_adaptive
+
+ROBUST = _robust.ROBUST.name
+SLOTINE_LI = _slotine_li.SLOTINE_LI.name
+TAYLOR = _taylor_adaptive.TAYLOR_ADAPTIVE.name
+
 SCENARIO = "filling-arm"
 
 
@@ -41,7 +47,7 @@ def section(runs: dict, controllers) -> list[str]:
            "A three-link arm in a vertical plane whose wrist container is filled with 3 kg (1-4 s) and poured out "
            "while the wrist tilts (7-9 s); model derived from its Lagrangian (docs/models.md). Errors after the "
            "settle time; per joint 1 / 2 / 3.", "", table(runs, controllers)]
-    ta, sl = runs.get((SCENARIO, "taylor-adaptive")), runs.get((SCENARIO, "slotine-li"))
+    ta, sl = runs.get((SCENARIO, TAYLOR)), runs.get((SCENARIO, SLOTINE_LI))
     if ta and sl and ta[1]["peak_error_settled"] and sl[1]["peak_error_settled"]:
         ratio = [s / t for s, t in zip(sl[1]["peak_error_settled"], ta[1]["peak_error_settled"], strict=True)]
         out.append("Slotine-Li's peak error over the Taylor law's, per joint: " + " / ".join(f"{r:.2g}" for r in ratio) + "\n")
@@ -56,11 +62,11 @@ def figure(results: dict, path=None):
     any_r = next(iter(results.values()))
     t = any_r.t
     n = any_r.q.shape[1]
-    order = sorted(results, key=lambda c: c != "robust")  # the robust law's chattering torque behind the others
+    order = sorted(results, key=lambda c: c != ROBUST)  # the robust law's chattering torque behind the others
     for name in order:
         r = results[name]
         col = P.controller_colour(name)
-        back = name == "robust"
+        back = name == ROBUST
         for j in range(n):
             axes[j, 0].semilogy(r.t, np.abs(r.e[:, j]), color=col, lw=0.8, label=name)
             axes[j, 1].plot(r.t, r.tau[:, j], color=col, lw=0.4 if back else 0.8, alpha=0.35 if back else 1.0,
@@ -90,10 +96,10 @@ def figure(results: dict, path=None):
     ax = axes[3, 1]
     plant = any_r.scenario.plant
     ax.plot(t, plant.phi.values(t, 1)[:, k], color=P.TRUE_COLOUR, lw=1.5, label=r"true $\dot m_p$")
-    ta = results.get("taylor-adaptive")
+    ta = results.get(TAYLOR)
     if ta is not None and "k1[m_p]" in ta.design.theta_names:
         e = ta.design.theta_names.index("k1[m_p]")
-        ax.plot(ta.t, ta.theta[:, e], color=P.controller_colour("taylor-adaptive"), lw=0.9,
+        ax.plot(ta.t, ta.theta[:, e], color=P.controller_colour(TAYLOR), lw=0.9,
                 label=r"$\hat k_1[m_p]$ taylor-adaptive")
     ax.set_ylabel(r"$\dot m_p$ (kg/s)")
     ax.set_title("payload rate and the Taylor law's rate coefficient")

@@ -11,6 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..controllers import _robust, _slotine_li, _taylor_adaptive
+
+ROBUST = _robust.ROBUST.name
+SLOTINE_LI = _slotine_li.SLOTINE_LI.name
+TAYLOR = _taylor_adaptive.TAYLOR_ADAPTIVE.name
+
 SCENARIO = "panda-pick-place"
 MUJOCO = "panda-pick-place-mujoco"  # the same on the MuJoCo plant from the same URDF (tvadapt.reproduce)
 TCP = "panda_hand_tcp"
@@ -79,7 +85,7 @@ def section(runs: dict, controllers) -> list[str]:
         if not any((scenario, c) in runs for c in controllers):
             continue
         out += [f"On {plant}:", "", table(runs, controllers, scenario)]
-        ta, sl = runs.get((scenario, "taylor-adaptive")), runs.get((scenario, "slotine-li"))
+        ta, sl = runs.get((scenario, TAYLOR)), runs.get((scenario, SLOTINE_LI))
         if ta and sl:
             a, b = ee_metrics(ta[0]), ee_metrics(sl[0])
             out.append(f"Slotine-Li's peak end-effector error over the Taylor law's in the 0.5 s after the grasp: "
@@ -95,7 +101,7 @@ def figure(results: dict, path=None):
     axes = fig.subplots(3, 1, sharex=True)
     any_r = next(iter(results.values()))
     grasp, release = events(any_r.scenario)
-    for name in sorted(results, key=lambda c: c != "robust"):
+    for name in sorted(results, key=lambda c: c != ROBUST):
         r = results[name]
         col = P.controller_colour(name)
         axes[0].semilogy(r.t, np.abs(r.e).max(axis=1), color=col, lw=0.8, label=name)

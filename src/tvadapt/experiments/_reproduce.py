@@ -15,11 +15,15 @@ from pathlib import Path
 
 from .._files import write_text_atomic
 from .._paths import check_out, component, inside
+from ..controllers import _robust, _taylor_adaptive
 from ..controllers._registry import CONTROLLER_NAMES
 from ..scenarios import scenario as load_scenario
 from ..scenarios._io import with_settings
 from ..simulation._loop import simulate
 from . import _claims as claims_mod
+
+ROBUST = _robust.ROBUST.name
+TAYLOR = _taylor_adaptive.TAYLOR_ADAPTIVE.name
 
 PAPER_SCENARIOS = ("paper-single-link", "paper-two-link", "paper-two-link-ideal")
 # beyond the paper, every controller: the n-DOF law on a derived model (tvadapt.experiments._filling_arm)
@@ -43,15 +47,15 @@ VARIANTS: tuple[tuple[str, str, dict, tuple[str, ...]], ...] = (
     # the paper's robust law (22) as it states it, switching with sgn: the built-in robust controller is designed, and
     # its design chose a boundary layer, which (22) does not have; claims 1 and 2 are about (22)
     ("paper-single-link-22", "paper-single-link", {"controllers.robust.boundary_layer": 0.0, "name": "paper-single-link-22"},
-     ("robust",)),
+     (ROBUST,)),
     # the hardware's one-sample computation delay, same gains (designed without it, but held to still run with one more
     # sample: its margin run) but the declared c_r: the Taylor law's r = 2 bounds |d''|, which the delayed
     # loop's torque jumps raise to 3.5e5 (tvadapt's check along the run) over the design's 2.4e5: 5e5 declared
     ("paper-two-link-delay1", "paper-two-link", {"loop.delay": 1, "name": "paper-two-link-delay1",
-                                                "control.gains.disturbance_derivative_bound": [5.0e5]}, ("taylor-adaptive",)),
+                                                "control.gains.disturbance_derivative_bound": [5.0e5]}, (TAYLOR,)),
     # the controller at every RK4 substep, as the paper's continuous-time analysis assumes
     ("paper-single-link-continuous", "paper-single-link", {"loop.mode": "continuous", "name": "paper-single-link-continuous"},
-     ("taylor-adaptive",)),
+     (TAYLOR,)),
 )
 
 # beyond the paper: the same closed loops with MuJoCo integrating the plant (extra 'mujoco'; skipped
@@ -60,9 +64,9 @@ _MJ_TWO_LINK = {"plant.simulator": "mujoco", "plant.mjcf": "two-link"}
 _MJ_FILLING_ARM = {"plant.simulator": "mujoco", "plant.mjcf": "filling-arm", "plant.mujoco_bodies": {"payload": "m_p"}}
 MUJOCO_VARIANTS: tuple[tuple[str, str, dict, str, tuple[str, ...]], ...] = (
     ("paper-two-link-mujoco", "paper-two-link", {**_MJ_TWO_LINK, "name": "paper-two-link-mujoco"}, "paper-two-link",
-     ("taylor-adaptive",)),
+     (TAYLOR,)),
     ("paper-two-link-ideal-mujoco", "paper-two-link-ideal", {**_MJ_TWO_LINK, "name": "paper-two-link-ideal-mujoco"},
-     "paper-two-link-ideal", ("taylor-adaptive",)),
+     "paper-two-link-ideal", (TAYLOR,)),
     ("filling-arm-mujoco", "filling-arm", {**_MJ_FILLING_ARM, "name": "filling-arm-mujoco"}, "filling-arm", CONTROLLER_NAMES),
 )
 if have_robot_data():  # the Panda's own URDF on MuJoCo (tvadapt.models._urdf_mujoco)
@@ -259,8 +263,8 @@ def make_figures(runs, fig_dir: Path, log) -> list[str]:
         return []
     fig_dir.mkdir(parents=True, exist_ok=True)
     sl = {c: runs[("paper-single-link", c)][0] for c in CONTROLLER_NAMES}
-    sl22 = runs[("paper-single-link-22", "robust")][0]  # (22) as the paper states it (sgn): its figures
-    tl = runs[("paper-two-link", "taylor-adaptive")][0]
+    sl22 = runs[("paper-single-link-22", ROBUST)][0]  # (22) as the paper states it (sgn): its figures
+    tl = runs[("paper-two-link", TAYLOR)][0]
     made = []
 
     def save(name, fn, *a, **k):
@@ -269,15 +273,15 @@ def make_figures(runs, fig_dir: Path, log) -> list[str]:
         made.append(name)
 
     save("fig1_robust_states.png", P.figure_states, sl22, title="Robust control (22): position, velocity, tracking error (cf. paper Fig. 1)")
-    save("fig2_inertia_disturbance.png", P.figure_parameters, sl["taylor-adaptive"])
+    save("fig2_inertia_disturbance.png", P.figure_parameters, sl[TAYLOR])
     save("fig3_robust_torque.png", P.figure_torque, sl22, title="Robust control (22): control effort (cf. paper Fig. 3)")
-    save("fig4_adaptive_states.png", P.figure_states, sl["taylor-adaptive"],
+    save("fig4_adaptive_states.png", P.figure_states, sl[TAYLOR],
          title="Adaptive control (25): position, velocity, tracking error (cf. paper Fig. 4)")
-    save("fig5_adaptive_torque.png", P.figure_torque, sl["taylor-adaptive"], title="Adaptive control (25): control effort (cf. paper Fig. 5)")
+    save("fig5_adaptive_torque.png", P.figure_torque, sl[TAYLOR], title="Adaptive control (25): control effort (cf. paper Fig. 5)")
     save("fig7_two_link.png", P.figure_two_link, tl)
     save("fig8_computed_I_d.png", P.figure_computed_I_d, tl)
     save("fig9_estimates.png", P.figure_estimates, tl)
-    save("compare_robust_adaptive.png", P.figure_comparison, {"robust": sl22, "taylor-adaptive": sl["taylor-adaptive"]},
+    save("compare_robust_adaptive.png", P.figure_comparison, {ROBUST: sl22, TAYLOR: sl[TAYLOR]},
          title="paper-single-link: robust (22) vs adaptive (25)")
     for name in PAPER_SCENARIOS:
         save(f"controllers_{name}.png", P.figure_controller_bars, {c: runs[(name, c)][1] for c in CONTROLLER_NAMES},

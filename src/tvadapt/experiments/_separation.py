@@ -26,10 +26,14 @@ from pathlib import Path
 from .._errors import ScenarioError
 from .._files import write_text_atomic
 from .._paths import inside
+from ..controllers import _slotine_li, _taylor_adaptive
 from ..output._mpl import missing, pyplot
 
-TAYLOR = "taylor-adaptive"
-ABLATIONS = ("slotine-li-bias", "slotine-li-bias-rate")
+SLOTINE_LI_BIAS = _slotine_li.SLOTINE_LI_BIAS.name
+SLOTINE_LI_BIAS_RATE = _slotine_li.SLOTINE_LI_BIAS_RATE.name
+TAYLOR = _taylor_adaptive.TAYLOR_ADAPTIVE.name
+
+ABLATIONS = (SLOTINE_LI_BIAS, SLOTINE_LI_BIAS_RATE)
 
 
 @dataclass(frozen=True)
@@ -96,7 +100,7 @@ def separation(out="out/separation", budget: int = 200, workers: int = 1, schedu
                      "trials": {c: r["trials"] for c, r in m["results"].items()},
                      "peak_torque_command": cmd, "ratio": {a: ratio(best.get(a), best[TAYLOR]) for a in names[1:]}})
     bar = 2.0
-    wins = [r["case"] for r in rows if (r["ratio"].get("slotine-li-bias") or 0) >= bar]
+    wins = [r["case"] for r in rows if (r["ratio"].get(SLOTINE_LI_BIAS) or 0) >= bar]
     manifest = {"tvadapt_separation": 1, "budget": budget, "seed": seed, "settings": list(settings), "controllers": names, "cases": rows,
                 "taylor_wins_2x_over_bias": wins}
     write_text_atomic(inside(out, "separation.json"), json.dumps(manifest, indent=2, allow_nan=False) + "\n")

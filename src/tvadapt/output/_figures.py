@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import _palette
 from ._mpl import require
 
 require("tvadapt.output._figures")
@@ -37,13 +38,7 @@ __all__ = ["CONTROLLER_COLOURS", "DPI", "controller_colour", "figure_comparison"
 
 DPI = 130
 
-CONTROLLER_COLOURS = {
-    "taylor-adaptive": "#1f77b4",  # blue
-    "robust": "#d62728",  # red
-    "slotine-li": "#2ca02c",  # green
-    "slotine-li-bias": "#9467bd",  # purple
-    "pd-ff": "#ff7f0e",  # orange
-}
+CONTROLLER_COLOURS = _palette.COLOURS  # each controller's colour, as its Family states it (tvadapt._palette)
 _EXTRA_COLOURS = ("#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f")
 TRUE_COLOUR = "black"
 ZOOM_COLOUR = "#f2c14e"
@@ -51,9 +46,11 @@ ZOOM_EDGE = "#b07d00"
 SETTLE_COLOUR = "0.85"
 _TIME = "time $t$ (s)"
 
-# Which paper figure each function redraws, by controller (for default titles).
-_STATES_FIG = {"robust": "Fig. 1", "taylor-adaptive": "Fig. 4"}
-_TORQUE_FIG = {"robust": "Fig. 3", "taylor-adaptive": "Fig. 5"}
+
+def _paper_figure(controller: str, kind: str) -> str | None:
+    """The paper's figure that a figure of ``kind`` redraws for ``controller`` (its Family's ``paper_figures``)."""
+    return _palette.PAPER_FIGURES.get(controller, {}).get(kind)
+
 
 _RC = {
     "font.size": 9.0,
@@ -79,7 +76,7 @@ _RC = {
 # ---------------------------------------------------------------------------------------
 
 def controller_colour(name: str) -> str:
-    """The colour of controller ``name`` (a fixed one for the built-in controllers)."""
+    """The colour of controller ``name``: its Family's, or (a family without one) a spare colour chosen by its name."""
     if name in CONTROLLER_COLOURS:
         return CONTROLLER_COLOURS[name]
     return _EXTRA_COLOURS[sum(map(ord, str(name))) % len(_EXTRA_COLOURS)]
@@ -375,7 +372,7 @@ def figure_states(result, path=None, title=None) -> Figure:
     D = result.design
     c = controller_colour(result.controller)
     if title is None:
-        ref = _STATES_FIG.get(result.controller)
+        ref = _paper_figure(result.controller, "states")
         title = (f"Angular position, velocity and tracking error — {result.controller}"
                  + (f" (cf. paper {ref})" if ref else ""))
     many = len(D.joints) > 1
@@ -468,7 +465,7 @@ def figure_torque(result, path=None, title=None, zoom=None, zoom_width=0.2) -> F
     c = controller_colour(result.controller)
     win = _window(result, zoom_width, zoom)
     if title is None:
-        ref = _TORQUE_FIG.get(result.controller)
+        ref = _paper_figure(result.controller, "torque")
         title = f"Control effort — {result.controller}" + (f" (cf. paper {ref})" if ref else "")
     limits = result.scenario.loop.torque_limit
     met = _short_metrics(result)

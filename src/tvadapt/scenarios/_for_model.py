@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import ScenarioError
+from ._scenario import DEFAULT_CONTROLLER
 
 
 def gains_by_rule(model, desired, nominal, w0: float, Ts: float, duration: float, interval: float,
@@ -115,7 +116,7 @@ def what_excites(model, j: int, q0) -> str:
 
 def scenario_for(model_name: str | None, parameters: dict | None, desired: list, nominal: dict | None = None, w0: float = 50.0,
                  Ts: float = 0.002, duration: float = 10.0, interval: float = 0.1, order: dict | None = None,
-                 controller: str = "taylor-adaptive", set_width: float = 1.0, rate_width: float = 10.0,
+                 controller: str = DEFAULT_CONTROLLER, set_width: float = 1.0, rate_width: float = 10.0,
                  disturbance_set: float = 100.0, zero_width: float = 1e-2, torque_limit: list | None = None, **plant):
     """A validated :class:`~tvadapt.scenarios.Scenario` for a registered model or a URDF robot, gains by
     :func:`gains_by_rule`.

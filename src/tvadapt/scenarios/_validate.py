@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 
 from .._errors import MissingGainError, ScenarioError, design_hint
-from ..controllers._registry import CONTROLLER_NAMES
+from ..controllers._registry import CONTROLLER_NAMES, controller_names, family
 from ..models import MODELS, get_model
 from ._scenario import Scenario
 
@@ -30,11 +30,12 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
         component(sc.name, "name")  # it names the folders and files of the run: one safe file-name segment
     except ScenarioError as exc:
         raise ScenarioError(f"{where}: {exc}") from None
-    if sc.controller not in CONTROLLER_NAMES:
-        raise ScenarioError(f"{where}: controller: unknown name {sc.controller!r}; allowed: {', '.join(CONTROLLER_NAMES)}")
+    known = controller_names()
+    if sc.controller not in known:
+        raise ScenarioError(f"{where}: controller: unknown name {sc.controller!r}; allowed: {', '.join(known)}")
     for name in sc.controllers:
-        if name not in CONTROLLER_NAMES:
-            raise ScenarioError(f"{where}: controllers.{name}: unknown controller; allowed: {', '.join(CONTROLLER_NAMES)}")
+        if name not in known:
+            raise ScenarioError(f"{where}: controllers.{name}: unknown controller; allowed: {', '.join(known)}")
     p = sc.plant_spec
     from ._robot import URDF_KEYS, design_model, plant_label, plant_model
     from ._schema import Plant as PlantSpec
@@ -126,9 +127,11 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
         plant = Plant.from_spec(p)
         _check_physical(plant, sc.loop.duration)
         _check_inertia(plant, sc.loop.duration, where)
-        for name in CONTROLLER_NAMES if only is None else only:
+        # every built-in controller, and a registered one that the scenario names
+        everyone = CONTROLLER_NAMES + tuple(c for c in dict.fromkeys((sc.controller, *sc.controllers)) if c not in CONTROLLER_NAMES)
+        for name in everyone if only is None else only:
             optional = only is None and name != sc.controller and name not in sc.controllers
-            if optional and name in NEEDS_OWN_GAINS:
+            if optional and family(name).needs_own_gains:
                 continue  # checked when it runs (or is asked for by name): an older scenario need not carry its gains
             try:
                 D = build_design(sc, name, plant)
@@ -145,10 +148,6 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
         raise ScenarioError(msg if msg.startswith(where) else f"{where}: {msg}") from None
 
 
-# controllers whose gains an older scenario does not have (slotine-li-bias-rate's rate gain gamma.dX[1]
-# means dl1/dt = gamma_1 s, not taylor-adaptive's gamma_1 tau_ s): validated only when the scenario runs
-# them by default or has their [controllers.NAME] table
-NEEDS_OWN_GAINS = ("slotine-li-bias-rate",)
 MIN_INERTIA = 1e-12  # the mass matrix's smallest eigenvalue, relative to its largest (and absolute, kg m^2)
 MAX_SUBSTEPS = 1_000_000  # RK4 substeps per control period: more is hours per simulated second
 MAX_SAMPLES = 50_000_000  # a run's record is a few float64 arrays of this length: beyond it, memory runs out

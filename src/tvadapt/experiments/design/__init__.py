@@ -26,11 +26,11 @@ import time
 from pathlib import Path
 
 from ..._errors import ScenarioError
+from ...controllers._registry import family
 from ._margin import MARGINS, run_figures, score
 
 DEFAULT_BUDGET = 200
 MAX_DISTURBANCE_ORDER = 5  # the study measured r = 1-3 (docs/recommendation.md); beyond 5 is a polynomial no sample fixes
-ALL = ("taylor-adaptive", "robust", "slotine-li", "slotine-li-bias", "pd-ff", "slotine-li-bias-rate")
 _STATEMENTS = ("nominal", "parameter_error", "parameter_rate", "disturbance_bound", "derivative_bound",
                "disturbance_derivative_bound", "friction_sign", "eps", "q_exponent")
 
@@ -88,9 +88,10 @@ def machine(data: dict, where: str):
 
 
 def _controllers(spec, data) -> list[str]:
+    from ...scenarios._scenario import DEFAULT_CONTROLLER
     from ..tuning import controllers_of
     if spec is None:
-        spec = data.get("controller") or "taylor-adaptive"
+        spec = data.get("controller") or DEFAULT_CONTROLLER
     return controllers_of(spec)
 
 
@@ -109,14 +110,48 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
     Writes the complete scenario to ``out`` (atomically) when given.
     Returns {"data": the designed scenario dict, "text": the file's text, "controllers": {name: report}}.
     """
-    from ...scenarios._schema import to_dict
-    from . import _choice as choice_mod
+    from ...scenarios._scenario import DEFAULT_CONTROLLER
     from . import _knowledge as knowledge
-    from . import _output as output
     from . import _refine as refine
     from . import _rule as rule
-    from . import _sets as sets
     log = log or sys.stderr
+    workers, out = _checked_arguments(budget, workers, out, disturbance_order, log)
+    data, where = read(scenario, settings)
+    sc, raw = machine(data, where)
+    _check_tool(sc, tool)
+    names = sorted(_controllers(controller, data), key=lambda c: c != DEFAULT_CONTROLLER)  # the loop filter first, with the default law
+    know = knowledge.gather(sc, raw)
+    lag = know.delay + rule.sensing_delay(sc.loop)  # the delay the rule's sampled-loop check counts
+    ch = _choice(know, disturbance_order)
+    from .._robustness import envelope as robustness_envelope
+    envelope = robustness_envelope(_with_tables(sc, data, know, ch))
+    tables, notes, original_ok = _starting_tables(data, where, know, ch, lag)
+    reports = {}
+    # the scenario's own gains, each run before any design changes the loop (the velocity filter chosen with the first)
+    befores = {c: run_figures(data, c, tool) if original_ok[c] else None for c in names}
+    fixed = False  # the velocity filter, once a controller's search has chosen it
+    t_all = time.perf_counter()
+    with refine.Pool(workers, MARGINS if margins else (), tool) as pool:
+        for c in names:
+            reports[c], chose_filter = _design_one(c, data, tables, know, ch, lag, envelope, pool, budget, seed, log, fixed,
+                                                   befores[c])
+            fixed = fixed or chose_filter
+            notes[c] = _note(c, reports[c], ch, know, budget)
+    final, text, base = _designed_file(data, tables, names, reports, notes, ch, know, where, budget, seed, out, settings,
+                                       margins, disturbance_order, tool)
+    _check_loads(text, out, base)
+    if out is not None:
+        from ..._files import write_text_atomic
+        write_text_atomic(out, text)
+    _print_figures(names, reports, know, margins, tool, log)
+    if out is not None:
+        log.write(f"\nwritten {out} ({time.perf_counter() - t_all:.1f} s); reproduce the figures: "
+                  + "; ".join(f"tvadapt run {out} --controller {c}" for c in names) + "\n")
+    return {"data": final, "text": text, "controllers": reports, "choice": ch, "knowledge": know}
+
+
+def _checked_arguments(budget, workers, out, disturbance_order, log):
+    """(workers, out) of the call, each argument checked (one-line errors naming the option)."""
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 0:
         raise ScenarioError(f"--budget: must be an integer >= 0 (designs per controller), got {budget!r}")
     from ..._resources import MAX_BUDGET
@@ -136,36 +171,44 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
         if out.suffix != ".toml":
             raise ScenarioError(f"--out {out}: must be a .toml file (the designed scenario)")
         check_out_file(out)  # a file (not a folder or a device) in a folder that can be written: before the design runs
-    data, where = read(scenario, settings)
-    sc, raw = machine(data, where)
-    if tool is not None:
-        links = getattr(sc.plant.model, "link_names", None)
-        if links is None:
-            from ...scenarios._robot import plant_label
-            raise ScenarioError(f"--tool {tool}: the plant's model {plant_label(sc.plant_spec)} has no links to follow (a URDF "
-                                "chain has; without --tool the design scores the joints' errors)")
-        if tool not in links:
-            raise ScenarioError(f"--tool {tool}: not a link the chain moves; allowed: {', '.join(links)}")
-    names = sorted(_controllers(controller, data), key=lambda c: c != "taylor-adaptive")  # the loop filter first, with the Taylor law
-    know = knowledge.gather(sc, raw)
-    lag = know.delay + rule.sensing_delay(sc.loop)  # the delay the rule's sampled-loop check counts
+    return workers, out
+
+
+def _check_tool(sc, tool) -> None:
+    """``--tool``: a link the plant's URDF chain moves."""
+    if tool is None:
+        return
+    links = getattr(sc.plant.model, "link_names", None)
+    if links is None:
+        from ...scenarios._robot import plant_label
+        raise ScenarioError(f"--tool {tool}: the plant's model {plant_label(sc.plant_spec)} has no links to follow (a URDF "
+                            "chain has; without --tool the design scores the joints' errors)")
+    if tool not in links:
+        raise ScenarioError(f"--tool {tool}: not a link the chain moves; allowed: {', '.join(links)}")
+
+
+def _choice(know, disturbance_order):
+    """T, p, r and the boundary rule by the study's recommendation; r as asked by ``--disturbance-order``."""
+    from . import _choice as choice_mod
     ch = choice_mod.choose(know)
     if disturbance_order is not None and disturbance_order != ch.r:
         ch = dataclasses.replace(ch, r=disturbance_order,
                                  why=f"{ch.why}; r = {disturbance_order} as asked (--disturbance-order), not the recommended {ch.r}")
-    from .._robustness import envelope as robustness_envelope
-    envelope = robustness_envelope(_with_tables(sc, data, know, ch, rule, sets))
-    limit = know.torque_limit
-    # every controller gets a complete table: designed ones below; the others keep their own gains if the
-    # scenario builds them, else the rule's initial design (stated in the file as not designed)
-    tables, notes = {}, {}
-    original_ok = {}
-    for c in ALL:
+    return ch
+
+
+def _starting_tables(data, where, know, ch, lag):
+    """Every controller's complete table before the design: its own gains if the scenario builds it, else the rule's
+    initial design (stated in the file as not designed); returns (tables, notes, whether its own gains build)."""
+    from ...controllers._build import effective_gains
+    from ...controllers._registry import controller_names
+    from ...scenarios._scenario import Scenario
+    from ...scenarios._schema import from_dict, to_dict
+    from ...scenarios._validate import validate
+    from . import _rule as rule
+    tables, notes, original_ok = {}, {}, {}
+    for c in controller_names():
         try:
-            from ...controllers._build import effective_gains
-            from ...scenarios._scenario import Scenario
-            from ...scenarios._schema import from_dict
-            from ...scenarios._validate import validate
             full = from_dict(Scenario, data, where)
             validate(full, where, only=(c,))
             tables[c] = _plain_table(to_dict(effective_gains(full, c)))
@@ -173,67 +216,90 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
             notes[c] = "not designed here: the scenario's own gains"
         except ScenarioError:
             w0c, _ = rule.rule_w0(know.inertia, rule.disturbance_order(c, ch), ch.N, know.Ts, lag, c, know.inertia_range)
-            tables[c] = _table(c, know, ch, w0c, rule.LAMBDA_RATIO, rule, sets, data)
+            tables[c] = _table(c, know, ch, w0c, rule.LAMBDA_RATIO, data)
             original_ok[c] = False
             notes[c] = f"not designed here: the gains rule's initial design at w0 = {w0c:.4g} rad/s (not run)"
-    reports = {}
-    # the scenario's own gains, each run before any design changes the loop (the velocity filter chosen with the first)
-    befores = {c: run_figures(data, c, tool) if original_ok[c] else None for c in names}
-    fixed = False  # the velocity filter, once a controller's search has chosen it
-    t_all = time.perf_counter()
-    unit = "m" if tool else "rad"
-    with refine.Pool(workers, MARGINS if margins else (), tool) as pool:
-        for c in names:
-            t0 = time.perf_counter()
-            d0, r0 = pool.designs, pool.runs
-            before = befores[c]
-            r = rule.disturbance_order(c, ch)
-            w0_rule, checks = rule.rule_w0(know.inertia, r, ch.N, know.Ts, lag, c, know.inertia_range)
-            log.write(f"tvadapt design {c}: {ch.describe(know.Ts) if c == 'taylor-adaptive' else f'r = {r}'}; "
-                      f"the rule's w0 = {w0_rule:.4g} rad/s (sampled loop checked with delay {lag} "
-                      f"and one more, sensing included); "
-                      f"budget {budget} designs\n")
+    return tables, notes, original_ok
 
-            def make(w0, ratio, c=c):
-                t = _table(c, know, ch, w0, ratio, rule, sets, data)
-                return _assemble(data, {**tables, c: t})
 
-            found = refine.scan(make, c, w0_rule, envelope, limit, pool, budget) if budget > 0 else []
-            if not found:  # budget 0: the rule's design alone, still evaluated
-                d = make(w0_rule, rule.LAMBDA_RATIO)
-                ev = pool.map([(d, c, envelope)])[0]
-                found = [(*score(ev, limit), d, ev, (w0_rule, rule.LAMBDA_RATIO))]
-            best = min(found, key=lambda x: x[0])
-            scan_best = best[5]
-            log.write(f"  the rule's scan: {len(found)} designs, best {refine._fmt(best[0], unit)} at w0 = {scan_best[0]:.4g} rad/s, "
-                      f"Lambda = {scan_best[1]:g} w0{'' if best[1] else ' (NOT accepted: ' + best[2] + ')'}\n")
-            widened = []
-            for _ in range(sets.WIDEN_TRIES):  # the sets checked along the design's run
-                d = copy.deepcopy(best[3])
-                more = sets.widen(d["controllers"][c], best[4]["run"].get("estimate_excursion") or {}, c)
-                if not more:
-                    break
-                widened += more
-                ev = pool.map([(d, c, envelope)])[0]
-                best = (*score(ev, limit), d, ev, best[5])
-            left = budget - (pool.designs - d0)
-            searched = refine.search(best[3], c, envelope, limit, pool, left, seed=seed, log=log,
-                                     fix=["velocity_cutoff"] if fixed else []) if left >= refine.POPULATION else []
-            for cand in searched:
-                if cand[0] < best[0]:
-                    best = cand
-            tables[c] = _plain_table(best[3]["controllers"][c])
-            if not fixed and "velocity_cutoff" in best[3]["loop"]:  # the loop's filter: designed with the first controller
-                data["loop"]["velocity_cutoff"] = best[3]["loop"]["velocity_cutoff"]
-            fixed = fixed or (isinstance(best[5], dict) and "velocity_cutoff" in best[5])
-            seconds = time.perf_counter() - t0
-            reports[c] = {"accepted": best[1], "why": best[2], "energy": best[0], "before": before, "after": best[4]["run"],
-                          "margins": best[4]["margins"], "w0_rule": w0_rule, "scan_best": list(scan_best), "widened": widened,
-                          "designs": pool.designs - d0, "runs": pool.runs - r0, "seconds": seconds,
-                          "values": best[5] if isinstance(best[5], dict) else None, "rule_checks": checks[-len(know.inertia):]}
-            notes[c] = _note(c, reports[c], ch, know, budget)
-            log.write(f"  {c}: {'accepted' if best[1] else 'NOT ACCEPTED (' + best[2] + ')'}; {reports[c]['designs']} designs, "
-                      f"{reports[c]['runs']} runs, {seconds:.1f} s\n")
+def _design_one(c, data, tables, know, ch, lag, envelope, pool, budget, seed, log, fixed, before) -> tuple[dict, bool]:
+    """Design controller ``c``: the rule's scan, the sets widened along the best design's run, the tuner's search with
+    the budget left. Sets ``tables[c]`` (and, with the first controller whose design has it, the loop's velocity
+    filter in ``data``); returns its report (of :func:`design`) and whether its search chose the velocity filter."""
+    from . import _refine as refine
+    from . import _rule as rule
+    t0 = time.perf_counter()
+    d0, r0 = pool.designs, pool.runs
+    limit = know.torque_limit
+    r = rule.disturbance_order(c, ch)
+    w0_rule, checks = rule.rule_w0(know.inertia, r, ch.N, know.Ts, lag, c, know.inertia_range)
+    log.write(f"tvadapt design {c}: {ch.describe(know.Ts) if family(c).taylor_orders else f'r = {r}'}; "
+              f"the rule's w0 = {w0_rule:.4g} rad/s (sampled loop checked with delay {lag} "
+              f"and one more, sensing included); "
+              f"budget {budget} designs\n")
+
+    def make(w0, ratio):
+        return _assemble(data, {**tables, c: _table(c, know, ch, w0, ratio, data)})
+
+    best, scan_best = _rule_scan(c, make, w0_rule, envelope, limit, pool, budget, log)
+    best, widened = _widen_sets(c, best, envelope, limit, pool)
+    left = budget - (pool.designs - d0)
+    searched = refine.search(best.data, c, envelope, limit, pool, left, seed=seed, log=log,
+                             fix=["velocity_cutoff"] if fixed else []) if left >= refine.POPULATION else []
+    for cand in searched:
+        if cand.energy < best.energy:
+            best = cand
+    tables[c] = _plain_table(best.data["controllers"][c])
+    if not fixed and "velocity_cutoff" in best.data["loop"]:  # the loop's filter: designed with the first controller
+        data["loop"]["velocity_cutoff"] = best.data["loop"]["velocity_cutoff"]
+    seconds = time.perf_counter() - t0
+    values = best.values if isinstance(best.values, dict) else None
+    report = {"accepted": best.accepted, "why": best.why, "energy": best.energy, "before": before,
+              "after": best.evaluation["run"], "margins": best.evaluation["margins"], "w0_rule": w0_rule,
+              "scan_best": list(scan_best), "widened": widened, "designs": pool.designs - d0, "runs": pool.runs - r0,
+              "seconds": seconds, "values": values, "rule_checks": checks[-len(know.inertia):]}
+    log.write(f"  {c}: {'accepted' if best.accepted else 'NOT ACCEPTED (' + best.why + ')'}; {report['designs']} designs, "
+              f"{report['runs']} runs, {seconds:.1f} s\n")
+    return report, values is not None and "velocity_cutoff" in values
+
+
+def _rule_scan(c, make, w0_rule, envelope, limit, pool, budget, log):
+    """The best candidate of the rule's scan (budget 0: the rule's design alone, still evaluated) and its (w0, ratio)."""
+    from . import _refine as refine
+    from . import _rule as rule
+    found = refine.scan(make, c, w0_rule, envelope, limit, pool, budget) if budget > 0 else []
+    if not found:
+        d = make(w0_rule, rule.LAMBDA_RATIO)
+        ev = pool.map([(d, c, envelope)])[0]
+        found = [refine.Candidate(*score(ev, limit), d, ev, (w0_rule, rule.LAMBDA_RATIO))]
+    best = refine.best_of(found)
+    scan_best = best.values
+    unit = "m" if pool.tool else "rad"
+    log.write(f"  the rule's scan: {len(found)} designs, best {refine._fmt(best.energy, unit)} at w0 = {scan_best[0]:.4g} rad/s, "
+              f"Lambda = {scan_best[1]:g} w0{'' if best.accepted else ' (NOT accepted: ' + best.why + ')'}\n")
+    return best, scan_best
+
+
+def _widen_sets(c, best, envelope, limit, pool):
+    """The sets checked along the design's run: widened (and the design run again) while its estimates reach their
+    edges, at most ``WIDEN_TRIES`` times; returns (the candidate, what was widened)."""
+    from . import _refine as refine
+    from . import _sets as sets
+    widened: list[str] = []
+    for _ in range(sets.WIDEN_TRIES):
+        d = copy.deepcopy(best.data)
+        more = sets.widen(d["controllers"][c], best.evaluation["run"].get("estimate_excursion") or {}, c)
+        if not more:
+            break
+        widened += more
+        ev = pool.map([(d, c, envelope)])[0]
+        best = refine.Candidate(*score(ev, limit), d, ev, best.values)
+    return best, widened
+
+
+def _designed_file(data, tables, names, reports, notes, ch, know, where, budget, seed, out, settings, margins,
+                   disturbance_order, tool):
+    """(the designed scenario dict, its file's text, the folder its paths are relative to)."""
     final = _assemble(data, tables)
     final["controller"] = names[0]
     base = out.parent if out is not None else Path.cwd()
@@ -242,12 +308,18 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
     relative_paths(final, base)  # a URDF path relative to the designed file: the two move together
     text = _file_text(final, names, reports, notes, ch, know, where, budget, seed, out, settings, margins, disturbance_order,
                       tool)
-    # the file must load as a complete scenario, every controller built
+    return final, text, base
+
+
+def _check_loads(text, out, base) -> None:
+    """The file must load as a complete scenario, every controller built."""
     from ...scenarios._io import loads
     loads(text, str(out or "designed scenario"), base=base)
-    if out is not None:
-        from ..._files import write_text_atomic
-        write_text_atomic(out, text)
+
+
+def _print_figures(names, reports, know, margins, tool, log) -> None:
+    """The figures before and after each design (and of its margin runs), as tables on ``log``."""
+    from . import _output as output
     joint_names = [f"q{j + 1}" for j in know.joints]
     for c in names:
         rp = reports[c]
@@ -256,10 +328,6 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
         log.write(output.figures_table(rows, joint_names))
         if tool:
             log.write(output.tool_table(rows, tool))
-    if out is not None:
-        log.write(f"\nwritten {out} ({time.perf_counter() - t_all:.1f} s); reproduce the figures: "
-                  + "; ".join(f"tvadapt run {out} --controller {c}" for c in names) + "\n")
-    return {"data": final, "text": text, "controllers": reports, "choice": ch, "knowledge": know}
 
 
 def _plain_table(t: dict) -> dict:
@@ -268,11 +336,14 @@ def _plain_table(t: dict) -> dict:
     return _drop_empty(copy.deepcopy(t))
 
 
-def _table(c, know, ch, w0, ratio, rule, sets, data) -> dict:
+def _table(c, know, ch, w0, ratio, data) -> dict:
+    """Controller ``c``'s table at ``w0`` and ``Lambda = ratio w0``: the rule's gains, the sets and bounds."""
+    from . import _rule as rule
+    from . import _sets as sets
     r = rule.disturbance_order(c, ch)
     t = rule.initial_table(c, know, ch, w0, ratio)
     t.update(sets.sets_table(c, know, ch, w0, r))
-    if c in ("robust", "pd-ff"):
+    if not family(c).adaptive:
         t["friction_sign"] = "dq"  # the friction is known: as the plant has it
         t.pop("gamma", None)
     else:
@@ -285,20 +356,24 @@ def _table(c, know, ch, w0, ratio, rule, sets, data) -> dict:
 
 
 def _assemble(data: dict, tables: dict) -> dict:
+    """The scenario with every controller's table; the default controller's is the shared [control.gains] (complete)."""
+    from ...scenarios._scenario import DEFAULT_CONTROLLER
     d = copy.deepcopy(data)
-    d.setdefault("control", {})["gains"] = copy.deepcopy(tables["taylor-adaptive"])  # shared: a complete table
+    d.setdefault("control", {})["gains"] = copy.deepcopy(tables[DEFAULT_CONTROLLER])  # shared: a complete table
     d["controllers"] = {c: copy.deepcopy(t) for c, t in tables.items()}
     return d
 
 
-def _with_tables(sc, data, know, ch, rule, sets):
-    """A runnable scenario (the rule's taylor-adaptive design) to compute the robustness envelope from."""
-    from ...scenarios._scenario import Scenario
+def _with_tables(sc, data, know, ch):
+    """A runnable scenario (the rule's design of the default controller) to compute the robustness envelope from."""
+    from ...scenarios._scenario import DEFAULT_CONTROLLER, Scenario
     from ...scenarios._schema import from_dict
-    w0, _ = rule.rule_w0(know.inertia, ch.r, ch.N, know.Ts, know.delay + rule.sensing_delay(sc.loop), "taylor-adaptive", know.inertia_range)
-    t = _table("taylor-adaptive", know, ch, w0, rule.LAMBDA_RATIO, rule, sets, data)
-    d = _assemble(data, {"taylor-adaptive": t})
-    d["controller"] = "taylor-adaptive"
+    from . import _rule as rule
+    w0, _ = rule.rule_w0(know.inertia, ch.r, ch.N, know.Ts, know.delay + rule.sensing_delay(sc.loop), DEFAULT_CONTROLLER,
+                         know.inertia_range)
+    t = _table(DEFAULT_CONTROLLER, know, ch, w0, rule.LAMBDA_RATIO, data)
+    d = _assemble(data, {DEFAULT_CONTROLLER: t})
+    d["controller"] = DEFAULT_CONTROLLER
     return from_dict(Scenario, d, "scenario")
 
 
@@ -359,7 +434,8 @@ def _file_text(final, names, reports, notes, ch, know, where, budget, seed, out,
         head += notes[c].splitlines() + [f"  reproduce: tvadapt run {out or 'FILE'} --controller {c}"
                                           f"   (one more sample of delay: add --set loop.delay={know.delay + 1})", ""]
     text = dumps(from_dict(Scenario, final, "designed scenario"))
-    for c in ALL:
+    from ...controllers._registry import controller_names
+    for c in controller_names():
         if c not in names:
             text = insert_before_table(text, f"controllers.{c}", comment(notes[c]))
     return comment("\n".join(head)) + text

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import copy
 import math
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -27,6 +28,21 @@ from ._margin import MARGINS, evaluate, score
 W0_FACTORS = (1.19, 1.0, 0.84, 0.71, 0.5)
 LAMBDA_RATIOS = (0.25, 0.5, 1.0, 2.0)
 POPULATION = 16
+
+
+class Candidate(NamedTuple):
+    """One design evaluated: its score (:func:`.margin.score`), the scenario it is and what it was made from."""
+    energy: float  # the score: the error after settling, or a penalty if not accepted
+    accepted: bool  # every constraint held
+    why: str  # what failed ("" when accepted)
+    data: dict  # the designed scenario (a plain dict)
+    evaluation: dict  # :func:`.margin.evaluate`'s: the run's figures and the margin runs'
+    values: Any  # (w0, Lambda / w0) of the rule's scan, or the search's {variable: value}
+
+
+def best_of(candidates) -> Candidate:
+    """The candidate of least energy (the first of equals)."""
+    return min(candidates, key=lambda c: c.energy)
 
 
 class Pool:
@@ -72,19 +88,20 @@ def _evaluate(job):
 
 
 def scan(make, controller: str, w0_rule: float, envelope: dict, limit, pool: Pool, budget: int):
-    """The rule's scan: ``make(w0, lambda_ratio)`` -> scenario dict; returns [(energy, ok, why, data, eval, (w0, ratio))]."""
+    """The rule's scan: ``make(w0, lambda_ratio)`` -> scenario dict; returns a :class:`Candidate` per point (values
+    ``(w0, ratio)``)."""
     points = [(f * w0_rule, x) for f in W0_FACTORS for x in LAMBDA_RATIOS][:max(1, budget)]
     datas = [make(w0, x) for w0, x in points]
     evs = pool.map((d, controller, envelope) for d in datas)
     out = []
     for p, d, ev in zip(points, datas, evs, strict=True):
-        e, ok, why = score(ev, limit)
-        out.append((e, ok, why, d, ev, p))
+        out.append(Candidate(*score(ev, limit), d, ev, p))
     return out
 
 
 def search(data: dict, controller: str, envelope: dict, limit, pool: Pool, budget: int, seed: int = 0, log=None, fix=()):
-    """The tuner's search around ``data`` with ``budget`` designs; returns [(energy, ok, why, data, eval, values)]."""
+    """The tuner's search around ``data`` with ``budget`` designs; returns a :class:`Candidate` per design (values: the
+    search's variables)."""
     from scipy.optimize import differential_evolution
 
     from ...scenarios._io import set_path
@@ -122,14 +139,14 @@ def search(data: dict, controller: str, envelope: dict, limit, pool: Pool, budge
         evs = pool.map((d, controller, envelope) for d in datas)
         energies = []
         for x, d, ev in zip(xs, datas, evs, strict=True):
-            e, ok, why = score(ev, limit)
-            found.append((e, ok, why, d, ev, space.values(x)))
-            energies.append(e)
+            cand = Candidate(*score(ev, limit), d, ev, space.values(x))
+            found.append(cand)
+            energies.append(cand.energy)
         gen[0] += 1
         if log is not None:
-            best = min(found, key=lambda t: t[0])
+            best = best_of(found)
             unit = "m" if pool.tool else "rad"
-            log.write(f"    search generation {gen[0]}/{gens}: best {_fmt(best[0], unit)}{'' if best[1] else ' (not accepted)'}\n")
+            log.write(f"    search generation {gen[0]}/{gens}: best {_fmt(best.energy, unit)}{'' if best.accepted else ' (not accepted)'}\n")
         return energies
 
     def _not_called(x):  # pragma: no cover - the map above evaluates every trial

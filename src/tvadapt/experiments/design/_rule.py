@@ -29,8 +29,7 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
+from ...controllers._registry import family
 from ..study._gains import disturbance_gains, parameter_gains, regressor_moments
 from ._loop import decay_rate
 
@@ -42,24 +41,24 @@ PARAMETER_DECADE = 10.0
 GRID = 2 ** 0.25
 W0_MIN_TS = 0.005  # the grid's floor, w0 Ts
 
-RATE_ORDER = {"taylor-adaptive": None, "slotine-li-bias": 1, "slotine-li-bias-rate": 2, "slotine-li": 0, "pd-ff": 0, "robust": 0}
+BOUNDARY_LAYER = {"taylor": 0.0, "worst-case": 1e-3}  # rad/s: the rule's boundary layer, by the family's robust term
 
 
-def disturbance_order(controller: str, choice) -> int:
-    r = RATE_ORDER[controller]
-    return choice.r if r is None else r
+def disturbance_order(controller, choice) -> int:
+    """r of ``controller`` (a name or a Family): the recommendation's with the Taylor orders, else its family's own."""
+    return family(controller).design_disturbance_order(choice.r)
 
 
-def loop_gains(inertia: float, w0: float, r: int, N: int, Ts: float, controller: str) -> tuple[float, list[float]]:
+def loop_gains(inertia: float, w0: float, r: int, N: int, Ts: float, controller) -> tuple[float, list[float]]:
     """(Kv, the disturbance gains as the controller's own table takes them) placing the poles at -w0."""
-    if controller == "slotine-li-bias-rate":  # its own form: dl0/dt = G0 s + l1, dl1/dt = G1 s (B1)
+    if family(controller).rate_state:  # its own form: dl0/dt = G0 s + l1, dl1/dt = G1 s (B1)
         return 3.0 * inertia * w0, [3.0 * inertia * w0 ** 2, inertia * w0 ** 3]
     return disturbance_gains(inertia, w0, r, N, Ts)
 
 
 def _loop_for_check(inertia, w0, r, N, Ts, controller):
     """(Kv, gains in the paper's form) of the sampled-loop check (the bias-rate form is the paper's r = 2 at T = Ts, (B5))."""
-    if controller == "slotine-li-bias-rate":
+    if family(controller).rate_state:
         return disturbance_gains(inertia, w0, 2, 1, Ts)
     return disturbance_gains(inertia, w0, r, N, Ts)
 
@@ -73,7 +72,7 @@ def sensing_delay(loop) -> int:
     return int(math.ceil(lag - 1e-9))
 
 
-def rule_w0(inertias, r: int, N: int, Ts: float, delay: int, controller: str, ranges=None) -> tuple[float, list[dict]]:
+def rule_w0(inertias, r: int, N: int, Ts: float, delay: int, controller, ranges=None) -> tuple[float, list[dict]]:
     """The largest w0 on the grid that passes the sampled-loop checks for every controlled joint; and the checks made.
 
     ``ranges``: per joint, the (least, largest) inertia the plant may have: the loop designed for the
@@ -118,9 +117,12 @@ def parameter_and_friction_gains(know, choice, w0: float, r: int) -> dict:
     return out
 
 
-def initial_table(controller: str, know, choice, w0: float, lam_ratio: float = LAMBDA_RATIO) -> dict:
-    """The [controllers.NAME] gains of ``controller`` at ``w0`` (its sets, bounds and the rest come from :mod:`._sets`)."""
-    r = disturbance_order(controller, choice)
+def initial_table(controller, know, choice, w0: float, lam_ratio: float = LAMBDA_RATIO) -> dict:
+    """The [controllers.NAME] gains of ``controller`` (a name or a Family) at ``w0`` (its sets, bounds and the rest come
+    from :mod:`._sets`): what its Family's choices need (the gains of what adapts, the interval and boundary rule, the
+    orders, the robust term's boundary layer)."""
+    fam = family(controller)
+    r = fam.design_disturbance_order(choice.r)
     n = know.model.n
     table: dict = {"Lambda": [lam_ratio * w0] * n, "lookahead": 0}
     if know.delay > 0:  # predict over the stated delay with the commands in flight (docs/method.md (L4)): on the delayed
@@ -134,13 +136,16 @@ def initial_table(controller: str, know, choice, w0: float, lam_ratio: float = L
         if r:
             dg[f"d{a + 1}"] = [float(x) for x in gl]
     table["Kv"] = kvs
-    if controller in ("taylor-adaptive", "slotine-li", "slotine-li-bias", "slotine-li-bias-rate"):
+    if fam.adaptive:
         gam = parameter_and_friction_gains(know, choice, w0, r)
         gam.update(dg)
         table["gamma"] = gam
-    if controller == "taylor-adaptive":
-        table.update({"interval": choice.N * know.Ts, "order": dict(choice.order), "disturbance_order": r, "reset": choice.reset,
-                      "boundary_layer": 0.0})
-    if controller == "robust":
-        table["boundary_layer"] = float(np.float64(1e-3))
+    if fam.intervals:
+        table["interval"] = choice.N * know.Ts
+    if fam.taylor_orders:
+        table.update({"order": dict(choice.order), "disturbance_order": r})
+    if fam.intervals:
+        table["reset"] = choice.reset
+    if fam.has_robust_term:
+        table["boundary_layer"] = BOUNDARY_LAYER[fam.robust]
     return table

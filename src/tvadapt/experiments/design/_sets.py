@@ -24,28 +24,31 @@ from __future__ import annotations
 
 from math import factorial
 
+from ...controllers._registry import family
+
 CENTRE_OFF = 0.3
 SET_MARGIN = 1.5
 FRICTION_FLOOR = 0.1
 EDGE = 0.95
 WIDEN_TRIES = 3
-ADAPTIVE = ("taylor-adaptive", "slotine-li", "slotine-li-bias", "slotine-li-bias-rate")
 
 
 def _floor(x: float, scale: float) -> float:
     return max(float(x), 1e-6 * max(1.0, abs(scale)), 1e-9)
 
 
-def sets_table(controller: str, know, choice, w0: float, r: int) -> dict:
-    """sets, derivative bounds, friction, nominal and robust bounds of ``controller``'s [controllers.NAME] table."""
+def sets_table(controller, know, choice, w0: float, r: int) -> dict:
+    """sets, derivative bounds, friction, nominal and robust bounds of ``controller``'s [controllers.NAME] table (a name
+    or a Family: the sets where it adapts, the bounds its robust term reads)."""
+    fam = family(controller)
     names = list(know.model.parameter_names)
     n = know.model.n
     t: dict = {"nominal": dict(know.nominal)}
     has_friction = any(fv > 0 or fc > 0 for fv, fc in know.friction)
-    if controller in ADAPTIVE:
+    if fam.adaptive:
         sets = {}
         for k in names:
-            p = choice.order.get(k, 1) if controller == "taylor-adaptive" else 1
+            p = choice.order.get(k, 1) if fam.taylor_orders else 1
             nom = know.nominal[k]
             hw = [_floor(SET_MARGIN * (CENTRE_OFF * abs(nom) + know.spread[k]), nom)]
             hw += [_floor(2.0 * know.rate[k][i] / factorial(i), nom) for i in range(1, p)]
@@ -57,19 +60,19 @@ def sets_table(controller: str, know, choice, w0: float, r: int) -> dict:
         for a in range(n):
             if r == 0:
                 continue
-            rr = 1 if controller == "slotine-li-bias-rate" else r  # its rate state has no set (B4)
+            rr = 1 if fam.rate_state else r  # its rate state has no set (B4)
             model_error = CENTRE_OFF * know.feedforward[a]
             hw = [_floor(2.0 * know.dist[a][j] / factorial(j) + model_error * w0 ** j / factorial(j), 1.0) for j in range(rr)]
             sets[f"d{a + 1}"] = {"centre": [0.0] * rr, "half_width": hw}
         t["sets"] = sets
         t["initial"] = {}
-    t["friction"] = "estimate" if has_friction and controller in ADAPTIVE else ("known" if has_friction else "none")
-    if controller == "taylor-adaptive":
+    t["friction"] = "estimate" if has_friction and fam.adaptive else ("known" if has_friction else "none")
+    if fam.robust == "taylor":
         t["robust"] = "bounds"
         t["derivative_bound"] = {k: float(know.rate[k][choice.order.get(k, 1)]) if choice.order.get(k, 1) < len(know.rate[k]) else 0.0
                                  for k in names}
         t["disturbance_derivative_bound"] = [float(know.dist[a][r]) for a in range(n)]
-    if controller == "robust":
+    if fam.robust == "worst-case":
         t["robust"] = "bounds"
         t["parameter_error"] = {k: float(know.spread[k] + CENTRE_OFF * abs(know.nominal[k])) for k in names}
         t["parameter_rate"] = {k: float(know.rate[k][1]) for k in names}
@@ -77,12 +80,12 @@ def sets_table(controller: str, know, choice, w0: float, r: int) -> dict:
     return t
 
 
-def widen(table: dict, excursion: dict, controller: str) -> list[str]:
+def widen(table: dict, excursion: dict, controller) -> list[str]:
     """Double the half widths of every group whose estimates reached ``EDGE``; return what was widened.
 
     ``excursion``: metrics.json's ``estimate_excursion`` (group -> max |theta_hat - centre| / half_width).
     """
-    if controller not in ADAPTIVE or "sets" not in table:
+    if not family(controller).adaptive or "sets" not in table:
         return []
     done = []
     for group, x in excursion.items():

@@ -15,8 +15,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from ..._errors import ScenarioError
+from ...controllers import _taylor_adaptive
 from ...engine._pack import Reset
 from ._gains import NoDesign, disturbance_gains, parameter_gains, regressor_moments
+
+TAYLOR = _taylor_adaptive.TAYLOR_ADAPTIVE.name
 
 RULES = tuple(r.value for r in Reset)  # every boundary rule, by its name
 
@@ -188,7 +191,7 @@ def points(v: Variant, sc, axes: Axes) -> tuple[list[dict], list[dict]]:
     if v.param not in model.parameter_names:
         raise ScenarioError(f"study: variant parameter {v.param!r} is not one of {', '.join(model.parameter_names)}")
     y1sq, y12, y2sq = regressor_moments(model, SineBank(sc.control.desired), sc.loop.duration)[v.param]
-    g = effective_gains(sc, "taylor-adaptive")
+    g = effective_gains(sc, TAYLOR)
     gamma0 = g.gamma[v.param][0]
     T_axis, p_axis, r_axis = variant_axes(v, axes)
     designs, none = [], []

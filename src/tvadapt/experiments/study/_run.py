@@ -20,7 +20,10 @@ from ..._errors import ScenarioError
 from ..._files import write_text_atomic
 from ..._paths import check_out, inside
 from ..._version import __version__
+from ...controllers import _taylor_adaptive
 from ._design import VARIANTS, Axes, base_scenario, points, sub_studies, variant_axes
+
+TAYLOR = _taylor_adaptive.TAYLOR_ADAPTIVE.name
 
 MANIFEST = "study.json"
 
@@ -74,7 +77,7 @@ def study(out="out/study", only=None, workers: int | None = None, settings=(), a
             continue
         log.write(f"tvadapt study: {name}: {len(designs)} designs ({len(none)} (T, p, r) without a design)\n")
         t0 = time.monotonic()
-        frame = sweep(sc, grid={"control.gains.reset": [rule]}, points=designs, controllers=["taylor-adaptive"],
+        frame = sweep(sc, grid={"control.gains.reset": [rule]}, points=designs, controllers=[TAYLOR],
                       workers=workers, out=inside(out, name, field="--only"), figures=False, log=log)
         counts = {str(k): int(c) for k, c in frame["status"].value_counts().items()}
         entry.update(status="done", runs=len(frame), statuses=counts, seconds=round(time.monotonic() - t0, 2))

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..._errors import ScenarioError
-from ...controllers._registry import CONTROLLER_NAMES
+from ...controllers._registry import controller_names
 from ...scenarios._io import set_path
 from ...scenarios._scenario import Scenario
 from ...scenarios._schema import from_dict, to_dict
@@ -232,8 +232,8 @@ def run_id(data: dict, controller: str) -> str:
 def expand(spec: SweepSpec) -> list[Run]:
     """Every run of the sweep, in definition order, each id once (duplicates, e.g. 1 and 1.0, are merged)."""
     for c in spec.controllers:
-        if c is not None and c not in CONTROLLER_NAMES:
-            raise ScenarioError(f"--controller: unknown name {c!r}; allowed: {', '.join(CONTROLLER_NAMES)}")
+        if c is not None and c not in controller_names():
+            raise ScenarioError(f"--controller: unknown name {c!r}; allowed: {', '.join(controller_names())}")
     for key, values in spec.grid.items():
         if not values:
             raise ScenarioError(f"--grid {key}: no values")

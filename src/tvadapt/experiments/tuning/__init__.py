@@ -19,32 +19,34 @@ import sys
 from pathlib import Path
 
 from ..._errors import ScenarioError
+from ...scenarios._scenario import DEFAULT_CONTROLLER
 
 DEFAULT_OBJECTIVE = "peak_error_settled[0]"
 
 
 def controllers_of(spec) -> list[str]:
     """``"all"``, a name, ``"a,b"`` or a list -> the controller names (checked)."""
-    from ...controllers._registry import CONTROLLER_NAMES
+    from ...controllers._registry import controller_names
+    known = controller_names()
     if isinstance(spec, str):
         spec = [spec]
     names = [c.strip() for item in spec for c in str(item).split(",") if c.strip()]
     if names == ["all"]:
-        return list(CONTROLLER_NAMES)
+        return list(known)
     if not names:
         raise ScenarioError("--controller: give a name, several separated by commas, or all")
     for c in names:
-        if c not in CONTROLLER_NAMES:
+        if c not in known:
             import difflib
-            near = difflib.get_close_matches(c, CONTROLLER_NAMES, n=1)
+            near = difflib.get_close_matches(c, known, n=1)
             hint = f" (did you mean {near[0]!r}?)" if near else ""
-            raise ScenarioError(f"--controller: unknown controller {c!r}{hint}; allowed: {', '.join(CONTROLLER_NAMES)}, or all")
+            raise ScenarioError(f"--controller: unknown controller {c!r}{hint}; allowed: {', '.join(known)}, or all")
     if len(set(names)) != len(names):
         raise ScenarioError(f"--controller: a name is given twice in {','.join(names)}")
     return names
 
 
-def tune(scenario: ScenarioLike, controller: str | Sequence[str] = "taylor-adaptive", objective: str = DEFAULT_OBJECTIVE,
+def tune(scenario: ScenarioLike, controller: str | Sequence[str] = DEFAULT_CONTROLLER, objective: str = DEFAULT_OBJECTIVE,
          budget: int = 200, workers: int = 1, scheduler: str | None = None, settings: Settings = (), seed: int = 0,
          population: int | None = None, out: PathLike = "tune", figures: bool = True, fix: Sequence[str] = (),
          log: TextIO | None = None) -> dict:

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 
 from ..._errors import ScenarioError
 from ...controllers._build import build_design, control_period, effective_gains
+from ...controllers._registry import family
 from ...scenarios._scenario import Scenario
 from ...scenarios._schema import Gains
 
@@ -49,7 +50,6 @@ INTERVAL_SAMPLES = (1, 16)
 BOUNDARY_LAYER = (1e-5, 1e-1)  # rad/s
 VELOCITY_CUTOFF = (10.0, 1000.0)  # Hz
 PREDICTIONS = ("desired", "model")  # the prediction over the lookahead: (L1), (L4)
-ROBUST_TERM = ("taylor-adaptive", "robust")  # the controllers whose law has a robust term (boundary layer)
 
 
 @dataclass(frozen=True)
@@ -188,10 +188,11 @@ def space_for(sc: Scenario, base: dict, controller: str, fix=(), prediction: boo
                     vs.append(Var(f"gamma.{key}[{i}]", f"{pre}.gamma.{key}", i, vals[i] / GAMMA_FACTOR, vals[i] * GAMMA_FACTOR, "log",
                                   base=vals[i]))
     Ts = control_period(sc)
-    if controller == "taylor-adaptive":
+    fam = family(controller)
+    if fam.intervals:  # its estimates restart on intervals T: T is searched
         vs.append(Var("interval_samples", f"{pre}.interval", None, *INTERVAL_SAMPLES, "int", unit=Ts,
                       base=round(g.interval / Ts)))
-    if controller in ROBUST_TERM and g.robust != "off":
+    if fam.has_robust_term and g.robust != "off":  # a robust term: its boundary layer is searched
         vs.append(Var("boundary_layer", f"{pre}.boundary_layer", None, *BOUNDARY_LAYER, "log", base=g.boundary_layer))
     if sc.loop.velocity == "difference" and sc.loop.mode == "sampled":
         vs.append(Var("velocity_cutoff", "loop.velocity_cutoff", None, *VELOCITY_CUTOFF, "log",
