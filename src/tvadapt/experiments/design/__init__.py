@@ -122,7 +122,7 @@ def design(scenario, controller=None, budget: int = DEFAULT_BUDGET, workers: int
     names = sorted(_controllers(controller, data), key=lambda c: c != DEFAULT_CONTROLLER)  # the loop filter first, with the default law
     know = knowledge.gather(sc, raw)
     lag = know.delay + rule.sensing_delay(sc.loop)  # the delay the rule's sampled-loop check counts
-    ch = _choice(know, disturbance_order)
+    ch = _chosen(know, disturbance_order)
     from .._robustness import envelope as robustness_envelope
     envelope = robustness_envelope(_with_tables(sc, data, know, ch))
     tables, notes, original_ok = _starting_tables(data, where, know, ch, lag)
@@ -187,7 +187,7 @@ def _check_tool(sc, tool) -> None:
         raise ScenarioError(f"--tool {tool}: not a link the chain moves; allowed: {', '.join(links)}")
 
 
-def _choice(know, disturbance_order):
+def _chosen(know, disturbance_order):
     """T, p, r and the boundary rule by the study's recommendation; r as asked by ``--disturbance-order``."""
     from . import _choice as choice_mod
     ch = choice_mod.choose(know)
