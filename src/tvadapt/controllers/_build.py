@@ -210,7 +210,7 @@ def _estimates(fam: Family, g: Gains, model, plant: Plant, joints: np.ndarray, w
             names.append(f"l{j}[{dn}]")
             group.append(gid(f"l{j}"))
             if fam.rate_state and j == 1:  # the rate state: no projection set (docs/method.md (B4))
-                gm, ce, h, x0 = _rate_entry(g, dn, wk)
+                gm, ce, h, x0 = _rate_entry(g, dn, wk, fam.name)
             else:
                 gm, ce, h, x0 = _entry(g, dn, j, wk)
             add(gm, ce, h, x0)
@@ -392,17 +392,18 @@ def _entry(g: Gains, key: str, i: int, wk):
     return gm[i], st.centre[i], st.half_width[i], x
 
 
-def _rate_entry(g: Gains, key: str, wk):
-    """(gamma, centre, half_width, initial) of the rate state l1 of slotine-li-bias-rate: gamma.KEY[1], no set.
+def _rate_entry(g: Gains, key: str, wk, name: str):
+    """(gamma, centre, half_width, initial) of the rate state l1 of controller ``name`` (a family with ``rate_state``:
+    slotine-li-bias-rate): gamma.KEY[1], no set.
 
-    The rate gain is the coefficient of ``dl1/dt = gamma_1 s`` (B1), not the paper's ``gamma_1 tau_ s``:
+    The rate gain is the coefficient of ``dl1/dt = gamma_1 s`` (B1), not the paper's ``gamma_1 tau s`` (tau = t - t0):
     taken from the controller's own table as it is, or converted from the shared one by
     :func:`tvadapt.controllers._slotine_li._rate_gains_from_taylor` (docs/method.md (B5)).
     """
     gm = g.gamma.get(key)
     if gm is None or len(gm) < 2:
         error = MissingGainError if gm is None else ScenarioError
-        raise error(f"{wk('gamma')}.{key}: slotine-li-bias-rate needs [gamma_0, gamma_1] (bias and rate gains)")
+        raise error(f"{wk('gamma')}.{key}: {name} needs [gamma_0, gamma_1] (bias and rate gains)")
     if gm[1] <= 0:
         raise ScenarioError(f"{wk('gamma')}.{key}[1]: must be > 0")
     x0 = g.initial.get(key)

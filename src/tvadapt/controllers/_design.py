@@ -1,7 +1,8 @@
 """Controller = design data + state, stepped by one function (state in, state out).
 
-``Design`` is the frozen data of law (10)/(15)-(17) (see :mod:`.core`); :func:`init_state`
-and :func:`step` are the whole controller. Every named controller is a ``Design``:
+``Design`` is the frozen data of law (10)/(15)-(17) (its arithmetic: :mod:`tvadapt.equations._law`); :func:`init_state`
+and :func:`tvadapt.simulation._step.step` are the whole controller. Every named controller is a ``Design``, made
+by :func:`tvadapt.controllers.build_design` from its :class:`~tvadapt.controllers.Family`:
 
 * ``taylor-adaptive``: orders p_j, r, interval T, residue bounds (5), (7), (9);
 * ``slotine-li``: p_j = 1, r = 0, no robust term, no intervals;
@@ -73,6 +74,7 @@ class Design:
 
     @property
     def pmax(self) -> int:
+        """The Taylor basis's length: the largest order (p_j or r, at least 1) plus one."""
         return int(max([1, self.order_d] + list(self.order_phi))) + 1
 
     @property

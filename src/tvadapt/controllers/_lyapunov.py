@@ -32,10 +32,9 @@ def true_coefficients(D, plant, times, t0s, log=None) -> np.ndarray:
 def true_columns(D, plant, t0s, log=None):
     """The columns of :func:`true_coefficients` that it computes, as ``(entry, values)``, one at a time (a column is
     a vector of the run's length, the whole table one of ``n_theta`` times that)."""
-    N = t0s.shape[0]
-    Tc = D.Ts
+    n_samples = t0s.shape[0]
     same = plant.model.name == D.model.name and D.joints.shape[0] == plant.n
-    idx0 = np.clip(np.rint(t0s / Tc).astype(int), 0, N - 1)
+    idx0 = np.clip(np.rint(t0s / D.Ts).astype(int), 0, n_samples - 1)
 
     done: dict = {}  # (series, column) -> its derivatives so far: each order once
 
@@ -43,7 +42,7 @@ def true_columns(D, plant, t0s, log=None):
         ds = done.setdefault((key, col), [log[key][:, col]])
         while len(ds) <= order:
             x = ds[-1]
-            ds.append(np.gradient(x, Tc, edge_order=2) if x.shape[0] > 2 else np.zeros_like(x))
+            ds.append(np.gradient(x, D.Ts, edge_order=2) if x.shape[0] > 2 else np.zeros_like(x))
         return ds[order]
 
     for e in range(D.coef_param.shape[0]):
@@ -56,7 +55,7 @@ def true_columns(D, plant, t0s, log=None):
     base = D.coef_param.shape[0]
     fr = np.concatenate([plant.friction[: plant.n][D.joints], plant.friction[plant.n:][D.joints]])
     for e, c in enumerate(D.fric_col):
-        yield base + e, np.full(N, fr[c])
+        yield base + e, np.full(n_samples, fr[c])
     base += D.fric_col.shape[0]
     for e in range(D.dist_joint.shape[0]):
         a, j = D.dist_joint[e], D.dist_order[e]

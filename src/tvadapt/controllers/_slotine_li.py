@@ -9,9 +9,9 @@ from ._family import Family
 
 def _rate_gains_from_taylor(shared: dict, override: dict) -> dict:
     """The shared table as slotine-li-bias-rate reads it: a disturbance gain list ``dX = [G0, G1, ...]``
-    of ``[control.gains]`` is taylor-adaptive's (``dl1/dt = G1 tau_ s``), so where the controller's own
+    of ``[control.gains]`` is taylor-adaptive's (``dl1/dt = G1 tau s``, tau = t - t0), so where the controller's own
     table gives no ``gamma.dX`` its rate gain is the equivalent ``gamma_1 = G1 T / 2`` (docs/method.md
-    (B5); T the shared interval, the mean of tau_ over an interval being T / 2). A gain of the
+    (B5); T the shared interval, the mean of tau over an interval being T / 2). A gain of the
     controller's own table is its own (``dl1/dt = gamma_1 s``) and is taken as it is."""
     own = (override.get("gamma") or {}) if isinstance(override.get("gamma"), dict) else {}
     gamma = shared.get("gamma") or {}

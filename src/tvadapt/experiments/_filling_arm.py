@@ -100,7 +100,7 @@ def figure(results: dict, path=None):
     if ta is not None and "k1[m_p]" in ta.design.theta_names:
         e = ta.design.theta_names.index("k1[m_p]")
         ax.plot(ta.t, ta.theta[:, e], color=P.controller_colour(TAYLOR), lw=0.9,
-                label=r"$\hat k_1[m_p]$ taylor-adaptive")
+                label=rf"$\hat k_1[m_p]$ {TAYLOR}")
     ax.set_ylabel(r"$\dot m_p$ (kg/s)")
     ax.set_title("payload rate and the Taylor law's rate coefficient")
     ax.legend(fontsize=7, loc="upper right")

@@ -156,11 +156,11 @@ MAX_SAMPLES = 50_000_000  # a run's record is a few float64 arrays of this lengt
 def _check_run_length(sc: Scenario) -> None:
     from ..controllers._build import control_period
     L = sc.loop
-    Tc = control_period(sc)
-    if L.duration < Tc:
-        raise ScenarioError(f"loop.duration: must be at least one control period ({Tc:g} s), got {L.duration:g}")
-    if L.duration / Tc > MAX_SAMPLES:
-        raise ScenarioError(f"loop.duration: {L.duration:g} s is {L.duration / Tc:.3g} control periods; at most {MAX_SAMPLES:.0e}")
+    Ts = control_period(sc)
+    if L.duration < Ts:
+        raise ScenarioError(f"loop.duration: must be at least one control period ({Ts:g} s), got {L.duration:g}")
+    if L.duration / Ts > MAX_SAMPLES:
+        raise ScenarioError(f"loop.duration: {L.duration:g} s is {L.duration / Ts:.3g} control periods; at most {MAX_SAMPLES:.0e}")
     if L.substep > L.Ts:
         raise ScenarioError(f"loop.substep: must be <= loop.Ts ({L.Ts:g} s), got {L.substep:g}")
     if L.mode != "continuous" and L.Ts / L.substep > MAX_SUBSTEPS:

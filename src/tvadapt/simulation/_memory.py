@@ -37,10 +37,10 @@ def _sines(bank) -> int:
 def estimate(scenario, plant, D, nsub: int) -> dict[str, int]:
     """Bytes a run of ``scenario`` with design ``D`` needs, by part (``tables``, ``faults``, ``log``, ``peak``)."""
     L = scenario.loop
-    N = int(round(L.duration / D.Ts))
-    n, nc, nth, m = plant.n, int(D.joints.shape[0]), int(D.n_theta), int(D.model.m)
+    n_samples = int(round(L.duration / D.Ts))
+    n, nc, n_theta, m = plant.n, int(D.joints.shape[0]), int(D.n_theta), int(D.model.m)
     varying = not (getattr(plant.phi, "constant", False) and getattr(plant.dist, "constant", False))
-    stages = 3 * N * nsub if varying else 1
+    stages = 3 * n_samples * nsub if varying else 1
     tables = stages * 5 * F  # the stage times and stage_times' four temporaries
     temporaries = 0
     for bank, comps, count in ((plant.phi, m, 2), (plant.dist, n, 1)):
@@ -49,13 +49,13 @@ def estimate(scenario, plant, D, nsub: int) -> dict[str, int]:
         inner = getattr(bank, "physical", None)
         width = len(inner) if inner is not None else comps
         temporaries = max(temporaries, 3 * rows * width * _sines(bank) * F + rows * comps * F)
-    grid = N + int(D.lookahead)
+    grid = n_samples + int(D.lookahead)
     tables += 3 * grid * nc * F + grid * F
     temporaries = max(temporaries, 3 * grid * nc * _sines(D.desired) * F)
-    faults = 2 * N * n * F + N
-    log = N * (6 * n + 4 * nc + nth + 2 * m + 2) * F
+    faults = 2 * n_samples * n * F + n_samples
+    log = n_samples * (6 * n + 4 * nc + n_theta + 2 * m + 2) * F
     peak = tables + temporaries + faults + 2 * log
-    return {"samples": N, "tables": tables, "temporaries": temporaries, "faults": faults, "log": log, "peak": peak}
+    return {"samples": n_samples, "tables": tables, "temporaries": temporaries, "faults": faults, "log": log, "peak": peak}
 
 
 def available() -> int | None:

@@ -267,16 +267,16 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
 
     nsub = check_loop(scenario)
     L = scenario.loop
-    Tc = scenario.loop.substep if L.mode == "continuous" else L.Ts
+    Ts = scenario.loop.substep if L.mode == "continuous" else L.Ts
     plant = Plant.from_spec(scenario.plant_spec)  # the same plant on tvadapt's side: design, true phi(t), V
-    mj = MujocoPlant(scenario.plant_spec, plant.n, Tc / nsub, plant.dist)
+    mj = MujocoPlant(scenario.plant_spec, plant.n, Ts / nsub, plant.dist)
     plant.friction = mj.friction  # what the plant really has, for the controllers that take friction as known
     D = build_design(scenario, controller, plant)
-    n, nc, nth = plant.n, D.joints.shape[0], D.n_theta
+    n, nc, n_theta = plant.n, D.joints.shape[0], D.n_theta
     if L.torque_limit and len(L.torque_limit) != n:
         raise ScenarioError(f"loop.torque_limit: needs {n} entries (one per plant joint)")
     limit = np.asarray(L.torque_limit, float) if L.torque_limit else None
-    N = int(round(L.duration / Tc))
+    n_samples = int(round(L.duration / Ts))
     view = design_view(plant, D)
     # the sampled-data chain's stages (sensing, actuation, the state checks) are the engine's own functions
     # (tvadapt.engine._kernel.sense / actuate / state_status, run by Python here) on the engine's loop arrays:
@@ -284,16 +284,16 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
     from ._memory import check_memory
     check_memory(scenario, plant, D, nsub)  # refused with the number before any table is allocated
     LA = loop_arrays(scenario, plant, D, nsub, limit)
-    if LA.N != N or LA.Tc != Tc:  # pragma: no cover - both are the controller's period
+    if LA.N != n_samples or LA.Tc != Ts:  # pragma: no cover - both are the controller's period
         raise RuntimeError("simulate_mujoco: the engine's loop arrays disagree with the MuJoCo loop's period")
 
-    log = {k: np.full((N, w), np.nan) for k, w in dict(
+    log = {k: np.full((n_samples, w), np.nan) for k, w in dict(
         q=n, dq=n, q_meas=n, dq_meas=n, qd=nc, dqd=nc, tau=n, tau_cmd=n, robust=nc, s=nc,
-        theta=nth, phi_hat=D.model.m, d_hat=nc).items()}
+        theta=n_theta, phi_hat=D.model.m, d_hat=nc).items()}
     if view is not None:
-        log["phi_true"] = np.full((N, D.model.m), np.nan)
-        log["d_true"] = np.full((N, nc), np.nan)
-    t0_log = np.zeros(N)
+        log["phi_true"] = np.full((n_samples, D.model.m), np.nan)
+        log["d_true"] = np.full((n_samples, nc), np.nan)
+    t0_log = np.zeros(n_samples)
     K = kernel_for(plant.model, D.model, engine)
     # the controller is the kernel's one flat step (the real-time controller's), fed the desired rows of the loop's table
     F, I = flat_design(design_arrays(D))
@@ -302,17 +302,17 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
     qd_tab, dqd_tab, ddqd_tab = LA.qd_tab, LA.dqd_tab, LA.ddqd_tab
     tau_cmd = np.empty(n)
     mj.reset(plant.q0, plant.dq0)
-    mj.tabulate(0.0, N * nsub)
+    mj.tabulate(0.0, n_samples * nsub)
     q, dq = plant.q0.copy(), plant.dq0.copy()
     q_meas, dq_meas, q_prev, v_filt = np.empty(n), np.empty(n), np.empty(n), dq.copy()
     pending, head = np.zeros((max(LA.delay, 1), n)), 0
     tau_app = np.zeros(n)  # before the first sample the actuator holds 0
-    status, message, done = "ok", "", N
+    status, message, done = "ok", "", n_samples
     t_wall = time.monotonic()
-    for k in range(N):
-        t = k * Tc
+    for k in range(n_samples):
+        t = k * Ts
         kernel.sense(LA, k, q, dq, q_meas, dq_meas, q_prev, v_filt)
-        phi_hat, d_hat = estimated_functions(D, R.theta, int(R.count[0]) * Tc)
+        phi_hat, d_hat = estimated_functions(D, R.theta, int(R.count[0]) * Ts)
         theta_before, t0_before = R.theta.copy(), float(R.t0[0])
         kd = k + D.lookahead
         desired[0], desired[1], desired[2] = qd_tab[kd], dqd_tab[kd], ddqd_tab[kd]
@@ -339,9 +339,9 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
         code = kernel.state_status(LA, q, dq)
         if code != kernel.OK:
             done = k + 1
-            status, message = "diverged", state_message(code, done, Tc, q, dq, LA)
+            status, message = "diverged", state_message(code, done, Ts, q, dq, LA)
             break
-    times = np.arange(done) * Tc
+    times = np.arange(done) * Ts
     log = {k: v[:done] for k, v in log.items()}
     V = lyapunov_function(D, plant, times, t0_log[:done], log) if view is not None else None
     m = mj.model
@@ -349,6 +349,6 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
     extra = {"simulator": "mujoco", "mujoco_integrator": integrator, "mujoco_timestep": float(m.opt.timestep),
              "wall_time": time.monotonic() - t_wall}
     return Result(scenario=scenario, controller=D.name, design=D, t=times, t0=t0_log[:done],
-                  V=V, status=status, message=message, complete=(done == N), extra=extra, **log)
+                  V=V, status=status, message=message, complete=(done == n_samples), extra=extra, **log)
 
 __all__ = ["simulate_mujoco", "MujocoPlant", "load_mjcf", "dynamics_terms"]

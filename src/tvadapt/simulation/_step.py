@@ -17,8 +17,7 @@ class StepInfo(NamedTuple):
     s: np.ndarray  # e_v per controlled joint
     e: np.ndarray
     robust: np.ndarray  # the robust term rho * sgn(s) subtracted
-    tau_elapsed: float  # t - t0
-
+    tau_local: float  # the paper's tau = t - t0, the time since the interval's start (4), (8)
 
 
 def step(D: Design, state: ControllerState, t: float, q_full, dq_full):
@@ -43,13 +42,13 @@ def step(D: Design, state: ControllerState, t: float, q_full, dq_full):
     tau = np.empty(D.open_loop.shape[0])
     s = np.empty(nc)
     robust = np.empty(nc)
-    tau_ = state.count * D.Ts
+    tau_local = state.count * D.Ts
     sent = np.zeros(sent_length(D)) if state.sent is None else np.array(state.sent, dtype=float)
     if sent.shape[0] != sent_length(D):
         raise ValueError(f"ControllerState.sent: {sent_length(D)} commands in flight for this design, got {sent.shape[0]}")
     theta, count, t0 = K.control_step(A, state.theta, state.count, state.t0, qd, dqd, ddqd, q, dq, tau, s, robust, sent)
     e = q[D.joints] - (qd if D.lookahead == 0 else D.desired.value(t))
-    return tau, ControllerState(theta, int(count), float(t0), sent), StepInfo(s, e, robust, tau_)
+    return tau, ControllerState(theta, int(count), float(t0), sent), StepInfo(s, e, robust, tau_local)
 
 
 def interval_reset(D: Design, theta: np.ndarray) -> np.ndarray:
@@ -60,12 +59,12 @@ def interval_reset(D: Design, theta: np.ndarray) -> np.ndarray:
     return engine_for(None, D.model, compiled=False).interval_reset(design_arrays(D), theta)
 
 
-def estimated_functions(D: Design, theta: np.ndarray, tau_: float):
-    """phi_hat(t) and d_hat(t): the estimated polynomials evaluated at tau_ = t - t0 (4), (8)."""
+def estimated_functions(D: Design, theta: np.ndarray, tau_local: float):
+    """phi_hat(t) and d_hat(t): the estimated polynomials evaluated at the paper's tau = t - t0 (``tau_local``) (4), (8)."""
     from ..engine import _kernel as kernel
     from ..engine._pack import design_arrays
 
     phi_hat = np.zeros(D.order_phi.shape[0])
     d_hat = np.zeros(D.joints.shape[0])
-    kernel.estimated_functions(design_arrays(D), np.asarray(theta, float), tau_, phi_hat, d_hat)
+    kernel.estimated_functions(design_arrays(D), np.asarray(theta, float), tau_local, phi_hat, d_hat)
     return phi_hat, d_hat
