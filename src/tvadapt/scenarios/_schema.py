@@ -369,8 +369,7 @@ def _field_limits(cls, name: str) -> Limits:
 
 @functools.cache
 def _type_hints(cls) -> dict:
-    """``typing.get_type_hints`` once per class: it compiles every string annotation on each call
-    (about 20 ms per scenario read, a third of a compiled 10 s run; see benchmarks/bench_sweep.py)."""
+    """``typing.get_type_hints`` once per class: it compiles every string annotation on each call."""
     return typing.get_type_hints(cls)
 
 

@@ -30,11 +30,10 @@ def group_P(result) -> np.ndarray:
 
 
 def projection_values(theta, centre, half_width, eps, q) -> np.ndarray:
-    """:func:`tvadapt.equations._projection.projection_function` of every row of ``theta`` (N, m) at once.
+    """:func:`tvadapt.equations._projection.projection_function` of every row of ``theta`` (n_samples, m) at once.
 
-    The same evaluation, ``umax^q sum (|u_j|/umax)^q`` (inf when ``umax^q`` would overflow),
-    vectorised over the samples: the per-sample Python loop cost about 10 us a sample, twice
-    the time of a whole compiled run for 10 s at 2 ms (tests/test_metrics_vector.py compares them).
+    The same evaluation, ``umax^q sum (|u_j|/umax)^q`` (inf when ``umax^q`` would overflow), vectorised over the
+    samples (tests/test_metrics_vector.py compares it with the function, row by row).
     """
     u = np.abs((theta - centre) / half_width)
     umax = u.max(axis=1) if u.shape[1] else np.zeros(u.shape[0])
