@@ -44,6 +44,7 @@ from ..models import _two_link as two_link
 from . import _faults as faults
 from . import _fnptr as fnptr
 from . import _kernel as kernel
+from . import _layout as layout
 from . import _models as models
 from . import _notice as notice
 from . import _pack as pack
@@ -55,7 +56,7 @@ KERNEL_MODULES = (taylor, projection, law, base, two_link, reduction, pack, kern
 # kernel functions that take the Design or loop struct, inlined into their callers (numba IR): numba passes a struct
 # of ~40 arrays as some 300 machine words, with a reference-count test per array, at every call. The core's per-sample
 # functions of arrays (FORCEINLINE) are inlined by LLVM instead: no second type inference (measured: docs/engine.md)
-INLINE = ("design_view", "state_view", "control_step_into", "interval_reset_into", "residues", "estimated_functions",
+INLINE = ("design_view", "state_view", "control_views", "state_views", "control_step_into", "interval_reset_into", "residues", "estimated_functions",
           "reexpansion_drift", "smooth_polynomial", "sense", "actuate", "state_status")
 # the compiled entry points: the loop, and the one flat step (the real-time controller's and the MuJoCo loop's); both
 # call the law, compiled apart as a C function (law_c) by address, so that the loop and the law compile at the same time
@@ -99,7 +100,7 @@ def kernel_key() -> str:
     """A hash of every source compiled into the kernel and of the compiler's versions."""
     import numba
     h = hashlib.sha256()
-    for mod in sorted(KERNEL_MODULES + (faults, views, equation_views, fnptr, sys.modules[__name__]), key=lambda m: m.__name__):
+    for mod in sorted(KERNEL_MODULES + (faults, views, equation_views, fnptr, layout, sys.modules[__name__]), key=lambda m: m.__name__):
         h.update(mod.__name__.encode())
         h.update(Path(inspect.getfile(mod)).read_bytes())
     h.update(f"{numba.__version__} {np.__version__} {sys.version} {platform.machine()}".encode())

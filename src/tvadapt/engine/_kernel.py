@@ -26,20 +26,20 @@ from ..equations._taylor import basis_integral_into, basis_into, taylor_shift_in
 from ..models._base import friction_regressor_into
 from ..models._reduction import reduced_link1
 from ._fnptr import DM_INERTIA, DM_MASS, DM_REGRESSOR, LAW, PM_MASS, PM_TERMS, call3, call5, call6, call_law
+from ._layout import CONTROL_WORK, MAX_SENT, PREDICT_WORK_ROWS, REALTIME_STATE, views_source
 from ._pack import (
-    MAX_SENT,
-    PREDICT_WORK_ROWS,
     DesignArrays,  # noqa: F401 - the generated design_view builds it
+    Prediction,
     RealtimeState,
     Reset,
     control_work_size,
     design_view_source,
-    sent_offset,
+    realtime_state_size,
 )
 from ._views import matrix_view, row_view, vector_view
 
 # the law's prediction over the delay (Design.prediction): kinematic (L1) or through the design model (L4)
-DESIRED, MODEL = 0, 1
+DESIRED, MODEL = Prediction.DESIRED.code, Prediction.MODEL.code
 # status codes of run_loop
 OK, NONFINITE_TORQUE, NONFINITE_STATE, POSITION_LIMIT, VELOCITY_LIMIT, REFLEX = 0, 1, 2, 3, 4, 5
 # reset codes (Design.reset)
@@ -241,64 +241,46 @@ def control_step(D, fns, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_o
     N = D.theta0.shape[0]
     nc = D.joints.shape[0]
     W = np.zeros(control_work_size(nc, N, D.order_phi.shape[0], D.pmax))
-    o = sent_offset(nc, N, D.order_phi.shape[0], D.pmax)
+    flight = np.zeros(MAX_SENT * nc)  # the commands in flight as control_step_into keeps them (MAX_SENT rows)
     k = sent.shape[0]
-    W[o:o + k] = sent
-    out = control_step_into(D, fns, W, np.empty(N), theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out,
+    flight[:k] = sent
+    out = control_step_into(D, fns, W, flight, np.empty(N), theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out,
                             robust_out)
-    sent[:] = W[o:o + k]
+    sent[:] = flight[:k]
     return out
 
 
+def _generated(name, source):
+    """The function ``name`` defined by ``source`` in this module's namespace (numba compiles it like the others)."""
+    exec(compile(source, f"<tvadapt.engine: {name}>", "exec"), globals())
+    return globals()[name]
+
+
+# the views of the step's work buffer and of the real-time state, generated from their tables (engine.layout)
+control_views = _generated("control_views", views_source(CONTROL_WORK, "control_views", "W"))
+state_views = _generated("state_views", views_source(REALTIME_STATE, "state_views", "S"))
+
+
 def _take(W, o, k):
-    """``W[o:o + k]`` and the next offset (carving the work buffer)."""
+    """``W[o:o + k]`` and the next offset (carving a work buffer)."""
     return vector_view(W, o, k), o + k
 
 
-def control_step_into(D, fns, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out, robust_out):
-    """:func:`control_step` with its work space ``W`` (length :func:`control_work_size`) and the new estimates written
-    into ``theta_out`` (not ``theta``): no allocation when the residue window is off.
+def control_step_into(D, fns, W, sent, theta_out, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out,
+                      robust_out):
+    """:func:`control_step` with its work space ``W`` (length :func:`control_work_size`, carved by the table
+    engine.layout.CONTROL_WORK) and the new estimates written into ``theta_out`` (not ``theta``): no allocation when
+    the residue window is off. ``sent``: the commands in flight (MAX_SENT rows of nc, the state's), updated in place.
 
     ``fns``: the model functions (:data:`tvadapt.engine._fnptr.MODEL_SLOTS`); the law calls the design model's."""
     nc = D.joints.shape[0]
     N = D.theta0.shape[0]
     m = D.order_phi.shape[0]
-    o = 0
-    q, o = _take(W, o, nc)
-    dq, o = _take(W, o, nc)
-    e, o = _take(W, o, nc)
-    de, o = _take(W, o, nc)
-    s, o = _take(W, o, nc)
-    dqr, o = _take(W, o, nc)
-    ddqr, o = _take(W, o, nc)
-    x, o = _take(W, o, nc)
-    robust, o = _take(W, o, nc)
-    sw, o = _take(W, o, nc)
-    u, o = _take(W, o, nc)
-    Y1, o = _take(W, o, nc * m)
-    Y1 = matrix_view(Y1, nc, m)
-    Y2, o = _take(W, o, nc * m)
-    Y2 = matrix_view(Y2, nc, m)
-    Yf, o = _take(W, o, 2 * nc * nc)
-    Yf = matrix_view(Yf, nc, 2 * nc)
-    Phi, o = _take(W, o, nc * N)
-    Phi = matrix_view(Phi, nc, N)
-    wb, o = _take(W, o, D.pmax)
-    wi, o = _take(W, o, D.pmax)
-    delta, o = _take(W, o, N)
-    stepped, o = _take(W, o, N)
-    PW, o = _take(W, o, PROJECT_WORK_ROWS * N)
-    PW = matrix_view(PW, PROJECT_WORK_ROWS, N)
-    RW, o = _take(W, o, (PROJECT_WORK_ROWS + 3) * N)
-    RW = matrix_view(RW, PROJECT_WORK_ROWS + 3, N)
-    r_dphi, o = _take(W, o, m)
-    r_ddphi, o = _take(W, o, m)
-    r_dd, o = _take(W, o, nc)
+    (q, dq, e, de, s, dqr, ddqr, x, robust, sw, u, Y1, Y2, Yf, Phi, wb, wi, delta, stepped, PW, RW, r_dphi, r_ddphi, r_dd,
+     PR) = control_views(W, nc, N, m, D.pmax)
     for a in range(nc):
         q[a] = q_full[D.joints[a]]
         dq[a] = dq_full[D.joints[a]]
-    sent, o = _take(W, o, MAX_SENT * nc)
-    PR, o = _take(W, o, PREDICT_WORK_ROWS * nc + 2 * m + nc * nc)
     if D.lookahead > 0 and D.prediction == MODEL:  # the commands in flight through the design model (docs/method.md (L4))
         model_prediction_into(D.coef_param, D.coef_order, D.fric_col, D.dist_joint, D.dist_order, D.Ts, D.lookahead, fns, theta,
                               (0.0 if D.reexpand else count * D.Ts), sent, q, dq, Y1, Y2, PR)
@@ -508,25 +490,15 @@ def sine_values(offset, A, w, ph, r_start, r_dur, r_change, t, order, out):
         out[a] = v
 
 
-def _generated(name, source):
-    """The function ``name`` defined by ``source`` in this module's namespace (numba compiles it like the others)."""
-    exec(compile(source, f"<tvadapt.engine._pack.DESIGN_FIELDS: {name}>", "exec"), globals())
-    return globals()[name]
-
-
 design_view = _generated("design_view", design_view_source())
 
 
 def state_view(S, C, D):
-    """The RealtimeState of ``engine.pack.flat_state`` for design ``D`` rebuilt from its buffers (views, no copy)."""
-    N = D.theta0.shape[0]
-    nc = D.joints.shape[0]
-    nw = control_work_size(nc, N, D.order_phi.shape[0], D.pmax)
-    o = N + 1
-    w = o + 5 * nc
-    return RealtimeState(vector_view(S, 0, N), C, vector_view(S, N, 1), vector_view(S, o, nc), vector_view(S, o + nc, nc),
-                         vector_view(S, o + 2 * nc, nc), vector_view(S, o + 3 * nc, nc), vector_view(S, o + 4 * nc, nc),
-                         vector_view(S, w, N), vector_view(S, w + N, nw))
+    """The RealtimeState of ``engine.pack.flat_state`` for design ``D`` rebuilt from its buffers (views, no copy; the
+    rows of engine.layout.REALTIME_STATE)."""
+    theta, t0, qd, dqd, ddqd, s, robust, sent, theta_new, work = state_views(S, D.joints.shape[0], D.theta0.shape[0],
+                                                                             D.order_phi.shape[0], D.pmax)
+    return RealtimeState(theta, C, t0, qd, dqd, ddqd, s, robust, sent, theta_new, work)
 
 
 def realtime_step_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
@@ -557,6 +529,8 @@ def law_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
     n = D.open_loop.shape[0]
     if q.shape[0] != n or dq.shape[0] != n or tau_out.shape[0] != n:
         return 2
+    if S.shape[0] != realtime_state_size(D.joints.shape[0], D.theta0.shape[0], D.order_phi.shape[0], D.pmax) or C.shape[0] != 1:
+        return 2  # the state's buffers against their table (engine.layout), once: the compiled code has no bounds checks
     if desired.shape[0] != 0 and (desired.shape[0] != 3 or desired.shape[1] != D.joints.shape[0]):
         return 2
     R = state_view(S, C, D)
@@ -578,7 +552,7 @@ def law_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
             R.qd[a] = desired[0, a]
             R.dqd[a] = desired[1, a]
             R.ddqd[a] = desired[2, a]
-    theta, count, t0 = control_step_into(D, fns, R.work, R.theta_new, R.theta, R.count[0], R.t0[0], R.qd, R.dqd, R.ddqd, q, dq,
+    theta, count, t0 = control_step_into(D, fns, R.work, R.sent, R.theta_new, R.theta, R.count[0], R.t0[0], R.qd, R.dqd, R.ddqd, q, dq,
                                          tau_out, R.s, R.robust)
     for c in range(theta.shape[0]):
         R.theta[c] = theta[c]

@@ -19,9 +19,10 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .._errors import ScenarioError
-from ..equations._projection import PROJECT_WORK_ROWS
 from ..models._reduction import view_mode
+from . import _layout
 from ._faults import fault_tables
+from ._layout import CONTROL_WORK, REALTIME_STATE, size_function
 from ._sensing import lowpass_coefficient
 
 # --------------------------------------------------------------------------------------------
@@ -85,8 +86,8 @@ DESIGN_FIELDS: tuple[Field, ...] = (
     Field("des_r_dur", FMAT, lambda D: D.desired.r_dur),
     Field("des_r_change", FMAT, lambda D: D.desired.r_change),
     Field("lookahead", INT, lambda D: D.lookahead),  # samples: the law computed for t + lookahead Ts ((L1)-(L3))
-    Field("reexpand", BOOL, lambda D: D.reexpand),
-    Field("prediction", INT, lambda D: {"desired": 0, "model": 1}[D.prediction]),  # the disturbance re-expanded at every sample ((B1)-(B3))
+    Field("reexpand", BOOL, lambda D: D.reexpand),  # the disturbance re-expanded at every sample ((B1)-(B3))
+    Field("prediction", INT, lambda D: Prediction.parse(D.prediction, "Design.prediction").code),  # (L1) or (L4)
 )
 _CONVERT: dict[str, Callable[[Any], Any]] = {IVEC: lambda v: _i(v), FVEC: lambda v: _f(v), FMAT: lambda v: _f(v),
                                              FLOAT: float, INT: int, BOOL: bool}
@@ -164,6 +165,7 @@ class LogArrays(NamedTuple):
 
 
 class RealtimeState(NamedTuple):
+    """The real-time state: the rows of engine.layout.REALTIME_STATE, in its order, and the interval count."""
     theta: np.ndarray
     count: np.ndarray  # type: ignore[assignment]  # (1,) int64; the name shadows tuple.count (the kernel reads it by name)
     t0: np.ndarray  # (1,) float
@@ -172,6 +174,7 @@ class RealtimeState(NamedTuple):
     ddqd: np.ndarray
     s: np.ndarray
     robust: np.ndarray
+    sent: np.ndarray  # the commands in flight (MAX_SENT nc; the first lookahead nc used): the model prediction's state (L4)
     theta_new: np.ndarray  # control_step_into's result, copied into theta
     work: np.ndarray  # control_step_into's work space (control_work_size)
 
@@ -202,6 +205,26 @@ class Reset(StrEnum):
 
 
 _RESET_CODES = {Reset.RECENTRE: 0, Reset.HOLD: 1, Reset.RESTART: 2, Reset.SMOOTH: 3}
+
+
+class Prediction(StrEnum):
+    """The state the law predicts over the delay (``control.gains.prediction``, docs/method.md): from the desired
+    trajectory's acceleration (L1) or through the design model under the commands in flight (L4). :attr:`code` is the
+    integer ``DesignArrays.prediction`` holds (``engine.kernel.DESIRED``, ``MODEL``)."""
+
+    DESIRED = "desired"
+    MODEL = "model"
+
+    @property
+    def code(self) -> int:
+        return 0 if self is Prediction.DESIRED else 1
+
+    @classmethod
+    def parse(cls, name, where: str = "prediction") -> Prediction:
+        try:
+            return cls(name)
+        except ValueError:
+            raise ScenarioError(f"{where}: must be one of {', '.join(cls)}, got {name!r}") from None
 _DESIGN_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -306,30 +329,11 @@ def log_arrays(N: int, n: int, nc: int, n_theta: int, m: int) -> LogArrays:
     return LogArrays(**views)
 
 
-# the model prediction over the delay (L4): the commands in flight (at most MAX_SENT samples of lookahead) and the
-# rows of its RK4 work space (kernel.model_prediction_into)
-MAX_SENT, PREDICT_WORK_ROWS = 8, 12
-
-
-def control_work_size(nc, N, m, p):
-    """Length of the float64 work buffer of :func:`tvadapt.engine._kernel.control_step_into` for nc controlled joints, N estimates,
-    m model parameters and basis length p (the layout is in kernel.control_step_into)."""
-    return (11 * nc + 2 * nc * m + 2 * nc * nc + nc * N + 2 * p + 2 * N + PROJECT_WORK_ROWS * N + (PROJECT_WORK_ROWS + 3) * N
-            + 2 * m + nc + MAX_SENT * nc + PREDICT_WORK_ROWS * nc + 2 * m + nc * nc)
-
-
-def sent_offset(nc, N, m, p):
-    """Where the commands in flight (MAX_SENT * nc of them, the model prediction's state (L4)) start in the work
-    buffer of :func:`control_work_size`: after the step's scratch, before the prediction's own."""
-    return control_work_size(nc, N, m, p) - MAX_SENT * nc - PREDICT_WORK_ROWS * nc - 2 * m - nc * nc
-
-
-def realtime_state(D) -> RealtimeState:
-    nc = D.joints.shape[0]
-    N = _f(D.theta0).shape[0]
-    return RealtimeState(theta=_f(D.theta0).copy(), count=np.zeros(1, np.int64), t0=np.zeros(1), qd=np.empty(nc),
-                         dqd=np.empty(nc), ddqd=np.empty(nc), s=np.empty(nc), robust=np.empty(nc), theta_new=np.empty(N),
-                         work=np.zeros(control_work_size(nc, N, len(D.order_phi), int(D.pmax))))  # zeros: no command sent yet
+# the lengths of the control step's work buffer and of the real-time state for nc controlled joints, N estimates, m
+# model parameters and basis length p: generated from their tables (engine.layout), compiled into the kernel too
+control_work_size = size_function("control_work_size", CONTROL_WORK, __name__)
+realtime_state_size = size_function("realtime_state_size", REALTIME_STATE, __name__)
+MAX_SENT, PREDICT_WORK_ROWS = _layout.MAX_SENT, _layout.PREDICT_WORK_ROWS  # the tables' constants (engine.layout)
 
 
 # --------------------------------------------------------------------------------------------
@@ -385,18 +389,19 @@ def flat_design(A: Any) -> tuple[np.ndarray, np.ndarray]:
 
 
 def flat_state(D) -> tuple[np.ndarray, np.ndarray, RealtimeState]:
-    """``(S, C, R)``: the real-time state in one float64 buffer ``S`` (theta, t0, qd, dqd, ddqd, s,
-    robust) and one int64 buffer ``C`` (count), and ``R``, the RealtimeState of views onto them
-    (what kernel.state_view rebuilds inside the compiled code)."""
+    """``(S, C, R)``: the real-time state in one float64 buffer ``S`` (the rows of engine.layout.REALTIME_STATE: theta,
+    t0, qd, dqd, ddqd, s, robust, sent, theta_new, work) and one int64 buffer ``C`` (count), and ``R``, the
+    RealtimeState of views onto them (what kernel.state_view rebuilds inside the compiled code)."""
     nc = D.joints.shape[0]
     N = _f(D.theta0).shape[0]
-    nw = control_work_size(nc, N, len(D.order_phi), int(D.pmax))
-    S = np.zeros(N + 1 + 5 * nc + N + nw)
+    sizes = (nc, N, len(D.order_phi), int(D.pmax))
+    S = np.zeros(realtime_state_size(*sizes))  # zeros: no command sent yet
     C = np.zeros(1, np.int64)
+    views, o = {}, 0
+    env = dict(zip(("nc", "N", "m", "p"), sizes, strict=True))
+    for r in REALTIME_STATE:
+        k = _layout._value(r.length, env)
+        views[r.name] = S[o:o + k]
+        o += k
     S[:N] = _f(D.theta0)
-    o = N + 1
-    w = o + 5 * nc
-    R = RealtimeState(theta=S[:N], count=C, t0=S[N:N + 1], qd=S[o:o + nc], dqd=S[o + nc:o + 2 * nc],
-                      ddqd=S[o + 2 * nc:o + 3 * nc], s=S[o + 3 * nc:o + 4 * nc], robust=S[o + 4 * nc:o + 5 * nc],
-                      theta_new=S[w:w + N], work=S[w + N:w + N + nw])
-    return S, C, R
+    return S, C, RealtimeState(count=C, **views)

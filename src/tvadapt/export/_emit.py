@@ -17,7 +17,21 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..engine._pack import BOOL, DESIGN_FIELDS, FLOAT, FMAT, FVEC, INT, IVEC, compiled_trajectory, control_work_size, design_arrays
+from ..engine import _layout as layout
+from ..engine._pack import (
+    BOOL,
+    DESIGN_FIELDS,
+    FLOAT,
+    FMAT,
+    FVEC,
+    INT,
+    IVEC,
+    Prediction,
+    Reset,
+    compiled_trajectory,
+    control_work_size,
+    design_arrays,
+)
 from ._c_model import c_literal, model_function_c
 from ._errors import ExportError
 
@@ -70,6 +84,21 @@ def _struct() -> str:
             lines.append(f"    long long {f.name};")
     lines.append("} tva_design;")
     return "\n".join(lines) + "\n"
+
+
+def _law_constants() -> str:
+    """law.c's constants and its work struct, generated from tvadapt's own (the layout table, the coded choices, the
+    projection's iteration caps), so that the C cannot disagree with the kernel on any of them."""
+    from ..equations import _projection as projection
+    lines = ["/* the law's constants and work struct (generated from tvadapt.engine._layout, engine._pack.Reset and",
+             " * Prediction, equations._projection) */", layout.c_defines().rstrip()]
+    lines += [f"#define TVA_{r.name} {r.code}" for r in Reset]
+    lines += [f"#define TVA_{p.name} {p.code} /* prediction = {p.value!r} */" for p in Prediction]
+    lines += [f"#define TVA_NEWTON_ITERS {projection._NEWTON_ITERS}", f"#define TVA_MU_ITERS {projection._MU_ITERS}",
+              f"#define TVA_SHRINK_ITERS {projection._SHRINK_ITERS}", ""]
+    sent = layout.Row("sent", "MAX_SENT * nc")  # the state's (engine.layout.REALTIME_STATE), pointed at by the carve
+    lines.append(layout.c_struct(layout.CONTROL_WORK + (sent,), "tva_work"))
+    return "\n".join(lines)
 
 
 def _recursive_constants() -> str:
@@ -176,6 +205,7 @@ typedef struct {{
     double qd[{nc}], dqd[{nc}], ddqd[{nc}]; /* the desired trajectory of the last step */
     double s[{nc}];                /* s = de + Lambda e of the last step */
     double robust[{nc}];           /* the robust term rho sgn(s) of the last step */
+    double sent[{layout.MAX_SENT * nc}];           /* the commands in flight, oldest first (prediction = "model", (L4)) */
     double work[{nw}];{ctx_member}
 }} {prefix}_state;
 
@@ -232,32 +262,9 @@ static const char *const tva_names[{max(N, 1)}] = {{{name_list}}};
 static void tva_carve({prefix}_state *st, tva_work *K) {{
     double *W = st->work;
     const long long nc = {nc}, N = {N}, m = {m}, p = {p};
-    K->q = W; W += nc;
-    K->dq = W; W += nc;
-    K->e = W; W += nc;
-    K->de = W; W += nc;
-    K->s = W; W += nc;
-    K->dqr = W; W += nc;
-    K->ddqr = W; W += nc;
-    K->x = W; W += nc;
-    K->robust = W; W += nc;
-    K->sw = W; W += nc;
-    K->u = W; W += nc;
-    K->Y1 = W; W += nc * m;
-    K->Y2 = W; W += nc * m;
-    K->Yf = W; W += 2 * nc * nc;
-    K->Phi = W; W += nc * N;
-    K->wb = W; W += p;
-    K->wi = W; W += p;
-    K->delta = W; W += N;
-    K->stepped = W; W += N;
-    K->PW = W; W += TVA_PROJECT_WORK_ROWS * N;
-    K->RW = W; W += (TVA_PROJECT_WORK_ROWS + 3) * N;
-    K->r_dphi = W; W += m;
-    K->r_ddphi = W; W += m;
-    K->r_dd = W; W += nc;
-    K->sent = W; W += TVA_MAX_SENT * nc;
-    K->PR = W;
+    (void)nc; (void)N; (void)m; (void)p;
+{layout.c_carve(layout.CONTROL_WORK, "K").rstrip()}
+    K->sent = st->sent; /* the commands in flight: the state's (engine.layout.REALTIME_STATE) */
     K->ctx = {"st->ctx" if nctx else "0"};
 }}
 
@@ -270,6 +277,7 @@ void {prefix}_init({prefix}_state *st) {{
     st->count = 0;
     st->t0 = 0.0;
     for (i = 0; i < {nc}; i++) st->qd[i] = st->dqd[i] = st->ddqd[i] = st->s[i] = st->robust[i] = 0.0;
+    for (i = 0; i < {layout.MAX_SENT * nc}; i++) st->sent[i] = 0.0;
     for (i = 0; i < {nw}; i++) st->work[i] = 0.0;{ctx_init}
 }}
 
@@ -312,7 +320,7 @@ const char *{prefix}_estimate_name(int i) {{ return i >= 0 && i < {N} ? tva_name
         "static void tva_regressor(double *ctx, const double *q, const double *dq, const double *dqr, const double *ddqr, "
         "double *out);",
         "static void tva_inertia_regressor(double *ctx, const double *q, const double *x, double *out);", "",
-        _snippet("law.c"), _snippet("sines.c") if sines else "", ipow, model_c,
+        _law_constants(), _snippet("law.c"), _snippet("sines.c") if sines else "", ipow, model_c,
         "/* the design's values */", _constants(A),
         _array("double", "tva_ctx0", ctx) + "  /* the robot as data: the model's ctx as exported */" if nctx else "", api])
     return ExportedC(prefix, header, source, n, nc, N, names, sines)

@@ -11,17 +11,10 @@
  * described as data, recursive.c.
  * Only <math.h>; no globals, no heap, no I/O. */
 
-#define TVA_PROJECT_WORK_ROWS 12
-#define TVA_NEWTON_ITERS 60
-#define TVA_MU_ITERS 200
-#define TVA_SHRINK_ITERS 64
-#define TVA_RECENTRE 0
-#define TVA_HOLD 1
-#define TVA_RESTART 2
-#define TVA_SMOOTH 3
-#define TVA_MODEL 1 /* prediction = "model" (L4) */
-#define TVA_MAX_SENT 8
-#define TVA_PREDICT_WORK_ROWS 12
+/* TVA_PROJECT_WORK_ROWS, TVA_MAX_SENT, TVA_PREDICT_WORK_ROWS, TVA_NEWTON_ITERS, TVA_MU_ITERS, TVA_SHRINK_ITERS, the
+ * reset codes TVA_RECENTRE ... and TVA_DESIRED, TVA_MODEL are generated before this file from tvadapt's own constants
+ * (tvadapt.engine._layout, _pack.Reset and Prediction, equations._projection), as is the work struct tva_work
+ * (engine._layout.CONTROL_WORK and the state's sent) */
 
 static double tva_maxd(double a, double b) { return b > a ? b : a; }
 
@@ -536,12 +529,6 @@ static void tva_reexpansion_drift(const tva_design *D, const double *theta, doub
 }
 
 /* the work space of one step (the arrays of control_step_into) */
-typedef struct {
-    double *q, *dq, *e, *de, *s, *dqr, *ddqr, *x, *robust, *sw, *u, *Y1, *Y2, *Yf, *Phi, *wb, *wi, *delta, *stepped, *PW,
-        *RW, *r_dphi, *r_ddphi, *r_dd, *sent, *PR;
-    double *ctx; /* the model's data and scratch (a robot described as data), else 0 */
-} tva_work;
-
 /* solve_spd_into: out = A^-1 b by Gaussian elimination without pivoting, in place on A (n x n, row-major) and b */
 static void tva_solve_spd(long long n, double *A, double *b, double *out) {
     long long i, j, k;

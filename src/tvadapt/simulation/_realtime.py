@@ -49,7 +49,7 @@ class Controller:
         if engine not in ENGINES:
             raise ScenarioError(f"engine: must be one of {', '.join(map(repr, ENGINES))}, got {str(engine)[:40]!r}")
         self.design = design
-        self._state = init_state(design)
+        self._state = init_state(design)  # the Python step's state; the compiled step keeps its own (self._R) instead
         self._K = None
         self._n = design.open_loop.shape[0]
         self._nc = design.joints.shape[0]
@@ -70,6 +70,7 @@ class Controller:
                 self._F, self._I = flat_design(design_arrays(design))
                 self._S, self._C, self._R = flat_state(design)
                 self._warm_up()
+                self._state = None  # type: ignore[assignment]  # one copy of the state: self._R
 
     def _warm_up(self) -> None:
         """Compile (or load from numba's cache) the step for float64 vectors on copies of the state, then
@@ -98,30 +99,26 @@ class Controller:
     def compiled(self) -> bool:
         return self._K is not None
 
-    def _sent_slice(self) -> tuple[int, int]:
-        """Where the commands in flight (ControllerState.sent) live in the compiled step's work buffer, and how many."""
-        from ..controllers._design import sent_length
-        from ..engine._pack import sent_offset
-        D = self.design
-        return sent_offset(D.joints.shape[0], D.n_theta, len(D.order_phi), int(D.pmax)), sent_length(D)
-
     @property
     def state(self) -> ControllerState:
         if self._K is None:
             return self._state
         R = self._R
-        o, k = self._sent_slice()
-        return ControllerState(R.theta.copy(), int(R.count[0]), float(R.t0[0]), R.work[o:o + k].copy())
+        from ..controllers._design import sent_length
+        return ControllerState(R.theta.copy(), int(R.count[0]), float(R.t0[0]), R.sent[:sent_length(self.design)].copy())
 
     @state.setter
     def state(self, value: ControllerState) -> None:
-        self._state = value
-        if self._K is not None:
+        if self._K is None:
+            self._state = value
+        else:  # one copy of the state: the compiled step's buffers (engine.layout.REALTIME_STATE)
             self._R.theta[:] = value.theta
             self._R.count[0] = value.count
             self._R.t0[0] = value.t0
-            o, k = self._sent_slice()
-            self._R.work[o:o + k] = 0.0 if value.sent is None else value.sent
+            from ..controllers._design import sent_length
+            k = sent_length(self.design)
+            self._R.sent[:] = 0.0
+            self._R.sent[:k] = 0.0 if value.sent is None else value.sent
 
     def reset(self, t0: float = 0.0) -> None:
         self.state = init_state(self.design, t0)
@@ -161,8 +158,11 @@ class Controller:
             rows = self._rows(rows)
         if K is not None:
             tau = np.empty(n)
-            if self._step(self._F, self._I, self._S, self._C, float(t), q, dq, tau, self._fns, rows) == 1:
-                return tau
+            code = self._step(self._F, self._I, self._S, self._C, float(t), q, dq, tau, self._fns, rows)
+            if code != 1:  # the inputs were checked above: the state's buffers themselves are wrong
+                raise RuntimeError(f"the compiled step refused checked inputs (code {code}): its state buffers do not "
+                                   "match the design (engine.layout.REALTIME_STATE)")
+            return tau
         tau, self._state, _ = step(self.design, self._state, float(t), q, dq, None if rows is NO_DESIRED else rows)
         return tau
 
