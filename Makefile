@@ -10,7 +10,7 @@ STAMP   = $(VENV)/.tvadapt-installed
 export PYTHONDONTWRITEBYTECODE :=
 export PYTHONPYCACHEPREFIX := $(abspath $(VENV))/pycache
 
-.PHONY: reproduce test bench mutate clean
+.PHONY: reproduce test docs bench mutate clean
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "tvadapt needs Python >= 3.11")'
@@ -37,6 +37,13 @@ test: $(STAMP)
 	@tools/ensure-chromium & pid=$$!; $(BIN)/mypy & types=$$!; $(BIN)/python tools/baseline-cpu $(BIN)/tvadapt compile || exit 1; wait $$pid; wait $$types || exit 1
 	$(BIN)/ruff check src tests
 	$(BIN)/python tools/baseline-cpu $(BIN)/python -m pytest -q -n auto --dist loadfile
+
+# the documentation (the guides of docs/ and the API reference from the docstrings, docs/conf.py) into build/docs/index.html;
+# strict: any warning (a reference that resolves to nothing, a docstring that is not valid reST) fails it. make test
+# builds the same in tests/test_docs_build.py, which also fails on a public name without a docstring
+docs: $(STAMP)
+	$(BIN)/python -m sphinx -E -W --keep-going -q -b html -d build/doctrees docs build/docs
+	@echo "tvadapt: build/docs/index.html"
 
 # every benchmark script (each prints its ratios against a baseline measured in the same run)
 bench: $(STAMP)

@@ -9,6 +9,9 @@ from typing import TYPE_CHECKING, Any, TypeAlias
 if TYPE_CHECKING:
     from .scenarios._scenario import Scenario
 
+#: A file's path: a string or a :class:`pathlib.Path`.
 PathLike: TypeAlias = "str | os.PathLike[str]"
-ScenarioLike: TypeAlias = "Scenario | str | os.PathLike[str]"  # a Scenario, a built-in name or a TOML file's path
-Settings: TypeAlias = "Sequence[str] | Mapping[str | tuple[str, ...], Any]"  # KEY=VALUE strings (as --set), or {dotted key or key path: value}
+#: A scenario: a :class:`~tvadapt.Scenario`, a built-in scenario's name or the path of a scenario TOML file.
+ScenarioLike: TypeAlias = "Scenario | str | os.PathLike[str]"
+#: Scenario keys to change: ``KEY=VALUE`` strings (as ``--set`` takes them) or ``{dotted key or key path: value}``.
+Settings: TypeAlias = "Sequence[str] | Mapping[str | tuple[str, ...], Any]"

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from .._errors import ScenarioError
 
+#: The file suffix of each kind of asset: ``"urdf"`` (a URDF robot) and ``"mjcf"`` (MuJoCo's model of the same robot).
 SUFFIXES = {"urdf": ".urdf", "mjcf": ".xml"}
 
 

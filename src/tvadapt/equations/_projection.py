@@ -112,7 +112,7 @@ def projection_function(theta, centre, half_width, eps, q):
     overflow) when ``umax^q`` exceeds the float64 range; the ``log`` of that
     guard is taken only when ``umax > 1`` (below, ``umax^q < 1``), so an
     estimate inside its set costs no transcendental function when q is a
-    whole number (:func:`qpower`).
+    whole number (``qpower``).
     """
     m = theta.shape[0]
     umax = 0.0

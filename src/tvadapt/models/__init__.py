@@ -50,6 +50,10 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_FROM_URDF))  # the lazy names too (dir(), tab completion, the API reference)
+
+
 __all__ = ["MechanicalModel", "SingleLink", "TwoLink", "MODELS", "get_model", "register_model",
            "friction_regressor", "friction_torque",
            "lagrangian_model", "planar_chain", "Link", "Payload", *_FROM_URDF]

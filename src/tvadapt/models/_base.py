@@ -30,26 +30,33 @@ class MechanicalModel:
 
     @property
     def m(self) -> int:
+        """The number of parameters (the length of ``phi``)."""
         return len(self.parameter_names)
 
     @property
     def friction_names(self) -> tuple[str, ...]:
+        """The friction coefficients' names, ``fv1..fvn`` (viscous) then ``fc1..fcn`` (Coulomb)."""
         return tuple(f"fv{j + 1}" for j in range(self.n)) + tuple(f"fc{j + 1}" for j in range(self.n))
 
     # -- the structure --------------------------------------------------------------------
     def mass_matrix(self, q, phi):  # pragma: no cover - abstract
+        """M(q, phi) of (1), (n, n), symmetric positive definite; linear in ``phi``."""
         raise NotImplementedError
 
     def coriolis_matrix(self, q, dq, phi):  # pragma: no cover - abstract
+        """C(q, dq, phi) of (1), (n, n), from the Christoffel symbols (so that dM/dt - 2C is skew-symmetric)."""
         raise NotImplementedError
 
     def gravity(self, q, phi):  # pragma: no cover - abstract
+        """g(q, phi) of (1), (n,): the gradient of the potential energy."""
         raise NotImplementedError
 
     def regressor(self, q, dq, dqr, ddqr):  # pragma: no cover - abstract
+        """Y1 of (2), (n, m): ``Y1 @ phi == M(q, phi) ddqr + C(q, dq, phi) dqr + g(q, phi)``."""
         raise NotImplementedError
 
     def inertia_regressor(self, q, x):  # pragma: no cover - abstract
+        """Y2 of (2), (n, m): ``Y2 @ dphi == M(q, dphi) x``."""
         raise NotImplementedError
 
     # -- derived quantities ---------------------------------------------------------------
@@ -69,6 +76,7 @@ class MechanicalModel:
         return np.linalg.solve(M, rhs)
 
     def kinetic_energy(self, q, dq, phi):
+        """Kinetic energy ``dq^T M(q, phi) dq / 2``."""
         return 0.5 * dq @ self.mass_matrix(q, phi) @ dq
 
     def potential_energy(self, q, phi):
@@ -77,6 +85,7 @@ class MechanicalModel:
 
 
 def friction_regressor(dq, dsign):
+    """The friction regressor (n, 2n) for ``[fv_1..fv_n, fc_1..fc_n]``: ``[diag(dq), diag(sgn(dsign))]``."""
     n = dq.shape[0]
     return friction_regressor_into(dq, dsign, np.zeros((n, 2 * n)))
 

@@ -37,6 +37,7 @@ def register_model(name: str, model: MechanicalModel | Callable[[], MechanicalMo
 
 
 def get_model(name: str) -> MechanicalModel:
+    """The model registered as ``name`` (built-in, or added with :func:`register_model`); made once, on first use."""
     try:
         factory = MODELS[name]
     except KeyError:

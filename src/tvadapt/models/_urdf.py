@@ -247,6 +247,7 @@ class URDFModel(MechanicalModel):
 
     @property
     def torque_limit(self) -> np.ndarray:
+        """Each joint's torque limit (N m), the URDF's ``<limit effort>`` as Pinocchio reads it."""
         return np.array(self.pin_model.effortLimit)
 
 

@@ -333,7 +333,7 @@ def base_columns(W: np.ndarray, tol: float = 1e-9):
 class ChainModel(MechanicalModel):
     """A serial chain from a URDF as a model over its base parameters (and a payload's mass, if given).
 
-    The five functions are those of :mod:`tvadapt.models._recursive` on :attr:`context`, compiled (numba, once per
+    The five functions are those of :mod:`tvadapt.models._recursive` on ``context``, compiled (numba, once per
     installation for every robot) when numba is importable and ``TVADAPT_NO_COMPILE`` is unset, else run by Python.
     """
 
@@ -445,14 +445,17 @@ class ChainModel(MechanicalModel):
     # -- limits and friction from the URDF -------------------------------------------------------
     @property
     def torque_limit(self) -> np.ndarray:
+        """Each joint's torque limit (N m), the URDF's ``<limit effort>``."""
         return np.array([j.effort for j in self.chain.joints])
 
     @property
     def position_limits(self) -> np.ndarray:
+        """Each joint's ``[lower, upper]`` position (rad), the URDF's ``<limit lower upper>``; shape (n, 2)."""
         return np.array([[j.lower, j.upper] for j in self.chain.joints])
 
     @property
     def velocity_limit(self) -> np.ndarray:
+        """Each joint's velocity limit (rad/s), the URDF's ``<limit velocity>``."""
         return np.array([j.velocity for j in self.chain.joints])
 
     @property

@@ -17,11 +17,14 @@ from ._scenario import Scenario
 
 
 def builtin_names() -> list[str]:
+    """The names of the built-in scenarios, sorted (``tvadapt list`` prints them)."""
     files = resources.files(__package__).joinpath("builtin")
     return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".toml"))
 
 
 def builtin_text(name: str) -> str:
+    """The TOML text of the built-in scenario ``name`` (``tvadapt scenario show NAME``); an unknown name is a
+    :class:`~tvadapt.ScenarioError` naming the closest one."""
     if name not in builtin_names():
         import difflib
         near = difflib.get_close_matches(name, builtin_names(), n=1)

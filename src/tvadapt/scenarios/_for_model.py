@@ -35,7 +35,7 @@ from .._errors import ScenarioError
 
 def gains_by_rule(model, desired, nominal, w0: float, Ts: float, duration: float, interval: float,
                   order: dict | None = None, inertia_at: dict | None = None, half_width: dict | None = None) -> dict:
-    """Kv, Lambda and the gains Gamma of every estimate, by the rule of the module docstring (``half_width``:
+    """Kv, Lambda and the gains Gamma of every estimate, by the rule of docs/models.md (``half_width``:
     ``{parameter: sigma}`` for the parameters whose gains follow their sets)."""
     from ._signals import SineBank
     bank = desired if isinstance(desired, SineBank) else SineBank(desired)
@@ -118,7 +118,7 @@ def scenario_for(model_name: str | None, parameters: dict | None, desired: list,
                  controller: str = "taylor-adaptive", set_width: float = 1.0, rate_width: float = 10.0,
                  disturbance_set: float = 100.0, zero_width: float = 1e-2, torque_limit: list | None = None, **plant):
     """A validated :class:`~tvadapt.scenarios.Scenario` for a registered model or a URDF robot, gains by
-    :func:`gains_by_rule`.
+    :func:`~tvadapt.scenarios.gains_by_rule`.
 
     ``model_name``: a registered model, or None with ``urdf=PATH`` (and ``locked``, ``payload``, ``gravity``, as in
     ``[plant]``) among the keyword arguments; ``parameters``: the plant's true phi (numbers or Signal tables, as in

@@ -90,6 +90,7 @@ def load(path: PathLike, controller: str | None = None) -> Scenario:
 
 
 def dumps(scenario: Scenario) -> str:
+    """The scenario as TOML text that :func:`loads` reads back to an equal scenario (empty tables left out)."""
     return tomli_w.dumps(_drop_empty(to_dict(scenario)))
 
 

@@ -77,14 +77,17 @@ class Controller:
 
     @property
     def Ts(self) -> float:
+        """The control period in seconds: call :meth:`step` once per ``Ts``."""
         return self.design.Ts
 
     @property
     def name(self) -> str:
+        """The controller's name (one of ``tvadapt.CONTROLLER_NAMES``)."""
         return self.design.name
 
     @property
     def compiled(self) -> bool:
+        """Whether :meth:`step` runs the compiled step (numba and a trajectory of sines) rather than ``law.step``."""
         return self._K is not None
 
     def _sent_slice(self) -> tuple[int, int]:
@@ -96,6 +99,9 @@ class Controller:
 
     @property
     def state(self) -> ControllerState:
+        """The law's state (a copy): the estimates ``theta``, the sample count and ``t0`` of the current interval, the
+        commands in flight; assigning a :class:`~tvadapt.controllers.ControllerState` sets it (as saved from another
+        controller of the same design)."""
         if self._K is None:
             return self._state
         R = self._R
@@ -113,6 +119,7 @@ class Controller:
             self._R.work[o:o + k] = 0.0 if value.sent is None else value.sent
 
     def reset(self, t0: float = 0.0) -> None:
+        """Start again from the initial estimates, the first interval beginning at ``t0``."""
         self.state = init_state(self.design, t0)
 
     def step(self, t: float, q: ArrayLike, dq: ArrayLike) -> np.ndarray:
@@ -154,6 +161,7 @@ class Controller:
 
     @property
     def estimates(self) -> dict[str, float]:
+        """The current estimates by name (``{"k0[I]": ..., "l1[d1]": ...}``, docs/conventions.md)."""
         return dict(zip(self.design.theta_names, self.state.theta.tolist(), strict=True))
 
 
@@ -162,7 +170,7 @@ ENGINES = ("auto", "compiled", "python")  # the first two: compiled when numba i
 
 def make_controller(scenario: ScenarioLike, controller: str | None = None, engine: str = "auto") -> Controller:
     """The scenario's controller (or ``controller``, one of ``tvadapt.CONTROLLER_NAMES``); ``engine`` one of
-    :data:`ENGINES` (checked before the scenario is read)."""
+    ``"auto"``, ``"compiled"``, ``"python"`` (checked before the scenario is read)."""
     if engine not in ENGINES:
         raise ScenarioError(f"engine: must be one of {', '.join(map(repr, ENGINES))}, got {str(engine)[:40]!r}")
     sc = load_scenario(scenario)

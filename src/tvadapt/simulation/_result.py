@@ -93,6 +93,8 @@ class Result:
         return self.q[:, self.design.joints] - self.qd
 
     def metrics(self) -> dict:
+        """The figures of merit as a dict: peak and RMS tracking error (after ``loop.settle_time`` too), peak and RMS
+        torque, torque variation, peak robust term, estimates within their sets, status (docs/conventions.md)."""
         from ._metrics import compute_metrics
         return compute_metrics(self)
 
@@ -102,6 +104,9 @@ class Result:
         return plot_result(self, path)
 
     def to_xarray(self) -> xr.Dataset:
+        """The run as a labelled ``xarray.Dataset``: every series with its units on the time, joint, controlled-joint,
+        estimate and parameter coordinates; the scenario's TOML, seed, status, versions and checksums as attributes
+        (``to_netcdf`` writes the same)."""
         import xarray as xr
 
         from .._version import __version__

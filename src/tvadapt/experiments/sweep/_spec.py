@@ -67,10 +67,12 @@ class SweepSpec:
 
     @property
     def point_keys(self) -> list[str]:
+        """The keys that ``points`` set together (those of its first point; every point has the same)."""
         return list(self.points[0]) if self.points else []
 
     @property
     def keys(self) -> list[str]:
+        """Every swept key, in the table's column order: the grid's, the points', the random ones'."""
         return list(self.grid) + self.point_keys + list(self.random)
 
     def definition(self) -> dict:

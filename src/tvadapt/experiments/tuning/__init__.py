@@ -20,6 +20,8 @@ from pathlib import Path
 
 from ..._errors import ScenarioError
 
+#: What ``tvadapt tune`` minimises unless ``--objective`` says otherwise: the peak error after settling of the first
+#: controlled joint (a metric name of :meth:`tvadapt.Result.metrics`, ``[j]`` picking a joint).
 DEFAULT_OBJECTIVE = "peak_error_settled[0]"
 
 

@@ -1,4 +1,4 @@
-"""Models from a Lagrangian: derive M, C, g, F, phi, Y1, Y2 symbolically, generate, cache, register.
+"""Models from a Lagrangian: derive M, C, g, F, phi, Y1, Y2 symbolically, generate, cache, register::
 
     import sympy as sp
     from tvadapt.models.symbolic import lagrangian_model

@@ -23,7 +23,7 @@ from ._page import Page, esc
 
 
 def build(folder: PathLike) -> tuple[str, Page]:
-    """The page's HTML and the :class:`Page` (its figures, table of contents and warnings), without writing it."""
+    """The page's HTML and the ``Page`` it was built on (its figures, table of contents and warnings), without writing it."""
     from ..._version import __version__
 
     folder = Path(folder)
