@@ -313,7 +313,7 @@ def summary(runs, seconds, table, figures, total) -> str:
     from . import _pick_place as pick_place
     lines += pick_place.section(runs, CONTROLLER_NAMES)
     lines += ["", "## Claims", "", f"{sum(c['verdict'] == 'holds' for c in table)} of {len(table)} hold; see claims.md.", "",
-              "## Figures", ""] + [f"- figures/{f}" for f in figures]
+              f"The figures: {len(figures)} in figures/; report.html shows each with its caption."]
     return "\n".join(lines) + "\n"
 
 

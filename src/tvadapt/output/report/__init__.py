@@ -18,7 +18,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ..._errors import ScenarioError
-from ._folders import EXPECTED, KIND_TITLES, has_content, kind, section
+from ._folders import EXPECTED, has_content, page_title, section
 from ._page import Page, esc
 
 
@@ -35,8 +35,7 @@ def build(folder: PathLike) -> tuple[str, Page]:
         raise ScenarioError(f"report {folder}: nothing to report (expected {EXPECTED})")
     page = Page(folder)
     section(page, folder, 2, None)
-    k = kind(folder)
-    title = f"tvadapt: {KIND_TITLES[k].lower() if k else 'results'}, {folder.resolve().name}"
+    title = page_title(folder)
     when = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     subtitle = f"The folder <code>{esc(folder)}</code>, reported by tvadapt {esc(__version__)} on {esc(when)}."
     footer = (f"One self-contained page: {len(page.figures)} figure(s) embedded as data URIs, no script, no external file; "

@@ -20,6 +20,14 @@ from pathlib import Path
 from ..._errors import ScenarioError
 from ._page import Page, esc, fmt
 
+# what `tvadapt reproduce` reproduces: the report's title names it
+PAPER = "On the adaptive control of mechanical systems with time-varying parameters and disturbances"
+# the figure a reproduce page opens with, the first of these that the folder has: every controller's peak error and
+# torque variation on the paper's two-link arm as a digital twin (the README's comparison)
+LEAD_FIGURES = ("controllers_paper-two-link.png", "controllers_paper-two-link-ideal.png", "controllers_paper-single-link.png",
+                "compare_robust_adaptive.png")
+LEAD_SCENARIOS = ("paper-two-link", "paper-two-link-ideal", "paper-single-link")  # the runs the recommendation reads
+
 MANIFESTS = (("study.json", "study"), ("tune.json", "tune"), ("claims.json", "reproduce"), ("sweep.json", "sweep"))
 KIND_TITLES = {"study": "Study", "tune": "Tuning", "reproduce": "Reproduction of the paper", "sweep": "Sweep", None: "Folder"}
 EXPECTED = ("a tvadapt folder: claims.json (reproduce), sweep.json (sweep), tune.json (tune), study.json (study), "
@@ -47,6 +55,34 @@ def kind(folder: Path) -> str | None:
         if (folder / name).is_file():
             return k
     return None
+
+
+def page_title(folder: Path) -> str:
+    """What the folder holds, from its manifest: the paper reproduced, the keys swept, the controllers tuned; a folder
+    without one is named by its name."""
+    k = kind(folder)
+    try:
+        manifest = read_json(folder / f"{k}.json", "manifest") if k in ("sweep", "tune", "study") else None
+    except ScenarioError:
+        manifest = None  # the page's own section says what is wrong with it
+    m = manifest if isinstance(manifest, dict) else {}
+    if k == "reproduce":
+        return f"Reproduction of “{PAPER}”"
+    if k == "sweep":
+        d = m.get("definition") if isinstance(m.get("definition"), dict) else {}
+        keys = [*(d.get("grid") or {}), *(d.get("random") or {}), *{k for p in d.get("points") or [] for k in p}]
+        return f"Sweep over {', '.join(map(str, keys))}" if keys else f"Sweep: {folder.resolve().name}"
+    if k == "tune":
+        d = m.get("definition") if isinstance(m.get("definition"), dict) else {}
+        names = [str(n) for n in (m.get("compare") or [d.get("controller")]) if n]
+        where = m.get("scenario")
+        if not names and not where:
+            return f"Tuning: {folder.resolve().name}"
+        return "Tuning of " + (", ".join(names) or "a controller") + (f" on {where}" if where else "")
+    if k == "study":
+        variants = ", ".join(map(str, m.get("variants") or {}))
+        return "Study of the interval T, the orders p and r and the boundary rule" + (f" ({variants})" if variants else "")
+    return f"Results in {folder.resolve().name}"
 
 
 def caption(path: Path) -> str:
@@ -113,9 +149,9 @@ def section(page: Page, folder: Path, level: int, title: str | None) -> None:
         _sweep_made(page, folder, manifest, level)
     elif k == "reproduce":
         claims = read_json(folder / "claims.json", "claims table")
-        page.heading(level, "What made it")
-        page.add("<p>Made by <code>tvadapt reproduce</code> (every paper scenario with every controller, the claims, the "
-                 "figures); the reproducibility record of every run is in the runs table below.</p>")
+        _check_claims(folder / "claims.json", claims)
+        if title is None:  # the page's own folder: it opens with the figure, the verdicts and the pick
+            _lead(page, folder, claims)
         _claims(page, folder / "claims.json", claims, level)
     elif k in ("tune", "study"):
         manifest = read_json(folder / f"{k}.json", f"{k} manifest")
@@ -123,18 +159,12 @@ def section(page: Page, folder: Path, level: int, title: str | None) -> None:
             raise ScenarioError(f"{folder / (k + '.json')}: expected a JSON object (the {k} manifest), got {type(manifest).__name__}")
         page.heading(level, "What made it")
         page.key_values(_flatten(manifest, skip=_best_keys(manifest) if k == "tune" else ()))
-    if (folder / "summary.md").is_file():
-        text = (folder / "summary.md").read_text(encoding="utf-8", errors="replace")
-        if not re.match(r"\s*# ", text):
-            page.heading(level, "Summary")
-            page.markdown(text, folder, level)
-        else:  # its top heading becomes this level's
-            page.markdown(text, folder, level - 1)
-    figs = [p for p in figures_of(folder) if p.resolve() not in page.embedded]
-    if figs:
-        page.heading(level, "Figures" if k != "study" else "Maps")
-        for p in figs:
-            page.figure(p, caption(p))
+    if k == "reproduce":  # its summary.md is the table of every run: after the figures, with the run tables
+        _figures(page, folder, k, level)
+        _summary(page, folder, level)
+    else:
+        _summary(page, folder, level)
+        _figures(page, folder, k, level)
     # the tables of every run last: reference material, after what a reader looks at first
     if k == "sweep":
         _sweep_table(page, folder, level)
@@ -146,6 +176,87 @@ def section(page: Page, folder: Path, level: int, title: str | None) -> None:
         if has_content(child):
             ck = kind(child)
             section(page, child, level, f"{KIND_TITLES[ck]}: {child.relative_to(page.root)}")
+
+
+def _summary(page: Page, folder: Path, level: int) -> None:
+    if (folder / "summary.md").is_file():
+        text = (folder / "summary.md").read_text(encoding="utf-8", errors="replace")
+        if not re.match(r"\s*# ", text):
+            page.heading(level, "Summary")
+            page.markdown(text, folder, level)
+        else:  # its top heading becomes this level's
+            page.markdown(text, folder, level - 1)
+
+
+def _figures(page: Page, folder: Path, k: str | None, level: int) -> None:
+    figs = [p for p in figures_of(folder) if p.resolve() not in page.embedded]
+    if figs:
+        page.heading(level, "Figures" if k != "study" else "Maps")
+        for p in figs:
+            page.figure(p, caption(p))
+
+
+# ---------------------------------------------------------------------------------------
+# the first screen of a reproduce page
+# ---------------------------------------------------------------------------------------
+
+def _lead(page: Page, folder: Path, claims: list) -> None:
+    """The figure, the claims' verdicts in one line and which controller to pick, above the table of contents."""
+    counts = {v: sum(c["verdict"] == v for c in claims) for v in ("holds", "does-not-hold", "not-comparable")}
+    failed = [str(c["claim"]) for c in claims if c["verdict"] == "does-not-hold"]
+    n = counts["does-not-hold"]
+    verdicts = (f"<p><strong>The paper's claims:</strong> <span class=\"tally holds\">{counts['holds']} of {len(claims)} hold</span> "
+                f"<span class=\"tally does-not-hold\">{n} {'does' if n == 1 else 'do'} not</span> "
+                f"<span class=\"tally not-comparable\">{counts['not-comparable']} cannot be compared</span>"
+                + (f" (does not hold: {'; '.join(esc(f) for f in failed)})" if failed else "")
+                + ' &mdash; <a href="#the-paper-s-claims-checked">the table</a>.</p>')
+    parts = [verdicts]
+    pick = recommendation(folder / "runs")
+    if pick:
+        parts.append(f"<p><strong>Which controller to pick:</strong> {pick}</p>")
+    names = {p.name: p for p in figures_of(folder)}
+    lead = next((names[n] for n in LEAD_FIGURES if n in names), None) or next(iter(names.values()), None)
+    if lead is not None:
+        parts.append(page.figure_html(lead, caption(lead)))
+    page.lead.extend(parts)
+
+
+def _settled(d: Path) -> tuple[float, float] | None:
+    """(peak error after settling, torque variation) of the first controlled joint of a run that finished ok."""
+    try:
+        m = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
+        e, v = _number(m["peak_error_settled"]), _number(m["torque_variation_per_s"][:1])
+    except (OSError, ValueError, KeyError, TypeError, IndexError):
+        return None
+    if m.get("status") != "ok" or e is None or v is None:
+        return None
+    return e, v
+
+
+def recommendation(runs: Path) -> str:
+    """Which controller to pick, read from the runs of the first of :data:`LEAD_SCENARIOS` the folder has: the smallest
+    peak error after settling, the controllers within 2x of it, and of those the smoothest torque (HTML)."""
+    for scenario in LEAD_SCENARIOS:
+        got = {d.name.split("__", 1)[1]: _settled(d) for d in sorted(runs.glob(f"{scenario}__*")) if d.is_dir()}
+        got = {c: x for c, x in got.items() if x is not None}
+        if len(got) >= 2:
+            break
+    else:
+        return ""
+    ranked = sorted(got, key=lambda c: got[c][0])
+    best = got[ranked[0]][0]
+    near = [c for c in ranked if got[c][0] <= 2 * best]
+    smooth = min(near, key=lambda c: got[c][1])
+    far = [c for c in ranked if c not in near]
+    text = (f"on <code>{esc(scenario)}</code>, the controllers within 2&times; of the smallest peak error after settling "
+            "(link 1; torque variation, the chattering figure, beside it): "
+            + ", ".join(f"<code>{esc(c)}</code> {got[c][0]:.2e} rad, {got[c][1]:.3g} N m/s" for c in near)
+            + (f"; of these, <code>{esc(smooth)}</code> has the smoothest torque." if len(near) > 1 else "."))
+    if far:
+        worst = far[-1]
+        text += (f" The others track {got[far[0]][0] / best:.0f}&ndash;{got[worst][0] / best:.0f}&times; worse: "
+                 + ", ".join(f"<code>{esc(c)}</code>" for c in far) + ".")
+    return text
 
 
 # ---------------------------------------------------------------------------------------
@@ -180,9 +291,15 @@ def _sweep_made(page: Page, folder: Path, manifest, level: int) -> None:
     page.key_values(items)
 
 
-def _claims(page: Page, path: Path, claims, level: int) -> None:
+def _check_claims(path: Path, claims) -> None:
     if not isinstance(claims, list) or not all(isinstance(c, dict) and {"claim", "verdict"} <= set(c) for c in claims):
         raise ScenarioError(f"{path}: not a claims table (expected a list of objects with 'claim' and 'verdict')")
+
+
+def _claims(page: Page, path: Path, claims, level: int) -> None:
+    _check_claims(path, claims)
+    page.add("<p>Made by <code>tvadapt reproduce</code>: every scenario of the paper with every controller, each claim "
+             "checked against what the runs measured; the reproducibility record of every run is in the last table.</p>")
     page.heading(level, "The paper's claims, checked")
     counts = {v: sum(c["verdict"] == v for c in claims) for v in ("holds", "does-not-hold", "not-comparable")}
     page.add(f"<p>{counts['holds']} of {len(claims)} claims hold, {counts['does-not-hold']} do not, "

@@ -38,6 +38,9 @@ pre { background: var(--band); padding: .7rem .9rem; overflow-x: auto; border-ra
 pre code { background: none; padding: 0; }
 blockquote { margin: .6rem 0; padding: .1rem 1rem; border-left: 4px solid var(--rule); color: var(--muted); }
 .subtitle { color: var(--muted); margin: 0 0 1rem; }
+.lead p { margin: .3rem 0 .5rem; }
+.lead figure { margin: .6rem 0 1rem; }
+.lead figure img { max-height: 62vh; width: auto; }
 .table { overflow-x: auto; margin: .5rem 0 1rem; }
 table { border-collapse: collapse; font-size: .88rem; }
 th, td { border: 1px solid var(--rule); padding: .28rem .55rem; text-align: left; vertical-align: top; }
@@ -46,7 +49,7 @@ tbody tr:nth-child(even) td { background: #fafbfc; }
 td { overflow-wrap: break-word; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 table.kv th { width: 14rem; }
-.verdict { print-color-adjust: exact; -webkit-print-color-adjust: exact;
+.verdict, .tally { print-color-adjust: exact; -webkit-print-color-adjust: exact;
            display: inline-block; padding: .05rem .45rem; border-radius: 3px; font-weight: 600; white-space: nowrap; }
 .holds { color: var(--good); background: var(--good-bg); }
 .does-not-hold { color: var(--bad); background: var(--bad-bg); }
@@ -115,6 +118,7 @@ class Page:
         self.figures: list[Path] = []  # every image embedded, in order
         self.embedded: set[Path] = set()  # the same, resolved: a figure a summary shows is not shown again
         self.warnings: list[str] = []
+        self.lead: list[str] = []  # the first screen, above the table of contents: a figure and the verdicts in short
         self.folder_ids: dict[Path, str] = {root.resolve(): "top"}  # a folder rendered as a section -> its heading's id
         self.folder_links: list[tuple[Path, str]] = []  # links to folders, resolved when the page is assembled
 
@@ -150,10 +154,13 @@ class Page:
         uri = "data:image/png;base64," + base64.b64encode(data).decode("ascii")
         return f'<img src="{uri}" alt="{esc(alt)}" width="{w}" height="{h}">'
 
-    def figure(self, path: Path, caption: str) -> None:
+    def figure_html(self, path: Path, caption: str) -> str:
         rel = path.relative_to(self.root) if path.is_relative_to(self.root) else path
-        self.parts.append(f"<figure>{self.image_tag(path, caption)}<figcaption>{esc(caption)} "
-                          f"<code>{esc(rel)}</code></figcaption></figure>")
+        return (f"<figure>{self.image_tag(path, caption)}<figcaption>{esc(caption)} "
+                f"<code>{esc(rel)}</code></figcaption></figure>")
+
+    def figure(self, path: Path, caption: str) -> None:
+        self.parts.append(self.figure_html(path, caption))
 
     def markdown(self, text: str, base: Path, shift: int) -> None:
         """Render a Markdown file's text; its images (relative to ``base``, inside the reported folder) are embedded."""
@@ -247,4 +254,5 @@ class Page:
                 "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src data:; style-src 'unsafe-inline'\">\n"
                 f"<title>{esc(title)}</title>\n<style>{CSS}</style>\n</head>\n<body>\n"
                 f"<h1 id=\"top\">{esc(title)}</h1>\n<p class=\"subtitle\">{subtitle}</p>\n"
-                f"{self.toc_html()}\n{body}\n<footer>{footer}</footer>\n</body>\n</html>\n")
+                + (f"<section class=\"lead\">{''.join(self.lead)}</section>\n" if self.lead else "")
+                + f"{self.toc_html()}\n{body}\n<footer>{footer}</footer>\n</body>\n</html>\n")
