@@ -23,7 +23,6 @@ extensions = [
 ]
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}  # the API pages are reST: autodoc writes reST
 root_doc = "index"
-exclude_patterns = ["figures/README*"]
 
 myst_heading_anchors = 4  # `[text](models.md#your-robot-from-a-urdf)` resolves to the heading, as on GitHub
 
