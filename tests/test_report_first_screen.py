@@ -26,8 +26,10 @@ VIEWPORT = (1280, 800)
 
 
 def metrics(peak: float, variation: float, status: str = "ok") -> dict:
-    return {"peak_error": [2 * peak], "peak_error_settled": [peak], "rms_error_settled": [peak / 3], "peak_torque": [150.0, 4.0],
-            "torque_variation_per_s": [variation], "peak_robust_term": [1.0], "estimates_within_sets": True, "status": status}
+    """A run's metrics.json with two controlled joints (the first one's figures are read)."""
+    return {"peak_error": [2 * peak, 1.0], "peak_error_settled": [peak, 1.0], "rms_error_settled": [peak / 3, 1.0],
+            "peak_torque": [150.0, 4.0], "torque_variation_per_s": [variation, 1.0], "peak_robust_term": [1.0, 1.0],
+            "estimates_within_sets": True, "status": status}
 
 
 def write_runs(runs: Path, table: dict) -> None:
@@ -112,7 +114,8 @@ const img = document.images[0];
 return {viewport: [window.innerWidth, window.innerHeight], img: img ? box(img) : null, img_loaded: img ? img.complete && img.naturalWidth > 0 : false,
         lead: [...document.querySelectorAll('section.lead p')].map(box),
         table: document.querySelector('table') ? box(document.querySelector('table')) : null,
-        h1: document.querySelector('h1').innerText};
+        h1: document.querySelector('h1').innerText,
+        lead_links: [...document.querySelectorAll('section.lead a')].map(a => document.getElementById(a.getAttribute('href').slice(1)) !== null)};
 """
 
 
@@ -152,3 +155,4 @@ def test_first_screen_in_chromium(folder, tmp_path):
     assert found["img"]["top"] < height, found
     assert found["table"] is None or found["img"]["bottom"] < found["table"]["top"], found
     assert len(found["lead"]) == 2 and all(p["bottom"] < height for p in found["lead"]), found
+    assert found["lead_links"] == [True], found  # "the table" goes to the claims' heading

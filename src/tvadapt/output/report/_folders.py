@@ -225,7 +225,7 @@ def _settled(d: Path) -> tuple[float, float] | None:
     """(peak error after settling, torque variation) of the first controlled joint of a run that finished ok."""
     try:
         m = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
-        e, v = _number(m["peak_error_settled"]), _number(m["torque_variation_per_s"][:1])
+        e, v = _number(m["peak_error_settled"][:1]), _number(m["torque_variation_per_s"][:1])
     except (OSError, ValueError, KeyError, TypeError, IndexError):
         return None
     if m.get("status") != "ok" or e is None or v is None:
