@@ -65,15 +65,14 @@ def page_title(folder: Path) -> str:
         manifest = read_json(folder / f"{k}.json", "manifest") if k in ("sweep", "tune", "study") else None
     except ScenarioError:
         manifest = None  # the page's own section says what is wrong with it
-    m = manifest if isinstance(manifest, dict) else {}
+    m: dict = manifest if isinstance(manifest, dict) else {}
     if k == "reproduce":
         return f"Reproduction of “{PAPER}”"
+    d: dict = m["definition"] if isinstance(m.get("definition"), dict) else {}
     if k == "sweep":
-        d = m.get("definition") if isinstance(m.get("definition"), dict) else {}
         keys = [*(d.get("grid") or {}), *(d.get("random") or {}), *{k for p in d.get("points") or [] for k in p}]
         return f"Sweep over {', '.join(map(str, keys))}" if keys else f"Sweep: {folder.resolve().name}"
     if k == "tune":
-        d = m.get("definition") if isinstance(m.get("definition"), dict) else {}
         names = [str(n) for n in (m.get("compare") or [d.get("controller")]) if n]
         where = m.get("scenario")
         if not names and not where:
@@ -237,8 +236,11 @@ def recommendation(runs: Path) -> str:
     """Which controller to pick, read from the runs of the first of :data:`LEAD_SCENARIOS` the folder has: the smallest
     peak error after settling, the controllers within 2x of it, and of those the smoothest torque (HTML)."""
     for scenario in LEAD_SCENARIOS:
-        got = {d.name.split("__", 1)[1]: _settled(d) for d in sorted(runs.glob(f"{scenario}__*")) if d.is_dir()}
-        got = {c: x for c, x in got.items() if x is not None}
+        got: dict[str, tuple[float, float]] = {}
+        for d in sorted(runs.glob(f"{scenario}__*")):
+            x = _settled(d) if d.is_dir() else None
+            if x is not None:
+                got[d.name.split("__", 1)[1]] = x
         if len(got) >= 2:
             break
     else:
