@@ -306,3 +306,27 @@ def test_broken_folders(tmp_path, capsys):
     d = plain_folder(tmp_path)
     (d / "figures" / "b.png").write_bytes(png()[:20])  # cut short
     assert f"{d / 'figures' / 'b.png'}: not a PNG image" in one_line_error(["report", str(d)], capsys)
+
+
+def test_the_title_says_what_the_folder_holds(tmp_path):
+    """From the manifest (written here as each command writes its fields), never the folder's name where there is one."""
+    from tvadapt.output.report._folders import PAPER, page_title
+
+    def folder(name, manifest_name=None, manifest=None):
+        d = tmp_path / name
+        d.mkdir()
+        if manifest_name:
+            (d / manifest_name).write_text(json.dumps(manifest))
+        return d
+
+    assert page_title(folder("out", "claims.json", [])) == f"Reproduction of \u201c{PAPER}\u201d"
+    assert page_title(folder("s1", "sweep.json", {"definition": {"grid": {"control.gains.Kv": [1, 2]},
+                                                                   "random": {"loop.delay": {"lo": 0, "hi": 2}}}})) \
+        == "Sweep over control.gains.Kv, loop.delay"
+    assert page_title(folder("t1", "tune.json", {"compare": ["taylor-adaptive", "pd-ff"], "scenario": "paper-single-link"})) \
+        == "Tuning of taylor-adaptive, pd-ff on paper-single-link"
+    assert page_title(folder("t2", "tune.json", {"definition": {"controller": "robust"}})) == "Tuning of robust"
+    assert page_title(folder("st", "study.json", {"variants": {"single-link": {}, "two-link": {}}})) \
+        == "Study of the interval T, the orders p and r and the boundary rule (single-link, two-link)"
+    assert page_title(folder("plain")) == "Results in plain"
+    assert page_title(folder("bad", "sweep.json", None)) == "Sweep: bad"  # a damaged manifest: its section says so
