@@ -21,6 +21,8 @@ from pathlib import Path
 from ..._errors import ScenarioError
 from ...scenarios._scenario import DEFAULT_CONTROLLER
 
+#: What ``tvadapt tune`` minimises unless ``--objective`` says otherwise: the peak error after settling of the first
+#: controlled joint (a metric name of :meth:`tvadapt.Result.metrics`, ``[j]`` picking a joint).
 DEFAULT_OBJECTIVE = "peak_error_settled[0]"
 
 
