@@ -42,4 +42,4 @@ def test_a_diverged_run_shows_its_status_and_message():
     code, table = _out(["run", "paper-single-link", "--controller", "pd-ff", "--set", "controllers.pd-ff.Kv=[1e6]",
                         "--set", "loop.duration=0.4", "--set", "loop.settle_time=0.1"])
     assert code == 1
-    assert "diverged" in table and "non-finite" in table
+    assert "diverged" in table and "refused its step" in table  # its torque past kernel.TORQUE_BOUND

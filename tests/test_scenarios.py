@@ -107,10 +107,11 @@ def test_cli_list_and_unknown_scenario():
 
 
 def test_diverging_run_stops_with_status_and_nonzero_exit(tmp_path):
-    """Kv Ts / I = 700: the sampled loop is unstable; the run stops at the first non-finite value."""
+    """Kv Ts / I = 700: the sampled loop is unstable; the run stops at the first step the controller refuses (its
+    torque past kernel.TORQUE_BOUND, before anything turns non-finite)."""
     sc = with_settings(tvadapt.scenario("paper-single-link"), {"controllers.pd-ff.Kv": [1.0e6], "loop.duration": 2.0})
     r = tvadapt.simulate(sc, "pd-ff")
-    assert r.status == "diverged" and not r.complete and "non-finite" in r.message
+    assert r.status == "diverged" and not r.complete and "refused its step" in r.message
     assert r.t.shape[0] < 1000
     # the CLI on the hand-made file, as before the designs: on the designed pd-ff the diverging run's summary.png
     # fails in matplotlib (arange: cannot compute length, from values near overflow), a plotting limit not tested here

@@ -41,7 +41,13 @@ from ._views import matrix_view, row_view, vector_view
 # the law's prediction over the delay (Design.prediction): kinematic (L1) or through the design model (L4)
 DESIRED, MODEL = 0, 1
 # status codes of run_loop
-OK, NONFINITE_TORQUE, NONFINITE_STATE, POSITION_LIMIT, VELOCITY_LIMIT, REFLEX = 0, 1, 2, 3, 4, 5
+OK, NONFINITE_TORQUE, NONFINITE_STATE, POSITION_LIMIT, VELOCITY_LIMIT, REFLEX, REFUSED = 0, 1, 2, 3, 4, 5, 6
+# the largest torque magnitude a step may command (N m, or N for a prismatic joint; docs/reliability.md): a step whose
+# torque would exceed it or not be finite, or whose new estimates would not be finite, is refused (law_flat returns
+# REFUSED_STEP, the state unchanged). 1e150: the squares of such torques summed over a run of the longest allowed length
+# (5e7 samples) stay finite (5e7 * 1e300 < 1.8e308), and no physical actuator comes within a hundred orders of it
+TORQUE_BOUND = 1e150
+REFUSED_STEP = 3  # law_flat's code for a refused step (1: a step, 0: a non-finite input, 2: a wrong shape)
 # reset codes (Design.reset)
 RECENTRE, HOLD, RESTART, SMOOTH = Reset.RECENTRE.code, Reset.HOLD.code, Reset.RESTART.code, Reset.SMOOTH.code
 # (*) numba types a constant argument as a literal and compiles the callee for it: a heavy function called once
@@ -233,7 +239,8 @@ def control_step(D, fns, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_o
     """One sample of law (10) and the exact-ZOH update of (15)-(17).
 
     Fills ``tau_out`` (all plant joints), ``s_out`` and ``robust_out`` (controlled joints);
-    returns the new ``(theta, count, t0)`` (a new array). ``sent``: the commands in flight with
+    returns the new ``(theta, count, t0)`` (a new array), or a count of -1 when the step is refused (its torque not
+    finite or beyond :data:`TORQUE_BOUND`, or its estimates not finite: nothing written, ``sent`` unchanged). ``sent``: the commands in flight with
     ``prediction = "model"`` (``lookahead`` rows of the controlled joints' commands, oldest first; the
     model prediction's state (L4)), updated in place. :func:`control_step_into` with its work
     space allocated here (two allocations per call).
@@ -257,7 +264,8 @@ def _take(W, o, k):
 
 def control_step_into(D, fns, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_full, dq_full, tau_out, s_out, robust_out):
     """:func:`control_step` with its work space ``W`` (length :func:`control_work_size`) and the new estimates written
-    into ``theta_out`` (not ``theta``): no allocation when the residue window is off.
+    into ``theta_out`` (not ``theta``): no allocation when the residue window is off. A refused step (count -1, see
+    :func:`control_step`) writes none of ``tau_out``, ``s_out``, ``robust_out`` and the commands in flight.
 
     ``fns``: the model functions (:data:`tvadapt.engine._fnptr.MODEL_SLOTS`); the law calls the design model's."""
     nc = D.joints.shape[0]
@@ -346,6 +354,13 @@ def control_step_into(D, fns, W, theta_out, theta, count, t0, qd, dqd, ddqd, q_f
     else:
         for c in range(N):
             theta_out[c] = new[c]
+    ok = True  # the step's result, checked before anything is written (docs/reliability.md "A step that is refused")
+    for a in range(nc):
+        ok = ok and abs(u[a]) <= TORQUE_BOUND  # false for a NaN too
+    for c in range(N):
+        ok = ok and math.isfinite(theta_out[c])
+    if not ok:  # refused: tau_out, s_out, robust_out and the commands in flight untouched; count -1 says so
+        return theta_out, -1, t0
     for a in range(tau_out.shape[0]):
         tau_out[a] = D.open_loop[a]
     for a in range(nc):
@@ -536,7 +551,7 @@ def realtime_step_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
     Eight arrays to unbox per call instead of ~47. ``desired``: (3, nc) rows qd, dqd, ddqd, or
     (0, 0): from the design's sines. Returns 1 after a step, 0 (state left) when ``t``, ``q``,
     ``dq`` or ``desired`` is not finite, 2 when ``q``, ``dq``, ``tau_out`` or ``desired`` has the wrong shape
-    (checked here: the compiled code has no bounds checks). The one step: the real-time
+    (checked here: the compiled code has no bounds checks), 3 when the step's result is refused (:func:`law_flat`). The one step: the real-time
     controller, the MuJoCo loop and the compiled loop all run it.
     """
     return call_law(fns[LAW], F, I, S, C, t, q, dq, tau_out, fns, desired)
@@ -549,7 +564,9 @@ def law_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
     ``desired``: the rows qd, dqd, ddqd at ``t + lookahead Ts`` (3, nc), or an empty array: then the
     trajectory is evaluated here from its sines and ramps. The state (``theta``, ``count``, ``t0``) and the work
     arrays are ``S`` and ``C`` (:func:`state_view`). Returns 1 after a step, 0 (the state left) when
-    ``t``, ``q``, ``dq`` or ``desired`` is not finite, 2 when an array has the wrong shape.
+    ``t``, ``q``, ``dq`` or ``desired`` is not finite, 2 when an array has the wrong shape, 3 (REFUSED_STEP: the state
+    and ``tau_out`` left) when the step's torque would not be finite or exceed :data:`TORQUE_BOUND`, or its new
+    estimates would not be finite (a finite but absurd measurement, docs/reliability.md).
 
     One function, not a call of a step on the named tuples: compiled, this body is the law's C function
     itself (``engine._build._law_c``), and each level of numba's IR inlining deep-copies the whole callee."""
@@ -580,6 +597,8 @@ def law_flat(F, I, S, C, t, q, dq, tau_out, fns, desired):
             R.ddqd[a] = desired[2, a]
     theta, count, t0 = control_step_into(D, fns, R.work, R.theta_new, R.theta, R.count[0], R.t0[0], R.qd, R.dqd, R.ddqd, q, dq,
                                          tau_out, R.s, R.robust)
+    if count < 0:  # refused (control_step_into): theta, count and t0 left as they were
+        return REFUSED_STEP
     for c in range(theta.shape[0]):
         R.theta[c] = theta[c]
     R.count[0] = count
@@ -890,9 +909,10 @@ def run_loop(D, L, out, fns, F, I, S, C, arena):
             desired[0, a] = L.qd_tab[kd, a]
             desired[1, a] = L.dqd_tab[kd, a]
             desired[2, a] = L.ddqd_tab[kd, a]
-        if realtime_step_flat(F, I, S, C, k * Tc, q_meas, dq_meas, tau_cmd, fns, desired) != 1:
-            for j in range(n):  # a measurement the law refuses (not finite): reported as a non-finite torque below
-                tau_cmd[j] = math.nan
+        stepped = realtime_step_flat(F, I, S, C, k * Tc, q_meas, dq_meas, tau_cmd, fns, desired)
+        if stepped != 1:
+            for j in range(n):  # a measurement the law refuses (not finite): reported as a non-finite torque below,
+                tau_cmd[j] = math.nan  # a step refused for its result (REFUSED_STEP) as REFUSED
         reflex = torque_rate_reflex(L, tau_cmd, cmd_prev)  # the robot checks the command as it receives it
         # --- actuator: delay, drop-out (hold the last applied torque), saturation, slew rate ---
         head = actuate(L, k, tau_cmd, pending, head, tau_app)
@@ -943,7 +963,7 @@ def run_loop(D, L, out, fns, F, I, S, C, arena):
         for c in range(theta.shape[0]):
             ok = ok and math.isfinite(theta[c])
         if not ok:
-            status = NONFINITE_TORQUE
+            status = REFUSED if stepped == REFUSED_STEP else NONFINITE_TORQUE
             done = k + 1
             break
         if reflex >= 0:  # the robot stops: this sample's command is logged, the plant not advanced

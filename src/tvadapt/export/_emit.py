@@ -118,6 +118,7 @@ def _constants(A) -> str:
 
 def export_design(design, prefix: str, command: str = "") -> ExportedC:
     """The C header and source of ``design`` (a :class:`tvadapt.controllers._design.Design`)."""
+    from ..engine._kernel import TORQUE_BOUND  # law.c's TVA_TORQUE_BOUND (tests/test_poison.py holds them equal)
     ctx = getattr(design.model, "context", None)
     if ctx is not None:  # a robot described as data: the recursive regressor (recursive.c) over a copy of its ctx
         if getattr(design.model, "context_module", "") != "tvadapt.models._recursive":
@@ -167,6 +168,7 @@ int {prefix}_step({prefix}_state *st, double t, const double *q, const double *d
 #define {P}_N_CONTROLLED {nc}
 #define {P}_N_ESTIMATES {N}
 #define {P}_TS {c_literal(A.Ts)} /* {float(A.Ts)!r} s, the sample period */
+#define {P}_TORQUE_BOUND {c_literal(TORQUE_BOUND)} /* the largest |torque| a step commands; more is refused (returns 3) */
 
 typedef struct {{
     double theta[{max(N, 1)}];     /* the estimates */
@@ -186,7 +188,9 @@ void {prefix}_init({prefix}_state *st);
 /* One sample of law (10) and the update (15)-(17) at time t, the desired trajectory given: desired[0..{nc - 1}] = qd,
  * [{nc}..{2 * nc - 1}] = dqd, [{2 * nc}..{3 * nc - 1}] = ddqd, at the time the torque applies (t + lookahead Ts).
  * tau[{n}] from q[{n}], dq[{n}]. Returns 1 after a step; 0 when t, q or dq is not finite: then neither the state nor
- * tau is touched (tvadapt's step refuses the same measurement). */
+ * tau is touched (tvadapt's step refuses the same measurement); 3 when the step's torque would not be finite or exceed
+ * {P}_TORQUE_BOUND in magnitude, or its new estimates would not be finite (a finite but absurd measurement): then
+ * neither theta, count, t0, s, the robust term, the commands in flight nor tau is touched (tvadapt refuses it too). */
 int {prefix}_step_desired({prefix}_state *st, double t, const double *q, const double *dq, const double *desired, double *tau);
 
 /* the estimates ({P}_N_ESTIMATES), the robust term and s of the last step ({P}_N_CONTROLLED each) */
@@ -276,7 +280,7 @@ void {prefix}_init({prefix}_state *st) {{
 static int tva_step({prefix}_state *st, double t, const double *q, const double *dq, const double *desired, double *tau) {{
     tva_work K;
     double t0 = st->t0;
-    long long a, c;
+    long long a, c, count;
     int ok = isfinite(t);
     for (a = 0; a < {n}; a++) ok = ok && isfinite(q[a]) && isfinite(dq[a]);
     if (desired != 0)
@@ -284,8 +288,10 @@ static int tva_step({prefix}_state *st, double t, const double *q, const double 
     if (!ok) return 0;
 {desired_code}
     tva_carve(st, &K);
-    st->count = tva_control_step(&tva_D, &K, st->theta_new, st->theta, st->count, &t0, st->qd, st->dqd, st->ddqd, q, dq, tau,
-                                 st->s, st->robust);
+    count = tva_control_step(&tva_D, &K, st->theta_new, st->theta, st->count, &t0, st->qd, st->dqd, st->ddqd, q, dq, tau,
+                             st->s, st->robust);
+    if (count < 0) return 3; /* refused: the torque or the estimates would not be finite, or |tau| > TVA_TORQUE_BOUND */
+    st->count = count;
     for (c = 0; c < {N}; c++) st->theta[c] = st->theta_new[c];
     st->t0 = t0;
     return 1;

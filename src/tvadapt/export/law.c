@@ -22,6 +22,7 @@
 #define TVA_MODEL 1 /* prediction = "model" (L4) */
 #define TVA_MAX_SENT 8
 #define TVA_PREDICT_WORK_ROWS 12
+#define TVA_TORQUE_BOUND 1e150 /* tvadapt.engine._kernel.TORQUE_BOUND: a step commanding more (or a non-finite torque or estimate) is refused */
 
 static double tva_maxd(double a, double b) { return b > a ? b : a; }
 
@@ -642,7 +643,9 @@ static void tva_model_prediction(const tva_design *D, const tva_work *K, const d
     }
 }
 
-/* control_step_into: law (10) and the update (15)-(17) for one sample; returns the new count (theta_out, *t0 set) */
+/* control_step_into: law (10) and the update (15)-(17) for one sample; returns the new count (theta_out, *t0 set), or -1
+ * when the step is refused (a torque not finite or beyond TVA_TORQUE_BOUND, an estimate not finite): then tau_out, s_out,
+ * robust_out and the commands in flight are not written */
 static long long tva_control_step(const tva_design *D, const tva_work *K, double *theta_out, const double *theta, long long count,
                                   double *t0, const double *qd, const double *dqd, const double *ddqd, const double *q_full,
                                   const double *dq_full, double *tau_out, double *s_out, double *robust_out) {
@@ -751,6 +754,12 @@ static long long tva_control_step(const tva_design *D, const tva_work *K, double
         *t0 = *t0 + D->interval;
     } else {
         for (c = 0; c < N; c++) theta_out[c] = nw[c];
+    }
+    { /* the step's result, checked before anything is written (docs/reliability.md) */
+        int ok = 1;
+        for (a = 0; a < nc; a++) ok = ok && fabs(K->u[a]) <= TVA_TORQUE_BOUND; /* false for a NaN too */
+        for (c = 0; c < N; c++) ok = ok && isfinite(theta_out[c]);
+        if (!ok) return -1;
     }
     for (a = 0; a < D->open_loop_n; a++) tau_out[a] = D->open_loop[a];
     for (a = 0; a < nc; a++) {

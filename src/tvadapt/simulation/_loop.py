@@ -21,7 +21,7 @@ from ._bounds import warn_exceeded_bounds
 from ._engines import kernel_for, note
 from ._memory import check_memory
 from ._result import Result
-from ._status import reflex_message, state_message
+from ._status import reflex_message, refused_message, state_message
 
 
 def simulate(scenario: Scenario, controller: str | None = None, progress: bool | None = None,
@@ -129,6 +129,8 @@ def _status(code: int, done: int, Tc: float, out, LA) -> tuple[str, str]:
     t = (done - 1) * Tc
     if code == kernel.NONFINITE_TORQUE:
         return "diverged", f"non-finite torque or estimate at t = {t:.6g} s: tau = {out.tau[done - 1]}"
+    if code == kernel.REFUSED:
+        return "diverged", refused_message(t, out.q_meas[done - 1], out.dq_meas[done - 1])
     if code == kernel.REFLEX:
         return "reflex", reflex_message(done, Tc, out.tau_cmd, LA.torque_rate_limit)
     return "diverged", state_message(code, done, Tc, out.q_end, out.dq_end, LA)

@@ -263,7 +263,7 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
     from ..engine._pack import design_arrays, flat_design, flat_state, loop_arrays
     from ..scenarios._validate import check_loop
     from ._engines import kernel_for
-    from ._status import reflex_message, state_message
+    from ._status import reflex_message, refused_message, state_message
 
     nsub = check_loop(scenario)
     L = scenario.loop
@@ -317,12 +317,15 @@ def _simulate(scenario: Scenario, controller: str | None, engine: str) -> Result
         theta_before, t0_before = R.theta.copy(), float(R.t0[0])
         kd = k + D.lookahead
         desired[0], desired[1], desired[2] = qd_tab[kd], dqd_tab[kd], ddqd_tab[kd]
-        if K.realtime_step_flat(F, I, S, C, t, q_meas, dq_meas, tau_cmd, desired) != 1:
+        stepped = K.realtime_step_flat(F, I, S, C, t, q_meas, dq_meas, tau_cmd, desired)
+        if stepped != 1:
             tau_cmd[:] = np.nan  # a measurement the law refuses: a non-finite torque below, as in kernel.run_loop
         reflex = kernel.torque_rate_reflex(LA, tau_cmd, cmd_prev)
         head = kernel.actuate(LA, k, tau_cmd, pending, head, tau_app)
         if not (np.all(np.isfinite(tau_app)) and np.all(np.isfinite(R.theta))):
             status, message, done = "diverged", f"non-finite torque or estimate at t = {t:.6g} s: tau = {tau_app}", k + 1
+            if stepped == kernel.REFUSED_STEP:  # the law refused its result, as kernel.run_loop reports it
+                message = refused_message(t, q_meas, dq_meas)
             received = tau_app.copy()
             q_next = dq_next = None
         elif reflex >= 0:  # the robot stops, as in kernel.run_loop: the sample logged, the plant not advanced

@@ -19,7 +19,7 @@ from .._errors import ScenarioError
 from ..controllers._build import build_design
 from ..controllers._design import ControllerState, init_state
 from ..scenarios import scenario as load_scenario
-from ._step import desired_at, step
+from ._step import desired_at, refused_message, step
 
 _NDARRAY = np.ndarray
 NO_DESIRED = np.empty((0, 0))  # the step evaluates the desired trajectory from its sines
@@ -135,7 +135,9 @@ class Controller:
 
         Fast path: ``q``, ``dq`` (and ``desired``) float64 NumPy arrays (what a loop reading sensors into arrays
         passes) go straight to the compiled step, which checks their shapes and finiteness itself; anything
-        else is converted first, with the same one-line errors.
+        else is converted first, with the same one-line errors. A finite measurement whose torque would not be finite
+        or exceed ``tvadapt.engine._kernel.TORQUE_BOUND`` (1e150), or whose new estimates would not be finite, is
+        refused with a one-line ValueError, the state unchanged (docs/reliability.md).
         """
         K = self._K
         if desired is None:
@@ -150,6 +152,8 @@ class Controller:
                 done = 0
             if done == 1:
                 return tau
+            if done == 3:  # kernel.REFUSED_STEP: the result refused, the state unchanged
+                raise ValueError(refused_message(t, q, dq))
         n = self._n
         q = np.ascontiguousarray(q, dtype=float)
         dq = np.ascontiguousarray(dq, dtype=float)
@@ -161,8 +165,11 @@ class Controller:
             rows = self._rows(rows)
         if K is not None:
             tau = np.empty(n)
-            if self._step(self._F, self._I, self._S, self._C, float(t), q, dq, tau, self._fns, rows) == 1:
+            done = self._step(self._F, self._I, self._S, self._C, float(t), q, dq, tau, self._fns, rows)
+            if done == 1:
                 return tau
+            if done == 3:
+                raise ValueError(refused_message(t, q, dq))
         tau, self._state, _ = step(self.design, self._state, float(t), q, dq, None if rows is NO_DESIRED else rows)
         return tau
 

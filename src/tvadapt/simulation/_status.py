@@ -28,3 +28,12 @@ def state_message(code: int, done: int, Tc: float, q, dq, LA) -> str:
     if code == kernel.POSITION_LIMIT:
         return f"position beyond loop.position_limit = {LA.position_limit} rad at t = {t:.6g} s: q = {q}"
     return f"velocity beyond loop.velocity_limit = {LA.velocity_limit} rad/s at t = {t:.6g} s: dq = {dq}"
+
+
+def refused_message(t: float, q_meas, dq_meas) -> str:
+    """Why the controller ended a run at time ``t``: it refused its step (``kernel.REFUSED``: the torque would not be
+    finite or exceed ``kernel.TORQUE_BOUND``, or the new estimates would not be finite), with the measurement."""
+    with np.printoptions(precision=4, threshold=12, edgeitems=3):
+        return (f"the controller refused its step at t = {t:.6g} s (a torque beyond +-{kernel.TORQUE_BOUND:.0e} or not "
+                f"finite, or an estimate not finite; no command sent): measured q = {np.asarray(q_meas)}, "
+                f"dq = {np.asarray(dq_meas)}")

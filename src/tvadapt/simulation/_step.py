@@ -34,6 +34,8 @@ def step(D: Design, state: ControllerState, t: float, q_full, dq_full, desired=N
     :func:`tvadapt.engine._kernel.control_step` run by Python, the same function the compiled
     loop runs. ``desired``: the rows q_d, dq_d, ddq_d (3, nc) of the controlled joints at ``t + lookahead Ts``
     (a planner's, checked by the caller), or None: the design's own trajectory (:func:`desired_at`).
+    A step whose torque would not be finite or exceed ``kernel.TORQUE_BOUND``, or whose estimates would not be finite,
+    raises ValueError (:func:`refused_message`) and changes nothing (docs/reliability.md).
     """
     from ..engine._build import engine_for
     from ..engine._pack import design_arrays
@@ -52,10 +54,22 @@ def step(D: Design, state: ControllerState, t: float, q_full, dq_full, desired=N
     sent = np.zeros(sent_length(D)) if state.sent is None else np.array(state.sent, dtype=float)
     if sent.shape[0] != sent_length(D):
         raise ValueError(f"ControllerState.sent: {sent_length(D)} commands in flight for this design, got {sent.shape[0]}")
-    theta, count, t0 = K.control_step(A, state.theta, state.count, state.t0, qd, dqd, ddqd, q, dq, tau, s, robust, sent)
+    with np.errstate(over="ignore", invalid="ignore"):  # an absurd measurement overflows on the way: refused below
+        theta, count, t0 = K.control_step(A, state.theta, state.count, state.t0, qd, dqd, ddqd, q, dq, tau, s, robust, sent)
+    if count < 0:  # the kernel refused the step's result: ``state`` is left as it was
+        raise ValueError(refused_message(t, q, dq))
     # the error now: against the trajectory at t (the planner's rows are for t + lookahead Ts: with them, against those)
     e = q[D.joints] - (qd if D.lookahead == 0 or desired is not None else D.desired.value(t))
     return tau, ControllerState(theta, int(count), float(t0), sent), StepInfo(s, e, robust, tau_local)
+
+
+def refused_message(t, q, dq) -> str:
+    """The one line of a refused step (``kernel.control_step``'s count -1, ``law_flat``'s 3): what was measured, the rule."""
+    from ..engine._kernel import TORQUE_BOUND
+    with np.printoptions(precision=4, threshold=12, edgeitems=3):
+        return (f"step refused at t = {float(t):.6g} s: with q = {np.asarray(q)}, dq = {np.asarray(dq)} the law's torque would "
+                f"not be finite or exceed {TORQUE_BOUND:.0e} in magnitude, or its new estimates would not be finite "
+                "(docs/reliability.md); the controller's state is unchanged: check the measurement and step again")
 
 
 def interval_reset(D: Design, theta: np.ndarray) -> np.ndarray:
