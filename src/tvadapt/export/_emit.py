@@ -168,7 +168,7 @@ int {prefix}_step({prefix}_state *st, double t, const double *q, const double *d
 #define {P}_N_CONTROLLED {nc}
 #define {P}_N_ESTIMATES {N}
 #define {P}_TS {c_literal(A.Ts)} /* {float(A.Ts)!r} s, the sample period */
-#define {P}_TORQUE_BOUND {c_literal(TORQUE_BOUND)} /* the largest |torque| a step commands; more is refused (returns 3) */
+#define {P}_TORQUE_BOUND {TORQUE_BOUND!r} /* the largest |torque| a step commands; more is refused (returns 3) */
 
 typedef struct {{
     double theta[{max(N, 1)}];     /* the estimates */
