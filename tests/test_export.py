@@ -210,7 +210,7 @@ def _sanitizers_work(d: Path) -> bool:
 def test_sanitizer_run_over_a_faulted_closed_loop(tmp_path):
     """examples/c/main.c and the export compiled with -fsanitize=address,undefined (every finding fatal), fed a whole
     closed-loop run (2 s) of paper-two-link with noise, spikes, drop-outs and a coarse resolver, then a NaN and an inf
-    measurement: no finding, and every torque is tvadapt's commanded torque of that run, bit for bit; the refused
+    measurement and a finite absurd one (q = 1e300, dq = 1e200: refused for its result, tests/test_poison.py): no finding, and every torque is tvadapt's commanded torque of that run, bit for bit; the refused
     samples give NaN torques (main.c's documented output) and the sample after them goes on from the same state."""
     if not _sanitizers_work(tmp_path):
         pytest.skip(f"{CC} cannot build and run a program with -fsanitize=address,undefined here")
@@ -220,7 +220,7 @@ def test_sanitizer_run_over_a_faulted_closed_loop(tmp_path):
     rows = np.column_stack([run.t, run.q_meas, run.dq_meas])
     last = rows[-1].copy()
     refused = []
-    for k, v in ((1, np.nan), (3, np.inf)):
+    for k, v in ((1, np.nan), (3, np.inf), (1, 1e300), (3, 1e200)):
         r = last.copy()
         r[k] = v
         refused.append(r)
@@ -241,11 +241,11 @@ def test_sanitizer_run_over_a_faulted_closed_loop(tmp_path):
     tau = np.array([[float(x) for x in line.split()] for line in done.stdout.splitlines()])
     N = run.t.shape[0]
     np.testing.assert_array_equal(tau[:N], run.tau_cmd)
-    assert np.isnan(tau[N:N + 2]).all()
+    assert np.isnan(tau[N:N + 4]).all()
     ctl = tvadapt.make_controller(sc)
     for r in rows[:N]:
         ctl.step(float(r[0]), r[1:3].copy(), r[3:5].copy())
-    np.testing.assert_array_equal(tau[N + 2], ctl.step(float(last[0]), last[1:3].copy(), last[3:5].copy()))
+    np.testing.assert_array_equal(tau[N + 4], ctl.step(float(last[0]), last[1:3].copy(), last[3:5].copy()))
 
 
 @pytest.mark.skipif(shutil.which("make") is None, reason="no make on PATH")

@@ -5,8 +5,9 @@
  *
  * Input: one sample per line, "t q[0] .. q[n-1] dq[0] .. dq[n-1]" (n = ARM_N_JOINTS), in time order, one line per
  * ARM_TS seconds. Output: one line per sample, "tau[0] .. tau[n-1]" with 17 significant digits. A sample the
- * controller refuses (t, q or dq not finite: arm_step returns 0 and leaves its state) is written as nan torques,
- * as tvadapt's loop logs it; the next sample goes on from the state before it. */
+ * controller refuses (t, q or dq not finite: arm_step returns 0; a finite but absurd one whose torque or estimates
+ * would not be finite or exceed ARM_TORQUE_BOUND: it returns 3; either way it leaves its state) is written as nan
+ * torques, as tvadapt's loop logs it; the next sample goes on from the state before it. */
 #include <math.h>
 #include <stdio.h>
 
@@ -38,7 +39,7 @@ int main(int argc, char **argv) {
             fclose(in);
             return 1;
         }
-        if (!arm_step(&st, row[0], row + 1, row + 1 + ARM_N_JOINTS, tau))
+        if (arm_step(&st, row[0], row + 1, row + 1 + ARM_N_JOINTS, tau) != 1)
             for (i = 0; i < ARM_N_JOINTS; i++) tau[i] = NAN;
         for (i = 0; i < ARM_N_JOINTS; i++) printf(i ? " %.17g" : "%.17g", tau[i]);
         printf("\n");
