@@ -210,7 +210,8 @@ def _sanitizers_work(d: Path) -> bool:
 def test_sanitizer_run_over_a_faulted_closed_loop(tmp_path):
     """examples/c/main.c and the export compiled with -fsanitize=address,undefined (every finding fatal), fed a whole
     closed-loop run (2 s) of paper-two-link with noise, spikes, drop-outs and a coarse resolver, then a NaN and an inf
-    measurement and a finite absurd one (q = 1e300, dq = 1e200: refused for its result, tests/test_poison.py): no finding, and every torque is tvadapt's commanded torque of that run, bit for bit; the refused
+    measurement and finite absurd ones (q = 1e300, dq = 1e200: refused for their result, tests/test_poison.py): no
+    finding, and every torque is tvadapt's commanded torque of that run, bit for bit; the refused
     samples give NaN torques (main.c's documented output) and the sample after them goes on from the same state."""
     if not _sanitizers_work(tmp_path):
         pytest.skip(f"{CC} cannot build and run a program with -fsanitize=address,undefined here")
