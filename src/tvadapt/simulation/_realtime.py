@@ -19,7 +19,7 @@ from .._errors import ScenarioError
 from ..controllers._build import build_design
 from ..controllers._design import ControllerState, init_state
 from ..scenarios import scenario as load_scenario
-from ._step import desired_at, step
+from ._step import desired_at, refused_message, step
 
 _NDARRAY = np.ndarray
 NO_DESIRED = np.empty((0, 0))  # the step evaluates the desired trajectory from its sines
@@ -139,7 +139,9 @@ class Controller:
 
         Fast path: ``q``, ``dq`` (and ``desired``) float64 NumPy arrays (what a loop reading sensors into arrays
         passes) go straight to the compiled step, which checks their shapes and finiteness itself; anything
-        else is converted first, with the same one-line errors.
+        else is converted first, with the same one-line errors. A finite measurement whose torque would not be finite
+        or exceed ``tvadapt.engine._kernel.TORQUE_BOUND`` (1e150), or whose new estimates would not be finite, is
+        refused with a one-line ValueError, the state unchanged (docs/reliability.md).
         """
         K = self._K
         if desired is None:
@@ -154,6 +156,8 @@ class Controller:
                 done = 0
             if done == 1:
                 return tau
+            if done == 3:  # kernel.REFUSED_STEP: the result refused, the state unchanged
+                raise ValueError(refused_message(t, q, dq))
         n = self._n
         q = np.ascontiguousarray(q, dtype=float)
         dq = np.ascontiguousarray(dq, dtype=float)
@@ -166,6 +170,8 @@ class Controller:
         if K is not None:
             tau = np.empty(n)
             code = self._step(self._F, self._I, self._S, self._C, float(t), q, dq, tau, self._fns, rows)
+            if code == 3:
+                raise ValueError(refused_message(t, q, dq))
             if code != 1:  # the inputs were checked above: the state's buffers themselves are wrong
                 raise RuntimeError(f"the compiled step refused checked inputs (code {code}): its state buffers do not "
                                    "match the design (engine.layout.REALTIME_STATE)")
