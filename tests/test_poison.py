@@ -205,7 +205,7 @@ def test_the_c_bound_is_the_kernels():
     sc = tvadapt.scenario("paper-two-link")
     source = export_design(build_design(sc, None, sc.plant), "bound").source
     m = re.search(r"#define TVA_TORQUE_BOUND (\S+)", source)
-    assert m and float(m.group(1)) == kernel.TORQUE_BOUND
+    assert m and float.fromhex(m.group(1)) == kernel.TORQUE_BOUND  # the exact bits, as every constant of the export
     assert kernel.TORQUE_BOUND ** 2 * 5e7 < np.finfo(float).max  # the stated reason: squares over 5e7 samples finite
 
 
