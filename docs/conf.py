@@ -36,7 +36,7 @@ autodoc_preserve_defaults = True  # `budget=DEFAULT_BUDGET`, not its value
 nitpicky = True
 # two broken references in the docstrings of packages another change is editing (tvadapt.controllers: ``.design.Design``
 # for ``.Design``; tvadapt.export: ``.iosys`` for ``tvadapt.simulation._iosys``): to be fixed there, then removed here
-nitpick_ignore = [("py:class", "design.Design"), ("py:mod", "iosys")]
+nitpick_ignore: list = []
 nitpick_ignore_regex = [
     ("py:.*", r"(.*\.)?_[A-Za-z].*"),  # a private module or class (see _resolve: named as text, not linked, by design)
     ("py:.*", r"(numpy|np|xarray|xr|pandas|pd|matplotlib|scipy|sympy|pinocchio|mujoco|control|numba|distributed|h5py)(\..*)?"),

@@ -27,8 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # public names without a docstring, in packages that another change is editing now: documented there, then taken off
 # this list (the test fails when one of them is documented, so the list only shrinks)
-PENDING = {"tvadapt.controllers.Design.adapts", "tvadapt.controllers.Design.interval", "tvadapt.controllers.Design.n_theta",
-           "tvadapt.controllers.Design.pmax", "tvadapt.controllers.init_state", "tvadapt.engine.cache_dir"}
+PENDING: set[str] = set()  # public names known to lack a docstring (none: the list may only shrink)
 
 
 def _sphinx():

@@ -1,5 +1,5 @@
 """Controllers: one law (10), many data. :mod:`._registry` names them (one module per family: :mod:`._taylor_adaptive`,
-:mod:`._robust`, :mod:`._slotine_li`, :mod:`._pd_ff`), :mod:`._build` makes the :class:`~.design.Design` of one from a
+:mod:`._robust`, :mod:`._slotine_li`, :mod:`._pd_ff`), :mod:`._build` makes the :class:`.Design` of one from a
 scenario, :mod:`._lyapunov` evaluates V (18) along a run."""
 
 from ._build import build_design, effective_gains

@@ -70,6 +70,7 @@ class Design:
 
     @property
     def n_theta(self) -> int:
+        """The number of estimates (the length of theta: Taylor coefficients, friction, disturbance coefficients)."""
         return self.theta0.shape[0]
 
     @property
@@ -79,6 +80,7 @@ class Design:
 
     @property
     def interval(self) -> float:
+        """The interval T in seconds (``interval_samples`` samples of ``Ts``; inf: one interval, never reset)."""
         return self.interval_samples * self.Ts if self.interval_samples else float("inf")
 
     @property
@@ -88,6 +90,7 @@ class Design:
 
     @property
     def adapts(self) -> bool:
+        """True if any estimate adapts (some Gamma entry > 0); False for the robust law and PD plus feed-forward."""
         return bool(np.any(self.gamma > 0))
 
 
@@ -107,4 +110,6 @@ def sent_length(D: Design) -> int:
 
 
 def init_state(D: Design, t0: float = 0.0) -> ControllerState:
+    """The state a controller starts from: the design's initial estimates, the interval started at ``t0``, no command
+    in flight."""
     return ControllerState(D.theta0.copy(), 0, t0, np.zeros(sent_length(D)))

@@ -64,4 +64,5 @@ class Family:
 
     @property
     def has_robust_term(self) -> bool:
+        """True if the family's law has the robust term rho sgn(s) of (10) (``robust`` is not ``"none"``)."""
         return self.robust != "none"

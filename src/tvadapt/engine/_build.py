@@ -78,6 +78,8 @@ __all__ = ["NotCompilable", "cache_dir", "engine_for", "generic_kernel", "numba_
 
 
 def cache_dir() -> Path:
+    """Where the compiled kernel and models are cached: ``engine/`` under ``$TVADAPT_CACHE_DIR``, else under
+    ``$XDG_CACHE_HOME/tvadapt`` or ``~/.cache/tvadapt``."""
     return cache_root() / "engine"
 
 
