@@ -32,8 +32,8 @@ SCRATCH = ROOT / "build" / "mutate"
 MODULES = {
     "experiments/_claims.py": ["tests/test_claims.py", "tests/test_claims_verdicts.py"],
     "experiments/design/_rule.py": ["tests/test_rule.py"],
-    "experiments/design/_margin.py": ["tests/test_design.py"],
-    "experiments/_margins.py": ["tests/test_robustness_margins.py"],
+    "experiments/design/_margin.py": ["tests/test_design.py", "tests/test_design_margin_truth.py"],
+    "experiments/_margins.py": ["tests/test_robustness_margins.py", "tests/test_margins_search_truth.py"],
     "models/_urdf_chain.py": ["tests/test_urdf_chain.py"],
     "controllers/_build.py": ["tests/test_controller.py", "tests/test_law_variants.py"],
     "export/_emit.py": ["tests/test_export.py"],
