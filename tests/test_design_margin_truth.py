@@ -19,7 +19,14 @@ import pytest
 
 from tvadapt.experiments.design import _margin
 from tvadapt.experiments.design._margin import (
-    FAILED, MARGINS, PENALTY, error_of, figures, margin_data, score, tool_error,
+    FAILED,
+    MARGINS,
+    PENALTY,
+    error_of,
+    figures,
+    margin_data,
+    score,
+    tool_error,
 )
 
 # docs/design.md's constants, written here independently of the module's

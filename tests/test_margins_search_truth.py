@@ -17,7 +17,14 @@ import pytest
 from tvadapt._errors import ScenarioError
 from tvadapt.experiments import _margins
 from tvadapt.experiments._margins import (
-    Runner, check_max_delay, check_tolerance, delay_margin, parse_factors, slew_margin, survives, to_markdown,
+    Runner,
+    check_max_delay,
+    check_tolerance,
+    delay_margin,
+    parse_factors,
+    slew_margin,
+    survives,
+    to_markdown,
 )
 
 
@@ -170,9 +177,10 @@ def _report(tolerance=None):
 
 
 def test_the_markdown_written_out_by_hand():
-    want = """# Margins: s
+    want = ("""# Margins: s
 
-2 s runs, Ts = 0.001 s, seed 7. A run survives when it completes with status ok (inside the robustness envelope) and nothing is non-finite; the peak tracking error after settling at the margin is in brackets (rad).
+2 s runs, Ts = 0.001 s, seed 7. A run survives when it completes with status ok (inside the robustness envelope) """
+            """and nothing is non-finite; the peak tracking error after settling at the margin is in brackets (rad).
 
 ## Largest delay survived (samples, 0..4 searched; every smaller delay survives too)
 
@@ -185,7 +193,7 @@ def test_the_markdown_written_out_by_hand():
 | controller | own design | gains x0.5 |
 |---|---|---|
 | c | 0.812 (3.25 N m/s; fails at 0.81; e 4.0e-03) | fails even at 10 x the p99 rate |
-"""
+""")
     assert to_markdown(_report()) == want
     tol = to_markdown(_report(0.02)).splitlines()[2]
     assert tol.endswith("nothing is non-finite, and its peak tracking error after settling is at most 0.02 rad; the peak "

@@ -11,12 +11,18 @@ killed by a test or explained as equivalent.
 
     python tools/mutate.py                     # every module below
     python tools/mutate.py experiments/_claims.py experiments/design/_rule.py
+    python tools/mutate.py --sample 150 --seed 1 models/_urdf_chain.py    # a seeded random sample of each module's mutants
+
+With ``--sample N`` the mutants are generated (and the stats run made) by a ``mutmut run`` for no mutant, then N of them
+drawn at random (``random.Random(seed).sample`` of the sorted names) are run by name; the report says so, and its counts
+are of the sample.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import random
 import subprocess
 import sys
 import time
@@ -56,7 +62,7 @@ def config(module: str, tests: list[str]) -> str:
     ])
 
 
-def run(module: str, tests: list[str]) -> dict:
+def run(module: str, tests: list[str], sample: int | None = None, seed: int = 0) -> dict:
     slug = module.replace("/", "__").removesuffix(".py")
     d = SCRATCH / slug
     d.mkdir(parents=True, exist_ok=True)
@@ -66,12 +72,21 @@ def run(module: str, tests: list[str]) -> dict:
             link.symlink_to(ROOT / name)
     (d / "pyproject.toml").write_text(config(module, tests))
     mutmut = Path(sys.executable).with_name("mutmut")
-    t0 = time.monotonic()
-    with open(d / "run.log", "w") as log:
-        subprocess.run([str(mutmut), "run", "--max-children", "1"], cwd=d, stdout=log, stderr=subprocess.STDOUT, check=False)
-    seconds = time.monotonic() - t0
     meta = d / "mutants" / "src" / "tvadapt" / (module + ".meta")
+    t0 = time.monotonic()
+    names: list[str] = []
+    with open(d / "run.log", "w") as log:
+        if sample is not None:  # generate and collect the stats only: a filter that matches no mutant stops mutmut there
+            subprocess.run([str(mutmut), "run", "--max-children", "1", "no-such-mutant"], cwd=d, stdout=log,
+                           stderr=subprocess.STDOUT, check=False)
+            every = sorted(json.loads(meta.read_text())["exit_code_by_key"]) if meta.exists() else []
+            names = sorted(random.Random(seed).sample(every, min(sample, len(every))))
+        subprocess.run([str(mutmut), "run", "--max-children", "1", *names], cwd=d, stdout=log, stderr=subprocess.STDOUT, check=False)
+    seconds = time.monotonic() - t0
     codes = json.loads(meta.read_text())["exit_code_by_key"] if meta.exists() else {}
+    population = len(codes)
+    if sample is not None:
+        codes = {k: v for k, v in codes.items() if k in set(names)}
     status = {k: STATUS.get(v, "suspicious") for k, v in codes.items()}
     survivors = sorted(k for k, s in status.items() if s in ("survived", "no tests"))
     diffs = {}
@@ -79,15 +94,18 @@ def run(module: str, tests: list[str]) -> dict:
         out = subprocess.run([str(mutmut), "show", k], cwd=d, capture_output=True, text=True, check=False)
         diffs[k] = "\n".join(line for line in out.stdout.splitlines() if line.startswith(("+", "-")) and not line.startswith(("+++", "---")))
     return {"module": module, "tests": tests, "seconds": seconds, "counts": dict(Counter(status.values())),
-            "generated": len(status), "survivors": diffs}
+            "generated": population, "checked": len(status), "sample": None if sample is None else {"size": len(names), "seed": seed},
+            "survivors": diffs}
 
 
 def report(results: list[dict]) -> str:
-    lines = ["# mutmut report (tools/mutate.py)", "", "| module | tests | generated | killed | survived | no tests | timeout | seconds |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["# mutmut report (tools/mutate.py)", "",
+             "| module | tests | generated | checked | killed | survived | no tests | timeout | seconds |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         c = r["counts"]
-        lines.append(f"| {r['module']} | {', '.join(Path(t).name for t in r['tests'])} | {r['generated']} | {c.get('killed', 0)} | "
+        checked = str(r.get("checked", r["generated"])) + (f" (random sample, seed {r['sample']['seed']})" if r.get("sample") else "")
+        lines.append(f"| {r['module']} | {', '.join(Path(t).name for t in r['tests'])} | {r['generated']} | {checked} | {c.get('killed', 0)} | "
                      f"{c.get('survived', 0)} | {c.get('no tests', 0)} | {c.get('timeout', 0)} | {r['seconds']:.0f} |")
     for r in results:
         lines += ["", f"## Survivors in {r['module']}", ""]
@@ -97,18 +115,30 @@ def report(results: list[dict]) -> str:
 
 
 def main(argv: list[str]) -> int:
-    chosen = argv or list(MODULES)
+    sample, seed, rest = None, 0, []
+    it = iter(argv)
+    for a in it:
+        if a in ("--sample", "--seed"):
+            v = next(it, "")
+            if not v.isdigit():
+                print(f"mutate: {a} needs a non-negative integer, got {v!r}", file=sys.stderr)
+                return 2
+            sample, seed = (int(v), seed) if a == "--sample" else (sample, int(v))
+        else:
+            rest.append(a)
+    chosen = rest or list(MODULES)
     unknown = [m for m in chosen if m not in MODULES]
     if unknown:
         print(f"mutate: unknown module(s) {', '.join(unknown)}; known: {', '.join(MODULES)}", file=sys.stderr)
         return 2
     os.environ["TVADAPT_CACHE_DIR"] = str(SCRATCH / "cache")  # the mutants' compiled code never in the user's cache
-    results = []
     for m in chosen:
-        r = run(m, MODULES[m])
-        results.append(r)
-        print(f"mutate: {m}: {r['generated']} mutants, {r['counts']}, {r['seconds']:.0f} s", flush=True)
-        SCRATCH.mkdir(parents=True, exist_ok=True)
+        r = run(m, MODULES[m], sample, seed)
+        print(f"mutate: {m}: {r['generated']} mutants, {r['checked']} checked, {r['counts']}, {r['seconds']:.0f} s", flush=True)
+        # the report keeps every module's latest result (read again here: another `make mutate` may have written since)
+        earlier = SCRATCH / "report.json"
+        results = [x for x in (json.loads(earlier.read_text()) if earlier.exists() else []) if x["module"] != m] + [r]
+        results.sort(key=lambda x: list(MODULES).index(x["module"]))
         (SCRATCH / "report.md").write_text(report(results))
         (SCRATCH / "report.json").write_text(json.dumps(results, indent=2) + "\n")
     print(f"mutate: report in {SCRATCH / 'report.md'}")
