@@ -7,7 +7,8 @@ transcribed from the paper (and the textbooks) in the test: (25)-(27) for taylor
 interval, tau = 0 in (25)), Slotine-Li with and without a bias, the robust law (22) with (23)'s bounds, and the
 PD with feed-forward on the nominal model. The desired trajectory is the C's own (its sines), read here from the
 design. Tolerance 1e-12 relative (1e-9 N m absolute on torques of order 10-100 N m): the same algebra in another
-order; a wrong term, sign or gain moves the torque by far more.
+order; a wrong term, sign or gain moves the torque by far more. The model translator's toy function
+(tests/test_export_model.py, bitwise against numba there) is held here to its formula evaluated with Python's ``math``.
 """
 
 from __future__ import annotations
@@ -105,3 +106,51 @@ def test_the_c_robust_and_pd_ff_steps_are_22_and_the_nominal_feed_forward(build_
         assert _one_step(robust, t, q, dq)[0] == pytest.approx(ref, rel=1e-12, abs=1e-9)
         ref = 3.0 * x["ddqd"] + 0.01 * x["dqd"] + 3.0 * np.sign(x["dqd"]) - P.Kv[0] * (x["de"] + P.lam[0] * x["e"])
         assert _one_step(pdff, t, q, dq)[0] == pytest.approx(ref, rel=1e-12, abs=1e-9)
+
+
+def test_the_translated_model_function_is_its_formula(tmp_path):
+    """tests/test_export_model.py shows the translated C equals numba's compile of the same source bit for bit; here
+    the C is held to the formula evaluated entry by entry with Python's ``math`` (``x ** -2`` as ``1 / (x x)``,
+    ``x ** 2.5`` as ``x^2 sqrt(x)``, ``x ** 5`` and ``c ** 3`` as products): to 1e-12 of each entry's largest term,
+    the rounding of a few operations in another order."""
+    import ctypes
+    import importlib.util
+    import math
+    import subprocess
+    import textwrap
+
+    from export_harness import FLAGS
+    from test_export_model import MODEL, Toy
+    from tvadapt.export._c_model import model_function_c
+    from tvadapt.export._emit import _snippet
+
+    path = tmp_path / "toy_model.py"
+    path.write_text(MODEL)
+    spec = importlib.util.spec_from_file_location("toy_model_ref", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    c = model_function_c(Toy(mod), "regressor", "tva_regressor")
+    sign = "static double tva_sign(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : (x == 0.0 ? 0.0 : x)); }\n"
+    src = "#include <math.h>\n" + _snippet("ipow.c") + sign + c + textwrap.dedent("""
+        void call(const double *q, const double *dq, const double *dqr, const double *ddqr, double *out) {
+            tva_regressor(0, q, dq, dqr, ddqr, out);
+        }
+        """)
+    (tmp_path / "toy.c").write_text(src)
+    subprocess.run([CC, *FLAGS, "-fPIC", "-shared", "-o", str(tmp_path / "libtoy.so"), str(tmp_path / "toy.c"), "-lm"], check=True)
+    lib = ctypes.CDLL(str(tmp_path / "libtoy.so"))
+    P = ctypes.POINTER(ctypes.c_double)
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        q, dq, dqr, ddqr = (rng.normal(0.0, 2.0, 2) for _ in range(4))
+        out = np.empty((2, 2))
+        lib.call(*(v.ctypes.data_as(P) for v in (q, dq, dqr, ddqr, out)))
+        cq = math.cos(q[0])
+        a = abs(dq[0])
+        sgn = int(dqr[1] > 0) - int(dqr[1] < 0)
+        terms00 = (ddqr[0] * cq * cq * cq, math.sqrt(abs(dq[1])), -1.0 / (q[1] * q[1]))
+        terms01 = (a * a * math.sqrt(a) / (1.0 + q[0] * q[0]), float(sgn))
+        terms11 = (math.sin(q[1] - dqr[0]) * ddqr[1] ** 2 * ddqr[1] ** 2 * ddqr[1], -2.0 * math.exp(-q[0] * q[0]) / 3.0)
+        for (i, j), terms in (((0, 0), terms00), ((0, 1), terms01), ((1, 0), terms11), ((1, 1), terms11)):
+            scale = max(abs(x) for x in terms)
+            assert abs(out[i, j] - math.fsum(terms)) <= 1e-12 * scale, (i, j, out[i, j], terms)
