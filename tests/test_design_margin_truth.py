@@ -294,3 +294,26 @@ def test_evaluate_runs_no_margins_for_a_design_that_does_not_run(monkeypatch):
     d["loop"]["ok"] = False
     ev = _margin.evaluate(d, "c", {})
     assert ev["margins"] == {} and calls == [2]
+
+
+def test_margin_data_without_a_control_table_or_gains():
+    """A scenario whose controller carries everything (no [control] table, or no [control.gains]) is scaled from
+    the controller's own nominal and sets."""
+    own = {"nominal": {"I": 3.0}, "sets": {"I": {"centre": [3.0], "half_width": [1.0]}}}
+    for d0 in ({"loop": {}, "controllers": {"c": copy.deepcopy(own)}},
+               {"loop": {}, "control": {"desired": {}}, "controllers": {"c": copy.deepcopy(own)}}):
+        d = margin_data(d0, "c", "centres +30%", {})
+        assert d["controllers"]["c"]["nominal"] == {"I": pytest.approx(3.9, rel=1e-15)}
+        assert d["controllers"]["c"]["sets"]["I"]["centre"] == [pytest.approx(3.9, rel=1e-15)]
+
+
+def test_the_tool_error_of_a_diverged_run_warns_nothing():
+    """A run that left every bound (an infinite position) has an infinite tool error, without NumPy's warnings
+    (the design evaluates thousands of runs; a diverged one is expected)."""
+    import warnings
+    t = np.arange(0, 1.0, 0.01)
+    q = np.sin(3 * t)
+    q[-1] = np.inf
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert tool_error(_result(t, q, np.sin(3 * t), 0.5), "tool") == (math.inf, math.inf)

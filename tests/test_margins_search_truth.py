@@ -198,3 +198,35 @@ def test_the_markdown_written_out_by_hand():
     tol = to_markdown(_report(0.02)).splitlines()[2]
     assert tol.endswith("nothing is non-finite, and its peak tracking error after settling is at most 0.02 rad; the peak "
                         "tracking error after settling at the margin is in brackets (rad).")
+
+
+def test_a_slew_that_survives_down_to_the_search_end_prints_its_note():
+    """The slew entry of a run that survives at the lower end has a smallest surviving rate but no rate limit: the
+    table prints its note, not a limit."""
+    r = _report()
+    r["controllers"][0]["slew"][1] = {"factor": 0.5, "smallest_surviving": 1e-3, "largest_failing": None,
+                                      "note": "survives down to 0.001 x the p99 rate"}
+    assert to_markdown(r).splitlines()[-1] == ("| c | 0.812 (3.25 N m/s; fails at 0.81; e 4.0e-03) | "
+                                               "survives down to 0.001 x the p99 rate |")
+
+
+def test_the_runner_runs_each_design_once_whatever_the_order_of_its_settings(monkeypatch):
+    """Runner.figures memoises by the settings' content (the same keys in another order are the same run), runs
+    without a progress bar (the search makes hundreds of runs), and runs the scenario itself for no settings."""
+    from tvadapt.experiments import _robustness
+    from tvadapt.scenarios import scenario
+    from tvadapt.simulation import _loop
+    seen = []
+
+    def fake_simulate(sc, controller, progress=None):
+        seen.append((sc, controller, progress))
+        return SimpleNamespace(delay=sc.loop.delay)
+
+    monkeypatch.setattr(_loop, "simulate", fake_simulate)
+    monkeypatch.setattr(_robustness, "_figures", lambda result: {"delay": result.delay})
+    r = Runner(scenario("paper-single-link"), "pd-ff")
+    a = r.figures({"loop.delay": 2, "loop.duration": 0.5})
+    b = r.figures({"loop.duration": 0.5, "loop.delay": 2})
+    assert a == b == {"delay": 2} and r.runs == 1 and len(seen) == 1
+    assert seen[0][1:] == ("pd-ff", False)
+    assert r.figures({})["delay"] == r.sc.loop.delay and r.runs == 2 and seen[1][0] is r.sc
