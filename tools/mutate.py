@@ -40,9 +40,9 @@ MODULES = {
     "experiments/design/_rule.py": ["tests/test_rule.py"],
     "experiments/design/_margin.py": ["tests/test_design.py", "tests/test_design_margin_truth.py"],
     "experiments/_margins.py": ["tests/test_robustness_margins.py", "tests/test_margins_search_truth.py"],
-    "models/_urdf_chain.py": ["tests/test_urdf_chain.py"],
-    "controllers/_build.py": ["tests/test_controller.py", "tests/test_law_variants.py"],
-    "export/_emit.py": ["tests/test_export.py"],
+    "models/_urdf_chain.py": ["tests/test_urdf_chain.py", "tests/test_urdf_chain_truth.py"],
+    "controllers/_build.py": ["tests/test_controller.py", "tests/test_law_variants.py", "tests/test_build_truth.py"],
+    "export/_emit.py": ["tests/test_export.py", "tests/test_export_reference.py", "tests/test_emit_truth.py"],
 }
 
 STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests", 34: "skipped", 36: "timeout",
