@@ -281,10 +281,16 @@ def test_evaluate_runs_no_margins_for_a_design_that_does_not_run(monkeypatch):
 
     def fake(data, controller, tool):
         calls.append(data["loop"].get("delay"))
+        assert (controller, tool) == ("c", expected_tool)  # every run of the design's controller, the tool passed on
         return {"status": "ok" if data["loop"].get("ok", True) else "diverged", "complete": True, "finite": True}
 
     monkeypatch.setattr(_margin, "run_figures", fake)
     d = _data()
+    expected_tool = "tcp"
+    ev = _margin.evaluate(d, "c", {}, tool="tcp")
+    assert list(ev["margins"]) == list(MARGINS) and calls == [2, 3, 2, 2]
+    calls.clear()
+    expected_tool = None
     ev = _margin.evaluate(d, "c", {})
     assert list(ev["margins"]) == list(MARGINS) and calls == [2, 3, 2, 2]
     calls.clear()
@@ -317,3 +323,56 @@ def test_the_tool_error_of_a_diverged_run_warns_nothing():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert tool_error(_result(t, q, np.sin(3 * t), 0.5), "tool") == (math.inf, math.inf)
+
+
+def test_figures_with_a_tool_report_its_chord():
+    """A link held 0.2 rad off its desired angle: the tool's error is the chord 2 L sin(0.1), peak and RMS."""
+    r = _run_result()
+    r.scenario = SimpleNamespace(plant=SimpleNamespace(model=_OneLink()), loop=SimpleNamespace(settle_time=0.5))
+    r.q, r.qd = np.zeros((5, 1)), np.full((5, 1), 0.2)
+    f = figures(r, 0.0, tool="tool")
+    chord = 2 * _OneLink.L * math.sin(0.1)
+    assert f["tool"] == "tool" and f["peak_tool_error_settled"] == pytest.approx(chord, rel=1e-12)
+    assert f["rms_tool_error_settled"] == pytest.approx(chord, rel=1e-12)
+
+
+def _short():
+    from tvadapt.experiments.study import hand_made
+    from tvadapt.scenarios._schema import to_dict
+    d = to_dict(hand_made("paper-single-link"))
+    d["loop"]["duration"], d["loop"]["settle_time"] = 0.2, 0.1
+    return d
+
+
+def test_run_figures_runs_the_controller_asked_for_and_validates_only_it():
+    """The figures of pd-ff (not the scenario's taylor-adaptive) are tvadapt.simulate's of pd-ff; a scenario
+    incomplete for another controller with its own table (no nominal inertia: robust's (22) needs one) still runs
+    taylor-adaptive; an invalid scenario is a figures dict saying so, its message naming the key."""
+    import tvadapt
+    from tvadapt.scenarios._scenario import Scenario
+    from tvadapt.scenarios._schema import from_dict
+    d = _short()
+    got = _margin.run_figures(d, "pd-ff")
+    want = tvadapt.simulate(from_dict(Scenario, d), "pd-ff").metrics()["peak_error_settled"]
+    assert got["status"] == "ok" and got["peak_error_settled"] == want
+    assert _margin.run_figures(d, "taylor-adaptive")["peak_error_settled"] != want
+    bare = copy.deepcopy(d)
+    bare["control"]["gains"].pop("nominal")
+    assert _margin.run_figures(bare, "taylor-adaptive")["status"] == "ok"
+    assert _margin.run_figures(bare, "robust")["status"] == "invalid"
+    bad = copy.deepcopy(d)
+    bad["loop"]["Ts"] = "x"
+    f = _margin.run_figures(bad, "pd-ff")
+    assert (f["status"], f["complete"], f["finite"], f["message"]) == ("invalid", False, False, "scenario.loop.Ts: must be a number, got 'x'")
+
+
+def test_run_figures_passes_the_tool_on(monkeypatch):
+    seen = {}
+
+    def fake(result, seconds, metrics=None, tool=None):
+        seen["tool"] = tool
+        return {}
+
+    monkeypatch.setattr(_margin, "figures", fake)
+    _margin.run_figures(_short(), "pd-ff", tool="tcp")
+    assert seen == {"tool": "tcp"}
