@@ -230,3 +230,8 @@ def test_the_runner_runs_each_design_once_whatever_the_order_of_its_settings(mon
     assert a == b == {"delay": 2} and r.runs == 1 and len(seen) == 1
     assert seen[0][1:] == ("pd-ff", False)
     assert r.figures({})["delay"] == r.sc.loop.delay and r.runs == 2 and seen[1][0] is r.sc
+
+
+def test_no_error_at_all_is_none():
+    assert _margins._err({"peak_error_settled": None, "peak_error": None}) is None
+    assert _margins._err({"peak_error_settled": [1.0, math.inf, None], "peak_error": None}) == [1.0, None, None]

@@ -260,3 +260,18 @@ def test_the_payloads_full_parameters(panda_arm):
     np.testing.assert_array_equal(arm.full_parameters_of(), arm.Pi)
     np.testing.assert_array_equal(arm.parameters_of([2.0]) - arm.parameters_of(), np.eye(44)[-1] * 2.0)
     assert arm.physical_minimum == {"m_p": 0.0}
+
+
+def test_the_panda_model_carries_the_documented_box():
+    """``panda`` with payload: a 0.10 x 0.08 x 0.06 m box at the hand's tool centre point, its centre of mass at
+    (0.03, -0.02, 0.04), a uniform box's inertia per kg ((b^2 + c^2)/12, (a^2 + c^2)/12, (a^2 + b^2)/12)."""
+    from tvadapt.models._urdf_chain import PANDA_PAYLOAD, panda_with_payload
+    a, b, c = 0.10, 0.08, 0.06
+    assert PANDA_PAYLOAD.link == "panda_hand_tcp" and PANDA_PAYLOAD.com == (0.03, -0.02, 0.04)
+    np.testing.assert_allclose(PANDA_PAYLOAD.inertia_per_kg, [(b * b + c * c) / 12, (a * a + c * c) / 12, (a * a + b * b) / 12],
+                               rtol=1e-15)
+    try:
+        arm = panda_with_payload()
+    except ScenarioError as exc:
+        pytest.skip(str(exc))
+    assert arm.payload == PANDA_PAYLOAD and arm.m == 44 and arm.parameter_names[-1] == "m_p" and arm.name == "panda"
