@@ -275,3 +275,48 @@ def test_the_panda_model_carries_the_documented_box():
     except ScenarioError as exc:
         pytest.skip(str(exc))
     assert arm.payload == PANDA_PAYLOAD and arm.m == 44 and arm.parameter_names[-1] == "m_p" and arm.name == "panda"
+
+
+def test_a_payload_on_the_hand_written_arm(tmp_path):
+    """A payload on link tip (fixed 0.1 m along body 3's z): its ten parameters per kg are a unit mass at com + (0, 0,
+    0.1) in body 3's frame with the given inertia (the parallel-axis theorem by hand), kept as the last parameter m_p
+    with phi = phi0 + m_p e_last and a minimum of 0; the notes keep the columns that do not act and add the payload's."""
+    path = tmp_path / "hand.urdf"
+    path.write_text(URDF)
+    plain = chain_model(path)
+    arm = chain_model(path, payload=Payload("tip", com=(0.01, 0.02, 0.03), inertia_per_kg=(1e-3, 2e-3, 3e-3)))
+    u = arm.payload_parameters(arm.payload)
+    x, y, z = 0.01, 0.02, 0.13
+    np.testing.assert_allclose(u[20:30], [1.0, x, y, z, 1e-3 + y * y + z * z, -x * y, 2e-3 + x * x + z * z, -x * z, -y * z,
+                                          3e-3 + x * x + y * y], rtol=1e-12, atol=1e-15)
+    assert not np.any(u[:20])
+    assert arm.m == plain.m + 1 and arm.parameter_names == plain.parameter_names + ("m_p",)
+    assert arm.physical_names == ("m_p",) and arm.physical_minimum == {"m_p": 0.0}
+    np.testing.assert_array_equal(arm.phi_B[:, 0], np.eye(arm.m)[-1])
+    np.testing.assert_array_equal(arm.parameters_of([1.5]), np.append(plain.parameters_of(), 1.5))
+    assert arm.notes[:-1] == plain.notes and "the column of m_p lies in the span" in arm.notes[-1]
+    assert "m_p" in arm.combinations and "'tip'" in arm.combinations["m_p"]
+    q, dq, ddq = np.array([0.3, -0.7, 0.1]), np.array([0.5, 1.0, -0.2]), np.array([1.0, -2.0, 0.3])
+    # the payload's torque is the regressor's column u (Y1 u m_p): the plant with 1.5 kg more at tip
+    np.testing.assert_allclose(arm.regressor(q, dq, dq, ddq) @ arm.parameters_of([1.5]),
+                               plain.regressor(q, dq, dq, ddq) @ plain.parameters_of()
+                               + 1.5 * arm.regressor(q, dq, dq, ddq)[:, -1], rtol=1e-12, atol=1e-12)
+    with pytest.raises(ScenarioError, match=r"payload\.link: 'base' is not a link the chain moves; its links are \['a', 'b', 'c', 'tip'\]"):
+        chain_model(path, payload=Payload("base"))
+    with pytest.raises(ScenarioError, match="payload.inertia_per_kg: three diagonal entries or a 3x3 matrix"):
+        chain_model(path, payload=Payload("tip", inertia_per_kg=(1.0, 2.0)))
+    plain_m = chain_model(path, payload=None)
+    assert plain_m.physical_names == () and plain_m.physical_minimum == {} and plain_m.phi_B.shape == (plain.m, 0)
+
+
+def test_without_example_robot_data_the_error_says_what_to_install(monkeypatch):
+    import importlib.metadata as md
+
+    def missing(name):
+        raise md.PackageNotFoundError(name)
+
+    monkeypatch.setattr(md, "distribution", missing)
+    with pytest.raises(ScenarioError) as info:
+        example_robot_path(PANDA_URDF)
+    assert str(info.value) == ("the robot's URDF comes from the example-robot-data package: pip install 'tvadapt[urdf]' "
+                               "(or pip install example-robot-data)")
