@@ -235,3 +235,25 @@ def test_the_runner_runs_each_design_once_whatever_the_order_of_its_settings(mon
 def test_no_error_at_all_is_none():
     assert _margins._err({"peak_error_settled": None, "peak_error": None}) is None
     assert _margins._err({"peak_error_settled": [1.0, math.inf, None], "peak_error": None}) == [1.0, None, None]
+
+
+def test_the_log_line_of_each_controller(monkeypatch):
+    """margins() writes one line per controller: the four delay margins, own and lookahead first, then per factor
+    without and with lookahead; under a rule where only lookahead designs survive beyond delay 1 and every slew
+    survives, that is own 1, lookahead >= 3 (beyond the search), x0.5 1, lookahead x0.5 >= 3, slews at 0.001."""
+    import io
+
+    from tvadapt.experiments.study import hand_made
+
+    def rule(self, settings):
+        d = settings.get("loop.delay", 0)
+        look = settings.get("control.gains.lookahead", 0)
+        ok = (look == d) if look else d <= 1
+        return {**_fig(ok, p99=(1.0,)), "peak_error": [1e-3]}
+
+    monkeypatch.setattr(_margins.Runner, "figures", rule)
+    log = io.StringIO()
+    _margins.margins(hand_made("paper-single-link"), ["taylor-adaptive"], max_delay=3, factors=(0.5,), log=log)
+    line = log.getvalue().splitlines()[1]
+    assert line.startswith("  taylor-adaptive        largest delay: own 1, lookahead >= 3, x0.5 1, lookahead x0.5 >= 3; "
+                           "slowest slew (x p99 rate): own 0.001, x0.5 0.001 ("), line

@@ -189,6 +189,9 @@ def test_base_columns_of_a_matrix_with_known_dependencies(rng):
     W2 = np.column_stack([A[:, 0], A[:, 0] + 1e-7 * A[:, 1]])
     W4 = np.column_stack([A[:, 0], A[:, 0] + 1e-11 * A[:, 1]])
     assert list(base_columns(W2)[0]) == [0, 1] and list(base_columns(W4)[0]) == [0]
+    # nothing acts: every column dropped as zero, none kept
+    kept, dropped, K, zero = base_columns(np.zeros((5, 3)))
+    assert kept.size == 0 and list(dropped) == [0, 1, 2] and zero == [0, 1, 2] and K.shape == (0, 3)
     # an entry of K below 1e-10 of the largest is exactly zero
     W3 = np.column_stack([A[:, 0], A[:, 1], 3 * A[:, 0] + 1e-13 * A[:, 1]])
     _, _, K3, _ = base_columns(W3)
@@ -203,6 +206,10 @@ def test_the_notes_name_what_does_not_act(hand):
     assert not any(n.startswith("Izz1 ") for n in hand.notes)
     assert hand.parameter_names[0].startswith("Izz1")
     assert set(hand.combinations) == set(hand.parameter_names)
+    # j2 sits 0.4 m out along body 1's x: body 2's mass adds 0.4^2 = 0.16 of it to Izz1 (the parallel-axis theorem);
+    # j3 slides along body 2's y without turning, so body 3's products of inertia add to body 2's with coefficient 1
+    assert hand.combinations["Izz1R"].startswith("Izz[j1] + 0.16*m[j2]")
+    assert hand.combinations["mcx2"] == "mcx[j2]" and hand.combinations["Ixy2R"] == "Ixy[j2] + Ixy[j3]"
 
 
 @pytest.fixture(scope="module")
