@@ -12,10 +12,12 @@ killed by a test or explained as equivalent.
     python tools/mutate.py                     # every module below
     python tools/mutate.py experiments/_claims.py experiments/design/_rule.py
     python tools/mutate.py --sample 150 --seed 1 models/_urdf_chain.py    # a seeded random sample of each module's mutants
+    python tools/mutate.py --survivors --sample 150 --seed 1 models/_urdf_chain.py   # again, only the last run's survivors
 
 With ``--sample N`` the mutants are generated (and the stats run made) by a ``mutmut run`` for no mutant, then N of them
 drawn at random (``random.Random(seed).sample`` of the sorted names) are run by name; the report says so, and its counts
-are of the sample.
+are of the sample. With ``--survivors`` only the mutants that survived the last run (of that sample) are run again, by
+name (after new tests: mutmut collects the changed test files' coverage again first); the counts are of the whole sample.
 """
 
 from __future__ import annotations
@@ -62,7 +64,10 @@ def config(module: str, tests: list[str]) -> str:
     ])
 
 
-def run(module: str, tests: list[str], sample: int | None = None, seed: int = 0) -> dict:
+SURVIVED = (0, 5, 33)  # mutmut's exit codes of a survivor and of a mutant no test reached
+
+
+def run(module: str, tests: list[str], sample: int | None = None, seed: int = 0, again: bool = False) -> dict:
     slug = module.replace("/", "__").removesuffix(".py")
     d = SCRATCH / slug
     d.mkdir(parents=True, exist_ok=True)
@@ -73,29 +78,49 @@ def run(module: str, tests: list[str], sample: int | None = None, seed: int = 0)
     (d / "pyproject.toml").write_text(config(module, tests))
     mutmut = Path(sys.executable).with_name("mutmut")
     meta = d / "mutants" / "src" / "tvadapt" / (module + ".meta")
-    t0 = time.monotonic()
-    names: list[str] = []
-    with open(d / "run.log", "w") as log:
-        if sample is not None:  # generate and collect the stats only: a filter that matches no mutant stops mutmut there
-            subprocess.run([str(mutmut), "run", "--max-children", "1", "no-such-mutant"], cwd=d, stdout=log,
-                           stderr=subprocess.STDOUT, check=False)
-            every = sorted(json.loads(meta.read_text())["exit_code_by_key"]) if meta.exists() else []
-            names = sorted(random.Random(seed).sample(every, min(sample, len(every))))
+
+    def codes() -> dict:
+        return json.loads(meta.read_text())["exit_code_by_key"] if meta.exists() else {}
+
+    def mutmut_run(log, names: list[str]) -> None:
         subprocess.run([str(mutmut), "run", "--max-children", "1", *names], cwd=d, stdout=log, stderr=subprocess.STDOUT, check=False)
+
+    t0 = time.monotonic()
+    chosen = None
+    with open(d / "run.log", "a" if again else "w") as log:
+        if sample is not None and not again:
+            mutmut_run(log, ["no-such-mutant"])  # generate and collect the stats only: a filter that matches no mutant stops there
+        if sample is not None:
+            every = sorted(codes())
+            chosen = sorted(random.Random(seed).sample(every, min(sample, len(every))))
+        if again:
+            last = codes()
+            names = [k for k in (chosen if chosen is not None else sorted(last)) if last[k] in SURVIVED]
+            if names:
+                mutmut_run(log, names)
+        else:
+            mutmut_run(log, chosen or [])
     seconds = time.monotonic() - t0
-    codes = json.loads(meta.read_text())["exit_code_by_key"] if meta.exists() else {}
-    population = len(codes)
-    if sample is not None:
-        codes = {k: v for k, v in codes.items() if k in set(names)}
-    status = {k: STATUS.get(v, "suspicious") for k, v in codes.items()}
+    result = codes()
+    population = len(result)
+    if chosen is not None:
+        result = {k: result[k] for k in chosen}
+    status = {k: STATUS.get(v, "suspicious") for k, v in result.items()}
     survivors = sorted(k for k, s in status.items() if s in ("survived", "no tests"))
     diffs = {}
     for k in survivors:
         out = subprocess.run([str(mutmut), "show", k], cwd=d, capture_output=True, text=True, check=False)
         diffs[k] = "\n".join(line for line in out.stdout.splitlines() if line.startswith(("+", "-")) and not line.startswith(("+++", "---")))
     return {"module": module, "tests": tests, "seconds": seconds, "counts": dict(Counter(status.values())),
-            "generated": population, "checked": len(status), "sample": None if sample is None else {"size": len(names), "seed": seed},
+            "generated": population, "checked": len(status), "sample": None if chosen is None else {"size": len(chosen), "seed": seed},
+            "again": again,
             "survivors": diffs}
+
+
+def _seconds(r: dict) -> str:
+    if r.get("first_seconds") is not None:
+        return f"{r['first_seconds']:.0f}, survivors again {r['seconds']:.0f}"
+    return f"{r['seconds']:.0f}"
 
 
 def report(results: list[dict]) -> str:
@@ -106,7 +131,7 @@ def report(results: list[dict]) -> str:
         c = r["counts"]
         checked = str(r.get("checked", r["generated"])) + (f" (random sample, seed {r['sample']['seed']})" if r.get("sample") else "")
         lines.append(f"| {r['module']} | {', '.join(Path(t).name for t in r['tests'])} | {r['generated']} | {checked} | {c.get('killed', 0)} | "
-                     f"{c.get('survived', 0)} | {c.get('no tests', 0)} | {c.get('timeout', 0)} | {r['seconds']:.0f} |")
+                     f"{c.get('survived', 0)} | {c.get('no tests', 0)} | {c.get('timeout', 0)} | {_seconds(r)} |")
     for r in results:
         lines += ["", f"## Survivors in {r['module']}", ""]
         for k, diff in r["survivors"].items():
@@ -115,10 +140,12 @@ def report(results: list[dict]) -> str:
 
 
 def main(argv: list[str]) -> int:
-    sample, seed, rest = None, 0, []
+    sample, seed, again, rest = None, 0, False, []
     it = iter(argv)
     for a in it:
-        if a in ("--sample", "--seed"):
+        if a == "--survivors":
+            again = True
+        elif a in ("--sample", "--seed"):
             v = next(it, "")
             if not v.isdigit():
                 print(f"mutate: {a} needs a non-negative integer, got {v!r}", file=sys.stderr)
@@ -133,11 +160,14 @@ def main(argv: list[str]) -> int:
         return 2
     os.environ["TVADAPT_CACHE_DIR"] = str(SCRATCH / "cache")  # the mutants' compiled code never in the user's cache
     for m in chosen:
-        r = run(m, MODULES[m], sample, seed)
+        r = run(m, MODULES[m], sample, seed, again)
         print(f"mutate: {m}: {r['generated']} mutants, {r['checked']} checked, {r['counts']}, {r['seconds']:.0f} s", flush=True)
         # the report keeps every module's latest result (read again here: another `make mutate` may have written since)
         earlier = SCRATCH / "report.json"
-        results = [x for x in (json.loads(earlier.read_text()) if earlier.exists() else []) if x["module"] != m] + [r]
+        before = json.loads(earlier.read_text()) if earlier.exists() else []
+        if again:  # the first run's time kept beside the survivors' re-run
+            r["first_seconds"] = next((x.get("first_seconds", x["seconds"]) for x in before if x["module"] == m), None)
+        results = [x for x in before if x["module"] != m] + [r]
         results.sort(key=lambda x: list(MODULES).index(x["module"]))
         (SCRATCH / "report.md").write_text(report(results))
         (SCRATCH / "report.json").write_text(json.dumps(results, indent=2) + "\n")
