@@ -327,3 +327,23 @@ def test_without_example_robot_data_the_error_says_what_to_install(monkeypatch):
         example_robot_path(PANDA_URDF)
     assert str(info.value) == ("the robot's URDF comes from the example-robot-data package: pip install 'tvadapt[urdf]' "
                                "(or pip install example-robot-data)")
+
+
+def test_the_urdfs_defaults(tmp_path):
+    """URDF's defaults: a joint without <axis> turns about x, an <inertial> without <origin> has its centre of mass
+    at the link's origin, unrotated; a joint without <limit> or <dynamics> is unlimited and frictionless."""
+    from tvadapt.models._urdf_chain import read_chain
+    path = tmp_path / "defaults.urdf"
+    path.write_text("""<?xml version="1.0"?>
+<robot name="defaults">
+  <link name="base"/>
+  <link name="a"><inertial><mass value="2.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.03"/></inertial></link>
+  <joint name="j" type="continuous"><parent link="base"/><child link="a"/></joint>
+</robot>
+""")
+    chain = read_chain(path)
+    np.testing.assert_array_equal(chain.axis, [[1.0, 0.0, 0.0]])
+    np.testing.assert_array_equal(chain.Pi, [2.0, 0, 0, 0, 0.01, 0, 0.02, 0, 0, 0.03])
+    np.testing.assert_array_equal(chain.p, [[0.0, 0.0, 0.0]]) and np.testing.assert_array_equal(chain.R, [np.eye(3)])
+    j = chain.joints[0]
+    assert (j.effort, j.velocity, j.lower, j.upper, j.damping, j.friction) == (np.inf, np.inf, -np.inf, np.inf, 0.0, 0.0)
