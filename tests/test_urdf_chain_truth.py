@@ -347,3 +347,11 @@ def test_the_urdfs_defaults(tmp_path):
     np.testing.assert_array_equal(chain.p, [[0.0, 0.0, 0.0]]) and np.testing.assert_array_equal(chain.R, [np.eye(3)])
     j = chain.joints[0]
     assert (j.effort, j.velocity, j.lower, j.upper, j.damping, j.friction) == (np.inf, np.inf, -np.inf, np.inf, 0.0, 0.0)
+
+
+def test_a_mimic_joint_must_be_locked(tmp_path):
+    path = tmp_path / "mimic.urdf"
+    path.write_text(URDF.replace('<axis xyz="0 0 1"/><limit effort="20"', '<axis xyz="0 0 1"/><mimic joint="j1"/><limit effort="20"'))
+    with pytest.raises(ScenarioError, match=r"joint 'j2' is a mimic joint; lock it \(locked = \{'j2': 0.0\}\)"):
+        chain_model(path)
+    assert chain_model(path, locked={"j2": 0.0}).joint_names == ("j1", "j3")
