@@ -12,12 +12,11 @@ killed by a test or explained as equivalent.
     python tools/mutate.py                     # every module below
     python tools/mutate.py experiments/_claims.py experiments/design/_rule.py
     python tools/mutate.py --sample 150 --seed 1 models/_urdf_chain.py    # a seeded random sample of each module's mutants
-    python tools/mutate.py --survivors --sample 150 --seed 1 models/_urdf_chain.py   # again, only the last run's survivors
 
 With ``--sample N`` the mutants are generated (and the stats run made) by a ``mutmut run`` for no mutant, then N of them
 drawn at random (``random.Random(seed).sample`` of the sorted names) are run by name; the report says so, and its counts
-are of the sample. With ``--survivors`` only the mutants that survived the last run (of that sample) are run again, by
-name (after new tests: mutmut collects the changed test files' coverage again first); the counts are of the whole sample.
+are of the sample. After a test file changes, mutmut forgets every verdict on the functions its tests reach (a changed
+test can let a killed mutant live): run the same command again, not only the survivors.
 """
 
 from __future__ import annotations
@@ -47,14 +46,20 @@ MODULES = {
     "export/_emit.py": ["tests/test_export.py", "tests/test_export_reference.py", "tests/test_emit_truth.py"],
 }
 
+# what a module's tests read beside src/ and tests/ (copied into mutmut's mutants/ folder with them): test_export.py
+# compiles examples/c/main.c and runs its README's commands
+ALSO_COPY = {"export/_emit.py": ["examples"]}
+
 STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests", 34: "skipped", 36: "timeout",
           -24: "timeout", 24: "timeout", 152: "timeout", 255: "timeout", -11: "segfault", -9: "segfault", None: "not checked"}
 
 
 def config(module: str, tests: list[str]) -> str:
+    also = ALSO_COPY.get(module)
     return "\n".join([
         "[tool.mutmut]",
         'source_paths = ["src"]',
+        *([f"also_copy = {json.dumps(also)}"] if also else []),
         f'only_mutate = ["src/tvadapt/{module}"]',
         f"pytest_add_cli_args_test_selection = {json.dumps(tests)}",
         'pytest_add_cli_args = ["-p", "no:cacheprovider", "-p", "no:randomly", "-q", "-x"]',
@@ -64,14 +69,11 @@ def config(module: str, tests: list[str]) -> str:
     ])
 
 
-SURVIVED = (0, 5, 33)  # mutmut's exit codes of a survivor and of a mutant no test reached
-
-
-def run(module: str, tests: list[str], sample: int | None = None, seed: int = 0, again: bool = False) -> dict:
+def run(module: str, tests: list[str], sample: int | None = None, seed: int = 0) -> dict:
     slug = module.replace("/", "__").removesuffix(".py")
     d = SCRATCH / slug
     d.mkdir(parents=True, exist_ok=True)
-    for name in ("src", "tests"):
+    for name in ("src", "tests", *ALSO_COPY.get(module, [])):
         link = d / name
         if not link.exists():
             link.symlink_to(ROOT / name)
@@ -87,19 +89,12 @@ def run(module: str, tests: list[str], sample: int | None = None, seed: int = 0,
 
     t0 = time.monotonic()
     chosen = None
-    with open(d / "run.log", "a" if again else "w") as log:
-        if sample is not None and not again:
-            mutmut_run(log, ["no-such-mutant"])  # generate and collect the stats only: a filter that matches no mutant stops there
+    with open(d / "run.log", "w") as log:
         if sample is not None:
+            mutmut_run(log, ["no-such-mutant"])  # generate and collect the stats only: a filter that matches no mutant stops there
             every = sorted(codes())
             chosen = sorted(random.Random(seed).sample(every, min(sample, len(every))))
-        if again:
-            last = codes()
-            names = [k for k in (chosen if chosen is not None else sorted(last)) if last[k] in SURVIVED]
-            if names:
-                mutmut_run(log, names)
-        else:
-            mutmut_run(log, chosen or [])
+        mutmut_run(log, chosen or [])
     seconds = time.monotonic() - t0
     result = codes()
     population = len(result)
@@ -113,14 +108,7 @@ def run(module: str, tests: list[str], sample: int | None = None, seed: int = 0,
         diffs[k] = "\n".join(line for line in out.stdout.splitlines() if line.startswith(("+", "-")) and not line.startswith(("+++", "---")))
     return {"module": module, "tests": tests, "seconds": seconds, "counts": dict(Counter(status.values())),
             "generated": population, "checked": len(status), "sample": None if chosen is None else {"size": len(chosen), "seed": seed},
-            "again": again,
             "survivors": diffs}
-
-
-def _seconds(r: dict) -> str:
-    if r.get("first_seconds") is not None:
-        return f"{r['first_seconds']:.0f}, survivors again {r['seconds']:.0f}"
-    return f"{r['seconds']:.0f}"
 
 
 def report(results: list[dict]) -> str:
@@ -131,7 +119,7 @@ def report(results: list[dict]) -> str:
         c = r["counts"]
         checked = str(r.get("checked", r["generated"])) + (f" (random sample, seed {r['sample']['seed']})" if r.get("sample") else "")
         lines.append(f"| {r['module']} | {', '.join(Path(t).name for t in r['tests'])} | {r['generated']} | {checked} | {c.get('killed', 0)} | "
-                     f"{c.get('survived', 0)} | {c.get('no tests', 0)} | {c.get('timeout', 0)} | {_seconds(r)} |")
+                     f"{c.get('survived', 0)} | {c.get('no tests', 0)} | {c.get('timeout', 0)} | {r['seconds']:.0f} |")
     for r in results:
         lines += ["", f"## Survivors in {r['module']}", ""]
         for k, diff in r["survivors"].items():
@@ -140,12 +128,10 @@ def report(results: list[dict]) -> str:
 
 
 def main(argv: list[str]) -> int:
-    sample, seed, again, rest = None, 0, False, []
+    sample, seed, rest = None, 0, []
     it = iter(argv)
     for a in it:
-        if a == "--survivors":
-            again = True
-        elif a in ("--sample", "--seed"):
+        if a in ("--sample", "--seed"):
             v = next(it, "")
             if not v.isdigit():
                 print(f"mutate: {a} needs a non-negative integer, got {v!r}", file=sys.stderr)
@@ -160,13 +146,11 @@ def main(argv: list[str]) -> int:
         return 2
     os.environ["TVADAPT_CACHE_DIR"] = str(SCRATCH / "cache")  # the mutants' compiled code never in the user's cache
     for m in chosen:
-        r = run(m, MODULES[m], sample, seed, again)
+        r = run(m, MODULES[m], sample, seed)
         print(f"mutate: {m}: {r['generated']} mutants, {r['checked']} checked, {r['counts']}, {r['seconds']:.0f} s", flush=True)
         # the report keeps every module's latest result (read again here: another `make mutate` may have written since)
         earlier = SCRATCH / "report.json"
         before = json.loads(earlier.read_text()) if earlier.exists() else []
-        if again:  # the first run's time kept beside the survivors' re-run
-            r["first_seconds"] = next((x.get("first_seconds", x["seconds"]) for x in before if x["module"] == m), None)
         results = [x for x in before if x["module"] != m] + [r]
         results.sort(key=lambda x: list(MODULES).index(x["module"]))
         (SCRATCH / "report.md").write_text(report(results))
