@@ -12,11 +12,14 @@ killed by a test or explained as equivalent.
     python tools/mutate.py                     # every module below
     python tools/mutate.py experiments/_claims.py experiments/design/_rule.py
     python tools/mutate.py --sample 150 --seed 1 models/_urdf_chain.py    # a seeded random sample of each module's mutants
+    python tools/mutate.py --survivors --sample 150 --seed 1 models/_urdf_chain.py   # its survivors again, after new tests
 
 With ``--sample N`` the mutants are generated (and the stats run made) by a ``mutmut run`` for no mutant, then N of them
 drawn at random (``random.Random(seed).sample`` of the sorted names) are run by name; the report says so, and its counts
-are of the sample. After a test file changes, mutmut forgets every verdict on the functions its tests reach (a changed
-test can let a killed mutant live): run the same command again, not only the survivors.
+are of the sample. ``--survivors`` (with the same module, sample and seed) runs the last run's survivors again, after
+new tests, in a scratch folder of their own, ``<module>-again`` (mutmut's stats collected afresh there: in the first
+folder a changed test file makes mutmut forget every verdict its tests reach); the counts are then the first run's
+verdicts with the survivors' replaced, valid while the tests were only added to in between.
 """
 
 from __future__ import annotations
@@ -69,9 +72,13 @@ def config(module: str, tests: list[str]) -> str:
     ])
 
 
-def run(module: str, tests: list[str], sample: int | None = None, seed: int = 0) -> dict:
+SURVIVED = (0, 5, 33)  # mutmut's exit codes of a survivor and of a mutant no test reached
+
+
+def run(module: str, tests: list[str], sample: int | None = None, seed: int = 0, again: bool = False) -> dict:
     slug = module.replace("/", "__").removesuffix(".py")
-    d = SCRATCH / slug
+    first = SCRATCH / slug
+    d = SCRATCH / (slug + "-again") if again else first
     d.mkdir(parents=True, exist_ok=True)
     for name in ("src", "tests", *ALSO_COPY.get(module, [])):
         link = d / name
@@ -87,6 +94,8 @@ def run(module: str, tests: list[str], sample: int | None = None, seed: int = 0)
     def mutmut_run(log, names: list[str]) -> None:
         subprocess.run([str(mutmut), "run", "--max-children", "1", *names], cwd=d, stdout=log, stderr=subprocess.STDOUT, check=False)
 
+    first_meta = first / "mutants" / "src" / "tvadapt" / (module + ".meta")
+    before = json.loads(first_meta.read_text())["exit_code_by_key"] if again and first_meta.exists() else {}
     t0 = time.monotonic()
     chosen = None
     with open(d / "run.log", "w") as log:
@@ -94,10 +103,17 @@ def run(module: str, tests: list[str], sample: int | None = None, seed: int = 0)
             mutmut_run(log, ["no-such-mutant"])  # generate and collect the stats only: a filter that matches no mutant stops there
             every = sorted(codes())
             chosen = sorted(random.Random(seed).sample(every, min(sample, len(every))))
-        mutmut_run(log, chosen or [])
+        if again:  # the first run's survivors only, in a folder of their own (its stats collected afresh, with today's tests)
+            names = [k for k in (chosen if chosen is not None else sorted(before)) if before.get(k) in SURVIVED]
+            if names:
+                mutmut_run(log, names)
+        else:
+            mutmut_run(log, chosen or [])
     seconds = time.monotonic() - t0
     result = codes()
     population = len(result)
+    if again:  # the first run's verdicts, the survivors' replaced by the run again (tests were only added in between)
+        result = {k: (result.get(k) if v in SURVIVED else v) for k, v in before.items()}
     if chosen is not None:
         result = {k: result[k] for k in chosen}
     status = {k: STATUS.get(v, "suspicious") for k, v in result.items()}
@@ -108,7 +124,13 @@ def run(module: str, tests: list[str], sample: int | None = None, seed: int = 0)
         diffs[k] = "\n".join(line for line in out.stdout.splitlines() if line.startswith(("+", "-")) and not line.startswith(("+++", "---")))
     return {"module": module, "tests": tests, "seconds": seconds, "counts": dict(Counter(status.values())),
             "generated": population, "checked": len(status), "sample": None if chosen is None else {"size": len(chosen), "seed": seed},
-            "survivors": diffs}
+            "again": again, "survivors": diffs}
+
+
+def _seconds(r: dict) -> str:
+    if r.get("first_seconds") is not None:
+        return f"{r['first_seconds']:.0f} + {r['seconds']:.0f} (survivors again)"
+    return f"{r['seconds']:.0f}"
 
 
 def report(results: list[dict]) -> str:
@@ -119,7 +141,7 @@ def report(results: list[dict]) -> str:
         c = r["counts"]
         checked = str(r.get("checked", r["generated"])) + (f" (random sample, seed {r['sample']['seed']})" if r.get("sample") else "")
         lines.append(f"| {r['module']} | {', '.join(Path(t).name for t in r['tests'])} | {r['generated']} | {checked} | {c.get('killed', 0)} | "
-                     f"{c.get('survived', 0)} | {c.get('no tests', 0)} | {c.get('timeout', 0)} | {r['seconds']:.0f} |")
+                     f"{c.get('survived', 0)} | {c.get('no tests', 0)} | {c.get('timeout', 0)} | {_seconds(r)} |")
     for r in results:
         lines += ["", f"## Survivors in {r['module']}", ""]
         for k, diff in r["survivors"].items():
@@ -128,10 +150,12 @@ def report(results: list[dict]) -> str:
 
 
 def main(argv: list[str]) -> int:
-    sample, seed, rest = None, 0, []
+    sample, seed, again, rest = None, 0, False, []
     it = iter(argv)
     for a in it:
-        if a in ("--sample", "--seed"):
+        if a == "--survivors":
+            again = True
+        elif a in ("--sample", "--seed"):
             v = next(it, "")
             if not v.isdigit():
                 print(f"mutate: {a} needs a non-negative integer, got {v!r}", file=sys.stderr)
@@ -146,11 +170,13 @@ def main(argv: list[str]) -> int:
         return 2
     os.environ["TVADAPT_CACHE_DIR"] = str(SCRATCH / "cache")  # the mutants' compiled code never in the user's cache
     for m in chosen:
-        r = run(m, MODULES[m], sample, seed)
+        r = run(m, MODULES[m], sample, seed, again)
         print(f"mutate: {m}: {r['generated']} mutants, {r['checked']} checked, {r['counts']}, {r['seconds']:.0f} s", flush=True)
         # the report keeps every module's latest result (read again here: another `make mutate` may have written since)
         earlier = SCRATCH / "report.json"
         before = json.loads(earlier.read_text()) if earlier.exists() else []
+        if again:  # the first run's time kept beside the survivors' run
+            r["first_seconds"] = next((x.get("first_seconds", x["seconds"]) for x in before if x["module"] == m), None)
         results = [x for x in before if x["module"] != m] + [r]
         results.sort(key=lambda x: list(MODULES).index(x["module"]))
         (SCRATCH / "report.md").write_text(report(results))
