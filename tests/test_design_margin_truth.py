@@ -376,3 +376,12 @@ def test_run_figures_passes_the_tool_on(monkeypatch):
     monkeypatch.setattr(_margin, "figures", fake)
     _margin.run_figures(_short(), "pd-ff", tool="tcp")
     assert seen == {"tool": "tcp"}
+
+
+def test_margin_data_with_nothing_to_scale():
+    """A controller whose table has its sets but no nominal values, in a scenario without [control.gains]: the
+    centres' margin runs scale the parameters named by the nominal values, here none, so nothing changes."""
+    own = {"sets": {"I": {"centre": [3.0], "half_width": [1.0]}}}
+    d0 = {"loop": {}, "control": {"desired": {}}, "controllers": {"c": copy.deepcopy(own)}}
+    d = margin_data(d0, "c", "centres -30%", {})
+    assert d["controllers"]["c"] == {**own, "nominal": {}}
