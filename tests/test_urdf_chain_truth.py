@@ -355,3 +355,16 @@ def test_a_mimic_joint_must_be_locked(tmp_path):
     with pytest.raises(ScenarioError, match=r"joint 'j2' is a mimic joint; lock it \(locked = \{'j2': 0.0\}\)"):
         chain_model(path)
     assert chain_model(path, locked={"j2": 0.0}).joint_names == ("j1", "j3")
+
+
+def test_a_robot_without_a_name_is_named_after_its_file_and_integer_states_are_states(tmp_path, hand):
+    path = tmp_path / "noname.urdf"
+    path.write_text(URDF.replace('<robot name="hand">', "<robot>"))
+    assert chain_model(path).name == "urdf:noname"
+    phi = hand.parameters_of()
+    q = [0, 1, 0]  # a state written with integers is the same state
+    for f, args in ((hand.gravity, (q, phi)), (hand.mass_matrix, (q, phi)), (hand.coriolis_matrix, (q, [1, 0, 2], phi)),
+                    (hand.regressor, (q, [1, 0, 2], [0, 1, 0], [2, 0, 1]))):
+        floats = [np.asarray(a, float) for a in args]
+        np.testing.assert_array_equal(f(*args), f(*floats))
+    np.testing.assert_array_equal(hand.link_position(q, "tip"), hand.link_position(np.asarray(q, float), "tip"))
