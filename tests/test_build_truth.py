@@ -144,3 +144,24 @@ def test_a_given_derivative_bound_replaces_the_computed_one():
                             "control.gains.disturbance_derivative_bound": [5000.0]}), "taylor-adaptive")
     assert D.c_phi[0] == 100.0 and D.c_d[0] == 5000.0
     assert D.dphi[0] == pytest.approx(100.0 * TS**2 / 2, rel=1e-12) and D.dd[0] == pytest.approx(5000.0 * TS**2 / 2, rel=1e-12)
+
+
+def test_the_robust_bound_on_a_parameter_moved_by_a_physical_quantity():
+    """The filling arm: phi = phi0 + B m_p with m_p(t) ramped 0 -> 3 kg -> 0 (B = e_last: m_p is its own parameter). Without
+    a stated parameter_error the robust law's |phi_j - phi_hat_j| is the sup of a linear function of m_p over [0, 3]:
+    |phi0_j - phi_hat_j| for the parameters m_p does not move, max(|0 - 1.5|, |3 - 1.5|) = 1.5 kg for m_p itself."""
+    import tvadapt
+    from tvadapt.scenarios._scenario import Scenario
+    from tvadapt.scenarios._schema import from_dict, to_dict
+    d = to_dict(tvadapt.scenario("filling-arm"))
+    d["control"]["gains"].pop("parameter_error", None)
+    d["controllers"]["robust"].pop("parameter_error", None)
+    sc = from_dict(Scenario, d)
+    D = build_design(sc, "robust")
+    nominal = d["controllers"]["robust"]["nominal"]
+    phi0 = sc.plant.phi.phi0  # the plant's base parameters without the payload (the file's arm)
+    np.testing.assert_array_equal(np.asarray(sc.plant.phi.B)[:, 0], np.eye(7)[-1])
+    names = D.model.parameter_names
+    assert names[-1] == "m_p" and nominal["m_p"] == 1.5
+    want = [abs(phi0[j] - nominal[n]) for j, n in enumerate(names[:-1])] + [max(abs(0.0 - 1.5), abs(3.0 - 1.5))]
+    np.testing.assert_allclose(D.dphi, want, rtol=1e-12)
