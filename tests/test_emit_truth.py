@@ -146,3 +146,38 @@ def test_an_export_of_a_ramped_trajectory_has_no_sines_step(build_dir):
     assert "no <prefix>_step: the scenario's desired trajectory is not a sum of sines" in ex.header
     lib = ctypes.CDLL(str(compile_export(ex, build_dir)))
     assert not hasattr(lib, "ramped_step") and hasattr(lib, "ramped_step_desired")
+
+
+def test_a_robot_described_as_data_exports_its_recursion(build_dir, rng):
+    """The Panda (a URDF chain: the recursive regressor over its data) exports recursive.c with its context, and the
+    C's step with the desired trajectory given (the pick and place's ramps are not sines) is Controller.step's at
+    random states, to 1e-9 of the torque (the ramps evaluated by NumPy here, by tvadapt's compiled step there); a
+    model over data of another module is refused."""
+    from types import SimpleNamespace
+
+    from tvadapt.export import ExportError
+    sc = tvadapt.scenario("panda-pick-place")
+    D = build_design(sc, None, sc.plant)
+    ex = export_design(D, "arm7")
+    assert "#define TVA_H_N " in ex.source and "double ctx[" in ex.header
+    assert not ex.sines
+    lib = ctypes.CDLL(str(compile_export(ex, build_dir)))
+    P = ctypes.POINTER(ctypes.c_double)
+    st = ctypes.create_string_buffer(8 * 1_000_000)
+    lib.arm7_init(st)
+    ctl = tvadapt.make_controller(sc)
+    for k in range(5):
+        t = sc.loop.Ts * k
+        q = D.desired.value(t) + rng.uniform(-1e-2, 1e-2, 7)
+        dq = D.desired.derivative(t, 1) + rng.uniform(-1e-1, 1e-1, 7)
+        td = t + D.lookahead * D.Ts
+        desired = np.concatenate([D.desired.derivative(td, i) for i in range(3)])
+        tau = np.zeros(7)
+        assert lib.arm7_step_desired(st, ctypes.c_double(t), q.ctypes.data_as(P), dq.ctypes.data_as(P),
+                                     desired.ctypes.data_as(P), tau.ctypes.data_as(P)) == 1
+        want = ctl.step(t, q, dq)
+        np.testing.assert_allclose(tau, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+    other = dataclasses.replace(D, model=SimpleNamespace(name="m", context=[0.0], context_module="elsewhere"))
+    with pytest.raises(ExportError, match="model 'm': its functions are elsewhere over data; the C export supports "
+                                          "tvadapt.models._recursive's only"):
+        export_design(other, "other")
