@@ -198,9 +198,13 @@ def test_base_columns_of_a_matrix_with_known_dependencies(rng):
     assert K3[1, 0] == 0.0 and K3[0, 0] == pytest.approx(3.0, rel=1e-12)
 
 
-def test_the_notes_name_what_does_not_act(hand):
+def test_the_notes_name_what_does_not_act(tmp_path):
     """j1 turns about the vertical (gravity along it, its origin fixed): of body 1's ten parameters only Izz1 acts on
-    the dynamics, so the nine others are noted as not appearing, and Izz1 is a base parameter."""
+    the dynamics, so the nine others are noted as not appearing, and Izz1 is a base parameter. (The model is built
+    here, not by the module's fixture: a mutation tool credits a fixture's work to the first test that uses it.)"""
+    path = tmp_path / "hand.urdf"
+    path.write_text(URDF)
+    hand = chain_model(path)
     for p in ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz"):
         assert f"{p}1 ({p}[j1]) does not appear in the dynamics" in hand.notes
     assert not any(n.startswith("Izz1 ") for n in hand.notes)
