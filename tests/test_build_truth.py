@@ -131,6 +131,8 @@ def test_the_rate_state_of_bias_rate_has_no_set():
     ({"control.gains.gamma.I": [0.0, 1.0]}, "control.gains.gamma.I[0]: must be > 0"),
     ({"control.gains.gamma.I": [1.0]}, "control.gains.gamma.I: needs a gain for coefficient 1"),
     ({"control.gains.derivative_bound": {"I": -1.0}}, "control.gains.derivative_bound.I: must be >= 0"),
+    ({"control.gains.friction_sign": "x"}, "control.gains.friction_sign: must be 'dqr' or 'dq', got 'x'"),
+    ({"control.gains.friction": "x"}, "control.gains.friction: must be 'estimate', 'known' or 'none', got 'x'"),
 ])
 def test_bad_values_are_one_line_errors_naming_their_key(settings, message):
     with pytest.raises(ScenarioError) as info:
@@ -165,3 +167,13 @@ def test_the_robust_bound_on_a_parameter_moved_by_a_physical_quantity():
     assert names[-1] == "m_p" and nominal["m_p"] == 1.5
     want = [abs(phi0[j] - nominal[n]) for j, n in enumerate(names[:-1])] + [max(abs(0.0 - 1.5), abs(3.0 - 1.5))]
     np.testing.assert_allclose(D.dphi, want, rtol=1e-12)
+
+
+def test_the_boundaries_of_the_checks_and_a_fixed_laws_friction():
+    """q = 2 is allowed (>= 2); a non-adaptive law keeps friction = 'none' (no friction terms), as it keeps 'known'."""
+    D = build_design(_sc(**{"control.gains.q_exponent": 2.0}), "taylor-adaptive")
+    np.testing.assert_array_equal(D.q_exp, [2.0] * 5)
+    D = build_design(_sc(**{"control.gains.friction": "none"}), "pd-ff")
+    assert D.fric_col.size == 0 and D.theta_names == ("k0[I]",)
+    D = build_design(_sc(**{"control.gains.friction": "estimate"}), "pd-ff")
+    assert D.theta_names == ("k0[I]", "friction[fv1]", "friction[fc1]") and not np.any(D.gamma)  # estimate -> known
