@@ -131,6 +131,8 @@ def test_the_rate_state_of_bias_rate_has_no_set():
     ({"control.gains.gamma.I": [0.0, 1.0]}, "control.gains.gamma.I[0]: must be > 0"),
     ({"control.gains.gamma.I": [1.0]}, "control.gains.gamma.I: needs a gain for coefficient 1"),
     ({"control.gains.derivative_bound": {"I": -1.0}}, "control.gains.derivative_bound.I: must be >= 0"),
+    ({"control.gains.robust": "given", "control.gains.residue": {"phi": [0.1, 0.2], "phi_rate": [0.2], "d": [0.3]}},
+     "control.gains.residue.phi: needs 1 value(s) >= 0"),
     ({"control.gains.friction_sign": "x"}, "control.gains.friction_sign: must be 'dqr' or 'dq', got 'x'"),
     ({"control.gains.friction": "x"}, "control.gains.friction: must be 'estimate', 'known' or 'none', got 'x'"),
 ])
@@ -177,3 +179,8 @@ def test_the_boundaries_of_the_checks_and_a_fixed_laws_friction():
     assert D.fric_col.size == 0 and D.theta_names == ("k0[I]",)
     D = build_design(_sc(**{"control.gains.friction": "estimate"}), "pd-ff")
     assert D.theta_names == ("k0[I]", "friction[fv1]", "friction[fc1]") and not np.any(D.gamma)  # estimate -> known
+
+
+def test_the_prediction_is_the_files():
+    assert build_design(_sc(**{"control.gains.prediction": "model", "control.gains.lookahead": 2}), "taylor-adaptive").prediction == "model"
+    assert build_design(_sc(), "taylor-adaptive").prediction == "desired"
