@@ -133,6 +133,9 @@ def test_the_rate_state_of_bias_rate_has_no_set():
     ({"control.gains.derivative_bound": {"I": -1.0}}, "control.gains.derivative_bound.I: must be >= 0"),
     ({"control.gains.robust": "given", "control.gains.residue": {"phi": [0.1, 0.2], "phi_rate": [0.2], "d": [0.3]}},
      "control.gains.residue.phi: needs 1 value(s) >= 0"),
+    ({"control.gains.gamma.J": [1.0]},
+     "control.gains.gamma: unknown key 'J'; allowed: I, fv1, fc1, d1 (coefficients of the single-link design model)"),
+    ({"controllers.taylor-adaptive.gamma.d2": [1.0, 2.0]}, "controllers.taylor-adaptive.gamma: unknown key 'd2' (did you mean 'd1'?)"),
     ({"control.gains.friction_sign": "x"}, "control.gains.friction_sign: must be 'dqr' or 'dq', got 'x'"),
     ({"control.gains.friction": "x"}, "control.gains.friction: must be 'estimate', 'known' or 'none', got 'x'"),
 ])
