@@ -187,3 +187,12 @@ def test_the_boundaries_of_the_checks_and_a_fixed_laws_friction():
 def test_the_prediction_is_the_files():
     assert build_design(_sc(**{"control.gains.prediction": "model", "control.gains.lookahead": 2}), "taylor-adaptive").prediction == "model"
     assert build_design(_sc(), "taylor-adaptive").prediction == "desired"
+
+
+def test_a_short_gain_list_is_a_bad_value_not_a_missing_design():
+    """A gain list shorter than the order is a bad value (ScenarioError); no gain at all is a design not made
+    (MissingGainError, whose message points at `tvadapt design`)."""
+    from tvadapt._errors import MissingGainError
+    with pytest.raises(ScenarioError) as info:
+        build_design(_sc(**{"control.gains.gamma.I": [1.0]}), "taylor-adaptive")
+    assert not isinstance(info.value, MissingGainError) and "tvadapt design" not in str(info.value)
