@@ -196,3 +196,20 @@ def test_a_short_gain_list_is_a_bad_value_not_a_missing_design():
     with pytest.raises(ScenarioError) as info:
         build_design(_sc(**{"control.gains.gamma.I": [1.0]}), "taylor-adaptive")
     assert not isinstance(info.value, MissingGainError) and "tvadapt design" not in str(info.value)
+
+
+def test_bounds_the_design_model_cannot_compute_are_asked_for_by_name():
+    """paper-two-link designs on the reduced single-link model (33), not the plant: the robust law's parameter error
+    cannot be computed from the plant's signals, so without it the error names the key; a non-positive rate gain of
+    slotine-li-bias-rate names its own table."""
+    import tvadapt
+    from tvadapt._errors import MissingGainError
+    from tvadapt.scenarios._scenario import Scenario
+    from tvadapt.scenarios._schema import from_dict, to_dict
+    d = to_dict(tvadapt.scenario("paper-two-link"))
+    d["control"]["gains"].pop("parameter_error", None)
+    d["controllers"]["robust"].pop("parameter_error", None)
+    with pytest.raises(MissingGainError, match=r"^control\.gains\.parameter_error\.I: needed \(the design model differs"):
+        build_design(from_dict(Scenario, d), "robust")
+    with pytest.raises(ScenarioError, match=r"controllers\.slotine-li-bias-rate\.gamma\.d1\[1\]: must be > 0"):
+        build_design(_sc(**{"controllers.slotine-li-bias-rate.gamma.d1": [57600.0, 0.0]}), "slotine-li-bias-rate")
