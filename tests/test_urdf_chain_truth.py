@@ -12,6 +12,7 @@ energies (recursions over 7 bodies, as tests/test_urdf_chain.py).
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -213,7 +214,9 @@ def test_the_notes_name_what_does_not_act(tmp_path):
     # j2 sits 0.4 m out along body 1's x: body 2's mass adds 0.4^2 = 0.16 of it to Izz1 (the parallel-axis theorem);
     # j3 slides along body 2's y without turning, so body 3's products of inertia add to body 2's with coefficient 1
     assert hand.combinations["Izz1R"].startswith("Izz[j1] + 0.16*m[j2]")
-    assert hand.combinations["mcx2"] == "mcx[j2]" and hand.combinations["Ixy2R"] == "Ixy[j2] + Ixy[j3]"
+    assert hand.combinations["mcx2"] == "mcx[j2]"  # a kept column's own coefficient is exactly 1: no "1*"
+    # the folded coefficient is 1 to round-off (least squares): printed "1*" when it is not exactly 1 (baseline CPU)
+    assert re.fullmatch(r"Ixy\[j2\] \+ (1\*)?Ixy\[j3\]", hand.combinations["Ixy2R"]), hand.combinations["Ixy2R"]
 
 
 @pytest.fixture(scope="module")
