@@ -11,12 +11,22 @@ killed by a test or explained as equivalent.
 
     python tools/mutate.py                     # every module below
     python tools/mutate.py experiments/_claims.py experiments/design/_rule.py
+    python tools/mutate.py --sample 150 --seed 1 models/_urdf_chain.py    # a seeded random sample of each module's mutants
+    python tools/mutate.py --survivors --sample 150 --seed 1 models/_urdf_chain.py   # its survivors again, after new tests
+
+With ``--sample N`` the mutants are generated (and the stats run made) by a ``mutmut run`` for no mutant, then N of them
+drawn at random (``random.Random(seed).sample`` of the sorted names) are run by name; the report says so, and its counts
+are of the sample. ``--survivors`` (with the same module, sample and seed) runs the last run's survivors again, after
+new tests, in a scratch folder of their own, ``<module>-again`` (mutmut's stats collected afresh there: in the first
+folder a changed test file makes mutmut forget every verdict its tests reach); the counts are then the first run's
+verdicts with the survivors' replaced, valid while the tests were only added to in between.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import random
 import subprocess
 import sys
 import time
@@ -32,21 +42,27 @@ SCRATCH = ROOT / "build" / "mutate"
 MODULES = {
     "experiments/_claims.py": ["tests/test_claims.py", "tests/test_claims_verdicts.py"],
     "experiments/design/_rule.py": ["tests/test_rule.py"],
-    "experiments/design/_margin.py": ["tests/test_design.py"],
-    "experiments/_margins.py": ["tests/test_robustness_margins.py"],
-    "models/_urdf_chain.py": ["tests/test_urdf_chain.py"],
-    "controllers/_build.py": ["tests/test_controller.py", "tests/test_law_variants.py"],
-    "export/_emit.py": ["tests/test_export.py"],
+    "experiments/design/_margin.py": ["tests/test_design.py", "tests/test_design_margin_truth.py"],
+    "experiments/_margins.py": ["tests/test_robustness_margins.py", "tests/test_margins_search_truth.py"],
+    "models/_urdf_chain.py": ["tests/test_urdf_chain.py", "tests/test_urdf_chain_truth.py"],
+    "controllers/_build.py": ["tests/test_controller.py", "tests/test_law_variants.py", "tests/test_build_truth.py"],
+    "export/_emit.py": ["tests/test_export.py", "tests/test_export_reference.py", "tests/test_emit_truth.py"],
 }
+
+# what a module's tests read beside src/ and tests/ (copied into mutmut's mutants/ folder with them): test_export.py
+# compiles examples/c/main.c and runs its README's commands
+ALSO_COPY = {"export/_emit.py": ["examples"]}
 
 STATUS = {1: "killed", 3: "killed", 0: "survived", 5: "no tests", 33: "no tests", 34: "skipped", 36: "timeout",
           -24: "timeout", 24: "timeout", 152: "timeout", 255: "timeout", -11: "segfault", -9: "segfault", None: "not checked"}
 
 
 def config(module: str, tests: list[str]) -> str:
+    also = ALSO_COPY.get(module)
     return "\n".join([
         "[tool.mutmut]",
         'source_paths = ["src"]',
+        *([f"also_copy = {json.dumps(also)}"] if also else []),
         f'only_mutate = ["src/tvadapt/{module}"]',
         f"pytest_add_cli_args_test_selection = {json.dumps(tests)}",
         'pytest_add_cli_args = ["-p", "no:cacheprovider", "-p", "no:randomly", "-q", "-x"]',
@@ -56,39 +72,76 @@ def config(module: str, tests: list[str]) -> str:
     ])
 
 
-def run(module: str, tests: list[str]) -> dict:
+SURVIVED = (0, 5, 33)  # mutmut's exit codes of a survivor and of a mutant no test reached
+
+
+def run(module: str, tests: list[str], sample: int | None = None, seed: int = 0, again: bool = False) -> dict:
     slug = module.replace("/", "__").removesuffix(".py")
-    d = SCRATCH / slug
+    first = SCRATCH / slug
+    d = SCRATCH / (slug + "-again") if again else first
     d.mkdir(parents=True, exist_ok=True)
-    for name in ("src", "tests"):
+    for name in ("src", "tests", *ALSO_COPY.get(module, [])):
         link = d / name
         if not link.exists():
             link.symlink_to(ROOT / name)
     (d / "pyproject.toml").write_text(config(module, tests))
     mutmut = Path(sys.executable).with_name("mutmut")
-    t0 = time.monotonic()
-    with open(d / "run.log", "w") as log:
-        subprocess.run([str(mutmut), "run", "--max-children", "1"], cwd=d, stdout=log, stderr=subprocess.STDOUT, check=False)
-    seconds = time.monotonic() - t0
     meta = d / "mutants" / "src" / "tvadapt" / (module + ".meta")
-    codes = json.loads(meta.read_text())["exit_code_by_key"] if meta.exists() else {}
-    status = {k: STATUS.get(v, "suspicious") for k, v in codes.items()}
+
+    def codes() -> dict:
+        return json.loads(meta.read_text())["exit_code_by_key"] if meta.exists() else {}
+
+    def mutmut_run(log, names: list[str]) -> None:
+        subprocess.run([str(mutmut), "run", "--max-children", "1", *names], cwd=d, stdout=log, stderr=subprocess.STDOUT, check=False)
+
+    first_meta = first / "mutants" / "src" / "tvadapt" / (module + ".meta")
+    before = json.loads(first_meta.read_text())["exit_code_by_key"] if again and first_meta.exists() else {}
+    t0 = time.monotonic()
+    chosen = None
+    with open(d / "run.log", "w") as log:
+        if sample is not None:
+            mutmut_run(log, ["no-such-mutant"])  # generate and collect the stats only: a filter that matches no mutant stops there
+            every = sorted(codes())
+            chosen = sorted(random.Random(seed).sample(every, min(sample, len(every))))
+        if again:  # the first run's survivors only, in a folder of their own (its stats collected afresh, with today's tests)
+            names = [k for k in (chosen if chosen is not None else sorted(before)) if before.get(k) in SURVIVED]
+            if names:
+                mutmut_run(log, names)
+        else:
+            mutmut_run(log, chosen or [])
+    seconds = time.monotonic() - t0
+    result = codes()
+    population = len(result)
+    if again:  # the first run's verdicts, the survivors' replaced by the run again (tests were only added in between)
+        result = {k: (result.get(k) if v in SURVIVED else v) for k, v in before.items()}
+    if chosen is not None:
+        result = {k: result[k] for k in chosen}
+    status = {k: STATUS.get(v, "suspicious") for k, v in result.items()}
     survivors = sorted(k for k, s in status.items() if s in ("survived", "no tests"))
     diffs = {}
     for k in survivors:
         out = subprocess.run([str(mutmut), "show", k], cwd=d, capture_output=True, text=True, check=False)
         diffs[k] = "\n".join(line for line in out.stdout.splitlines() if line.startswith(("+", "-")) and not line.startswith(("+++", "---")))
     return {"module": module, "tests": tests, "seconds": seconds, "counts": dict(Counter(status.values())),
-            "generated": len(status), "survivors": diffs}
+            "generated": population, "checked": len(status), "sample": None if chosen is None else {"size": len(chosen), "seed": seed},
+            "again": again, "survivors": diffs}
+
+
+def _seconds(r: dict) -> str:
+    if r.get("first_seconds") is not None:
+        return f"{r['first_seconds']:.0f} + {r['seconds']:.0f} (survivors again)"
+    return f"{r['seconds']:.0f}"
 
 
 def report(results: list[dict]) -> str:
-    lines = ["# mutmut report (tools/mutate.py)", "", "| module | tests | generated | killed | survived | no tests | timeout | seconds |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["# mutmut report (tools/mutate.py)", "",
+             "| module | tests | generated | checked | killed | survived | no tests | timeout | seconds |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         c = r["counts"]
-        lines.append(f"| {r['module']} | {', '.join(Path(t).name for t in r['tests'])} | {r['generated']} | {c.get('killed', 0)} | "
-                     f"{c.get('survived', 0)} | {c.get('no tests', 0)} | {c.get('timeout', 0)} | {r['seconds']:.0f} |")
+        checked = str(r.get("checked", r["generated"])) + (f" (random sample, seed {r['sample']['seed']})" if r.get("sample") else "")
+        lines.append(f"| {r['module']} | {', '.join(Path(t).name for t in r['tests'])} | {r['generated']} | {checked} | {c.get('killed', 0)} | "
+                     f"{c.get('survived', 0)} | {c.get('no tests', 0)} | {c.get('timeout', 0)} | {_seconds(r)} |")
     for r in results:
         lines += ["", f"## Survivors in {r['module']}", ""]
         for k, diff in r["survivors"].items():
@@ -97,18 +150,35 @@ def report(results: list[dict]) -> str:
 
 
 def main(argv: list[str]) -> int:
-    chosen = argv or list(MODULES)
+    sample, seed, again, rest = None, 0, False, []
+    it = iter(argv)
+    for a in it:
+        if a == "--survivors":
+            again = True
+        elif a in ("--sample", "--seed"):
+            v = next(it, "")
+            if not v.isdigit():
+                print(f"mutate: {a} needs a non-negative integer, got {v!r}", file=sys.stderr)
+                return 2
+            sample, seed = (int(v), seed) if a == "--sample" else (sample, int(v))
+        else:
+            rest.append(a)
+    chosen = rest or list(MODULES)
     unknown = [m for m in chosen if m not in MODULES]
     if unknown:
         print(f"mutate: unknown module(s) {', '.join(unknown)}; known: {', '.join(MODULES)}", file=sys.stderr)
         return 2
     os.environ["TVADAPT_CACHE_DIR"] = str(SCRATCH / "cache")  # the mutants' compiled code never in the user's cache
-    results = []
     for m in chosen:
-        r = run(m, MODULES[m])
-        results.append(r)
-        print(f"mutate: {m}: {r['generated']} mutants, {r['counts']}, {r['seconds']:.0f} s", flush=True)
-        SCRATCH.mkdir(parents=True, exist_ok=True)
+        r = run(m, MODULES[m], sample, seed, again)
+        print(f"mutate: {m}: {r['generated']} mutants, {r['checked']} checked, {r['counts']}, {r['seconds']:.0f} s", flush=True)
+        # the report keeps every module's latest result (read again here: another `make mutate` may have written since)
+        earlier = SCRATCH / "report.json"
+        before = json.loads(earlier.read_text()) if earlier.exists() else []
+        if again:  # the first run's time kept beside the survivors' run
+            r["first_seconds"] = next((x.get("first_seconds", x["seconds"]) for x in before if x["module"] == m), None)
+        results = [x for x in before if x["module"] != m] + [r]
+        results.sort(key=lambda x: list(MODULES).index(x["module"]))
         (SCRATCH / "report.md").write_text(report(results))
         (SCRATCH / "report.json").write_text(json.dumps(results, indent=2) + "\n")
     print(f"mutate: report in {SCRATCH / 'report.md'}")
