@@ -16,6 +16,7 @@ from ..scenarios._plant import Plant
 from ..scenarios._robot import design_model
 from ..scenarios._scenario import Scenario
 from ..scenarios._schema import Gains, GainsOverride, from_dict, merge, to_dict
+from ..scenarios._motion import MotionBank
 from ..scenarios._signals import SineBank
 from ._design import Design
 from ._family import Family
@@ -81,7 +82,7 @@ def build_design(scenario: Scenario, name: str | Family | None = None, plant: Pl
     dphi, ddphi, dd, c_phi, c_d = _residue_bounds(fam, g, robust_mode, scenario, plant, model, joints, same_model, est,
                                                   T_residue, wk)
     return Design(
-        name=name, model=model, joints=joints, open_loop=open_loop, desired=SineBank(c.desired),
+        name=name, model=model, joints=joints, open_loop=open_loop, desired=desired_bank(scenario, n, Ts, int(g.lookahead)),
         Kv=Kv, lam=lam, Ts=Ts, interval_samples=interval_samples, reset=reset,
         coef_param=est.coef_param, coef_order=est.coef_order,
         fric_col=est.fric_col, friction_sign=g.friction_sign,
@@ -110,11 +111,24 @@ def _controlled_joints(scenario: Scenario, plant: Plant, model) -> tuple[np.ndar
     open_loop = np.asarray(c.open_loop_torque or [0.0] * plant.n, float)
     if open_loop.shape[0] != plant.n:
         raise ScenarioError(f"control.open_loop_torque: needs {plant.n} entries (one per plant joint)")
+    if c.motion:
+        if c.desired:
+            raise ScenarioError("control.motion: exclusive with control.desired (the trajectory is one or the other)")
+        return joints, open_loop, same_model
     if len(c.desired) != n:
         raise ScenarioError(f"control.desired: needs {n} signal(s), one per controlled joint, got {len(c.desired)}")
     for a, sig in enumerate(c.desired):
         sig.check(f"control.desired[{a}]")
     return joints, open_loop, same_model
+
+
+def desired_bank(scenario: Scenario, n: int, Ts: float, lookahead: int = 0) -> SineBank | MotionBank:
+    """The desired trajectory of the n controlled joints: ``control.desired``'s signals, or ``control.motion``'s
+    jerk-limited motion generated online at the control period Ts (scenarios/_motion.py), over the run and its lookahead."""
+    c = scenario.control
+    if c.motion:
+        return MotionBank(c.motion, n, Ts, horizon=scenario.loop.duration + lookahead * Ts)
+    return SineBank(c.desired)
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ import numpy as np
 
 from ..engine._pack import Reset
 from ..models import MechanicalModel
+from ..scenarios._motion import MotionBank
 from ..scenarios._signals import SineBank
 
 
@@ -33,7 +34,7 @@ class Design:
     model: MechanicalModel  # design model, on the controlled joints
     joints: np.ndarray  # int, controlled plant joints
     open_loop: np.ndarray  # (n_plant,) torque on the other joints
-    desired: SineBank  # q_d per controlled joint
+    desired: SineBank | MotionBank  # q_d per controlled joint: its signals, or a planner's motion (control.motion)
     Kv: np.ndarray
     lam: np.ndarray
     Ts: float

@@ -243,6 +243,22 @@ class GainsOverride:
 
 
 @dataclass(frozen=True)
+class Motion:
+    """``[control.motion]``: jerk-limited motion through ``waypoints`` (each one position per controlled joint, the first
+    where it starts), generated online by Ruckig at every tick (scenarios/_motion.py; extra ``planner``): each waypoint
+    reached at rest and held ``dwell`` s, within per-joint ``max_velocity``, ``max_acceleration``, ``max_jerk``."""
+
+    waypoints: tuple[tuple[float, ...], ...] = field(default=(), metadata=limits(-1e6, 1e6))
+    max_velocity: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e12, lo_open=True))
+    max_acceleration: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e12, lo_open=True))
+    max_jerk: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e15, lo_open=True))
+    dwell: float = field(default=0.0, metadata=limits(0.0, 1e9))
+
+    def __bool__(self) -> bool:
+        return bool(self.waypoints)
+
+
+@dataclass(frozen=True)
 class Control:
     """Which joints the controller closes, on which design model, and with what trajectory."""
 
@@ -252,6 +268,7 @@ class Control:
     joints: tuple[int, ...] = field(default=(), metadata=limits(0, 1000))  # controlled plant joints (0-based), default all
     open_loop_torque: tuple[float, ...] = field(default=(), metadata=limits(-BIG, BIG))  # torque on the joints not controlled
     desired: tuple[Signal, ...] = ()  # q_d per controlled joint
+    motion: Motion = field(default_factory=Motion, metadata=OMIT_DEFAULT)  # or a planner's motion (exclusive with desired)
     gains: Gains = field(default_factory=Gains)
 
 

@@ -124,6 +124,7 @@ def validate(sc: Scenario, where: str = "scenario", only: tuple[str, ...] | None
         _check_run_length(sc)
         check_faults(sc.loop, model.n)  # noise, spikes, dropouts, slew and state limits: now, not when the run starts
         _check_signals(sc)
+        _check_motion(sc, model.n)
         plant = Plant.from_spec(p)
         _check_physical(plant, sc.loop.duration)
         _check_inertia(plant, sc.loop.duration, where)
@@ -187,6 +188,20 @@ def _check_signals(sc: Scenario) -> None:
         ex.check_domain(H)
         for order in range(orders + 1):
             ex.derivative_bound(order, H)  # raises if not bounded
+
+
+def _check_motion(sc: Scenario, n_plant: int) -> None:
+    """``control.motion``: exclusive with ``control.desired``; its waypoints and limits (one per controlled joint), and
+    every move planned by Ruckig (scenarios/_motion.py) now, not when the run starts."""
+    c = sc.control
+    if not c.motion:
+        return
+    if c.desired:
+        raise ScenarioError("control.motion: exclusive with control.desired (the trajectory is one or the other)")
+    from ..controllers._build import control_period
+    from ._motion import MotionBank
+    bank = MotionBank(c.motion, len(c.joints) if c.joints else n_plant, control_period(sc))
+    bank.derivative_bound(1, 0.0)  # every move planned (its profile), each a one-line error if it cannot be
 
 
 def _check_physical(plant, duration: float) -> None:
