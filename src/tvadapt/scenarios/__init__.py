@@ -13,6 +13,7 @@ from pathlib import Path
 from .._errors import ScenarioError
 from ._for_model import gains_by_rule, scenario_for
 from ._io import dumps, load, loads, with_settings
+from ._motion import Planner
 from ._scenario import Scenario
 
 
@@ -53,4 +54,4 @@ def scenario(name_or_path: ScenarioLike, controller: str | None = None) -> Scena
 
 
 __all__ = ["Scenario", "scenario", "builtin_names", "builtin_text", "load", "loads", "dumps", "with_settings",
-           "scenario_for", "gains_by_rule"]
+           "scenario_for", "gains_by_rule", "Planner"]

@@ -254,8 +254,8 @@ class Motion:
     max_jerk: tuple[float, ...] = field(default=(), metadata=limits(0.0, 1e15, lo_open=True))
     dwell: float = field(default=0.0, metadata=limits(0.0, 1e9))
 
-    def __bool__(self) -> bool:
-        return bool(self.waypoints)
+    def __bool__(self) -> bool:  # given: any key set (a table without waypoints is then refused by name)
+        return self != Motion()
 
 
 @dataclass(frozen=True)

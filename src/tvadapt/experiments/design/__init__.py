@@ -70,6 +70,9 @@ def machine(data: dict, where: str):
         if not isinstance(data.get(key), dict):
             raise ScenarioError(f"{where}: [{key}] needed (the design reads the plant, the loop, the desired motion and the "
                                 f"nominal parameters)")
+    if data["control"].get("motion"):  # the design reads the motion's signals (its rule, study and knowledge), not a bank
+        raise ScenarioError(f"{where}: control.motion: tvadapt design does not take a planner's motion yet (it reads "
+                            f"control.desired's signals); design with control.desired, then run with the motion")
     if not data["control"].get("desired"):
         raise ScenarioError(f"{where}: control.desired: needed (one signal per controlled joint)")
     raw = data["control"].get("gains") or {}
