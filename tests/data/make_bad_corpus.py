@@ -14,7 +14,7 @@ def rep(a, b):
         return t.replace(a, b, 1)
     return f
 CASES = [
- ("unknown_key", rep("[control]\n", "[control]\njoint = [0]\n"), "control: unknown key 'joint' (did you mean 'joints'?); allowed: design_model, design_urdf, desired, gains, joints, open_loop_torque"),
+ ("unknown_key", rep("[control]\n", "[control]\njoint = [0]\n"), "control: unknown key 'joint' (did you mean 'joints'?); allowed: design_model, design_urdf, desired, gains, joints, motion, open_loop_torque"),
  ("toml_syntax", rep("[loop]", "[loop"), None),
  ("wrong_type", rep("Ts = 0.002", 'Ts = "fast"'), "loop.Ts: must be a number, got 'fast'"),
  ("not_finite", rep("Ts = 0.002", "Ts = nan"), "loop.Ts: must be finite, got nan"),

@@ -12,11 +12,11 @@ from .._errors import MissingGainError, ScenarioError
 from ..engine._pack import MAX_SENT, Reset
 from ..equations._projection import projection_function
 from ..equations._taylor import residue_bound, residue_rate_bound
+from ..scenarios._motion import MotionBank
 from ..scenarios._plant import Plant
 from ..scenarios._robot import design_model
 from ..scenarios._scenario import Scenario
 from ..scenarios._schema import Gains, GainsOverride, from_dict, merge, to_dict
-from ..scenarios._motion import MotionBank
 from ..scenarios._signals import SineBank
 from ._design import Design
 from ._family import Family
@@ -64,7 +64,6 @@ def build_design(scenario: Scenario, name: str | Family | None = None, plant: Pl
         return f"controllers.{name}.{key}" if key in overrides else f"control.gains.{key}"
 
     plant = plant or Plant.from_spec(scenario.plant_spec)
-    c = scenario.control
     model = design_model(scenario)
     joints, open_loop, same_model = _controlled_joints(scenario, plant, model)
     n = joints.shape[0]
