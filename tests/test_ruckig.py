@@ -187,6 +187,14 @@ def test_simulate_and_a_users_loop_with_the_planner_give_the_same_torques_and_so
             np.testing.assert_array_equal(th_c, ctrl.state.theta)
 
 
+@pytest.mark.parametrize("engine", ["auto", "python"])
+def test_a_non_finite_time_is_refused_as_for_signals(engine):
+    ctrl = tvadapt.make_controller(scenario_with_motion(), engine=engine)
+    assert np.all(np.isnan(ctrl.design.desired.values(np.array([np.nan, np.inf]), 1)))
+    with pytest.raises(ValueError, match="t, q and dq must be finite"):
+        ctrl.step(float("nan"), np.zeros(1), np.zeros(1))
+
+
 @pytest.mark.parametrize("change, message", [
     ({"control.desired": [0.0]}, r"control\.motion: exclusive with control\.desired"),
     ({"control.motion.waypoints": [[0.0, 1.0]]}, r"control\.motion\.waypoints: must be a non-empty list of waypoints, each 1 number"),

@@ -336,6 +336,8 @@ class MotionBank:
 
     # --- the SineBank interface ----------------------------------------------------------------------------------
     def derivative(self, t: float, order: int) -> np.ndarray:
+        if not math.isfinite(t):  # as a sum of sines gives it: NaN, which the step refuses ("t ... must be finite")
+            return np.full(self.settings.n, math.nan)
         k = self._tick(float(t))
         if k is not None and order <= 2:
             return self._row(k)[order].copy()
@@ -348,8 +350,9 @@ class MotionBank:
         """All components at many times: shape (len(t), n) (the grid's rows gathered, the times between evaluated)."""
         t = np.asarray(t, float).reshape(-1)
         Ts = self.settings.Ts
-        k = np.rint(t / Ts)
-        grid = np.abs(t - k * Ts) <= GRID_TOLERANCE * Ts * np.maximum(1.0, np.abs(k))
+        finite = np.isfinite(t)
+        k = np.clip(np.rint(np.where(finite, t, 0.0) / Ts), -1.0, 2.0**53)  # past 2^53 ticks: the motion's end, held
+        grid = finite & (np.abs(np.where(finite, t, 0.0) - k * Ts) <= GRID_TOLERANCE * Ts * np.maximum(1.0, np.abs(k)))
         out = np.empty((t.shape[0], self.settings.n))
         if order <= 2 and grid.any():
             top = int(k[grid].max())
@@ -359,7 +362,7 @@ class MotionBank:
         else:
             grid[:] = False
         for i in np.flatnonzero(~grid):
-            out[i] = self._between(float(t[i]), order)
+            out[i] = self._between(float(t[i]), order) if math.isfinite(t[i]) else math.nan
         return out
 
     def derivative_bound(self, order: int, horizon: float | None = None) -> np.ndarray:
