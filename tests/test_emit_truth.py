@@ -137,22 +137,26 @@ def test_pd_ff_exports_its_constant_estimates(build_dir, rng):
         np.testing.assert_array_equal(tau, ctl.step(t, q, dq))
 
 
-def test_an_export_of_a_ramped_trajectory_has_no_sines_step(build_dir):
+def test_an_export_of_an_expression_trajectory_has_no_sines_step(build_dir):
+    """Sines and ramps are evaluated by the C itself (<prefix>_step); an expression in t is not: only _step_desired."""
+    from tvadapt.scenarios import with_settings
     sc = tvadapt.scenario("filling-arm")
-    D = build_design(sc, None, sc.plant)
-    ex = export_design(D, "ramped")
+    ramped = export_design(build_design(sc, None, sc.plant), "ramped")
+    assert ramped.sines is True and "int ramped_step(" in ramped.header
+    sc = with_settings(sc, {"control.desired": ["0.2 + 0.1*sin(t)", -0.9, 0.7]})
+    ex = export_design(build_design(sc, None, sc.plant), "expr")
     assert ex.sines is False
-    assert "int ramped_step(" not in ex.header and "int ramped_step_desired(" in ex.header
-    assert "no <prefix>_step: the scenario's desired trajectory is not a sum of sines" in ex.header
+    assert "int expr_step(" not in ex.header and "int expr_step_desired(" in ex.header
+    assert "no <prefix>_step: the scenario's desired trajectory is not sines and ramps" in ex.header
     lib = ctypes.CDLL(str(compile_export(ex, build_dir)))
-    assert not hasattr(lib, "ramped_step") and hasattr(lib, "ramped_step_desired")
+    assert not hasattr(lib, "expr_step") and hasattr(lib, "expr_step_desired")
 
 
 def test_a_robot_described_as_data_exports_its_recursion(build_dir, rng):
     """The Panda (a URDF chain: the recursive regressor over its data) exports recursive.c with its context, and the
-    C's step with the desired trajectory given (the pick and place's ramps are not sines) is Controller.step's at
-    random states, to 1e-9 of the torque (the ramps evaluated by NumPy here, by tvadapt's compiled step there); a
-    model over data of another module is refused."""
+    C's step with the desired trajectory given is Controller.step's at random states, to 1e-9 of the torque (the
+    rows evaluated by NumPy here, the trajectory by tvadapt's compiled step there); a model over data of another
+    module is refused."""
     from types import SimpleNamespace
 
     from tvadapt.export import ExportError
@@ -160,7 +164,7 @@ def test_a_robot_described_as_data_exports_its_recursion(build_dir, rng):
     D = build_design(sc, None, sc.plant)
     ex = export_design(D, "arm7")
     assert "#define TVA_H_N " in ex.source and "double ctx[" in ex.header
-    assert not ex.sines
+    assert ex.sines  # the pick and place's ramps are evaluated by the C too: <prefix>_step exists
     lib = ctypes.CDLL(str(compile_export(ex, build_dir)))
     P = ctypes.POINTER(ctypes.c_double)
     st = ctypes.create_string_buffer(8 * 1_000_000)

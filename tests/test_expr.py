@@ -103,12 +103,14 @@ def test_source_never_evaluates_text():
     strings = re.compile(r"sympify|parse_expr")
     # the compiled engine execs the entry-point source it generates itself (from its own kernel's
     # signatures, into its cache), never text from a scenario: that one line is allowed
-    # and the kernel execs kernel.design_view's source, generated from the constant field table engine.pack.DESIGN_FIELDS
+    # and the kernel execs kernel.design_view's source, generated from the constant field table engine.pack.DESIGN_FIELDS,
+    # and the views and sizes of the step's buffers, generated from the constant tables of engine.layout
     # and the law's C function and the projection's rare paths' two forms, generated from tvadapt's own functions
     # (engine._build._define: law_flat's source with its arguments rebuilt from pointers, _apart_sources)
     generated = {'exec(compile(path.read_text(), str(path), "exec"), ns)',
                  'exec(compile(source, str(path), "exec"), ns)  # generated from tvadapt\'s own functions (not text from a file)',
-                 'exec(compile(source, f"<tvadapt.engine._pack.DESIGN_FIELDS: {name}>", "exec"), globals())'}
+                 'exec(compile(source, f"<tvadapt.engine: {name}>", "exec"), globals())',
+                 'exec(compile(source, f"<tvadapt.engine._layout: {name}>", "exec"), ns)  # the table\'s own expressions, not text from a file'}
     hits = [f"{p}:{i}" for p in src.rglob("*.py") for i, line in enumerate(p.read_text().splitlines(), 1)
             if (bad.search(line) and not (p.parent.name == "engine" and line.strip() in generated))
             or (strings.search(line) and "symbolic" not in p.parts)]

@@ -18,6 +18,7 @@ generated layout with the table. The kernel checks the buffers' lengths against 
 
 from __future__ import annotations
 
+import ast
 from typing import NamedTuple
 
 from ..equations._projection import PROJECT_WORK_ROWS
@@ -86,7 +87,22 @@ REALTIME_STATE: tuple[Row, ...] = (
 
 
 def _value(expr: str, sizes: dict) -> int:
-    return int(eval(expr, {"__builtins__": {}}, {**CONSTANTS, **sizes}))  # noqa: S307 - the table's own expressions
+    """A row's expression (integers, names of SIZES and CONSTANTS, ``+``, ``*`` and parentheses) at these sizes."""
+    names = {**CONSTANTS, **sizes}
+
+    def ev(node) -> int:
+        if isinstance(node, ast.Expression):
+            return ev(node.body)
+        if isinstance(node, ast.Constant) and isinstance(node.value, int):
+            return node.value
+        if isinstance(node, ast.Name) and node.id in names:
+            return int(names[node.id])
+        if isinstance(node, ast.BinOp) and isinstance(node.op, (ast.Add, ast.Mult)):
+            a, b = ev(node.left), ev(node.right)
+            return a + b if isinstance(node.op, ast.Add) else a * b
+        raise ValueError(f"engine.layout: {expr!r} is not a size expression")
+
+    return ev(ast.parse(expr, mode="eval"))
 
 
 def size(table: tuple[Row, ...], nc: int, N: int, m: int, p: int) -> int:
@@ -110,8 +126,8 @@ def size_function(name: str, table: tuple[Row, ...], module: str):
     """``name(nc, N, m, p)``: the buffer's length as one expression (a plain function numba compiles, constants literal),
     defined as a function of ``module`` (so that the kernel's build compiles it with that module's functions)."""
     ns: dict = {"__name__": module}
-    exec(compile(f"def {name}(nc, N, m, p):\n    return {_literal(size_source(table))}\n",  # noqa: S102 - the table's
-                 f"<tvadapt.engine._layout: {name}>", "exec"), ns)  # own expressions
+    source = f"def {name}(nc, N, m, p):\n    return {_literal(size_source(table))}\n"
+    exec(compile(source, f"<tvadapt.engine._layout: {name}>", "exec"), ns)  # the table's own expressions, not text from a file
     ns[name].__doc__ = f"The length of the buffer of tvadapt.engine._layout's table ({', '.join(r.name for r in table)})."
     return ns[name]
 

@@ -165,7 +165,7 @@ class Planner:
         return not self.moving and self.target == self.settings.waypoints.shape[0] - 1
 
     def advance(self) -> np.ndarray:
-        """One tick: the state Ts later (one Ruckig update while moving); returns :attr:`rows` (not a copy)."""
+        """One tick: the state Ts later (one Ruckig update while moving); returns the planner's rows array (not a copy)."""
         s = self.settings
         if not self.moving:
             if self.hold_left > 0 or self.done:
