@@ -117,6 +117,15 @@ def test_the_rate_state_of_bias_rate_has_no_set():
     assert (D.gamma[i], D.centre[i], D.half_width[i], D.theta0[i]) == (1.536e6, 0.0, 1e12, 0.0)
 
 
+def test_the_rate_states_initial_value_is_the_files_second():
+    """control.gains.initial.d1 = [l0, l1]: the bias starts at l0 and the rate state at l1 (the second value, the
+    rate's), and a first value alone leaves the rate at 0 (mutation _rate_entry_24 read a third value)."""
+    D = build_design(with_settings(_sc(), {"control.gains.initial": {"d1": [1.5, -2.5]}}), "slotine-li-bias-rate")
+    assert (D.theta0[D.theta_names.index("l0[d1]")], D.theta0[D.theta_names.index("l1[d1]")]) == (1.5, -2.5)
+    D = build_design(with_settings(_sc(), {"control.gains.initial": {"d1": [1.5]}}), "slotine-li-bias-rate")
+    assert (D.theta0[D.theta_names.index("l0[d1]")], D.theta0[D.theta_names.index("l1[d1]")]) == (1.5, 0.0)
+
+
 @pytest.mark.parametrize("settings, message", [
     ({"control.gains.interval": 0.003}, "control.gains.interval: T must be a whole number (>= 1) of control periods 0.002 s, got 0.003 s"),
     ({"control.gains.interval": 0.0011}, "control.gains.interval: T must be a whole number"),
