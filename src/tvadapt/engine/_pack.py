@@ -180,7 +180,24 @@ class RealtimeState(NamedTuple):
 
 
 
-class Reset(StrEnum):
+class _CodedChoice(StrEnum):
+    """A choice a scenario writes by name and the kernel compares by an integer: :attr:`code` is the member's place
+    in its class (the kernel's constants and law.c's ``TVA_<NAME>`` are these codes)."""
+
+    @property
+    def code(self) -> int:
+        return list(type(self)).index(self)
+
+    @classmethod
+    def parse(cls, name, where: str = "choice"):
+        """The member named ``name``; any other value is a one-line ScenarioError naming ``where`` and the choices."""
+        try:
+            return cls(name)
+        except ValueError:
+            raise ScenarioError(f"{where}: must be one of {', '.join(cls)}, got {name!r}") from None
+
+
+class Reset(_CodedChoice):
     """The rule for the estimates at an interval boundary (docs/method.md (S1)-(S4)): the one list of them.
 
     A member is its scenario name (``control.gains.reset``, a string); :attr:`code` is the integer the kernel
@@ -191,23 +208,8 @@ class Reset(StrEnum):
     RESTART = "restart"
     SMOOTH = "smooth"
 
-    @property
-    def code(self) -> int:
-        return _RESET_CODES[self]
 
-    @classmethod
-    def parse(cls, name, where: str = "reset") -> Reset:
-        """The member named ``name``; any other value is a one-line ScenarioError naming ``where`` and the rules."""
-        try:
-            return cls(name)
-        except ValueError:
-            raise ScenarioError(f"{where}: must be one of {', '.join(cls)}, got {name!r}") from None
-
-
-_RESET_CODES = {Reset.RECENTRE: 0, Reset.HOLD: 1, Reset.RESTART: 2, Reset.SMOOTH: 3}
-
-
-class Prediction(StrEnum):
+class Prediction(_CodedChoice):
     """The state the law predicts over the delay (``control.gains.prediction``, docs/method.md): from the desired
     trajectory's acceleration (L1) or through the design model under the commands in flight (L4). :attr:`code` is the
     integer ``DesignArrays.prediction`` holds (``engine.kernel.DESIRED``, ``MODEL``)."""
@@ -215,16 +217,7 @@ class Prediction(StrEnum):
     DESIRED = "desired"
     MODEL = "model"
 
-    @property
-    def code(self) -> int:
-        return 0 if self is Prediction.DESIRED else 1
 
-    @classmethod
-    def parse(cls, name, where: str = "prediction") -> Prediction:
-        try:
-            return cls(name)
-        except ValueError:
-            raise ScenarioError(f"{where}: must be one of {', '.join(cls)}, got {name!r}") from None
 _DESIGN_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
