@@ -5,7 +5,8 @@ A :class:`Row` names an array and its shape as expressions in the design's sizes
 joints, ``N`` estimates, ``m`` model parameters, ``p`` the Taylor basis length) and the constants of
 :data:`CONSTANTS`. From a table of rows come:
 
-* its length and each row's offset (:func:`size`, :func:`offset`), for the code that allocates the buffer;
+* its length (:func:`size`, and :func:`size_function` for the code compiled into the kernel), for the code that
+  allocates the buffer;
 * the views the kernel carves from it (:func:`views_source`: the body of a function numba compiles and inlines,
   each row a :func:`tvadapt.engine._views.vector_view` or a matrix of it at its offset);
 * the C struct of pointers and the function that carves the buffer into it (:func:`c_struct`, :func:`c_carve`), and
@@ -109,17 +110,6 @@ def size(table: tuple[Row, ...], nc: int, N: int, m: int, p: int) -> int:
     """The buffer's length for these sizes."""
     sizes = dict(nc=int(nc), N=int(N), m=int(m), p=int(p))
     return sum(_value(r.length, sizes) for r in table)
-
-
-def offset(table: tuple[Row, ...], name: str, nc: int, N: int, m: int, p: int) -> int:
-    """Where row ``name`` starts in the buffer."""
-    sizes = dict(nc=int(nc), N=int(N), m=int(m), p=int(p))
-    o = 0
-    for r in table:
-        if r.name == name:
-            return o
-        o += _value(r.length, sizes)
-    raise KeyError(name)
 
 
 def size_function(name: str, table: tuple[Row, ...], module: str):
